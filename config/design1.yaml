@@ -1,0 +1,33 @@
+# Design 1 of the paper (ref. c31): Dragon Skin silicone, 94 mm.
+# Actuator design preset (Table II of the paper); SI units throughout.
+# Values marked ASSUMPTION are not given by the paper; the reason follows each.
+/**:
+  ros__parameters:
+    design:
+      name: design1
+      # Table II: Young's modulus E, Pa.
+      youngs_modulus: 340000.0
+      # Table II prints M in newtons: the finger's weight, N.  Mass = weight / g0.
+      weight: 0.17
+      # Table II: length L, m ("0.94 m" for Designs 1-2 is 0.094 m, as the authors' code uses).
+      length: 0.094
+      # DERIVED: I (m^4) is not printed; this is the I for which eq. (6) with the mass
+      # weight / g0 gives the "Estimated" column (1.812 rad/s).
+      second_moment_of_area: 7.395907e-10
+      # Table II "Estimated" wn, rad/s; kept for the report and checked against eq. (6).
+      estimated_natural_frequency: 1.812
+      # Table II "True" wn and its spread, rad/s (hardware step-response fits).
+      true_natural_frequency: 1.9
+      true_natural_frequency_spread: 0.035
+      # Section III-A: zeta = 0.6 +- 0.1 from step-response fits.
+      damping_ratio: 0.6
+      damping_ratio_spread: 0.1
+      # ASSUMPTION: static gain theta/P, rad/Pa; pi/2 rad at 50 kPa: the paper fits zeta on a 0.06 MPa step that bends the finger past 90 deg.
+      static_gain: 3.1416e-05
+      # ASSUMPTION: safe gauge pressure, Pa; keeps the silicone in its linear range with
+      # margin above the pressure of the largest commanded angle (well inside 0-80 psi).
+      safe_pressure: 90000.0
+      # ASSUMPTION: air volume inside the finger at rest, m^3 (chamber geometry not printed).
+      chamber_volume: 1.5e-05
+      # ASSUMPTION: largest commandable bending angle, rad (120 deg).
+      max_angle: 2.0944

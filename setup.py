@@ -1,0 +1,34 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+
+"""Build script of the spa_gripper ament_python package."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'spa_gripper'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='spa_gripper maintainers',
+    maintainer_email='maintainers@spa-gripper.org',
+    description='Model-based control of a two-finger soft pneumatic gripper.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'model_report = spa_gripper.tools.model_report:main',
+        ],
+    },
+)

@@ -1,0 +1,23 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Typed exceptions raised by the spa_gripper core."""
+
+
+class SpaGripperError(Exception):
+    """Base class of every error the core raises on purpose."""
+
+
+class ModelParameterError(SpaGripperError, ValueError):
+    """A physical parameter is missing, non-finite or out of its sane range."""
+
+
+class UnitsError(ModelParameterError):
+    """A parameter is finite but implausible in SI units (likely mm, MPa, psi...)."""
+
+
+class ConfigError(SpaGripperError, ValueError):
+    """A configuration file or parameter set is malformed."""
+
+
+class ControllerDesignError(SpaGripperError, RuntimeError):
+    """A controller design failed its stability or margin checks."""

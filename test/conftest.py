@@ -1,0 +1,29 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Shared fixtures: repository paths and the loaded presets."""
+
+from pathlib import Path
+
+import pytest
+
+from spa_gripper.core.config import DESIGN_NAMES, load_design, load_pump
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope='session')
+def repo() -> Path:
+    """Root of the source checkout."""
+    return REPO
+
+
+@pytest.fixture(scope='session')
+def designs():
+    """The four Table II presets, by name."""
+    return {name: load_design(name) for name in DESIGN_NAMES}
+
+
+@pytest.fixture(scope='session')
+def pump():
+    """The shipped syringe pump preset."""
+    return load_pump()

@@ -1,0 +1,60 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""ament-style linters (flake8, pep257), copyright headers, and a ROS-free core."""
+
+import ast
+from pathlib import Path
+import subprocess
+import sys
+
+REPO = Path(__file__).resolve().parents[1]
+SOURCES = [REPO / 'spa_gripper', REPO / 'test', REPO / 'setup.py'] + [
+    p for p in (REPO / 'benchmarks', REPO / 'launch') if p.exists()]
+
+
+def _python_files():
+    for root in SOURCES:
+        if root.is_file():
+            yield root
+        else:
+            yield from sorted(root.rglob('*.py'))
+
+
+def test_flake8():
+    # ament_flake8's own configuration, with a 99-column limit (ROS 2 style).
+    result = subprocess.run(
+        [sys.executable, '-m', 'ament_flake8.main', *map(str, SOURCES)],
+        capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_pep257():
+    result = subprocess.run(
+        [sys.executable, '-m', 'ament_pep257.main', str(REPO / 'spa_gripper')],
+        capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_copyright_headers():
+    missing = []
+    for path in _python_files():
+        head = path.read_text().splitlines()[:3]
+        if not (any(line.startswith('# Copyright 20') for line in head)
+                and any('SPDX-License-Identifier: Apache-2.0' in line for line in head)):
+            missing.append(str(path.relative_to(REPO)))
+    assert not missing, f'files without the copyright header: {missing}'
+
+
+def test_core_never_imports_rclpy():
+    offenders = []
+    for path in sorted((REPO / 'spa_gripper' / 'core').rglob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            offenders += [f'{path.name}: {n}' for n in names
+                          if n.split('.')[0] in ('rclpy', 'rosidl_runtime_py')
+                          or n.endswith('_msgs') or '_msgs.' in n or n.startswith('std_srvs')]
+    assert not offenders, offenders
