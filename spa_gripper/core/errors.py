@@ -21,3 +21,7 @@ class ConfigError(SpaGripperError, ValueError):
 
 class ControllerDesignError(SpaGripperError, RuntimeError):
     """A controller design failed its stability or margin checks."""
+
+
+class InvalidReferenceError(SpaGripperError, ValueError):
+    """A setpoint or reference is not finite or outside the finger's range."""

@@ -1,0 +1,440 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Per-finger control laws, ROS-free: production LQI, the paper's LQR, open loop.
+
+Every controller has the same interface: ``set_setpoint(angle, t)``,
+``set_reference(position, velocity, acceleration, t)`` and
+``step(theta, pressure, t) -> motor speed (rad/s)``, called once per control
+period with the latest measured angle (rad) and gauge pressure (Pa).
+
+The production law (:class:`FingerController`):
+
+1. a steady-state Kalman filter estimates ``[theta, theta_dot, P]``;
+2. a reference -- a planned smooth move move for a setpoint, or the streamed
+   position/velocity/acceleration of the coordinator -- gives the desired state
+   and, through the bending model, the feedforward pressure and pressure rate;
+3. the discrete LQI computes the pressure rate ``w = w_ff - K e - Ki z``;
+4. a pressure governor caps ``w`` so that the pressure never heads above the
+   ceiling (a fraction of the safe pressure) or below zero gauge;
+5. the isothermal pump gain at the current pressure turns ``w`` into a motor
+   speed, clipped to the motor limit and to the syringe stroke;
+6. the integrator stops when the output is saturated in its direction
+   (anti-windup).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional
+
+import numpy as np
+
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.lqr import (
+    design_paper_lqr, design_production, NoiseModel, ProductionDesign, ProductionWeights)
+from spa_gripper.core.model import ActuatorDesign, FullSystemModel, SyringePump
+from spa_gripper.core.trajectory import (
+    feedforward_pressure, plan_move, SmoothMove, ReferencePoint)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """
+    Frozen configuration of one finger controller.
+
+    Attributes
+    ----------
+    design : ActuatorDesign
+        Finger design (the controller uses its nominal zeta and static gain
+        and the wn chosen by ``natural_frequency_source``, never the truth).
+    pump : SyringePump
+        Its pump.
+    control_rate : float
+        Control rate, Hz.
+    pressure_ceiling_fraction : float
+        The law never drives above this fraction of the safe pressure.
+    plan_rate_fraction : float
+        Planned moves use at most this fraction of the pump's pressure rate.
+    stroke_margin : float
+        Plunger travel kept free at each end of the stroke, m.
+    weights : ProductionWeights
+        LQI tolerances.
+    noise : NoiseModel
+        Kalman filter noise levels.
+    min_stability_margin : float
+        Required ``1 - max |eigenvalue|`` of the discrete design.
+    natural_frequency_source : str
+        ``'estimated'``: the Euler-beam wn of eq. (6) (the paper's model);
+        ``'identified'``: the design's measured wn (Table II "True", or what
+        the identification tools fitted), falling back to the estimate.
+
+    """
+
+    design: ActuatorDesign
+    pump: SyringePump
+    control_rate: float = 100.0
+    pressure_ceiling_fraction: float = 0.95
+    plan_rate_fraction: float = 0.9
+    stroke_margin: float = 0.002
+    weights: ProductionWeights = field(default_factory=ProductionWeights)
+    noise: NoiseModel = field(default_factory=NoiseModel)
+    min_stability_margin: float = 1.0e-3
+    natural_frequency_source: str = 'identified'
+
+    def __post_init__(self) -> None:
+        if self.natural_frequency_source not in ('estimated', 'identified'):
+            raise ValueError("natural_frequency_source must be 'estimated' or 'identified', "
+                             f'got {self.natural_frequency_source!r}')
+        if not math.isfinite(self.control_rate) or not 10.0 <= self.control_rate <= 2000.0:
+            raise ValueError(f'control_rate must lie in [10, 2000] Hz, got {self.control_rate}')
+        if not 0.1 <= self.pressure_ceiling_fraction <= 1.0:
+            raise ValueError('pressure_ceiling_fraction must lie in [0.1, 1]')
+        if not 0.05 <= self.plan_rate_fraction <= 1.0:
+            raise ValueError('plan_rate_fraction must lie in [0.05, 1]')
+        if not 0.0 <= self.stroke_margin < self.pump.stroke / 4.0:
+            raise ValueError('stroke_margin must lie in [0, stroke / 4)')
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return 1.0 / self.control_rate
+
+    @property
+    def model(self) -> FullSystemModel:
+        """Return the controller's design model (nominal zeta and static gain)."""
+        wn = None
+        if self.natural_frequency_source == 'identified':
+            wn = self.design.true_natural_frequency
+        return FullSystemModel.from_design(self.design, self.pump, omega_n=wn)
+
+    @property
+    def pressure_ceiling(self) -> float:
+        """Highest gauge pressure the law drives toward, Pa."""
+        return self.pressure_ceiling_fraction * self.design.safe_pressure
+
+
+class PumpGain:
+    """
+    Isothermal pump gain at the current pressure, and plunger bookkeeping.
+
+    With ``p V = p_atm V0`` (no leak), ``dP/dt = p A l omega / (2 pi V)`` =
+    ``p**2 A l omega / (2 pi p_atm V0)``: the gain grows with pressure.
+    """
+
+    def __init__(self, pump: SyringePump, chamber_volume: float) -> None:
+        self.pump = pump
+        self.total_volume = pump.syringe_volume + pump.tube_volume + chamber_volume
+        self._k = pump.bore_area * pump.screw_lead / (
+            2.0 * math.pi * pump.atmospheric_pressure * self.total_volume)
+
+    def gain(self, gauge: float) -> float:
+        """Return dP/dt per motor speed at gauge pressure ``gauge``, Pa/rad."""
+        p_abs = max(gauge, -0.5 * self.pump.atmospheric_pressure) + \
+            self.pump.atmospheric_pressure
+        return self._k * p_abs * p_abs
+
+    def plunger_for_pressure(self, gauge: float) -> float:
+        """Plunger position that gives ``gauge`` isothermally from ambient, m."""
+        p_abs = max(gauge, 0.0) + self.pump.atmospheric_pressure
+        volume = self.total_volume * self.pump.atmospheric_pressure / p_abs
+        x = (self.total_volume - volume) / self.pump.bore_area
+        return min(max(x, 0.0), self.pump.stroke)
+
+
+class KalmanEstimator:
+    """Steady-state Kalman filter on [theta, theta_dot, P] with input dP/dt."""
+
+    def __init__(self, design: ProductionDesign) -> None:
+        self.ad = design.Ad
+        self.bd = design.Bd[:, 0]
+        self.m = design.kalman_gain
+        self.x = np.zeros(3)
+        self.initialised = False
+
+    def reset(self, theta: float, pressure: float) -> None:
+        """Start from a measurement at rest."""
+        self.x = np.array([theta, 0.0, pressure])
+        self.initialised = True
+
+    def update(self, theta: float, pressure: float, last_input: float) -> np.ndarray:
+        """Predict with the last applied pressure rate (Pa/s), correct with y = [theta, P]."""
+        if not self.initialised:
+            self.reset(theta, pressure)
+            return self.x
+        prior = self.ad @ self.x + self.bd * last_input
+        innovation = np.array([theta - prior[0], pressure - prior[2]])
+        self.x = prior + self.m @ innovation
+        return self.x
+
+
+def _check_angle(design: ActuatorDesign, value: float, what: str) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InvalidReferenceError(f'{what} must be a number, got {value!r}') from None
+    if not math.isfinite(value):
+        raise InvalidReferenceError(f'{what} must be finite, got {value}')
+    if not 0.0 <= value <= design.max_angle:
+        raise InvalidReferenceError(
+            f'{what} {value:.4f} rad is outside [0, {design.max_angle:.4f}] rad')
+    return value
+
+
+def _check_finite(value: float, what: str, bound: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InvalidReferenceError(f'{what} must be a number, got {value!r}') from None
+    if not math.isfinite(value) or abs(value) > bound:
+        raise InvalidReferenceError(f'{what} must be finite with |value| <= {bound:g}, got {value}')
+    return value
+
+
+class FingerController:
+    """
+    Production controller of one finger (discrete LQI + Kalman + limits).
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        Frozen configuration; the design is checked at construction.
+
+    Raises
+    ------
+    ControllerDesignError
+        If the discrete design misses its stability margin.
+
+    """
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+        self.design = design_production(config.model, config.dt, config.weights,
+                                        config.noise, config.min_stability_margin)
+        self.bending = config.model.bending
+        self.pump_gain = PumpGain(config.pump, config.design.chamber_volume)
+        self.estimator = KalmanEstimator(self.design)
+        self._k = self.design.K.copy()
+        self._ki = self.design.Ki
+        self.integral = 0.0
+        self.plunger = 0.0
+        self.last_rate = 0.0        # applied pressure rate, Pa/s
+        self.last_command = 0.0     # motor speed, rad/s
+        self.saturated = False
+        self.move: Optional[SmoothMove] = None
+        self.streamed: Optional[ReferencePoint] = None
+        self._last_stream_pressure: Optional[float] = None
+        self._pending_setpoint: Optional[float] = None
+        self.reference = ReferencePoint(0.0)
+
+    # -- references --------------------------------------------------------------------
+    def set_setpoint(self, angle: float, t: float) -> None:
+        """
+        Move to ``angle`` (rad) along a planned smooth move that respects the limits.
+
+        Raises
+        ------
+        InvalidReferenceError
+            For a non-finite or out-of-range angle; nothing changes.
+
+        """
+        angle = _check_angle(self.config.design, angle, 'setpoint')
+        if not self.estimator.initialised:
+            self._pending_setpoint = angle
+            return
+        self._plan(angle, t)
+
+    def _plan(self, angle: float, t: float) -> None:
+        cfg = self.config
+        start = self.reference
+        full_speed = cfg.plan_rate_fraction * cfg.pump.max_motor_speed
+
+        def rate(gauge: float) -> float:
+            return full_speed * self.pump_gain.gain(gauge)
+
+        self.move = plan_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95,
+                              rate, min_pressure=0.0)
+        self.streamed = None
+
+    def set_reference(self, position: float, velocity: float, acceleration: float,
+                      t: float) -> None:
+        """
+        Follow a streamed reference (the coordinator's), with feedforward.
+
+        Raises
+        ------
+        InvalidReferenceError
+            For non-finite or out-of-range values; nothing changes.
+
+        """
+        position = _check_angle(self.config.design, position, 'reference position')
+        velocity = _check_finite(velocity, 'reference velocity', 50.0)
+        acceleration = _check_finite(acceleration, 'reference acceleration', 1000.0)
+        self.streamed = ReferencePoint(position, velocity, acceleration)
+        self.move = None
+        self._pending_setpoint = None
+
+    def current_reference(self, t: float) -> ReferencePoint:
+        """Return the reference in force at time ``t``."""
+        if self.move is not None:
+            return self.move.sample(t)
+        if self.streamed is not None:
+            return self.streamed
+        return self.reference
+
+    # -- the loop ----------------------------------------------------------------------
+    def reset(self) -> None:
+        """Restart estimation after a measurement outage (the integrator is kept)."""
+        self.estimator.initialised = False
+        self.last_rate = 0.0
+        self.last_command = 0.0
+        self._last_stream_pressure = None
+
+    def step(self, theta: float, pressure: float, t: float) -> float:
+        """
+        Run one control period.
+
+        Parameters
+        ----------
+        theta : float
+            Measured bending angle, rad.
+        pressure : float
+            Measured gauge pressure, Pa.
+        t : float
+            Time, s.
+
+        Returns
+        -------
+        float
+            Motor speed command, rad/s.
+
+        """
+        cfg = self.config
+        dt = cfg.dt
+        first = not self.estimator.initialised
+        x = self.estimator.update(theta, pressure, self.last_rate)
+        if first:
+            # Bumpless start: hold where the finger is, know where the plunger is.
+            self.plunger = self.pump_gain.plunger_for_pressure(pressure)
+            if self.move is None and self.streamed is None:
+                self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
+            if self._pending_setpoint is not None:
+                self._plan(self._pending_setpoint, t)
+                self._pending_setpoint = None
+        ref = self.current_reference(t)
+        self.reference = ref
+        p_ref, w_ff = feedforward_pressure(self.bending, ref)
+        if self.streamed is not None:
+            # A streamed reference has no jerk: differentiate the feedforward pressure.
+            prev = self._last_stream_pressure
+            w_ff = 0.0 if prev is None else (p_ref - prev) / dt
+            self._last_stream_pressure = p_ref
+        ceiling = cfg.pressure_ceiling
+        p_ref = min(max(p_ref, 0.0), ceiling)
+        error = x - np.array([ref.position, ref.velocity, p_ref])
+        w = w_ff - float(self._k @ error) - self._ki * self.integral
+        # Pressure governor: approach the ceiling (and zero gauge) no faster than
+        # a first-order lag of a few periods, so the law never aims past them.
+        horizon = 3.0 * dt
+        w = min(w, (ceiling - x[2]) / horizon)
+        w = max(w, (0.0 - x[2]) / horizon)
+        gain = self.pump_gain.gain(x[2])
+        omega = w / gain
+        limit = cfg.pump.max_motor_speed
+        omega = min(max(omega, -limit), limit)
+        travel = cfg.pump.screw_lead / (2.0 * math.pi) * dt
+        if omega > 0.0 and self.plunger + omega * travel > cfg.pump.stroke - cfg.stroke_margin:
+            omega = max(0.0, (cfg.pump.stroke - cfg.stroke_margin - self.plunger) / travel)
+        if omega < 0.0 and self.plunger + omega * travel < cfg.stroke_margin:
+            omega = min(0.0, (cfg.stroke_margin - self.plunger) / travel)
+        applied = omega * gain
+        self.saturated = abs(applied - w) > 1e-9 * max(1.0, abs(w))
+        # Integrate the *measured* error: under model error the filter's angle is
+        # biased in steady state, the sensor is not.
+        angle_error = theta - ref.position
+        pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
+        if not (self.saturated and pushes_further):
+            self.integral += dt * angle_error
+        self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
+        self.last_rate = applied
+        self.last_command = omega
+        return omega
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """Current state estimate [theta (rad), theta_dot (rad/s), P (Pa)]."""
+        return self.estimator.x.copy()
+
+
+class PaperLqrController:
+    """
+    The paper's LQR (canonical state, continuous design) run at the control rate.
+
+    The canonical state comes from the same Kalman filter as the production
+    law (the paper does not say how theta_dot was obtained); the input is
+    clipped to the motor limit and nothing else is added: no integral action,
+    no pressure or stroke limit, the step applied as is.
+    """
+
+    def __init__(self, config: ControllerConfig, p: float = 2000.0) -> None:
+        self.config = config
+        model = config.model
+        self.lqr = design_paper_lqr(model, p)
+        self.production = design_production(model, config.dt, config.weights, config.noise)
+        self.estimator = KalmanEstimator(self.production)
+        self.to_canonical = np.linalg.inv(model.canonical_to_physical())
+        self.pump_gain = model.pump_gain
+        self.setpoint = 0.0
+        self.last_rate = 0.0
+
+    def set_setpoint(self, angle: float, t: float) -> None:
+        """Step the reference to ``angle`` (rad)."""
+        self.setpoint = _check_angle(self.config.design, angle, 'setpoint')
+
+    def set_reference(self, position: float, velocity: float, acceleration: float,
+                      t: float) -> None:
+        """Use only the position of a streamed reference (the paper has no feedforward)."""
+        self.set_setpoint(position, t)
+
+    def step(self, theta: float, pressure: float, t: float) -> float:
+        """Return the motor speed (rad/s) for the measured angle and pressure."""
+        x = self.estimator.update(theta, pressure, self.last_rate)
+        x_can = self.to_canonical @ x
+        u = float(-(self.lqr.K @ x_can).item() + self.lqr.Nbar * self.setpoint)
+        limit = self.config.pump.max_motor_speed
+        u = min(max(u, -limit), limit)
+        self.last_rate = u * self.pump_gain
+        return u
+
+
+class OpenLoopController:
+    """
+    Open loop in angle: a pressure step to the static pressure of the setpoint.
+
+    The pump runs a proportional pressure servo on the pressure sensor (the
+    paper's "open-loop control" uses the pressure sensor the same way).
+    """
+
+    def __init__(self, config: ControllerConfig, pressure_bandwidth: float = 8.0) -> None:
+        self.config = config
+        self.gain = PumpGain(config.pump, config.design.chamber_volume)
+        self.bandwidth = pressure_bandwidth
+        self.target_pressure = 0.0
+
+    def set_setpoint(self, angle: float, t: float) -> None:
+        """Command the static pressure of ``angle`` (rad)."""
+        angle = _check_angle(self.config.design, angle, 'setpoint')
+        self.target_pressure = min(angle / self.config.design.static_gain,
+                                   self.config.pressure_ceiling)
+
+    def set_reference(self, position: float, velocity: float, acceleration: float,
+                      t: float) -> None:
+        """Use only the position of a streamed reference."""
+        self.set_setpoint(position, t)
+
+    def step(self, theta: float, pressure: float, t: float) -> float:
+        """Return the motor speed (rad/s) of the pressure servo."""
+        w = self.bandwidth * (self.target_pressure - pressure)
+        limit = self.config.pump.max_motor_speed
+        return min(max(w / self.gain.gain(pressure), -limit), limit)

@@ -1,0 +1,400 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Simulated plant: the truth model the controllers never see.
+
+The truth differs from the controller's linear model on purpose:
+
+* per-finger natural frequency drawn from the design's *true* wn and its spread
+  (Table II), damping ratio drawn from 0.6 +- 0.1, static gain off by up to
+  +-15 % (the model-gain error that integral action must remove);
+* isothermal ideal gas in syringe + tube + finger: ``p V = n`` with the volume
+  shrinking as the plunger advances, so the pump gain grows with pressure;
+* a small laminar leak, the syringe's finite stroke (hard stops), a motor speed
+  limit and a first-order motor lag;
+* a flex sensor with noise and ADC quantization, and a ratiometric 0-80 psi
+  pressure sensor on a 10-bit ADC (clipped to its range);
+* a command watchdog: a pump command older than ``command_timeout`` stops the
+  motor.
+
+Everything is seeded: the same seed gives the same fingers and the same noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import math
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+from scipy.linalg import expm
+
+from spa_gripper.core.errors import ModelParameterError
+from spa_gripper.core.model import ActuatorDesign, PSI, SyringePump
+
+PRESSURE_SENSOR_RANGE = 80.0 * PSI
+"""Full scale of the paper's pressure sensor, Pa gauge (0-80 psi)."""
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """
+    Flex and pressure sensor characteristics (ASSUMPTION: typical parts).
+
+    Attributes
+    ----------
+    flex_noise_std : float
+        White noise on the bending angle, rad.
+    flex_resolution : float
+        Angle per flex ADC count, rad (a divider spanning ~480 counts over 120 deg).
+    pressure_noise_std : float
+        White noise on the pressure reading, Pa.
+    pressure_range : float
+        Sensor full scale, Pa gauge (80 psi).
+    adc_counts : int
+        ADC full scale (10-bit Arduino ADC).
+    sample_period : float
+        Sensor sample period, s (100 Hz).
+
+    """
+
+    flex_noise_std: float = math.radians(0.15)
+    flex_resolution: float = math.radians(0.25)
+    pressure_noise_std: float = 300.0
+    pressure_range: float = PRESSURE_SENSOR_RANGE
+    adc_counts: int = 1023
+    sample_period: float = 0.01
+
+    @property
+    def pressure_resolution(self) -> float:
+        """Pa per pressure ADC count (0.5-4.5 V ratiometric output on 0-5 V)."""
+        return self.pressure_range / (0.8 * self.adc_counts)
+
+
+@dataclass(frozen=True)
+class FingerTruth:
+    """
+    The true parameters of one simulated finger.
+
+    Attributes
+    ----------
+    omega_n : float
+        True natural frequency, rad/s.
+    damping_ratio : float
+        True damping ratio.
+    static_gain : float
+        True theta/P, rad/Pa.
+    chamber_volume : float
+        Finger air volume, m^3.
+    leak_time_constant : float
+        Pressure decay time constant of the leak at fixed volume, s.
+    motor_time_constant : float
+        First-order lag of the motor speed, s.
+
+    """
+
+    omega_n: float
+    damping_ratio: float
+    static_gain: float
+    chamber_volume: float
+    leak_time_constant: float = 300.0
+    motor_time_constant: float = 0.01
+
+    @classmethod
+    def nominal(cls, design: ActuatorDesign) -> 'FingerTruth':
+        """Return the truth equal to the design's true wn and nominal zeta and gain."""
+        wn = design.true_natural_frequency or design.estimated_natural_frequency
+        return cls(wn, design.damping_ratio, design.static_gain, design.chamber_volume)
+
+    @classmethod
+    def draw(cls, design: ActuatorDesign, rng: np.random.Generator,
+             gain_error: float = 0.15) -> 'FingerTruth':
+        """
+        Draw one finger from the design's family.
+
+        Parameters
+        ----------
+        design : ActuatorDesign
+            The design whose true wn (and spread) and zeta (and spread) are used.
+        rng : numpy.random.Generator
+            Seeded generator.
+        gain_error : float
+            Half-width of the uniform relative static-gain error.
+
+        Returns
+        -------
+        FingerTruth
+            A finger with wn ~ N(true, spread), zeta ~ U(zeta -+ spread) and the
+            static gain scaled by U(1 -+ gain_error).
+
+        """
+        base = cls.nominal(design)
+        wn = rng.normal(base.omega_n, design.true_natural_frequency_spread)
+        zeta = rng.uniform(design.damping_ratio - design.damping_ratio_spread,
+                           design.damping_ratio + design.damping_ratio_spread)
+        gain = design.static_gain * rng.uniform(1.0 - gain_error, 1.0 + gain_error)
+        leak = rng.uniform(200.0, 600.0)
+        return replace(base, omega_n=max(wn, 0.1), damping_ratio=zeta, static_gain=gain,
+                       leak_time_constant=leak)
+
+
+@dataclass
+class FingerState:
+    """Mutable state of one simulated finger (SI units)."""
+
+    theta: float = 0.0          # rad
+    theta_dot: float = 0.0      # rad/s
+    plunger: float = 0.0        # m, 0 = retracted (full of air)
+    motor_speed: float = 0.0    # rad/s, actual
+    gas: float = 0.0            # p V, Pa m^3 (isothermal: proportional to moles)
+
+
+class FingerPlant:
+    """
+    One finger with its syringe pump, integrated with fixed sub-steps.
+
+    The bending dynamics are integrated exactly (matrix exponential, pressure
+    held over a sub-step); the gas and the plunger with explicit sub-steps of
+    ``substep`` seconds, much shorter than every time constant.
+    """
+
+    def __init__(self, truth: FingerTruth, pump: SyringePump, substep: float = 0.001) -> None:
+        if not 0.0 < substep <= 0.01:
+            raise ModelParameterError(f'substep must lie in (0, 0.01] s, got {substep}')
+        self.truth = truth
+        self.pump = pump
+        self.substep = substep
+        self.total_volume = pump.syringe_volume + pump.tube_volume + truth.chamber_volume
+        self.min_volume = self.total_volume - pump.syringe_volume
+        wn, z = truth.omega_n, truth.damping_ratio
+        b = truth.static_gain * wn ** 2
+        a = np.array([[0.0, 1.0], [-wn ** 2, -2.0 * z * wn]])
+        # Exact ZOH discretisation of [theta, theta_dot] with P held.
+        big = np.zeros((3, 3))
+        big[:2, :2] = a * substep
+        big[1, 2] = b * substep
+        phi = expm(big)
+        self._phi = tuple(map(float, phi[:2, :2].ravel()))
+        self._gamma = (float(phi[0, 2]), float(phi[1, 2]))
+        self._motor_alpha = 1.0 - math.exp(-substep / truth.motor_time_constant)
+        self._leak_rate = 1.0 / truth.leak_time_constant
+        self._travel_per_rad = pump.screw_lead / (2.0 * math.pi)
+        self.state = FingerState()
+        self.reset()
+
+    def reset(self, theta: float = 0.0) -> None:
+        """Return to rest: syringe retracted, ambient pressure, finger at ``theta``."""
+        self.state = FingerState(theta=theta, gas=self.pump.atmospheric_pressure
+                                 * self.total_volume)
+
+    @property
+    def volume(self) -> float:
+        """Air volume now, m^3."""
+        return self.total_volume - self.pump.bore_area * self.state.plunger
+
+    @property
+    def pressure(self) -> float:
+        """True gauge pressure, Pa."""
+        return self.state.gas / self.volume - self.pump.atmospheric_pressure
+
+    def advance(self, duration: float, motor_command: float) -> None:
+        """
+        Integrate ``duration`` seconds with the motor commanded at ``motor_command``.
+
+        Parameters
+        ----------
+        duration : float
+            Time to advance, s (rounded to whole sub-steps, at least one).
+        motor_command : float
+            Commanded motor speed, rad/s; clipped to the motor's speed limit.
+
+        """
+        limit = self.pump.max_motor_speed
+        cmd = min(max(float(motor_command), -limit), limit)
+        if not math.isfinite(cmd):
+            cmd = 0.0
+        steps = max(1, int(round(duration / self.substep)))
+        s = self.state
+        dt = self.substep
+        p00, p01, p10, p11 = self._phi
+        g0, g1 = self._gamma
+        area = self.pump.bore_area
+        stroke = self.pump.stroke
+        p_atm = self.pump.atmospheric_pressure
+        for _ in range(steps):
+            s.motor_speed += (cmd - s.motor_speed) * self._motor_alpha
+            s.plunger += self._travel_per_rad * s.motor_speed * dt
+            if s.plunger >= stroke:
+                s.plunger, s.motor_speed = stroke, min(s.motor_speed, 0.0)
+            elif s.plunger <= 0.0:
+                s.plunger, s.motor_speed = 0.0, max(s.motor_speed, 0.0)
+            volume = self.total_volume - area * s.plunger
+            p_abs = s.gas / volume
+            # Laminar leak to ambient: dp/dt = -(p - p_atm) / tau at fixed volume.
+            s.gas -= (p_abs - p_atm) * volume * self._leak_rate * dt
+            gauge = s.gas / volume - p_atm
+            theta = p00 * s.theta + p01 * s.theta_dot + g0 * gauge
+            s.theta_dot = p10 * s.theta + p11 * s.theta_dot + g1 * gauge
+            s.theta = theta
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One sensor sample of one finger: what the Arduino would report."""
+
+    theta: float       # rad, flex sensor after calibration
+    pressure: float    # Pa gauge, pressure sensor after calibration
+    flex_raw: int      # flex ADC counts
+    pressure_raw: int  # pressure ADC counts
+
+
+class Sensors:
+    """Flex and pressure sensors with noise, quantization and range limits."""
+
+    def __init__(self, model: SensorModel, rng: np.random.Generator) -> None:
+        self.model = model
+        self.rng = rng
+
+    def flex_counts(self, theta: float) -> int:
+        """Return flex ADC counts for ``theta`` (rad), with noise, clipped to the ADC."""
+        m = self.model
+        noisy = theta + self.rng.normal(0.0, m.flex_noise_std)
+        # Zero angle sits at count 100 so that small negative bends stay readable.
+        counts = int(round(noisy / m.flex_resolution)) + 100
+        return min(max(counts, 0), m.adc_counts)
+
+    def flex_angle(self, counts: int) -> float:
+        """Linear calibration of the simulated flex sensor, counts to rad."""
+        return (counts - 100) * self.model.flex_resolution
+
+    def pressure_counts(self, gauge: float) -> int:
+        """Return pressure ADC counts for ``gauge`` (Pa), ratiometric 0.5-4.5 V."""
+        m = self.model
+        noisy = gauge + self.rng.normal(0.0, m.pressure_noise_std)
+        fraction = 0.1 + 0.8 * noisy / m.pressure_range
+        counts = int(round(fraction * m.adc_counts))
+        return min(max(counts, 0), m.adc_counts)
+
+    def pressure_gauge(self, counts: int) -> float:
+        """Calibration of the pressure sensor, counts to Pa gauge (clipped to 0-80 psi)."""
+        m = self.model
+        fraction = counts / m.adc_counts
+        gauge = (fraction - 0.1) / 0.8 * m.pressure_range
+        return min(max(gauge, 0.0), m.pressure_range)
+
+    def sample(self, plant: FingerPlant) -> Measurement:
+        """Sample both sensors of ``plant`` now."""
+        flex = self.flex_counts(plant.state.theta)
+        pressure = self.pressure_counts(plant.pressure)
+        return Measurement(self.flex_angle(flex), self.pressure_gauge(pressure), flex, pressure)
+
+
+class GripperPlant:
+    """
+    N fingers, their pumps and sensors, with a per-finger command watchdog.
+
+    Parameters
+    ----------
+    design : ActuatorDesign
+        The finger design (the family the truths are drawn from).
+    pump : SyringePump
+        The syringe pump of every finger.
+    finger_names : sequence of str
+        Names, e.g. ``('left', 'right')``.
+    seed : int
+        Seed of every random draw (truths and sensor noise).
+    truths : sequence of FingerTruth, optional
+        Explicit truths instead of drawing them.
+    sensor_model : SensorModel, optional
+        Sensor characteristics.
+    command_timeout : float
+        A command older than this stops the motor, s.
+    substep : float
+        Integration sub-step, s.
+
+    """
+
+    def __init__(self, design: ActuatorDesign, pump: SyringePump,
+                 finger_names: Sequence[str] = ('left', 'right'), seed: int = 0,
+                 truths: Optional[Sequence[FingerTruth]] = None,
+                 sensor_model: Optional[SensorModel] = None,
+                 command_timeout: float = 0.2, substep: float = 0.001) -> None:
+        if not finger_names or len(set(finger_names)) != len(finger_names):
+            raise ModelParameterError(f'finger names must be unique, got {finger_names}')
+        if not math.isfinite(command_timeout) or command_timeout <= 0.0:
+            raise ModelParameterError(f'command_timeout must be > 0 s, got {command_timeout}')
+        rng = np.random.default_rng(seed)
+        if truths is None:
+            truths = [FingerTruth.draw(design, rng) for _ in finger_names]
+        if len(truths) != len(finger_names):
+            raise ModelParameterError('one truth per finger is required')
+        self.design = design
+        self.pump = pump
+        self.names: Tuple[str, ...] = tuple(finger_names)
+        self.fingers = [FingerPlant(t, pump, substep) for t in truths]
+        self.sensors = Sensors(sensor_model or SensorModel(), rng)
+        self.command_timeout = command_timeout
+        self.time = 0.0
+        self._commands = [0.0] * len(self.names)
+        self._command_times = [-math.inf] * len(self.names)
+
+    def index(self, name: str) -> int:
+        """Return the index of finger ``name``; raise KeyError for an unknown finger."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise KeyError(f'unknown finger {name!r}; fingers are {list(self.names)}') from None
+
+    def set_command(self, name: str, motor_speed: float, stamp: Optional[float] = None) -> None:
+        """
+        Take a pump command for finger ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Finger name.
+        motor_speed : float
+            Motor speed, rad/s (positive pressurizes); clipped to the motor limit.
+        stamp : float, optional
+            Plant time the command was received, s (now by default).
+
+        Raises
+        ------
+        KeyError
+            For an unknown finger.
+        ValueError
+            For a non-finite command; the previous command stays in force.
+
+        """
+        i = self.index(name)
+        value = float(motor_speed)
+        if not math.isfinite(value):
+            raise ValueError(f'pump command for {name} must be finite, got {value}')
+        limit = self.pump.max_motor_speed
+        self._commands[i] = min(max(value, -limit), limit)
+        self._command_times[i] = self.time if stamp is None else stamp
+
+    def command(self, name: str) -> float:
+        """Return the command in force for ``name`` (0 when stale), rad/s."""
+        i = self.index(name)
+        if self.time - self._command_times[i] > self.command_timeout:
+            return 0.0
+        return self._commands[i]
+
+    def command_is_stale(self, name: str) -> bool:
+        """Whether finger ``name``'s last command is older than the timeout."""
+        return self.time - self._command_times[self.index(name)] > self.command_timeout
+
+    def advance(self, duration: float) -> None:
+        """Advance every finger by ``duration`` seconds under the commands in force."""
+        if not math.isfinite(duration) or duration < 0.0:
+            raise ValueError(f'duration must be finite and >= 0, got {duration}')
+        if duration == 0.0:
+            return
+        for name, finger in zip(self.names, self.fingers):
+            finger.advance(duration, self.command(name))
+        self.time += duration
+
+    def measure(self) -> List[Measurement]:
+        """Sample every finger's sensors now."""
+        return [self.sensors.sample(f) for f in self.fingers]

@@ -1,0 +1,284 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Reference trajectories and the time-optimal bound.
+
+* :class:`SmoothMove` -- a seventh-order polynomial move between two states (zero
+  velocity, acceleration and jerk at rest), sampled with its derivatives.
+* :func:`plan_move` -- the shortest smooth move whose feedforward pressure and
+  pressure rate stay inside the finger's limits under the bending model.
+* :func:`minimum_settling_time` -- the lower bound on the 2 % settling time of
+  a step at a pressure ceiling and a pressure-rate limit: a minimum-time
+  problem solved as a sequence of linear feasibility programs (scipy HiGHS).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Callable, Tuple, Union
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.optimize import linprog
+
+from spa_gripper.core.model import BendingModel
+
+
+@dataclass(frozen=True)
+class ReferencePoint:
+    """A reference sample: angle (rad) and its first three derivatives."""
+
+    position: float
+    velocity: float = 0.0
+    acceleration: float = 0.0
+    jerk: float = 0.0
+
+
+@dataclass(frozen=True)
+class SmoothMove:
+    """
+    Seventh-order polynomial from (p0, v0, a0, j0) at t0 to rest at p1.
+
+    Zero jerk at both ends keeps the feedforward pressure rate continuous,
+    which is what the pump can follow (its pressure rate is bounded).
+
+    Attributes
+    ----------
+    t0 : float
+        Start time, s.
+    duration : float
+        Length of the move, s.
+    coefficients : tuple of float
+        Polynomial in normalised time ``s = (t - t0) / duration``, lowest first.
+
+    """
+
+    t0: float
+    duration: float
+    coefficients: Tuple[float, ...]
+
+    @classmethod
+    def between(cls, t0: float, duration: float, start: ReferencePoint,
+                target: float) -> 'SmoothMove':
+        """Return the move from ``start`` to rest at ``target`` in ``duration`` s."""
+        if not math.isfinite(duration) or duration <= 0.0:
+            raise ValueError(f'duration must be positive, got {duration}')
+        t = duration
+        c0 = start.position
+        c1 = start.velocity * t
+        c2 = start.acceleration * t ** 2 / 2.0
+        c3 = start.jerk * t ** 3 / 6.0
+        rhs = np.array([target - c0 - c1 - c2 - c3, -c1 - 2.0 * c2 - 3.0 * c3,
+                        -2.0 * c2 - 6.0 * c3, -6.0 * c3])
+        mat = np.array([[1.0, 1.0, 1.0, 1.0], [4.0, 5.0, 6.0, 7.0],
+                        [12.0, 20.0, 30.0, 42.0], [24.0, 60.0, 120.0, 210.0]])
+        high = np.linalg.solve(mat, rhs)
+        return cls(t0, duration, (c0, c1, c2, c3, *map(float, high)))
+
+    @property
+    def end_time(self) -> float:
+        """Time the move ends, s."""
+        return self.t0 + self.duration
+
+    @property
+    def target(self) -> float:
+        """Final angle, rad."""
+        return float(sum(self.coefficients))
+
+    def sample(self, t: float) -> ReferencePoint:
+        """Return the reference at time ``t`` (held at the ends)."""
+        s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
+        if s >= 1.0:
+            return ReferencePoint(self.target)
+        c = self.coefficients
+        d = self.duration
+        sp = [1.0, s, s * s, s ** 3, s ** 4, s ** 5, s ** 6, s ** 7]
+        pos = sum(c[k] * sp[k] for k in range(8))
+        vel = sum(k * c[k] * sp[k - 1] for k in range(1, 8)) / d
+        acc = sum(k * (k - 1) * c[k] * sp[k - 2] for k in range(2, 8)) / d ** 2
+        jerk = sum(k * (k - 1) * (k - 2) * c[k] * sp[k - 3] for k in range(3, 8)) / d ** 3
+        return ReferencePoint(pos, vel, acc, jerk)
+
+
+def feedforward_pressure(model: BendingModel, ref: ReferencePoint) -> Tuple[float, float]:
+    """
+    Pressure and pressure rate the bending model needs to follow ``ref``.
+
+    Returns
+    -------
+    tuple of float
+        ``P = (r'' + 2 zeta wn r' + wn**2 r) / b`` (Pa) and its derivative (Pa/s).
+
+    """
+    wn, z, b = model.omega_n, model.damping_ratio, model.pressure_gain
+    p = (ref.acceleration + 2.0 * z * wn * ref.velocity + wn ** 2 * ref.position) / b
+    p_dot = (ref.jerk + 2.0 * z * wn * ref.acceleration + wn ** 2 * ref.velocity) / b
+    return p, p_dot
+
+
+def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: float,
+              max_pressure: float, max_pressure_rate: Union[float, Callable[[float], float]],
+              min_pressure: float = 0.0, min_duration: float = 0.05,
+              max_duration: float = 20.0) -> SmoothMove:
+    """
+    Return the shortest smooth move whose feedforward stays inside the limits.
+
+    Parameters
+    ----------
+    model : BendingModel
+        Bending model used for the feedforward.
+    t0 : float
+        Start time, s.
+    start : ReferencePoint
+        Reference state at ``t0`` (position, velocity, acceleration).
+    target : float
+        Final angle, rad.
+    max_pressure, min_pressure : float
+        Bounds on the feedforward gauge pressure, Pa.
+    max_pressure_rate : float or callable
+        Bound on ``|dP/dt|`` of the feedforward, Pa/s, or a function of the
+        gauge pressure (Pa) giving it (the pump's gain grows with pressure).
+    min_duration, max_duration : float
+        Search interval for the duration, s.
+
+    Returns
+    -------
+    SmoothMove
+        The move (``max_duration`` long if nothing shorter fits).
+
+    """
+    grid = np.linspace(0.0, 1.0, 81)
+    rate_at = max_pressure_rate if callable(max_pressure_rate) else (
+        lambda _p: max_pressure_rate)
+
+    # A start state that already breaks a bound (measurement noise, a move cut short)
+    # must not make every duration infeasible: tolerate what the start already needs.
+    p_start, p_dot_start = feedforward_pressure(model, start)
+    slack = 0.01 * max(abs(max_pressure), 1.0)
+    upper = max(max_pressure, p_start) + slack
+    lower = min(min_pressure, p_start) - slack
+
+    def fits(duration: float) -> bool:
+        move = SmoothMove.between(t0, duration, start, target)
+        for s in grid:
+            p, p_dot = feedforward_pressure(model, move.sample(t0 + s * duration))
+            rate = max(rate_at(p), abs(p_dot_start) if s == 0.0 else 0.0)
+            if p > upper or p < lower or abs(p_dot) > rate:
+                return False
+        return True
+
+    if abs(target - start.position) < 1e-9 and start.velocity == 0.0:
+        return SmoothMove.between(t0, min_duration, start, target)
+    # Feasibility is not monotonic in the duration when the start state moves (a long
+    # move stretches the start's acceleration and jerk over a long horizon), so scan a
+    # log grid and refine between the first feasible point and the one before it.
+    durations = np.geomspace(min_duration, max_duration, 48)
+    feasible = [d for d in durations if fits(d)]
+    if not feasible:
+        return SmoothMove.between(t0, max_duration, start, target)
+    hi = float(feasible[0])
+    index = int(np.searchsorted(durations, hi))
+    lo = float(durations[index - 1]) if index > 0 else hi
+    for _ in range(8):
+        if hi - lo < 0.005 * hi:
+            break
+        mid = 0.5 * (lo + hi)
+        if fits(mid):
+            hi = mid
+        else:
+            lo = mid
+    return SmoothMove.between(t0, hi, start, target)
+
+
+def _theta_response_matrix(model: BendingModel, dt: float, n: int) -> np.ndarray:
+    """Matrix G with theta[1..n] = G @ P[0..n-1] from rest, P held over each step."""
+    wn, z, b = model.omega_n, model.damping_ratio, model.pressure_gain
+    big = np.zeros((3, 3))
+    big[:2, :2] = np.array([[0.0, 1.0], [-wn ** 2, -2.0 * z * wn]]) * dt
+    big[1, 2] = b * dt
+    phi_full = expm(big)
+    phi, gamma = phi_full[:2, :2], phi_full[:2, 2]
+    # Markov parameters h[k] = [1 0] phi^k gamma.
+    h = np.empty(n)
+    x = gamma.copy()
+    for k in range(n):
+        h[k] = x[0]
+        x = phi @ x
+    g = np.zeros((n, n))
+    for i in range(n):
+        g[i, :i + 1] = h[i::-1]
+    return g
+
+
+def minimum_settling_time(model: BendingModel, target: float, max_pressure: float,
+                          max_pressure_rate: float, dt: float = 0.01, band: float = 0.02,
+                          hold: float = 3.0, horizon: float = 8.0) -> float:
+    """
+    Lower bound on the ``band`` settling time of a step from rest to ``target``.
+
+    The finger follows ``model`` from rest with the gauge pressure as input,
+    bounded by ``0 <= P <= max_pressure`` and ``|dP/dt| <= max_pressure_rate``
+    (P piecewise constant at ``dt``).  The bound is the smallest time ``N dt``
+    from which the angle can stay inside ``target * (1 +- band)`` for
+    ``hold`` seconds; each candidate ``N`` is a linear feasibility program.
+
+    Parameters
+    ----------
+    model : BendingModel
+        Bending dynamics (use the truth for a bound on the plant).
+    target : float
+        Step size, rad (> 0).
+    max_pressure : float
+        Pressure ceiling, Pa gauge.
+    max_pressure_rate : float
+        Pressure-rate limit, Pa/s (the pump at full speed).
+    dt : float
+        Time step, s.
+    band : float
+        Relative settling band.
+    hold : float
+        How long the angle must stay in the band, s.
+    horizon : float
+        Largest settling time searched, s.
+
+    Returns
+    -------
+    float
+        The minimum settling time, s (``inf`` if none within ``horizon``).
+
+    """
+    if target <= 0.0:
+        raise ValueError('target must be positive')
+    hold_steps = int(round(hold / dt))
+    max_steps = int(round(horizon / dt))
+    n_total = max_steps + hold_steps
+    g_full = _theta_response_matrix(model, dt, n_total)
+    lo_band, hi_band = target * (1.0 - band), target * (1.0 + band)
+
+    def feasible(n: int) -> bool:
+        m = n + hold_steps
+        g = g_full[:m, :m]
+        rows, rhs = [], []
+        # theta[k] for k = n..m (index k-1 in g) inside the band.
+        sel = g[n - 1:m]
+        rows += [sel, -sel]
+        rhs += [np.full(len(sel), hi_band), np.full(len(sel), -lo_band)]
+        # Rate limit |P[k] - P[k-1]| <= rate dt, P[-1] = 0.
+        diff = np.eye(m) - np.eye(m, k=-1)
+        rows += [diff, -diff]
+        rhs += [np.full(m, max_pressure_rate * dt)] * 2
+        res = linprog(np.zeros(m), A_ub=np.vstack(rows), b_ub=np.concatenate(rhs),
+                      bounds=[(0.0, max_pressure)] * m, method='highs')
+        return res.status == 0
+
+    lo, hi = 1, max_steps
+    if not feasible(hi):
+        return math.inf
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if feasible(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi * dt
