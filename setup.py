@@ -29,6 +29,8 @@ setup(
     entry_points={
         'console_scripts': [
             'model_report = spa_gripper.tools.model_report:main',
+            'sim_plant = spa_gripper.nodes.sim_plant:main',
+            'controller = spa_gripper.nodes.controller:main',
         ],
     },
 )

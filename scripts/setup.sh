@@ -67,12 +67,14 @@ if [ -f "$build_stamp" ] && [ "$(cat "$build_stamp")" = "$src_hash" ] &&
   say 'install/ up to date'
 else
   say 'building with colcon into install/'
+  mkdir -p log
   # shellcheck disable=SC1091
   ( set +u; source .venv/bin/activate
     unset AMENT_PREFIX_PATH COLCON_PREFIX_PATH
     colcon --log-base log build --base-paths "$ROOT" --build-base build --install-base install \
-      --packages-select spa_gripper --event-handlers console_cohesion- summary- >/dev/null ) ||
-    { echo 'setup: colcon build failed; see log/latest_build' >&2; exit 1; }
+      --packages-select spa_gripper --event-handlers console_cohesion- summary- \
+      >log/colcon_build.out 2>&1 ) ||
+    { cat log/colcon_build.out >&2; echo 'setup: colcon build failed; see log/latest_build' >&2; exit 1; }
   echo "$src_hash" > "$build_stamp"
 fi
 say "ready: source $ROOT/env.sh to use it"

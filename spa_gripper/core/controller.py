@@ -36,7 +36,7 @@ from spa_gripper.core.lqr import (
     design_paper_lqr, design_production, NoiseModel, ProductionDesign, ProductionWeights)
 from spa_gripper.core.model import ActuatorDesign, FullSystemModel, SyringePump
 from spa_gripper.core.trajectory import (
-    feedforward_pressure, plan_move, SmoothMove, ReferencePoint)
+    feedforward_pressure, plan_move, ReferencePoint, SmoothMove)
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ class ControllerConfig:
 
     @property
     def model(self) -> FullSystemModel:
-        """Return the controller's design model (nominal zeta and static gain)."""
+        """Build the design model: nominal zeta and static gain, the chosen wn."""
         wn = None
         if self.natural_frequency_source == 'identified':
             wn = self.design.true_natural_frequency
@@ -188,7 +188,8 @@ def _check_finite(value: float, what: str, bound: float) -> float:
     except (TypeError, ValueError):
         raise InvalidReferenceError(f'{what} must be a number, got {value!r}') from None
     if not math.isfinite(value) or abs(value) > bound:
-        raise InvalidReferenceError(f'{what} must be finite with |value| <= {bound:g}, got {value}')
+        raise InvalidReferenceError(
+            f'{what} must be finite with |value| <= {bound:g}, got {value}')
     return value
 
 
@@ -363,7 +364,7 @@ class FingerController:
 
     @property
     def estimate(self) -> np.ndarray:
-        """Current state estimate [theta (rad), theta_dot (rad/s), P (Pa)]."""
+        """Return the state estimate [theta (rad), theta_dot (rad/s), P (Pa)]."""
         return self.estimator.x.copy()
 
 

@@ -194,7 +194,7 @@ class FingerPlant:
 
     @property
     def pressure(self) -> float:
-        """True gauge pressure, Pa."""
+        """Return the true gauge pressure, Pa."""
         return self.state.gas / self.volume - self.pump.atmospheric_pressure
 
     def advance(self, duration: float, motor_command: float) -> None:

@@ -83,7 +83,7 @@ class SmoothMove:
 
     @property
     def target(self) -> float:
-        """Final angle, rad."""
+        """Return the final angle, rad."""
         return float(sum(self.coefficients))
 
     def sample(self, t: float) -> ReferencePoint:

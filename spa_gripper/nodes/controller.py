@@ -1,0 +1,256 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``controller``: the production LQI of one finger (one process per finger).
+
+Runs one control step per ``joint_states`` sample (the sensors clock the
+loop), with the latest ``<finger>/pressure``, and publishes
+``<finger>/pump_command``.  Takes a plain setpoint on ``<finger>/setpoint``
+(std_msgs/Float64, rad; a smooth move is planned) or the coordinator's
+streamed reference on ``<finger>/reference`` (trajectory_msgs/
+JointTrajectoryPoint: positions[0] rad, velocities[0] rad/s,
+accelerations[0] rad/s^2).  When measurements go stale the pump command is
+zero until they return.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import List, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.controller import ControllerConfig, FingerController
+from spa_gripper.core.errors import InvalidReferenceError, SpaGripperError
+from spa_gripper.core.lqr import ProductionWeights
+from spa_gripper.nodes.common import (
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE,
+    run, status)
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+PARAMETERS = [
+    'finger (string, left): which finger, left or right (read-only)',
+    'design_preset (string, design1); design.* / pump.* overrides (--params-file)',
+    'control_rate (double, 100.0 Hz): design rate; should match the sensor rate',
+    'stale_periods (int, 5): measurements older than this many periods stop the pump',
+    'natural_frequency_source (string, identified): identified | estimated (eq. 6)',
+    'pressure_ceiling_fraction (double, 0.95): of the safe pressure',
+    'plan_rate_fraction (double, 0.9): of the pump pressure rate used by planned moves',
+    'weights.angle (rad), weights.angular_rate (rad/s), weights.pressure (Pa), '
+    'weights.integral (rad s), weights.pressure_rate (Pa/s): LQI tolerances',
+]
+TOPICS = [
+    'sub joint_states (sensor_msgs/JointState), <finger>/pressure (sensor_msgs/FluidPressure)',
+    'sub <finger>/setpoint (std_msgs/Float64, rad)',
+    'sub <finger>/reference (trajectory_msgs/JointTrajectoryPoint, rad, rad/s, rad/s^2)',
+    'pub <finger>/pump_command (std_msgs/Float64, rad/s)',
+    'pub /diagnostics (diagnostic_msgs/DiagnosticArray)',
+]
+
+_TUNABLE = ('control_rate', 'stale_periods', 'natural_frequency_source',
+            'pressure_ceiling_fraction', 'plan_rate_fraction') + tuple(
+    f'weights.{n}' for n in ('angle', 'angular_rate', 'pressure', 'integral', 'pressure_rate'))
+
+
+class ControllerNode(Node):
+    """Thin node around :class:`spa_gripper.core.controller.FingerController`."""
+
+    def __init__(self) -> None:
+        super().__init__('controller', namespace=DEFAULT_NAMESPACE)
+        self.finger = self.declare_parameter('finger', 'left').value
+        if self.finger not in FINGERS:
+            raise ValueError(f'finger must be one of {list(FINGERS)}, got {self.finger!r}')
+        self.design, self.pump = declare_design_and_pump(self)
+        w = ProductionWeights()
+        defaults = {
+            'control_rate': 100.0, 'stale_periods': 5, 'natural_frequency_source': 'identified',
+            'pressure_ceiling_fraction': 0.95, 'plan_rate_fraction': 0.9,
+            'weights.angle': w.angle, 'weights.angular_rate': w.angular_rate,
+            'weights.pressure': w.pressure, 'weights.integral': w.integral,
+            'weights.pressure_rate': w.pressure_rate,
+        }
+        self.values = {k: self.declare_parameter(k, v).value for k, v in defaults.items()}
+        self.controller = self._build(self.values)
+        self.joint = joint_name(self.finger)
+        self.pressure: Optional[float] = None
+        self.pressure_time = -math.inf
+        self.measure_time = -math.inf
+        self.stale = True
+        self.steps = 0
+        self.rejected = 0
+        self.last_reject = ''
+        self._rate_window = (time.monotonic(), 0)
+        self.measured_rate = 0.0
+        self.pub = self.create_publisher(Float64, f'{self.finger}/pump_command', RELIABLE)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self.create_subscription(JointState, 'joint_states', self._on_joints,
+                                 qos_profile_sensor_data)
+        self.create_subscription(FluidPressure, f'{self.finger}/pressure', self._on_pressure,
+                                 qos_profile_sensor_data)
+        self.create_subscription(Float64, f'{self.finger}/setpoint', self._on_setpoint, RELIABLE)
+        self.create_subscription(JointTrajectoryPoint, f'{self.finger}/reference',
+                                 self._on_reference, RELIABLE)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._watchdog = self.create_timer(1.0 / self.values['control_rate'], self._check_stale)
+        self.create_timer(1.0, self._diagnostics)
+        d = self.controller.design
+        self.get_logger().info(
+            f'{self.finger} finger: {self.design.name}, {self.values["control_rate"]:g} Hz, '
+            f'K={d.K.round(6).tolist()}, Ki={d.Ki:.4g}, stability margin '
+            f'{d.stability_margin:.4f}')
+
+    # -- configuration ---------------------------------------------------------------
+    def _build(self, values: dict) -> FingerController:
+        """Validate ``values`` into a frozen config and a checked design."""
+        rate = values['control_rate']
+        periods = values['stale_periods']
+        if not isinstance(periods, int) or not 1 <= periods <= 100:
+            raise ValueError(f'stale_periods must be an integer in [1, 100], got {periods!r}')
+        try:
+            weights = ProductionWeights(**{k.split('.', 1)[1]: float(v)
+                                           for k, v in values.items()
+                                           if k.startswith('weights.')})
+            config = ControllerConfig(
+                self.design, self.pump, control_rate=float(rate),
+                pressure_ceiling_fraction=float(values['pressure_ceiling_fraction']),
+                plan_rate_fraction=float(values['plan_rate_fraction']),
+                natural_frequency_source=values['natural_frequency_source'],
+                weights=weights)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f'invalid controller parameters: {err}') from err
+        return FingerController(config)
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        candidate = dict(self.values)
+        for p in params:
+            if p.name == 'finger' or p.name.startswith(('design', 'pump.')):
+                return SetParametersResult(
+                    successful=False, reason=f'{p.name} is fixed at start; restart the node')
+            if p.name not in candidate:
+                continue
+            candidate[p.name] = p.value
+        try:
+            controller = self._build(candidate)
+        except (ValueError, SpaGripperError) as err:
+            self.get_logger().warning(f'parameter change rejected: {err}')
+            return SetParametersResult(successful=False, reason=str(err))
+        # Bumpless swap: keep the reference and the integrator.
+        controller.reference = self.controller.reference
+        controller.move = self.controller.move
+        controller.streamed = self.controller.streamed
+        controller.integral = self.controller.integral
+        rate_changed = candidate['control_rate'] != self.values['control_rate']
+        self.values = candidate
+        self.controller = controller
+        if rate_changed:
+            self._watchdog.cancel()
+            self._watchdog = self.create_timer(1.0 / candidate['control_rate'],
+                                               self._check_stale)
+        self.get_logger().info('parameters updated: ' + ', '.join(p.name for p in params))
+        return SetParametersResult(successful=True)
+
+    # -- inputs ------------------------------------------------------------------------
+    def _now(self) -> float:
+        return time.monotonic()
+
+    def _reject(self, what: str, err: Exception) -> None:
+        self.rejected += 1
+        self.last_reject = f'{what}: {err}'
+        self.get_logger().warning(f'rejected {what}: {err}', throttle_duration_sec=0.5)
+
+    def _on_setpoint(self, msg: Float64) -> None:
+        try:
+            self.controller.set_setpoint(msg.data, self._now())
+        except InvalidReferenceError as err:
+            self._reject('setpoint', err)
+
+    def _on_reference(self, msg: JointTrajectoryPoint) -> None:
+        try:
+            if len(msg.positions) != 1:
+                raise InvalidReferenceError(
+                    f'expected exactly one position, got {len(msg.positions)}')
+            vel = msg.velocities[0] if len(msg.velocities) else 0.0
+            acc = msg.accelerations[0] if len(msg.accelerations) else 0.0
+            self.controller.set_reference(msg.positions[0], vel, acc, self._now())
+        except InvalidReferenceError as err:
+            self._reject('reference', err)
+
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        value = msg.fluid_pressure - self.pump.atmospheric_pressure
+        if not math.isfinite(value):
+            self._reject('pressure', ValueError(f'non-finite pressure {msg.fluid_pressure}'))
+            return
+        self.pressure = value
+        self.pressure_time = self._now()
+
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            theta = msg.position[msg.name.index(self.joint)]
+        except (ValueError, IndexError):
+            return  # a joint_states message without this finger
+        now = self._now()
+        if not math.isfinite(theta):
+            self._reject('joint_states', ValueError(f'non-finite angle {theta}'))
+            return
+        period = 1.0 / self.values['control_rate']
+        if self.pressure is None or now - self.pressure_time > self.values['stale_periods'] * \
+                period:
+            return
+        if self.stale:
+            self.get_logger().info('measurements fresh: control running')
+            self.controller.reset()
+            self.stale = False
+        self.measure_time = now
+        command = self.controller.step(theta, self.pressure, now)
+        self.pub.publish(Float64(data=float(command)))
+        self.steps += 1
+        start, count = self._rate_window
+        if now - start >= 1.0:
+            self.measured_rate = (self.steps - count) / (now - start)
+            self._rate_window = (now, self.steps)
+
+    def _check_stale(self) -> None:
+        period = 1.0 / self.values['control_rate']
+        if self._now() - self.measure_time > self.values['stale_periods'] * period:
+            if not self.stale:
+                self.get_logger().warning('measurements stale: pump command zero')
+                self.stale = True
+            self.pub.publish(Float64(data=0.0))
+
+    def _diagnostics(self) -> None:
+        c = self.controller
+        age = self._now() - self.measure_time
+        if self.stale:
+            level, message = DiagnosticStatus.ERROR, 'measurements stale: pump stopped'
+        elif c.saturated:
+            level, message = DiagnosticStatus.WARN, 'command saturated'
+        else:
+            level, message = DiagnosticStatus.OK, 'tracking'
+        ref = c.reference
+        x = c.estimate
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status(f'controller: {self.finger} finger', level, message, {
+            'measurement_age_s': age if math.isfinite(age) else -1.0,
+            'loop_rate_hz': self.measured_rate, 'steps': self.steps,
+            'reference_rad': ref.position, 'theta_estimate_rad': float(x[0]),
+            'theta_dot_estimate_rad_s': float(x[1]), 'pressure_estimate_pa': float(x[2]),
+            'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
+            'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
+            'rejected_inputs': self.rejected, 'last_rejection': self.last_reject})]
+        self.diag_pub.publish(arr)
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run the ``controller`` node."""
+    handle_help('controller', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    return run(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

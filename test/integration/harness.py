@@ -1,0 +1,146 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Start installed executables as processes and talk to them with rclpy."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from typing import Callable, Dict, List, Optional
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+REPO = Path(__file__).resolve().parents[2]
+_domains = itertools.count()
+
+
+def next_domain_id() -> int:
+    """A DDS domain of this test's own: offset from the run's ROS_DOMAIN_ID."""
+    base = int(os.environ.get('ROS_DOMAIN_ID', '150'))
+    return 1 + (base + next(_domains)) % 100
+
+
+def executable(name: str) -> str:
+    """Path of an installed executable (``install/spa_gripper/lib/spa_gripper/<name>``)."""
+    path = REPO / 'install' / 'spa_gripper' / 'lib' / 'spa_gripper' / name
+    if path.is_file():
+        return str(path)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f'{name} is not installed; run scripts/setup.sh')
+    return found
+
+
+class Stack:
+    """A set of node processes on one DDS domain, with their logs."""
+
+    def __init__(self, domain_id: int, log_dir: Path) -> None:
+        self.domain_id = domain_id
+        self.log_dir = log_dir
+        self.procs: Dict[str, subprocess.Popen] = {}
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
+                        RCUTILS_COLORIZED_OUTPUT='0')
+
+    def start(self, label: str, name: str, *ros_args: str) -> subprocess.Popen:
+        """Start executable ``name`` with ``--ros-args`` and remember it as ``label``."""
+        log = open(self.log_dir / f'{label}.log', 'w')
+        args = [executable(name)]
+        if ros_args:
+            args += ['--ros-args', *ros_args]
+        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=self.env,
+                                cwd=self.log_dir, start_new_session=True)
+        self.procs[label] = proc
+        return proc
+
+    def kill(self, label: str, sig: int = signal.SIGKILL) -> None:
+        """Send ``sig`` to process ``label`` and reap it."""
+        proc = self.procs[label]
+        if proc.poll() is None:
+            proc.send_signal(sig)
+            proc.wait(timeout=10)
+
+    def log(self, label: str) -> str:
+        """Return the output of process ``label`` so far."""
+        return (self.log_dir / f'{label}.log').read_text()
+
+    def alive(self) -> List[str]:
+        """Labels of the processes still running."""
+        return [k for k, p in self.procs.items() if p.poll() is None]
+
+    def stop(self) -> None:
+        """SIGINT everything, then SIGKILL what is left."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 10.0
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+class Probe:
+    """An rclpy node in its own context and domain, spun in a background thread."""
+
+    def __init__(self, domain_id: int, name: str = 'probe') -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._running = True
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while self._running and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def record(self, msg_type, topic: str, qos=10,
+               transform: Optional[Callable] = None) -> List:
+        """Subscribe and append ``(monotonic time, transform(msg))`` to the returned list."""
+        out: List = []
+
+        def callback(msg) -> None:
+            with self.lock:
+                out.append((time.monotonic(), transform(msg) if transform else msg))
+
+        self.node.create_subscription(msg_type, topic, callback, qos)
+        return out
+
+    def publisher(self, msg_type, topic: str, wait_for: int = 1, timeout: float = 20.0):
+        """Create a publisher and wait until ``wait_for`` subscribers matched."""
+        pub = self.node.create_publisher(msg_type, topic, 10)
+        deadline = time.monotonic() + timeout
+        while pub.get_subscription_count() < wait_for:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'no subscriber on {topic} after {timeout} s')
+            time.sleep(0.05)
+        return pub
+
+    def wait_for(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        """Poll ``predicate`` until true or raise TimeoutError naming ``what``."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
+            time.sleep(0.02)
+
+    def close(self) -> None:
+        """Stop spinning and shut the context down."""
+        self._running = False
+        self._thread.join(timeout=5)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

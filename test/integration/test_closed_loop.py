@@ -1,0 +1,182 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""sim_plant plus two controllers, each a separate process, over DDS on loopback."""
+
+import math
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.config import load_design, load_pump
+from std_msgs.msg import Float64
+
+from .harness import next_domain_id, Probe, Stack
+
+NS = '/spa_gripper'
+FINGERS = ('left', 'right')
+DESIGN = load_design('design1')
+ATM = load_pump().atmospheric_pressure
+
+
+def _start_gripper(stack: Stack, seed: int = 4) -> None:
+    stack.start('sim_plant', 'sim_plant', '-p', f'seed:={seed}')
+    for f in FINGERS:
+        stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}',
+                    '-r', '__node:=' + f'controller_{f}')
+
+
+class Gripper:
+    """A running stack and a probe recording its topics."""
+
+    def __init__(self, tmp_path, seed: int = 4) -> None:
+        self.domain = next_domain_id()
+        self.stack = Stack(self.domain, tmp_path)
+        _start_gripper(self.stack, seed)
+        self.probe = Probe(self.domain)
+        self.joints = self.probe.record(
+            JointState, f'{NS}/joint_states', qos_profile_sensor_data,
+            lambda m: dict(zip(m.name, m.position)))
+        self.pressure = {f: self.probe.record(FluidPressure, f'{NS}/{f}/pressure',
+                                              qos_profile_sensor_data,
+                                              lambda m: m.fluid_pressure - ATM)
+                         for f in FINGERS}
+        self.commands = {f: self.probe.record(Float64, f'{NS}/{f}/pump_command',
+                                              qos_profile_sensor_data, lambda m: m.data)
+                         for f in FINGERS}
+        self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
+        self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
+                          for f in FINGERS}
+        self.probe.wait_for(lambda: all(len(c) > 20 for c in self.commands.values()), 30.0,
+                            'pump commands from both controllers')
+
+    def send(self, angle: float) -> None:
+        for pub in self.setpoints.values():
+            pub.publish(Float64(data=angle))
+
+    def angles(self, finger: str, since: float):
+        with self.probe.lock:
+            rows = [(t, j[f'{finger}_finger_joint']) for t, j in self.joints if t >= since]
+        return np.array(rows)
+
+    def diag(self, name: str, since: float) -> list:
+        with self.probe.lock:
+            found = [(t, s) for t, a in self.diagnostics if t >= since
+                     for s in a.status if s.name == name]
+        return found
+
+    def close(self) -> None:
+        self.probe.close()
+        self.stack.stop()
+
+
+@pytest.fixture(scope='module')
+def gripper(tmp_path_factory):
+    g = Gripper(tmp_path_factory.mktemp('closed_loop'))
+    yield g
+    g.close()
+
+
+def _settling_time(rows: np.ndarray, target: float, t0: float, band: float = 0.02) -> float:
+    t, y = rows[:, 0] - t0, rows[:, 1]
+    outside = np.nonzero(np.abs(y - target) > band * target)[0]
+    if len(outside) == 0:
+        return 0.0
+    if outside[-1] == len(y) - 1:
+        return math.inf
+    return float(t[outside[-1] + 1])
+
+
+def test_step_to_90_degrees_settles_on_both_fingers(gripper):
+    target = math.pi / 2
+    t0 = time.monotonic()
+    gripper.send(target)
+    time.sleep(6.0)
+    for f in FINGERS:
+        rows = gripper.angles(f, t0)
+        settle = _settling_time(rows, target, t0)
+        final = rows[rows[:, 0] > rows[-1, 0] - 0.5, 1].mean()
+        with gripper.probe.lock:
+            peak = max(p for t, p in gripper.pressure[f] if t >= t0)
+        assert settle < 4.0, f'{f}: 2 % settling {settle:.2f} s'
+        assert abs(math.degrees(final - target)) < 1.0, f'{f}: final {math.degrees(final):.2f}'
+        assert peak < DESIGN.safe_pressure, f'{f}: peak pressure {peak:.0f} Pa'
+
+
+def test_nan_and_out_of_range_setpoints_change_nothing(gripper):
+    target = math.pi / 2
+    gripper.send(target)
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    for bad in (math.nan, math.inf, -0.5, 10.0):
+        gripper.send(bad)
+    time.sleep(2.5)
+    for f in FINGERS:
+        rows = gripper.angles(f, t0)
+        assert np.all(np.abs(np.degrees(rows[:, 1] - target)) < 2.0), f
+        reports = gripper.diag(f'controller: {f} finger', t0 + 1.2)
+        assert reports, f'no diagnostics from the {f} controller'
+        values = {kv.key: kv.value for kv in reports[-1][1].values}
+        assert float(values['reference_rad']) == pytest.approx(target, abs=1e-4)
+        assert int(values['rejected_inputs']) >= 4
+        assert 'setpoint' in values['last_rejection']
+    log = gripper.stack.log('controller_left')
+    assert 'rejected setpoint' in log and 'must be finite' in log
+
+
+def test_square_wave_is_tracked(gripper):
+    # 0 <-> 60 deg, 4 s period.  Closing is pump-driven and must arrive; opening is
+    # the finger's own elastic return (the syringe cannot pull below ambient from its
+    # rest position and the sensor cannot read vacuum), whose 2 % time for design1 is
+    # about 2.5 s, so an opening edge must be well on its way, monotonically.
+    low, high = 0.0, math.radians(60.0)
+    half = 2.0
+    closing, opening = [], []
+    for k in range(4):
+        value = high if k % 2 == 0 else low
+        start = time.monotonic()
+        gripper.send(value)
+        time.sleep(half)
+        for f in FINGERS:
+            end = gripper.angles(f, start + half - 0.3)
+            error = float(np.max(np.abs(np.degrees(end[:, 1] - value))))
+            if value == high:
+                closing.append(error)
+            else:
+                opening.append(error)
+                rows = gripper.angles(f, start + 0.3)
+                smooth = np.convolve(rows[:, 1], np.ones(10) / 10, mode='valid')
+                assert np.all(np.diff(smooth) < math.radians(0.5)), f'{f}: opening not monotonic'
+    assert max(closing) < 2.0, f'closing edges: end-of-half-period errors {closing} deg'
+    assert max(opening) < 0.25 * 60.0, f'opening edges: end-of-half-period errors {opening} deg'
+
+
+def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
+    g = Gripper(tmp_path, seed=9)
+    try:
+        g.send(math.radians(60.0))
+        time.sleep(0.6)  # mid-move: commands are non-zero
+        with g.probe.lock:
+            assert any(abs(c) > 0.5 for t, c in g.commands['left'][-20:])
+        t_kill = time.monotonic()
+        g.stack.kill('sim_plant', signal.SIGKILL)
+        time.sleep(1.0)
+        for f in FINGERS:
+            with g.probe.lock:
+                after = [(t, c) for t, c in g.commands[f] if t > t_kill]
+            nonzero = [t for t, c in after if c != 0.0]
+            last = max(nonzero) - t_kill if nonzero else 0.0
+            assert last <= 0.2, f'{f}: non-zero command {last:.3f} s after the sim died'
+            assert after and after[-1][1] == 0.0, f'{f}: no zero command after the sim died'
+        # Control resumes when measurements return.
+        g.stack.start('sim_plant_again', 'sim_plant', '-p', 'seed:=9')
+        t_back = time.monotonic()
+        g.probe.wait_for(lambda: any(t > t_back and c != 0.0 for t, c in g.commands['left']),
+                         20.0, 'control to resume')
+        for f in FINGERS:
+            assert 'control running' in g.stack.log(f'controller_{f}').split('stale')[-1]
+    finally:
+        g.close()

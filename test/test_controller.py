@@ -1,0 +1,152 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The production controller against the truth plant, faster than real time."""
+
+import math
+
+import numpy as np
+import pytest
+from spa_gripper.core.controller import (
+    ControllerConfig, FingerController, OpenLoopController, PaperLqrController, PumpGain)
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.plant import GripperPlant
+from spa_gripper.core.simulate import simulate, step_metrics
+from spa_gripper.core.trajectory import (
+    feedforward_pressure, minimum_settling_time, plan_move, ReferencePoint, SmoothMove)
+
+
+def _step(design, pump, cls, seed=1, target=math.pi / 2, duration=6.0, **kw):
+    plant = GripperPlant(design, pump, ('left',), seed=seed)
+    ctrl = cls(ControllerConfig(design, pump, **kw))
+    trace = simulate(plant, {'left': ctrl}, duration,
+                     lambda t: 0.0 if t < 0.5 else target)['left']
+    return trace, step_metrics(trace, target, 0.5), ctrl
+
+
+@pytest.mark.parametrize('name', ['design1', 'design2', 'design3', 'design4'])
+def test_production_step_to_90_degrees(designs, pump, name):
+    d = designs[name]
+    trace, m, _ = _step(d, pump, FingerController)
+    assert abs(math.degrees(m.final) - 90.0) < 0.5
+    assert m.overshoot < 0.05
+    assert m.settling_time < 4.0
+    assert m.peak_pressure < d.safe_pressure
+
+
+def test_integral_action_removes_the_gain_error(designs, pump):
+    # The truth's static gain is off by up to 15 %: without integral action the
+    # error would be several degrees.
+    errors = [abs(math.degrees(_step(designs['design1'], pump, FingerController,
+                                     seed=s)[1].final) - 90.0) for s in range(5)]
+    assert max(errors) < 0.5
+
+
+def test_the_law_never_drives_above_the_pressure_ceiling(designs, pump):
+    d = designs['design1']
+    # The largest angle at a 60 % ceiling is unreachable: the law must stop at the ceiling.
+    trace, _, ctrl = _step(d, pump, FingerController, target=d.max_angle,
+                           pressure_ceiling_fraction=0.6)
+    assert np.max(trace.pressure) < 0.6 * d.safe_pressure * 1.03
+
+
+def test_the_law_respects_the_stroke(designs, pump):
+    d = designs['design1']
+    ctrl = FingerController(ControllerConfig(d, pump))
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.plunger = pump.stroke - 0.001  # beyond the margin
+    omega = ctrl.step(0.0, 0.0, 0.01) if False else None
+    ctrl.set_setpoint(d.max_angle, 0.01)
+    for k in range(10):
+        omega = ctrl.step(0.0, 0.0, 0.02 + 0.01 * k)
+        assert omega <= 0.0
+
+
+def test_anti_windup_freezes_the_integrator_when_saturated(designs, pump):
+    d = designs['design1']
+    ctrl = FingerController(ControllerConfig(d, pump))
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(math.pi / 2, 0.0)
+    # The finger never moves (blocked): the command saturates, the integral stays bounded.
+    for k in range(1, 500):
+        ctrl.step(0.0, 50e3, 0.01 * k)
+    assert ctrl.saturated
+    assert abs(ctrl.integral) < 0.5
+
+
+@pytest.mark.parametrize('bad', [math.nan, math.inf, -0.1, 3.5, 'x'])
+def test_invalid_setpoints_are_rejected_and_change_nothing(designs, pump, bad):
+    ctrl = FingerController(ControllerConfig(designs['design1'], pump))
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(0.5, 0.0)
+    before = ctrl.move
+    with pytest.raises(InvalidReferenceError):
+        ctrl.set_setpoint(bad, 0.1)
+    with pytest.raises(InvalidReferenceError):
+        ctrl.set_reference(bad, 0.0, 0.0, 0.1)
+    assert ctrl.move is before
+
+
+def test_streamed_reference_is_followed(designs, pump):
+    d = designs['design1']
+    plant = GripperPlant(d, pump, ('left',), seed=2)
+    ctrl = FingerController(ControllerConfig(d, pump))
+    move = plan_move(ctrl.bending, 0.2, ReferencePoint(0.0), 1.0, 70e3,
+                     lambda p: 0.5 * pump.max_motor_speed * ctrl.pump_gain.gain(p))
+    errors = []
+    for k in range(400):
+        t = k * 0.01
+        r = move.sample(t)
+        ctrl.set_reference(r.position, r.velocity, r.acceleration, t)
+        m = plant.measure()[0]
+        plant.set_command('left', ctrl.step(m.theta, m.pressure, t))
+        plant.advance(0.01)
+        errors.append(plant.fingers[0].state.theta - r.position)
+    assert max(abs(e) for e in errors[-50:]) < math.radians(1.0)
+    assert max(abs(e) for e in errors) < math.radians(6.0)
+
+
+def test_baselines_run(designs, pump):
+    d = designs['design1']
+    _, paper, _ = _step(d, pump, PaperLqrController)
+    _, open_loop, _ = _step(d, pump, OpenLoopController)
+    _, production, _ = _step(d, pump, FingerController)
+    # Open loop keeps the gain error; production removes it.
+    assert abs(production.final - math.pi / 2) < abs(open_loop.final - math.pi / 2)
+    assert math.isfinite(paper.final)
+
+
+def test_pump_gain_grows_with_pressure(designs, pump):
+    g = PumpGain(pump, designs['design1'].chamber_volume)
+    assert g.gain(0.0) == pytest.approx(pump.gain(designs['design1'].chamber_volume))
+    assert g.gain(50e3) > g.gain(0.0)
+    assert g.plunger_for_pressure(0.0) == 0.0
+
+
+def test_smooth_move_boundary_conditions():
+    start = ReferencePoint(0.2, 0.5, -1.0, 3.0)
+    move = SmoothMove.between(1.0, 2.0, start, 1.2)
+    s0 = move.sample(1.0)
+    assert (s0.position, s0.velocity, s0.acceleration, s0.jerk) == pytest.approx(
+        (0.2, 0.5, -1.0, 3.0))
+    s1 = move.sample(3.0 - 1e-9)
+    assert (s1.position, s1.velocity, s1.acceleration) == pytest.approx((1.2, 0, 0), abs=1e-6)
+    assert move.sample(10.0).position == pytest.approx(1.2)
+
+
+def test_plan_respects_its_limits(designs, pump):
+    bending = designs['design1'].bending()
+    move = plan_move(bending, 0.0, ReferencePoint(0.0), math.pi / 2, 80e3, 60e3)
+    for t in np.linspace(0.0, move.duration, 200):
+        p, p_dot = feedforward_pressure(bending, move.sample(t))
+        assert -1e3 <= p <= 80e3 * 1.01
+        assert abs(p_dot) <= 60e3 * 1.01
+
+
+def test_time_optimal_bound_is_below_what_the_controller_reaches(designs, pump):
+    d = designs['design1']
+    trace, m, _ = _step(d, pump, FingerController)
+    bending = d.bending(omega_n=d.true_natural_frequency)
+    gain = PumpGain(pump, d.chamber_volume)
+    bound = minimum_settling_time(bending, math.pi / 2, d.safe_pressure,
+                                  pump.max_motor_speed * gain.gain(d.safe_pressure))
+    assert 0.2 < bound < m.settling_time

@@ -1,0 +1,116 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The simulated truth plant."""
+
+import math
+
+import numpy as np
+import pytest
+from spa_gripper.core.errors import ModelParameterError
+from spa_gripper.core.plant import FingerPlant, FingerTruth, GripperPlant, SensorModel, Sensors
+
+
+def test_seeded_runs_repeat(designs, pump):
+    runs = []
+    for _ in range(2):
+        plant = GripperPlant(designs['design1'], pump, seed=11)
+        plant.set_command('left', 30.0)
+        trace = []
+        for _ in range(50):
+            plant.set_command('left', 30.0)
+            plant.advance(0.01)
+            trace.append([m.theta for m in plant.measure()])
+        runs.append(np.array(trace))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    other = GripperPlant(designs['design1'], pump, seed=12)
+    assert other.fingers[0].truth != GripperPlant(designs['design1'], pump, seed=11) \
+        .fingers[0].truth
+
+
+def test_truth_differs_from_the_controller_model(designs, pump):
+    plant = GripperPlant(designs['design2'], pump, seed=0)
+    for f in plant.fingers:
+        # Drawn around Table II's true wn (1.141), not the Euler estimate (1.372).
+        assert abs(f.truth.omega_n - 1.141) < 0.3
+        assert 0.5 <= f.truth.damping_ratio <= 0.7
+
+
+def test_isothermal_compression(designs, pump):
+    truth = FingerTruth.nominal(designs['design1'])
+    finger = FingerPlant(truth, pump)
+    finger._leak_rate = 0.0  # no leak for the hand check
+    finger.advance(0.5, 20.0)
+    volume = finger.volume
+    assert finger.pressure == pytest.approx(
+        pump.atmospheric_pressure * finger.total_volume / volume - pump.atmospheric_pressure,
+        rel=1e-9)
+    assert finger.pressure > 0.0
+
+
+def test_static_bending_matches_the_true_gain(designs, pump):
+    truth = FingerTruth.nominal(designs['design1'])
+    finger = FingerPlant(truth, pump)
+    finger._leak_rate = 0.0  # a leak would make the pressure drift under the finger
+    finger.advance(0.3, 30.0)
+    for _ in range(2000):
+        finger.advance(0.01, 0.0)
+    assert finger.state.theta == pytest.approx(truth.static_gain * finger.pressure, rel=1e-3)
+
+
+def test_stroke_and_motor_limit(designs, pump):
+    finger = FingerPlant(FingerTruth.nominal(designs['design1']), pump)
+    finger.advance(0.1, 1e6)  # clipped to the motor limit
+    assert finger.state.motor_speed <= pump.max_motor_speed + 1e-9
+    for _ in range(300):
+        finger.advance(0.01, pump.max_motor_speed)
+    assert finger.state.plunger == pump.stroke
+    finger.advance(0.01, -pump.max_motor_speed)
+    for _ in range(300):
+        finger.advance(0.01, -pump.max_motor_speed)
+    assert finger.state.plunger == 0.0
+
+
+def test_leak_bleeds_pressure(designs, pump):
+    finger = FingerPlant(FingerTruth.nominal(designs['design1']), pump)
+    finger.advance(0.3, 30.0)
+    finger.advance(0.2, 0.0)  # let the motor spin down
+    p0 = finger.pressure
+    for _ in range(100):
+        finger.advance(0.1, 0.0)
+    assert 0.0 < finger.pressure < p0
+
+
+def test_command_watchdog_stops_a_stale_motor(designs, pump):
+    plant = GripperPlant(designs['design1'], pump, command_timeout=0.2)
+    plant.set_command('left', 40.0)
+    plant.advance(0.1)
+    assert plant.command('left') == 40.0
+    plant.advance(0.15)
+    assert plant.command('left') == 0.0
+    assert plant.command_is_stale('left')
+
+
+def test_bad_commands_change_nothing(designs, pump):
+    plant = GripperPlant(designs['design1'], pump)
+    plant.set_command('left', 10.0)
+    with pytest.raises(ValueError, match='finite'):
+        plant.set_command('left', math.nan)
+    assert plant.command('left') == 10.0
+    with pytest.raises(KeyError, match='unknown finger'):
+        plant.set_command('middle', 1.0)
+    with pytest.raises(ModelParameterError):
+        GripperPlant(designs['design1'], pump, finger_names=('left', 'left'))
+
+
+def test_sensor_quantization_and_range():
+    model = SensorModel(flex_noise_std=0.0, pressure_noise_std=0.0)
+    sensors = Sensors(model, np.random.default_rng(0))
+    # The pressure reading moves in whole ADC counts and clips to 0-80 psi.
+    step = model.pressure_resolution
+    assert step == pytest.approx(80 * 6894.757 / (0.8 * 1023), rel=1e-6)
+    reading = sensors.pressure_gauge(sensors.pressure_counts(10000.0))
+    assert abs(reading - 10000.0) <= step / 2 + 1e-9
+    assert sensors.pressure_gauge(sensors.pressure_counts(1e7)) <= model.pressure_range
+    assert sensors.pressure_gauge(sensors.pressure_counts(-5e4)) == 0.0
+    angle = sensors.flex_angle(sensors.flex_counts(math.radians(45.0)))
+    assert abs(angle - math.radians(45.0)) <= model.flex_resolution / 2 + 1e-12
