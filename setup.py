@@ -31,6 +31,7 @@ setup(
             'model_report = spa_gripper.tools.model_report:main',
             'sim_plant = spa_gripper.nodes.sim_plant:main',
             'controller = spa_gripper.nodes.controller:main',
+            'sim_demo = spa_gripper.tools.sim_demo:main',
         ],
     },
 )

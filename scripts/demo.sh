@@ -10,4 +10,10 @@ set +u
 # shellcheck disable=SC1091
 source "$ROOT/env.sh"
 set -u
-model_report --all
+# A DDS domain of this run's own, kept on this machine.
+export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+mkdir -p "$ROOT/demo_out"
+model_report --design design1
+echo
+sim_demo --design design1 --png "$ROOT/demo_out/sim_demo.png" "$@"

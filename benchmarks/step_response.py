@@ -1,0 +1,202 @@
+#!/usr/bin/env python3
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Table III in simulation: a step to 90 deg, 10 seeded trials per design, three controllers.
+
+For every design of Table II and every trial a finger is drawn from the design's
+family (true wn and spread, zeta 0.6 +- 0.1, static gain +- 15 %), and the same
+finger is driven by (a) open loop (a pressure step to the static pressure),
+(b) the paper's LQR (canonical state, Q = p diag(1, 0.1, 0), R = 1), and (c) the
+production LQI.  Printed per controller: mean +- std of the final angle, the
+10-90 % rise time, the 2 % settling time, the overshoot and the peak pressure,
+and the ratio of the settling time to the time-optimal lower bound at the same
+pressure ceiling (safe pressure) and the pump's pressure-rate limit.  A PNG of
+the step and square-wave responses (the paper's Fig. 9) is written.
+
+Usage: python benchmarks/step_response.py [--trials 10] [--p 2000] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+
+from spa_gripper.core.config import DESIGN_NAMES, load_design, load_pump
+from spa_gripper.core.controller import (
+    ControllerConfig, FingerController, OpenLoopController, PaperLqrController, PumpGain)
+from spa_gripper.core.model import BendingModel
+from spa_gripper.core.plant import GripperPlant
+from spa_gripper.core.simulate import simulate, step_metrics, summarize
+from spa_gripper.core.trajectory import minimum_settling_time
+
+PAPER_TABLE_III = {'design1': (91.1, 1.13), 'design2': (92.1, 4.09),
+                   'design3': (91.9, 2.23), 'design4': (90.5, 0.76)}
+T_STEP = 0.5
+DURATION = 7.0
+
+
+def _controllers(config: ControllerConfig, p: float) -> dict:
+    return {
+        'open loop': lambda: OpenLoopController(config),
+        f'paper LQR (p={p:g})': lambda: PaperLqrController(config, p),
+        'production LQI': lambda: FingerController(config),
+    }
+
+
+def _bar(done: int, total: int, label: str) -> None:
+    width = 30
+    filled = int(width * done / total)
+    sys.stderr.write(f'\r[{"#" * filled}{"." * (width - filled)}] {done}/{total} {label:<24}')
+    sys.stderr.flush()
+
+
+def run(trials: int, p: float, out: Path) -> int:
+    """Run the benchmark and print the table; return a process exit code."""
+    pump = load_pump()
+    target = math.pi / 2
+    total = len(DESIGN_NAMES) * trials
+    done = 0
+    started = time.perf_counter()
+    rows = []
+    examples = {}
+    for name in DESIGN_NAMES:
+        design = load_design(name)
+        config = ControllerConfig(design, pump)
+        gain = PumpGain(pump, design.chamber_volume)
+        results = {label: [] for label in _controllers(config, p)}
+        bounds = []
+        for trial in range(trials):
+            _bar(done, total, f'{name} trial {trial + 1}')
+            for label, make in _controllers(config, p).items():
+                plant = GripperPlant(design, pump, ('left',), seed=1000 + trial)
+                trace = simulate(plant, {'left': make()}, DURATION,
+                                 lambda t: 0.0 if t < T_STEP else target)['left']
+                results[label].append(step_metrics(trace, target, T_STEP))
+                if trial == 0:
+                    examples[(name, label)] = trace
+            truth = plant.fingers[0].truth
+            bending = BendingModel(truth.omega_n, truth.damping_ratio, truth.static_gain)
+            # Relaxed limits make it a true lower bound: the pressure rate of the pump at
+            # its highest gain along the way (at the ceiling), P in [0, safe pressure].
+            bounds.append(minimum_settling_time(
+                bending, target, design.safe_pressure,
+                pump.max_motor_speed * gain.gain(design.safe_pressure)))
+            done += 1
+        _bar(done, total, f'{name} done')
+        rows.append((name, results, bounds))
+    sys.stderr.write('\n')
+    elapsed = time.perf_counter() - started
+
+    print(f'Table III in simulation: step 0 -> 90 deg, {trials} seeded trials per design '
+          f'(truth drawn from the family), {DURATION - T_STEP:.1f} s after the step.')
+    print('final = mean true angle over the last 0.5 s; rise = 10-90 %; settling = 2 % band '
+          '(last entry into 90 deg +- 2 %); bound = time-optimal 2 % settling at the same')
+    print('pressure ceiling (safe pressure) and pump rate limit (LP, scipy HiGHS); '
+          'ratio = settling / bound, mean over trials.\n')
+    header = (f'{"design":<8} {"controller":<20} {"final [deg]":>14} {"|err| [deg]":>12} '
+              f'{"rise [s]":>12} {"settling [s]":>13} {"overshoot":>10} {"peak P [kPa]":>13} '
+              f'{"ratio":>6}')
+    print(header)
+    print('-' * len(header))
+    verdict = []
+    for name, results, bounds in rows:
+        b = np.array(bounds)
+        paper_mean, paper_std = PAPER_TABLE_III[name]
+        settle_by_label = {}
+        for label, metrics in results.items():
+            finals = [math.degrees(m.final) for m in metrics]
+            errors = [abs(f - 90.0) for f in finals]
+            settle = [m.settling_time for m in metrics]
+            ratio = [s / bb for s, bb in zip(settle, b)]
+            fm, fs = summarize(finals)
+            em, es = summarize(errors)
+            rm, rs = summarize([m.rise_time for m in metrics])
+            sm, ss = summarize(settle)
+            unsettled = sum(1 for s in settle if not math.isfinite(s))
+            om = max(m.overshoot for m in metrics)
+            pm = max(m.peak_pressure for m in metrics) / 1e3
+            qm = summarize(ratio)[0]
+            settle_txt = f'{sm:5.2f}+-{ss:4.2f}' if unsettled == 0 else \
+                f'{unsettled}/{len(settle)} never'
+            print(f'{name:<8} {label:<20} {fm:7.2f}+-{fs:4.2f} {em:5.2f}+-{es:4.2f} '
+                  f'{rm:5.2f}+-{rs:4.2f} {settle_txt:>13} {100 * om:9.1f}% {pm:13.1f} '
+                  f'{qm:6.2f}')
+            settle_by_label[label] = (sm, unsettled, em, es, om, qm)
+        print(f'{name:<8} {"time-optimal bound":<20} {"":>14} {"":>12} {"":>12} '
+              f'{b.mean():5.2f}+-{b.std():4.2f}')
+        print(f'{name:<8} {"paper (hardware)":<20} {paper_mean:7.2f}+-{paper_std:4.2f}')
+        print()
+        prod = settle_by_label['production LQI']
+        paper = settle_by_label[f'paper LQR (p={p:g})']
+        verdict.append((name, prod, paper))
+    print('Targets for the production LQI (simulation): mean |err| <= 0.3 deg, std <= 0.3 deg, '
+          'overshoot <= 2 %, settling <= 1.25 x bound, faster than the paper LQR.')
+    for name, prod, paper in verdict:
+        sm, unsettled, em, es, om, qm = prod
+        faster = unsettled == 0 and (paper[1] > 0 or sm < paper[0])
+        checks = [f'|err| {em:.2f}{"<=" if em <= 0.3 else ">"}0.3',
+                  f'std {es:.2f}{"<=" if es <= 0.3 else ">"}0.3',
+                  f'overshoot {100 * om:.1f}%{"<=" if om <= 0.02 else ">"}2%',
+                  f'settling/bound {qm:.2f}{"<=" if qm <= 1.25 else ">"}1.25',
+                  'faster than paper LQR' if faster else 'NOT faster than paper LQR']
+        print(f'  {name}: ' + '; '.join(checks))
+    print(f'\n{total * 3} simulations of {DURATION:.0f} s in {elapsed:.1f} s wall time.')
+    _figure(examples, pump, out, p)
+    return 0
+
+
+def _figure(examples: dict, pump, out: Path, p: float) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    for ax, name in zip(axes[0], ('design1', 'design4')):
+        for (n, label), trace in examples.items():
+            if n == name:
+                ax.plot(trace.time - T_STEP, np.degrees(trace.theta), label=label)
+        ax.axhline(90.0, color='k', lw=0.6, ls='--')
+        ax.axhspan(88.2, 91.8, color='0.9')
+        ax.set(title=f'{name}: step to 90 deg (simulation)', xlabel='time [s]',
+               ylabel='bending angle [deg]', xlim=(-0.2, DURATION - T_STEP))
+        ax.legend(loc='lower right')
+    hi = math.radians(60.0)
+    for ax, name in zip(axes[1], ('design1', 'design4')):
+        design = load_design(name)
+        config = ControllerConfig(design, pump)
+        for label, make in _controllers(config, p).items():
+            plant = GripperPlant(design, pump, ('left',), seed=1000)
+            trace = simulate(plant, {'left': make()}, 12.0,
+                             lambda t: hi if (t // 2.0) % 2 == 0 else 0.0)['left']
+            ax.plot(trace.time, np.degrees(trace.theta), label=label)
+        ax.plot(trace.time, np.degrees(trace.reference), 'k--', lw=0.8, label='setpoint')
+        ax.set(title=f'{name}: square wave 0-60 deg, 4 s period', xlabel='time [s]',
+               ylabel='bending angle [deg]')
+        ax.legend(loc='upper right', fontsize=8)
+    fig.tight_layout()
+    path = out / 'step_response.png'
+    fig.savefig(path, dpi=110)
+    print(f'figure: {path}')
+
+
+def main() -> int:
+    """Parse the arguments and run."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--trials', type=int, default=10)
+    parser.add_argument('--p', type=float, default=2000.0, help='paper LQR weight p')
+    parser.add_argument('--out', type=Path, default=Path(__file__).parent / 'out')
+    args = parser.parse_args()
+    if args.trials < 1:
+        parser.error('--trials must be >= 1')
+    return run(args.trials, args.p, args.out)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
