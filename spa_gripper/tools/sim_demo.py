@@ -80,7 +80,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     t0 = time.monotonic()
     joints: List = []
     pressures: Dict[str, List] = {f: [] for f in FINGERS}
-    commands: Dict[str, int] = {f: 0 for f in FINGERS}
+    commands: Dict[str, int] = dict.fromkeys(FINGERS, 0)
 
     def on_joints(msg) -> None:
         with lock:

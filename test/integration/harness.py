@@ -48,7 +48,8 @@ class Stack:
         self.procs: Dict[str, subprocess.Popen] = {}
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1',
-                        RCUTILS_COLORIZED_OUTPUT='0')
+                        RCUTILS_COLORIZED_OUTPUT='0',
+                        RCUTILS_LOGGING_BUFFERED_STREAM='0')
 
     def start(self, label: str, name: str, *ros_args: str) -> subprocess.Popen:
         """Start executable ``name`` with ``--ros-args`` and remember it as ``label``."""

@@ -177,6 +177,8 @@ def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
         g.probe.wait_for(lambda: any(t > t_back and c != 0.0 for t, c in g.commands['left']),
                          20.0, 'control to resume')
         for f in FINGERS:
-            assert 'control running' in g.stack.log(f'controller_{f}').split('stale')[-1]
+            g.probe.wait_for(
+                lambda f=f: 'control running' in g.stack.log(f'controller_{f}').split('stale')[-1],
+                5.0, f'the {f} controller to log that control runs again')
     finally:
         g.close()
