@@ -58,9 +58,12 @@ else
 fi
 
 # Rebuild only when a file that goes into the install changed.
-src_hash=$(find package.xml setup.py setup.cfg resource spa_gripper config launch -type f \
-             -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null | LC_ALL=C sort |
-           xargs sha256sum | sha256sum | cut -d' ' -f1)
+inputs=()
+for path in package.xml setup.py setup.cfg resource spa_gripper config launch; do
+  [ -e "$path" ] && inputs+=("$path")
+done
+src_hash=$(find "${inputs[@]}" -type f -not -name '*.pyc' -not -path '*/__pycache__/*' |
+           LC_ALL=C sort | xargs sha256sum | sha256sum | cut -d' ' -f1)
 build_stamp=install/.spa_gripper_source.sha256
 if [ -f "$build_stamp" ] && [ "$(cat "$build_stamp")" = "$src_hash" ] &&
    [ -x install/spa_gripper/lib/spa_gripper/model_report ]; then
