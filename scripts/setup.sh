@@ -60,7 +60,7 @@ fi
 # Rebuild only when a file that goes into the install changed.
 inputs=()
 for path in package.xml setup.py setup.cfg resource spa_gripper config launch; do
-  [ -e "$path" ] && inputs+=("$path")
+  if [ -e "$path" ]; then inputs+=("$path"); fi
 done
 src_hash=$(find "${inputs[@]}" -type f -not -name '*.pyc' -not -path '*/__pycache__/*' |
            LC_ALL=C sort | xargs sha256sum | sha256sum | cut -d' ' -f1)
