@@ -182,7 +182,7 @@ class SensorSample:
 
 
 def encode_sensor(sample: SensorSample) -> bytes:
-    """Encode a SENSOR payload: u32 time (us), u8 status, then u16 flex, u16 pressure per finger."""
+    """Encode a SENSOR payload: u32 time (us), u8 status, u16 flex and pressure per finger."""
     if len(sample.flex_raw) != len(sample.pressure_raw):
         raise ProtocolError('one flex and one pressure reading per finger')
     out = struct.pack('<IB', sample.device_time_us & 0xFFFFFFFF, sample.status & 0xFF)
