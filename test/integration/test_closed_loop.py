@@ -182,3 +182,44 @@ def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
                 5.0, f'the {f} controller to log that control runs again')
     finally:
         g.close()
+
+
+def test_parameters_are_validated_on_set(gripper):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    client = gripper.probe.node.create_client(SetParameters,
+                                              f'{NS}/controller_left/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+
+    def set_double(name: str, value: float):
+        req = SetParameters.Request(parameters=[Parameter(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                            double_value=value))])
+        future = client.call_async(req)
+        gripper.probe.wait_for(future.done, 10.0, f'set {name}')
+        return future.result().results[0]
+
+    bad = set_double('weights.angle', -1.0)
+    assert not bad.successful and 'weight' in bad.reason
+    fixed = set_double('design.length', 0.2)
+    assert not fixed.successful and 'restart' in fixed.reason
+    good = set_double('weights.angle', math.radians(0.8))
+    assert good.successful, good.reason
+    # The loop keeps running after a good change.
+    t0 = time.monotonic()
+    time.sleep(0.5)
+    with gripper.probe.lock:
+        assert sum(1 for t, _ in gripper.commands['left'] if t > t0) > 20
+
+
+@pytest.mark.parametrize('args,message', [
+    (('-p', 'finger:=middle'), 'finger must be one of'),
+    (('-p', 'design.length:=94.0'), '94 mm is 0.094 m'),
+    (('-p', 'control_rate:=5.0'), 'control_rate'),
+])
+def test_controller_refuses_bad_parameters_at_start(tmp_path, args, message):
+    stack = Stack(next_domain_id(), tmp_path)
+    proc = stack.start('controller', 'controller', *args)
+    assert proc.wait(timeout=60) == 1
+    assert message in stack.log('controller')
