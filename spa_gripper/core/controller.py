@@ -58,7 +58,7 @@ class ControllerConfig:
     plan_rate_fraction : float
         Planned moves use at most this fraction of the pump's pressure rate.
     stroke_margin : float
-        Plunger travel kept free at each end of the stroke, m.
+        Plunger travel kept free before the end of the stroke, m.
     weights : ProductionWeights
         LQI tolerances.
     noise : NoiseModel
@@ -347,8 +347,10 @@ class FingerController:
         travel = cfg.pump.screw_lead / (2.0 * math.pi) * dt
         if omega > 0.0 and self.plunger + omega * travel > cfg.pump.stroke - cfg.stroke_margin:
             omega = max(0.0, (cfg.pump.stroke - cfg.stroke_margin - self.plunger) / travel)
-        if omega < 0.0 and self.plunger + omega * travel < cfg.stroke_margin:
-            omega = min(0.0, (cfg.stroke_margin - self.plunger) / travel)
+        # The retracted end is the syringe's rest position (filled at ambient): keeping
+        # a margin there would ratchet the plunger forward on noise, so clip at zero.
+        if omega < 0.0 and self.plunger + omega * travel < 0.0:
+            omega = min(0.0, -self.plunger / travel)
         applied = omega * gain
         self.saturated = abs(applied - w) > 1e-9 * max(1.0, abs(w))
         # Integrate the *measured* error: under model error the filter's angle is
