@@ -54,7 +54,6 @@ def test_the_law_respects_the_stroke(designs, pump):
     ctrl = FingerController(ControllerConfig(d, pump))
     ctrl.step(0.0, 0.0, 0.0)
     ctrl.plunger = pump.stroke - 0.001  # beyond the margin
-    omega = ctrl.step(0.0, 0.0, 0.01) if False else None
     ctrl.set_setpoint(d.max_angle, 0.01)
     for k in range(10):
         omega = ctrl.step(0.0, 0.0, 0.02 + 0.01 * k)
