@@ -149,3 +149,11 @@ def test_time_optimal_bound_is_below_what_the_controller_reaches(designs, pump):
     bound = minimum_settling_time(bending, math.pi / 2, d.safe_pressure,
                                   pump.max_motor_speed * gain.gain(d.safe_pressure))
     assert 0.2 < bound < m.settling_time
+
+
+def test_settling_time_definition():
+    from spa_gripper.core.simulate import settling_time
+    t = [0.0, 0.1, 0.2, 0.3, 0.4]
+    assert settling_time(t, [0.0, 0.5, 1.1, 0.99, 1.0], 1.0) == pytest.approx(0.3)
+    assert settling_time(t, [1.0] * 5, 1.0) == 0.0
+    assert settling_time(t, [0.0, 1.0, 1.0, 1.0, 0.5], 1.0) == math.inf

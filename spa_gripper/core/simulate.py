@@ -105,6 +105,38 @@ class StepMetrics:
     peak_pressure: float
 
 
+def settling_time(times: Sequence[float], values: Sequence[float], target: float,
+                  band: float = 0.02) -> float:
+    """
+    Return the ``band`` settling time of a sampled response.
+
+    Parameters
+    ----------
+    times : sequence of float
+        Sample times, s, measured from the step.
+    values : sequence of float
+        The response, rad.
+    target : float
+        The step's final value, rad.
+    band : float
+        Relative band, 0.02 for the 2 % settling time.
+
+    Returns
+    -------
+    float
+        The time of the first sample after the last one outside
+        ``target (1 +- band)``: 0 if none is outside, ``inf`` if the last is.
+
+    """
+    y = np.asarray(values, dtype=float)
+    outside = np.nonzero(np.abs(y - target) > band * abs(target))[0]
+    if len(outside) == 0:
+        return 0.0
+    if outside[-1] == len(y) - 1:
+        return math.inf
+    return float(np.asarray(times, dtype=float)[outside[-1] + 1])
+
+
 def step_metrics(trace: Trace, target: float, t_step: float = 0.0,
                  band: float = 0.02) -> StepMetrics:
     """Compute :class:`StepMetrics` of a step to ``target`` (rad) applied at ``t_step``."""
@@ -119,13 +151,7 @@ def step_metrics(trace: Trace, target: float, t_step: float = 0.0,
         return float(t[hits[0]]) if len(hits) else math.inf
 
     rise = first_cross(0.9 * target) - first_cross(0.1 * target)
-    outside = np.nonzero(np.abs(y - target) > band * abs(target))[0]
-    if len(outside) == 0:
-        settling = 0.0
-    elif outside[-1] == len(y) - 1:
-        settling = math.inf
-    else:
-        settling = float(t[outside[-1] + 1])
+    settling = settling_time(t, y, target, band)
     overshoot = max(0.0, (float(np.max(y)) - target) / target)
     return StepMetrics(final, rise, settling, overshoot, float(np.max(trace.pressure[sel])))
 

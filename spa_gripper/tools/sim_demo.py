@@ -32,18 +32,6 @@ def _executable(name: str) -> str:
     return str(candidate) if candidate.is_file() else name
 
 
-def _settling(times: List[float], values: List[float], target: float, band: float) -> float:
-    last_out = None
-    for i, v in enumerate(values):
-        if abs(v - target) > band * abs(target):
-            last_out = i
-    if last_out is None:
-        return 0.0
-    if last_out == len(values) - 1:
-        return math.inf
-    return times[last_out + 1]
-
-
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``sim_demo``."""
     parser = argparse.ArgumentParser(prog='sim_demo', description=__doc__.strip().splitlines()[0])
@@ -59,6 +47,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure, JointState
     from spa_gripper.core.config import load_design, load_pump
+    from spa_gripper.core.simulate import settling_time
     from std_msgs.msg import Float64
 
     design = load_design(args.design)
@@ -133,7 +122,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             sel = [(t - t_step, j[name]) for t, j in rows if t_step <= t < t_open]
             times = [t for t, _ in sel]
             values = [v for _, v in sel]
-            settle = _settling(times, values, target, 0.02)
+            settle = settling_time(times, values, target, 0.02)
             tail = [v for t, v in sel if t > t_open - t_step - 0.5]
             final = math.degrees(sum(tail) / len(tail))
             peak = max(p for t, p in pressures[f] if t_step <= t < t_open) / 1e3

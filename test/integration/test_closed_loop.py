@@ -12,6 +12,7 @@ import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.config import load_design, load_pump
+from spa_gripper.core.simulate import settling_time
 from std_msgs.msg import Float64
 
 from .harness import next_domain_id, Probe, Stack
@@ -80,16 +81,6 @@ def gripper(tmp_path_factory):
     g.close()
 
 
-def _settling_time(rows: np.ndarray, target: float, t0: float, band: float = 0.02) -> float:
-    t, y = rows[:, 0] - t0, rows[:, 1]
-    outside = np.nonzero(np.abs(y - target) > band * target)[0]
-    if len(outside) == 0:
-        return 0.0
-    if outside[-1] == len(y) - 1:
-        return math.inf
-    return float(t[outside[-1] + 1])
-
-
 def test_step_to_90_degrees_settles_on_both_fingers(gripper):
     target = math.pi / 2
     t0 = time.monotonic()
@@ -97,7 +88,7 @@ def test_step_to_90_degrees_settles_on_both_fingers(gripper):
     time.sleep(6.0)
     for f in FINGERS:
         rows = gripper.angles(f, t0)
-        settle = _settling_time(rows, target, t0)
+        settle = settling_time(rows[:, 0] - t0, rows[:, 1], target)
         final = rows[rows[:, 0] > rows[-1, 0] - 0.5, 1].mean()
         with gripper.probe.lock:
             peak = max(p for t, p in gripper.pressure[f] if t >= t0)
