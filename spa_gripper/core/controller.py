@@ -211,9 +211,10 @@ class FingerController:
 
     def __init__(self, config: ControllerConfig) -> None:
         self.config = config
-        self.design = design_production(config.model, config.dt, config.weights,
+        model = config.model
+        self.design = design_production(model, config.dt, config.weights,
                                         config.noise, config.min_stability_margin)
-        self.bending = config.model.bending
+        self.bending = model.bending
         self.pump_gain = PumpGain(config.pump, config.design.chamber_volume)
         self.estimator = KalmanEstimator(self.design)
         self._k = self.design.K.copy()
