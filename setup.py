@@ -32,6 +32,9 @@ setup(
             'sim_plant = spa_gripper.nodes.sim_plant:main',
             'controller = spa_gripper.nodes.controller:main',
             'sim_demo = spa_gripper.tools.sim_demo:main',
+            'sensor_driver = spa_gripper.nodes.sensor_driver:main',
+            'device_emulator = spa_gripper.tools.device_emulator:main',
+            'calibrate_flex = spa_gripper.tools.calibrate_flex:main',
         ],
     },
 )

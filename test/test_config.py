@@ -30,8 +30,9 @@ def test_pump_preset_reaches_every_safe_pressure(designs, pump):
 def test_presets_are_ros_parameter_files(repo):
     for path in sorted((repo / 'config').glob('*.yaml')):
         doc = yaml.safe_load(path.read_text())
-        assert list(doc) == ['/**'], path
-        assert 'ros__parameters' in doc['/**'], path
+        for node, section in doc.items():
+            assert node == '/**' or node.startswith('/spa_gripper/'), (path, node)
+            assert 'ros__parameters' in section, path
 
 
 def _comment_above(text: str, key: str) -> str:

@@ -53,12 +53,15 @@ class Stack:
 
     def start(self, label: str, name: str, *ros_args: str) -> subprocess.Popen:
         """Start executable ``name`` with ``--ros-args`` and remember it as ``label``."""
+        return self.start_plain(label, name, *(['--ros-args', *ros_args] if ros_args else []))
+
+    def start_plain(self, label: str, name: str, *args: str,
+                    stdin: Optional[int] = None) -> subprocess.Popen:
+        """Start executable ``name`` with plain ``args``; its output goes to ``<label>.log``."""
         log = open(self.log_dir / f'{label}.log', 'w')
-        args = [executable(name)]
-        if ros_args:
-            args += ['--ros-args', *ros_args]
-        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=self.env,
-                                cwd=self.log_dir, start_new_session=True)
+        proc = subprocess.Popen([executable(name), *args], stdout=log, stderr=subprocess.STDOUT,
+                                stdin=stdin, env=self.env, cwd=self.log_dir,
+                                start_new_session=True)
         self.procs[label] = proc
         return proc
 

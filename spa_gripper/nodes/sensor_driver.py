@@ -1,0 +1,246 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``sensor_driver``: the Arduino over serial, with the same topics as ``sim_plant``.
+
+Opens ``port`` with ``serial.serial_for_url`` (``/dev/ttyACM0``, a pty path,
+``loop://``, ``socket://host:port``), converts each SENSOR frame with the
+per-finger calibration and publishes ``joint_states`` and ``<finger>/pressure``;
+sends the ``<finger>/pump_command`` speeds in PUMP frames at ``command_rate``,
+zero for a finger whose command is older than ``command_timeout``.  A serial
+error never ends the node: the link is marked down, nothing stale is
+published, and the port is reopened every ``reconnect_interval``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import List, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, JointState
+import serial
+from spa_gripper.core.calibration import FlexCalibration, PressureCalibration
+from spa_gripper.core.errors import ConfigError
+from spa_gripper.core.link import HostLink
+from spa_gripper.core.model import STANDARD_ATMOSPHERE
+from spa_gripper.nodes.common import (
+    DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE, run, status)
+from std_msgs.msg import Float64
+
+PARAMETERS = [
+    'port (string, /dev/ttyACM0): device path or pyserial URL',
+    'baudrate (int, 115200)',
+    'fingers (string array, [left, right]): wire order',
+    'command_rate (double, 100.0 Hz): PUMP frame rate',
+    'command_timeout (double, 0.2 s): older pump commands are sent as zero',
+    'link_timeout (double, 0.1 s): no SENSOR frame for this long = link stale: '
+    'stop publishing, send zero speeds',
+    'reconnect_interval (double, 0.5 s)',
+    'max_motor_speed (double, 100.0 rad/s): commands are clipped to it',
+    'atmospheric_pressure (double, 101325 Pa): added to the gauge reading',
+    '<finger>.flex_coefficients (double array): rad = sum c[k] counts^k',
+    '<finger>.pressure_full_scale (double, 551581 Pa), <finger>.pressure_low_fraction (0.1), '
+    '<finger>.pressure_high_fraction (0.9)',
+]
+TOPICS = [
+    'pub joint_states (sensor_msgs/JointState, rad)',
+    'pub <finger>/pressure (sensor_msgs/FluidPressure, Pa absolute)',
+    'sub <finger>/pump_command (std_msgs/Float64, rad/s)',
+    'pub /diagnostics (link state, frame rate, ages, error counters, device version)',
+]
+
+
+class SensorDriver(Node):
+    """Thin node around :class:`spa_gripper.core.link.HostLink` and a pyserial port."""
+
+    def __init__(self) -> None:
+        super().__init__('sensor_driver', namespace=DEFAULT_NAMESPACE)
+        p = self.declare_parameter
+        self.port_url = p('port', '/dev/ttyACM0').value
+        self.baudrate = p('baudrate', 115200).value
+        self.fingers = list(p('fingers', list(FINGERS)).value)
+        command_rate = p('command_rate', 100.0).value
+        command_timeout = p('command_timeout', 0.2).value
+        self.link_timeout = p('link_timeout', 0.1).value
+        self.reconnect_interval = p('reconnect_interval', 0.5).value
+        max_speed = p('max_motor_speed', 100.0).value
+        self.atmospheric = p('atmospheric_pressure', STANDARD_ATMOSPHERE).value
+        if not self.fingers or any(f not in FINGERS for f in self.fingers) or \
+                len(set(self.fingers)) != len(self.fingers):
+            raise ValueError(f'fingers must be distinct names from {list(FINGERS)}')
+        for name, value, lo, hi in (('command_rate', command_rate, 1.0, 1000.0),
+                                    ('command_timeout', command_timeout, 0.01, 5.0),
+                                    ('link_timeout', self.link_timeout, 0.01, 5.0),
+                                    ('reconnect_interval', self.reconnect_interval, 0.05, 60.0),
+                                    ('max_motor_speed', max_speed, 0.1, 327.0)):
+            if not math.isfinite(value) or not lo <= value <= hi:
+                raise ValueError(f'{name} must lie in [{lo}, {hi}], got {value}')
+        if not isinstance(self.baudrate, int) or self.baudrate <= 0:
+            raise ValueError(f'baudrate must be a positive integer, got {self.baudrate!r}')
+        default = FlexCalibration()
+        flex, pressure = [], []
+        for f in self.fingers:
+            coefficients = list(p(f'{f}.flex_coefficients', list(default.coefficients)).value)
+            pressure.append(PressureCalibration(
+                full_scale=p(f'{f}.pressure_full_scale', PressureCalibration.full_scale).value,
+                low_fraction=p(f'{f}.pressure_low_fraction', 0.1).value,
+                high_fraction=p(f'{f}.pressure_high_fraction', 0.9).value))
+            flex.append(FlexCalibration(tuple(float(c) for c in coefficients)))
+        self.link = HostLink(flex, pressure, max_speed, command_timeout)
+        self.port: Optional[serial.SerialBase] = None
+        self.link_state = 'disconnected'
+        self.reconnects = 0
+        self.last_error = ''
+        self.next_attempt = 0.0
+        self.rejected = 0
+        self._rate = (time.monotonic(), 0, 0.0)
+        self.joint_pub = self.create_publisher(JointState, 'joint_states', RELIABLE)
+        self.pressure_pubs = {f: self.create_publisher(FluidPressure, f'{f}/pressure', RELIABLE)
+                              for f in self.fingers}
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        for i, f in enumerate(self.fingers):
+            self.create_subscription(Float64, f'{f}/pump_command',
+                                     lambda msg, i=i: self._on_command(i, msg),
+                                     qos_profile_sensor_data)
+        self.create_timer(0.002, self._poll)
+        self.create_timer(1.0 / command_rate, self._send_commands)
+        self.create_timer(1.0, self._diagnostics)
+        self.get_logger().info(f'driver for {self.fingers} on {self.port_url} @ {self.baudrate}')
+
+    # -- the port ------------------------------------------------------------------------
+    def _connect(self, now: float) -> None:
+        if now < self.next_attempt:
+            return
+        self.next_attempt = now + self.reconnect_interval
+        try:
+            self.port = serial.serial_for_url(self.port_url, baudrate=self.baudrate, timeout=0,
+                                              write_timeout=0)
+            self.port.reset_input_buffer()
+        except (serial.SerialException, OSError, ValueError) as err:
+            self._fail(f'cannot open {self.port_url}: {err}')
+            return
+        self.link.restart()
+        self.link_state = 'connected'
+        self.get_logger().info(f'opened {self.port_url}; saying HELLO')
+        self._write(self.link.hello_frame())
+
+    def _fail(self, message: str) -> None:
+        if message != self.last_error:
+            self.get_logger().error(message + f'; retrying every {self.reconnect_interval:g} s')
+        self.last_error = message
+        if self.port is not None:
+            try:
+                self.port.close()
+            except (serial.SerialException, OSError):
+                pass
+            self.port = None
+            self.reconnects += 1
+        self.link_state = 'disconnected'
+
+    def _write(self, data: bytes) -> None:
+        if self.port is None:
+            return
+        try:
+            self.port.write(data)
+        except serial.SerialTimeoutException:
+            pass  # output buffer full: the next frame supersedes this one
+        except (serial.SerialException, OSError) as err:
+            self._fail(f'write to {self.port_url} failed: {err}')
+
+    # -- upstream ------------------------------------------------------------------------
+    def _poll(self) -> None:
+        now = time.monotonic()
+        if self.port is None:
+            self._connect(now)
+            return
+        try:
+            data = self.port.read(self.port.in_waiting or 1)
+        except (serial.SerialException, OSError, TypeError) as err:
+            self._fail(f'read from {self.port_url} failed: {err}')
+            return
+        if data:
+            for reading in self.link.receive(data, now):
+                self._publish(reading)
+        if self.link.age(now) > self.link_timeout:
+            if self.link_state == 'streaming':
+                self.get_logger().warning(
+                    f'no SENSOR frame for {self.link_timeout:g} s: link stale, not publishing')
+            self.link_state = 'stale' if self.link.last_reading is not None else 'connected'
+        elif self.link_state != 'streaming':
+            self.get_logger().info('SENSOR frames flowing: publishing')
+            self.link_state = 'streaming'
+            self.last_error = ''
+
+    def _publish(self, reading) -> None:
+        stamp = self.get_clock().now().to_msg()
+        for name, gauge in zip(self.fingers, reading.pressures):
+            msg = FluidPressure()
+            msg.header.stamp = stamp
+            msg.header.frame_id = f'{name}_finger_link'
+            msg.fluid_pressure = gauge + self.atmospheric
+            self.pressure_pubs[name].publish(msg)
+        js = JointState()
+        js.header.stamp = stamp
+        js.name = [joint_name(f) for f in self.fingers]
+        js.position = list(reading.angles)
+        self.joint_pub.publish(js)
+
+    # -- downstream ----------------------------------------------------------------------
+    def _on_command(self, index: int, msg: Float64) -> None:
+        try:
+            self.link.set_command(index, msg.data, time.monotonic())
+        except ValueError as err:
+            self.rejected += 1
+            self.get_logger().warning(f'rejected pump command for {self.fingers[index]}: {err}',
+                                      throttle_duration_sec=1.0)
+
+    def _send_commands(self) -> None:
+        if self.port is not None:
+            self._write(self.link.pump_frame(time.monotonic(), self.link_timeout))
+
+    def _diagnostics(self) -> None:
+        now = time.monotonic()
+        counters = self.link.decoder_counters()
+        start, frames, rate = self._rate
+        if now - start >= 1.0:
+            rate = (counters.sensor_frames - frames) / (now - start)
+            self._rate = (now, counters.sensor_frames, rate)
+        level = {'streaming': DiagnosticStatus.OK, 'connected': DiagnosticStatus.WARN}.get(
+            self.link_state, DiagnosticStatus.ERROR)
+        age = self.link.age(now)
+        values = {'link': self.link_state, 'port': self.port_url, 'frame_rate_hz': rate,
+                  'last_frame_age_s': age if math.isfinite(age) else -1.0,
+                  'device_version': str(self.link.version or 'unknown'),
+                  'reconnects': self.reconnects, 'last_error': self.last_error,
+                  'rejected_commands': self.rejected}
+        values.update(vars(counters))
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status('sensor_driver: serial link', level, self.link_state, values)]
+        self.diag_pub.publish(arr)
+
+    def destroy_node(self) -> None:
+        """Send zero speeds and close the port on the way out."""
+        if self.port is not None:
+            try:
+                for i in range(self.link.fingers):
+                    self.link.set_command(i, 0.0, time.monotonic())
+                self._write(self.link.pump_frame(time.monotonic()))
+                self.port.close()
+            except (serial.SerialException, OSError, ConfigError):
+                pass
+        super().destroy_node()
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run the ``sensor_driver`` node."""
+    handle_help('sensor_driver', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    return run(SensorDriver, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,228 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""sensor_driver over a real pty against device_emulator, with two controllers, and faults."""
+
+import json
+import math
+import subprocess
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from spa_gripper.core.simulate import settling_time
+from std_msgs.msg import Float64
+
+from .harness import next_domain_id, Probe, Stack
+
+NS = '/spa_gripper'
+FINGERS = ('left', 'right')
+
+
+class SerialGripper:
+    """Emulator + driver + two controllers, and a probe."""
+
+    def __init__(self, tmp_path) -> None:
+        self.tmp = tmp_path
+        self.link = tmp_path / 'tty'
+        self.events = tmp_path / 'events.jsonl'
+        self.stack = Stack(next_domain_id(), tmp_path)
+        self.emulator = self.stack.start_plain(
+            'emulator', 'device_emulator', '--link', str(self.link), '--events',
+            str(self.events), '--seed', '5', stdin=subprocess.PIPE)
+        deadline = time.monotonic() + 20
+        while not self.link.is_symlink():
+            assert time.monotonic() < deadline, self.stack.log('emulator')
+            time.sleep(0.05)
+        self.stack.start('driver', 'sensor_driver', '-p', f'port:={self.link}',
+                         '-p', 'reconnect_interval:=0.25')
+        for f in FINGERS:
+            self.stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}',
+                             '-r', f'__node:=controller_{f}')
+        self.probe = Probe(self.stack.domain_id)
+        self.joints = self.probe.record(JointState, f'{NS}/joint_states',
+                                        qos_profile_sensor_data,
+                                        lambda m: dict(zip(m.name, m.position)))
+        self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
+        self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
+                          for f in FINGERS}
+        self.probe.wait_for(lambda: len(self.joints) > 50 and self.device_speeds(), 30.0,
+                            'joint_states and pump frames over the serial link')
+
+    def fault(self, line: str) -> None:
+        self.emulator.stdin.write((line + '\n').encode())
+        self.emulator.stdin.flush()
+
+    def status(self) -> dict:
+        marker = len(self.stack.log('emulator').splitlines())
+        self.fault('status')
+        deadline = time.monotonic() + 5
+        while True:
+            lines = self.stack.log('emulator').splitlines()[marker:]
+            found = [ln for ln in lines if ln.startswith('{')]
+            if found:
+                return json.loads(found[-1])
+            assert time.monotonic() < deadline, 'no status from the emulator'
+            time.sleep(0.05)
+
+    def device_speeds(self, since: float = 0.0) -> list:
+        """(host time, speeds) of every PUMP frame the device received after ``since``."""
+        if not self.events.exists():
+            return []
+        rows = [json.loads(line) for line in self.events.read_text().splitlines() if line]
+        return [(r['t'], r['speeds']) for r in rows if r['t'] >= since]
+
+    def send(self, angle: float) -> None:
+        for pub in self.setpoints.values():
+            pub.publish(Float64(data=angle))
+
+    def angles(self, finger: str, since: float) -> np.ndarray:
+        with self.probe.lock:
+            return np.array([(t, j[f'{finger}_finger_joint']) for t, j in self.joints
+                             if t >= since])
+
+    def joint_times(self, since: float) -> list:
+        with self.probe.lock:
+            return [t for t, _ in self.joints if t >= since]
+
+    def driver_counters(self, since: float) -> dict:
+        deadline = time.monotonic() + 3
+        while True:
+            with self.probe.lock:
+                found = [s for t, a in self.diagnostics if t >= since for s in a.status
+                         if s.name == 'sensor_driver: serial link']
+            if found:
+                return {kv.key: kv.value for kv in found[-1].values}
+            assert time.monotonic() < deadline, 'no driver diagnostics'
+            time.sleep(0.05)
+
+    def close(self) -> None:
+        self.probe.close()
+        self.stack.stop()
+
+
+@pytest.fixture(scope='module')
+def rig(tmp_path_factory):
+    g = SerialGripper(tmp_path_factory.mktemp('serial'))
+    yield g
+    g.close()
+
+
+def test_step_to_90_degrees_over_the_serial_link(rig):
+    target = math.pi / 2
+    t0 = time.monotonic()
+    rig.send(target)
+    time.sleep(5.0)
+    for f in FINGERS:
+        rows = rig.angles(f, t0)
+        assert settling_time(rows[:, 0] - t0, rows[:, 1], target) < 4.0, f
+        final = rows[rows[:, 0] > rows[-1, 0] - 0.5, 1].mean()
+        assert abs(math.degrees(final - target)) < 1.0, f
+    counters = rig.driver_counters(time.monotonic())
+    assert counters['link'] == 'streaming'
+    assert 'firmware 1.0.0' in counters['device_version']
+
+
+def _counter(c: dict, key: str) -> int:
+    return int(c[key])
+
+
+def test_corrupted_and_dropped_frames_are_counted_exactly(rig):
+    rig.send(math.radians(45.0))
+    time.sleep(2.0)
+    before = rig.driver_counters(time.monotonic() + 0.1)
+    injected_before = rig.status()['injected']
+    rig.fault('corrupt 20')
+    rig.fault('drop 0.3')
+    time.sleep(1.5)
+    rig.fault('drop 0')
+    time.sleep(1.2)
+    after = rig.driver_counters(time.monotonic() + 0.1)
+    injected = rig.status()['injected']
+    corrupted = injected['corrupted'] - injected_before['corrupted']
+    dropped = injected['dropped'] - injected_before['dropped']
+    assert corrupted == 20 and dropped > 10
+    assert _counter(after, 'crc_errors') - _counter(before, 'crc_errors') == corrupted
+    # A dropped or corrupted frame leaves a gap in the sequence numbers.
+    assert _counter(after, 'lost_frames') - _counter(before, 'lost_frames') == \
+        corrupted + dropped
+    for f in FINGERS:
+        rows = rig.angles(f, time.monotonic() - 2.5)
+        assert np.all(np.abs(np.degrees(rows[:, 1]) - 45.0) < 3.0), f
+
+
+def test_garbage_partial_frames_and_a_flood_keep_valid_frames_flowing(rig):
+    rig.send(math.radians(45.0))
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    before = rig.driver_counters(t0)
+    rig.fault('garbage 3000')
+    rig.fault('partial')
+    rig.fault('flood 10 1.5')
+    for _ in range(10):
+        rig.fault('garbage 200')
+        time.sleep(0.15)
+    time.sleep(1.0)
+    t1 = time.monotonic()
+    times = np.array(rig.joint_times(t0))
+    assert np.max(np.diff(times)) < 0.1, 'a gap of more than 100 ms in joint_states'
+    for f in FINGERS:
+        rows = rig.angles(f, t0)
+        assert np.all(np.abs(np.degrees(rows[:, 1]) - 45.0) < 3.0), f
+    after = rig.driver_counters(t1 + 0.1)
+    assert _counter(after, 'discarded_bytes') - _counter(before, 'discarded_bytes') >= 5000
+    assert rig.stack.alive() == list(rig.stack.procs), 'a process died'
+
+
+def _assert_stops_then_resumes(rig, fault: str, outage: float) -> None:
+    rig.send(math.radians(60.0))
+    time.sleep(1.5)
+    rig.send(math.radians(30.0))  # moving: the commands are non-zero
+    time.sleep(0.3)
+    assert any(any(abs(v) > 0.5 for v in s) for _, s in rig.device_speeds(time.monotonic() - 0.2))
+    t0 = time.monotonic()
+    rig.fault(fault)
+    time.sleep(0.25)
+    late = [s for t, s in rig.device_speeds(t0 + 0.25)]
+    time.sleep(outage - 0.25 + 0.05)
+    # Publishing stopped during the outage.
+    during = [t for t in rig.joint_times(t0 + 0.15) if t < t0 + outage - 0.05]
+    assert not during, f'{len(during)} joint_states published during the outage'
+    late += [s for t, s in rig.device_speeds(t0 + 0.25) if t < t0 + outage]
+    assert all(v == 0.0 for s in late for v in s), 'non-zero pump frames 250 ms into the outage'
+    back = t0 + outage
+    rig.probe.wait_for(lambda: any(t > back for t in rig.joint_times(back)), 3.0,
+                       'joint_states to resume')
+    first = min(rig.joint_times(back))
+    assert first - back < 1.0, f'publishing resumed {first - back:.2f} s after the device'
+    rig.send(math.radians(70.0))
+    rig.probe.wait_for(
+        lambda: any(any(v != 0.0 for v in s) for _, s in rig.device_speeds(back)), 3.0,
+        'control to resume')
+
+
+def test_two_seconds_of_silence_stop_the_pumps_and_recover(rig):
+    _assert_stops_then_resumes(rig, 'silent 2', 2.0)
+
+
+def test_closing_and_reopening_the_port_stops_the_pumps_and_recovers(rig):
+    before = rig.driver_counters(time.monotonic())
+    _assert_stops_then_resumes(rig, 'close 1.0', 1.0)
+    after = rig.driver_counters(time.monotonic() + 0.1)
+    assert _counter(after, 'reconnects') == _counter(before, 'reconnects') + 1
+
+
+def test_stopped_controllers_zero_the_pumps_even_if_the_device_ignores_its_watchdog(rig):
+    rig.fault('ignore_watchdog 1')
+    rig.send(math.radians(20.0))
+    time.sleep(0.3)
+    t0 = time.monotonic()
+    for f in FINGERS:
+        rig.stack.kill(f'controller_{f}')
+    time.sleep(0.6)
+    late = [s for t, s in rig.device_speeds(t0 + 0.25)]
+    assert late, 'the driver stopped sending PUMP frames'
+    assert all(v == 0.0 for s in late for v in s)
+    assert rig.stack.procs['driver'].poll() is None
