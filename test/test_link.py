@@ -113,3 +113,15 @@ def test_sequence_gaps_count_lost_frames(designs, pump):
     link.receive(b''.join(f for k, f in enumerate(frames) if k not in (3, 4, 7)), 1.0)
     assert link.counters.lost_frames == 3
     assert link.counters.sensor_frames == 7
+
+
+def test_frames_cross_a_pyserial_url_port(designs, pump):
+    import serial
+    port = serial.serial_for_url('loop://', timeout=0.5)
+    device = DeviceModel(GripperPlant(designs['design1'], pump, seed=1))
+    port.write(b'\x00garbage' + device.sample(0.0, 0.01) + device.sample(0.01, 0.01))
+    link = _link()
+    readings = link.receive(port.read(200), 1.0)
+    assert len(readings) == 2
+    assert link.counters.discarded_bytes + link.decoder.stats.discarded_bytes == 8
+    port.close()
