@@ -35,6 +35,8 @@ setup(
             'sensor_driver = spa_gripper.nodes.sensor_driver:main',
             'device_emulator = spa_gripper.tools.device_emulator:main',
             'calibrate_flex = spa_gripper.tools.calibrate_flex:main',
+            'coordinator = spa_gripper.nodes.coordinator:main',
+            'bringup = spa_gripper.tools.bringup:main',
         ],
     },
 )

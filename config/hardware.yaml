@@ -3,7 +3,7 @@
 # The calibration below is the emulator's (0.25 deg per flex count, zero at count 100; a
 # ratiometric 0.5-4.5 V, 0-80 psi pressure sensor): ASSUMPTION until calibrate_flex has been
 # run on your fingers (it rewrites <finger>.flex_coefficients in this file).
-/spa_gripper/sensor_driver:
+/**/sensor_driver:
   ros__parameters:
     port: /dev/ttyACM0
     baudrate: 115200

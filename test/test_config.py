@@ -31,7 +31,7 @@ def test_presets_are_ros_parameter_files(repo):
     for path in sorted((repo / 'config').glob('*.yaml')):
         doc = yaml.safe_load(path.read_text())
         for node, section in doc.items():
-            assert node == '/**' or node.startswith('/spa_gripper/'), (path, node)
+            assert node == '/**' or node.startswith(('/spa_gripper/', '/**/')), (path, node)
             assert 'ros__parameters' in section, path
 
 

@@ -38,6 +38,9 @@ from spa_gripper.core.model import ActuatorDesign, FullSystemModel, SyringePump
 from spa_gripper.core.trajectory import (
     feedforward_pressure, plan_move, ReferencePoint, SmoothMove)
 
+HOLD_TIME_CONSTANT = 0.1
+"""Time constant of the pressure servo in force control (pressure hold), s."""
+
 
 @dataclass(frozen=True)
 class ControllerConfig:
@@ -228,6 +231,7 @@ class FingerController:
         self.streamed: Optional[ReferencePoint] = None
         self._last_stream_pressure: Optional[float] = None
         self._pending_setpoint: Optional[float] = None
+        self.hold_pressure: Optional[float] = None
         self.reference = ReferencePoint(0.0)
 
     # -- references --------------------------------------------------------------------
@@ -258,6 +262,7 @@ class FingerController:
         self.move = plan_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95,
                               rate, min_pressure=0.0)
         self.streamed = None
+        self.hold_pressure = None
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
                       t: float) -> None:
@@ -275,6 +280,25 @@ class FingerController:
         acceleration = _check_finite(acceleration, 'reference acceleration', 1000.0)
         self.streamed = ReferencePoint(position, velocity, acceleration)
         self.move = None
+        self._pending_setpoint = None
+        self.hold_pressure = None
+
+    def set_pressure_hold(self, pressure: float, t: float) -> None:
+        """
+        Hold the gauge pressure at ``pressure`` (Pa): force control, e.g. a squeeze.
+
+        Raises
+        ------
+        InvalidReferenceError
+            For a non-finite pressure or one outside [0, pressure ceiling]; nothing changes.
+
+        """
+        pressure = _check_finite(pressure, 'hold pressure', self.config.pressure_ceiling)
+        if pressure < 0.0:
+            raise InvalidReferenceError(f'hold pressure must be >= 0 Pa, got {pressure}')
+        self.hold_pressure = pressure
+        self.move = None
+        self.streamed = None
         self._pending_setpoint = None
 
     def current_reference(self, t: float) -> ReferencePoint:
@@ -324,6 +348,12 @@ class FingerController:
             if self._pending_setpoint is not None:
                 self._plan(self._pending_setpoint, t)
                 self._pending_setpoint = None
+        if self.hold_pressure is not None:
+            # Force control: a first-order pressure servo (time constant HOLD_TIME_CONSTANT);
+            # the reference follows the finger so that leaving the hold is bumpless.
+            self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
+            w = (self.hold_pressure - x[2]) / HOLD_TIME_CONSTANT
+            return self._apply(w, x, None)
         ref = self.current_reference(t)
         self.reference = ref
         p_ref, w_ff = feedforward_pressure(self.bending, ref)
@@ -332,10 +362,24 @@ class FingerController:
             prev = self._last_stream_pressure
             w_ff = 0.0 if prev is None else (p_ref - prev) / dt
             self._last_stream_pressure = p_ref
-        ceiling = cfg.pressure_ceiling
-        p_ref = min(max(p_ref, 0.0), ceiling)
+        p_ref = min(max(p_ref, 0.0), cfg.pressure_ceiling)
         error = x - np.array([ref.position, ref.velocity, p_ref])
         w = w_ff - float(self._k @ error) - self._ki * self.integral
+        # Integrate the *measured* error: under model error the filter's angle is
+        # biased in steady state, the sensor is not.
+        angle_error = theta - ref.position
+        return self._apply(w, x, angle_error)
+
+    def _apply(self, w: float, x: np.ndarray, angle_error: Optional[float]) -> float:
+        """
+        Limit a pressure-rate demand ``w`` (Pa/s) and turn it into a motor speed (rad/s).
+
+        ``angle_error`` (rad) is integrated unless the output is saturated in its
+        direction; None (force control) leaves the integrator alone.
+        """
+        cfg = self.config
+        dt = cfg.dt
+        ceiling = cfg.pressure_ceiling
         # Pressure governor: approach the ceiling (and zero gauge) no faster than
         # a first-order lag of a few periods, so the law never aims past them.
         horizon = 3.0 * dt
@@ -354,12 +398,10 @@ class FingerController:
             omega = min(0.0, -self.plunger / travel)
         applied = omega * gain
         self.saturated = abs(applied - w) > 1e-9 * max(1.0, abs(w))
-        # Integrate the *measured* error: under model error the filter's angle is
-        # biased in steady state, the sensor is not.
-        angle_error = theta - ref.position
-        pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
-        if not (self.saturated and pushes_further):
-            self.integral += dt * angle_error
+        if angle_error is not None:
+            pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
+            if not (self.saturated and pushes_further):
+                self.integral += dt * angle_error
         self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
         self.last_rate = applied
         self.last_command = omega

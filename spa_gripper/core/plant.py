@@ -31,6 +31,9 @@ from scipy.linalg import expm
 
 from spa_gripper.core.errors import ModelParameterError
 from spa_gripper.core.model import ActuatorDesign, PSI, SyringePump
+from spa_gripper.core.objects import (
+    FINGER_SPACING, FINGER_TIP_STIFFNESS, GraspObject, SLIDE_DAMPING, STANDARD_GRAVITY,
+    TABLE_FRICTION, tip_travel)
 
 PRESSURE_SENSOR_RANGE = 80.0 * PSI
 """Full scale of the paper's pressure sensor, Pa gauge (0-80 psi)."""
@@ -197,7 +200,8 @@ class FingerPlant:
         """Return the true gauge pressure, Pa."""
         return self.state.gas / self.volume - self.pump.atmospheric_pressure
 
-    def advance(self, duration: float, motor_command: float) -> None:
+    def advance(self, duration: float, motor_command: float,
+                contact_pressure: float = 0.0) -> None:
         """
         Integrate ``duration`` seconds with the motor commanded at ``motor_command``.
 
@@ -207,6 +211,8 @@ class FingerPlant:
             Time to advance, s (rounded to whole sub-steps, at least one).
         motor_command : float
             Commanded motor speed, rad/s; clipped to the motor's speed limit.
+        contact_pressure : float
+            An object's reaction on the finger, as the gauge pressure it cancels, Pa.
 
         """
         limit = self.pump.max_motor_speed
@@ -232,7 +238,7 @@ class FingerPlant:
             p_abs = s.gas / volume
             # Laminar leak to ambient: dp/dt = -(p - p_atm) / tau at fixed volume.
             s.gas -= (p_abs - p_atm) * volume * self._leak_rate * dt
-            gauge = s.gas / volume - p_atm
+            gauge = s.gas / volume - p_atm - contact_pressure
             theta = p00 * s.theta + p01 * s.theta_dot + g0 * gauge
             s.theta_dot = p10 * s.theta + p11 * s.theta_dot + g1 * gauge
             s.theta = theta
@@ -337,6 +343,33 @@ class GripperPlant:
         self.time = 0.0
         self._commands = [0.0] * len(self.names)
         self._command_times = [-math.inf] * len(self.names)
+        self.obj: Optional[GraspObject] = None
+        self.object_offset = 0.0        # m, toward the right finger
+        self.lifting = False
+        self.contact_forces = [0.0] * len(self.names)
+        self.contact_times: List[Optional[float]] = [None] * len(self.names)
+
+    def place_object(self, obj: Optional[GraspObject], offset: float = 0.0) -> None:
+        """
+        Put ``obj`` between the fingers, ``offset`` m toward the right one (None removes it).
+
+        Raises
+        ------
+        ModelParameterError
+            Unless the gripper has exactly a left and a right finger, or if the
+            object does not fit between the open fingers.
+
+        """
+        if obj is not None:
+            if self.names != ('left', 'right'):
+                raise ModelParameterError('objects need a left and a right finger')
+            if obj.width / 2.0 + abs(offset) >= FINGER_SPACING / 2.0:
+                raise ModelParameterError(f'{obj.name} does not fit between the fingers')
+        self.obj = obj
+        self.object_offset = offset
+        self.lifting = False
+        self.contact_forces = [0.0] * len(self.names)
+        self.contact_times = [None] * len(self.names)
 
     def index(self, name: str) -> int:
         """Return the index of finger ``name``; raise KeyError for an unknown finger."""
@@ -391,9 +424,53 @@ class GripperPlant:
             raise ValueError(f'duration must be finite and >= 0, got {duration}')
         if duration == 0.0:
             return
+        if self.obj is not None:
+            self._advance_with_object(duration)
+            return
         for name, finger in zip(self.names, self.fingers):
             finger.advance(duration, self.command(name))
         self.time += duration
+
+    def _advance_with_object(self, duration: float) -> None:
+        """Sub-step both fingers together: contact forces couple them through the object."""
+        obj = self.obj
+        length = self.design.length
+        commands = [self.command(n) for n in self.names]
+        dt = self.fingers[0].substep
+        steps = max(1, int(round(duration / dt)))
+        half_gap = (FINGER_SPACING - obj.width) / 2.0
+        static = TABLE_FRICTION * obj.mass * STANDARD_GRAVITY
+        ratio = obj.stiffness / FINGER_TIP_STIFFNESS
+        for k in range(steps):
+            forces = []
+            for i, finger in enumerate(self.fingers):
+                truth, st = finger.truth, finger.state
+                side = -1.0 if i == 0 else 1.0
+                gap = half_gap + side * -self.object_offset
+                penetration = tip_travel(st.theta, length) - gap
+                pressure = 0.0
+                force = 0.0
+                if penetration > 0.0:
+                    wn2 = truth.omega_n ** 2
+                    spring = obj.stiffness * penetration
+                    # Contact damping at half critical for the stiffened finger.
+                    accel = wn2 * spring / (FINGER_TIP_STIFFNESS * length) + \
+                        math.sqrt(wn2 * (1.0 + ratio)) * st.theta_dot
+                    # The reported force is the object's spring: the damping term only
+                    # keeps the stiffened contact from ringing (the 2nd-order finger model
+                    # has no physical tip mass to make an impact force with).
+                    force = spring
+                    pressure = accel / (truth.static_gain * wn2)
+                    if self.contact_times[i] is None:
+                        self.contact_times[i] = self.time + k * dt
+                finger.advance(dt, commands[i], pressure)
+                forces.append(force)
+            net = forces[0] - forces[1]   # positive pushes the object toward the right finger
+            friction = 0.0 if self.lifting else static
+            if abs(net) > friction:
+                self.object_offset += math.copysign(abs(net) - friction, net) / SLIDE_DAMPING * dt
+            self.contact_forces = forces
+        self.time += steps * dt
 
     def measure(self) -> List[Measurement]:
         """Sample every finger's sensors now."""

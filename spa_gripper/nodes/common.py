@@ -11,7 +11,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from spa_gripper.core.config import (
@@ -102,9 +102,13 @@ def handle_help(prog: str, description: str, parameters: Sequence[str],
         sys.exit(0)
 
 
-def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None) -> int:
+def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
+        threads: int = 1) -> int:
     """
     Jazzy main idiom: init, spin in try, destroy and try_shutdown in finally.
+
+    ``threads > 1`` spins a MultiThreadedExecutor (services that wait for an
+    outcome while the control timer keeps running).
 
     Returns
     -------
@@ -118,7 +122,8 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None) -> i
     code = 0
     try:
         node = node_factory()
-        rclpy.spin(node)
+        executor = MultiThreadedExecutor(threads) if threads > 1 else None
+        rclpy.spin(node, executor=executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, SpaGripperError) as err:

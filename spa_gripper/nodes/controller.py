@@ -9,7 +9,9 @@ loop), with the latest ``<finger>/pressure``, and publishes
 (std_msgs/Float64, rad; a smooth move is planned) or the coordinator's
 streamed reference on ``<finger>/reference`` (trajectory_msgs/
 JointTrajectoryPoint: positions[0] rad, velocities[0] rad/s,
-accelerations[0] rad/s^2).  When measurements go stale the pump command is
+accelerations[0] rad/s^2; or no position and effort[0] = a gauge pressure to
+hold, Pa: force control).  While the coordinator's ``state`` is FAULT or
+STOPPED the pump command is zero.  When measurements go stale the pump command is
 zero until they return.
 """
 
@@ -28,9 +30,9 @@ from spa_gripper.core.controller import ControllerConfig, FingerController
 from spa_gripper.core.errors import InvalidReferenceError, SpaGripperError
 from spa_gripper.core.lqr import ProductionWeights
 from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE,
-    run, status)
-from std_msgs.msg import Float64
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
+    RELIABLE, run, status)
+from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 PARAMETERS = [
@@ -47,14 +49,15 @@ PARAMETERS = [
 TOPICS = [
     'sub joint_states (sensor_msgs/JointState), <finger>/pressure (sensor_msgs/FluidPressure)',
     'sub <finger>/setpoint (std_msgs/Float64, rad)',
-    'sub <finger>/reference (trajectory_msgs/JointTrajectoryPoint, rad, rad/s, rad/s^2)',
+    'sub <finger>/reference (trajectory_msgs/JointTrajectoryPoint, rad, rad/s, rad/s^2; '
+    'or no position and effort[0] = hold gauge pressure, Pa)',
+    'sub state (std_msgs/String, transient_local): FAULT or STOPPED hold the pump at zero',
     'pub <finger>/pump_command (std_msgs/Float64, rad/s)',
     'pub /diagnostics (diagnostic_msgs/DiagnosticArray)',
 ]
 
-_TUNABLE = ('control_rate', 'stale_periods', 'natural_frequency_source',
-            'pressure_ceiling_fraction', 'plan_rate_fraction') + tuple(
-    f'weights.{n}' for n in ('angle', 'angular_rate', 'pressure', 'integral', 'pressure_rate'))
+PUMPS_STOPPED_STATES = ('FAULT', 'STOPPED')
+"""Coordinator states in which every controller holds its pump at zero."""
 
 
 class ControllerNode(Node):
@@ -95,6 +98,8 @@ class ControllerNode(Node):
         self.create_subscription(Float64, f'{self.finger}/setpoint', self._on_setpoint, RELIABLE)
         self.create_subscription(JointTrajectoryPoint, f'{self.finger}/reference',
                                  self._on_reference, RELIABLE)
+        self.pumps_stopped = False
+        self.create_subscription(String, 'state', self._on_state, LATCHED)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._watchdog = self.create_timer(1.0 / self.values['control_rate'], self._check_stale)
         self.create_timer(1.0, self._diagnostics)
@@ -169,8 +174,21 @@ class ControllerNode(Node):
         except InvalidReferenceError as err:
             self._reject('setpoint', err)
 
+    def _on_state(self, msg: String) -> None:
+        stopped = msg.data in PUMPS_STOPPED_STATES
+        if stopped and not self.pumps_stopped:
+            self.get_logger().warning(f'coordinator state {msg.data}: pump command zero')
+            self.pub.publish(Float64(data=0.0))
+        elif self.pumps_stopped and not stopped:
+            self.get_logger().info(f'coordinator state {msg.data}: control running')
+            self.controller.reset()
+        self.pumps_stopped = stopped
+
     def _on_reference(self, msg: JointTrajectoryPoint) -> None:
         try:
+            if not msg.positions and len(msg.effort) == 1:
+                self.controller.set_pressure_hold(msg.effort[0], self._now())
+                return
             if len(msg.positions) != 1:
                 raise InvalidReferenceError(
                     f'expected exactly one position, got {len(msg.positions)}')
@@ -206,6 +224,9 @@ class ControllerNode(Node):
             self.controller.reset()
             self.stale = False
         self.measure_time = now
+        if self.pumps_stopped:
+            self.pub.publish(Float64(data=0.0))
+            return
         command = self.controller.step(theta, self.pressure, now)
         self.pub.publish(Float64(data=float(command)))
         self.steps += 1

@@ -19,11 +19,13 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.objects import GraspJudge, OBJECTS
 from spa_gripper.core.plant import GripperPlant, SensorModel
 from spa_gripper.nodes.common import (
     declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE,
     run, status)
 from std_msgs.msg import Float64
+from std_srvs.srv import SetBool
 
 PARAMETERS = [
     'design_preset (string, design1): preset the truth is drawn from',
@@ -32,12 +34,16 @@ PARAMETERS = [
     'sensor_rate (double, 100.0 Hz): publishing rate of the sensors',
     'command_timeout (double, 0.2 s): a pump command older than this stops the motor',
     'fingers (string array, [left, right])',
+    "object (string, ''): tomato | strawberry | egg | sponge placed between the fingers",
+    'object_offset (double, 0.0 m): toward the right finger',
 ]
 TOPICS = [
     'pub joint_states (sensor_msgs/JointState, rad)',
     'pub <finger>/pressure (sensor_msgs/FluidPressure, Pa absolute)',
     'sub <finger>/pump_command (std_msgs/Float64, rad/s)',
-    'pub /diagnostics (diagnostic_msgs/DiagnosticArray)',
+    'pub /diagnostics (diagnostic_msgs/DiagnosticArray; with an object: contact forces, '
+    "slide, the hold rule's outcome)",
+    'srv sim/lift (std_srvs/SetBool): the arm lifts (true) or puts down (false) the object',
 ]
 
 
@@ -51,6 +57,11 @@ class SimPlant(Node):
         rate = self.declare_parameter('sensor_rate', 100.0).value
         timeout = self.declare_parameter('command_timeout', 0.2).value
         fingers = list(self.declare_parameter('fingers', list(FINGERS)).value)
+        object_name = self.declare_parameter('object', '').value
+        offset = self.declare_parameter('object_offset', 0.0).value
+        if object_name and object_name not in OBJECTS:
+            raise ValueError(f'object must be one of {sorted(OBJECTS)} or empty, '
+                             f'got {object_name!r}')
         if not isinstance(seed, int) or seed < 0:
             raise ValueError(f'seed must be a non-negative integer, got {seed!r}')
         if not math.isfinite(rate) or not 1.0 <= rate <= 1000.0:
@@ -60,6 +71,10 @@ class SimPlant(Node):
         self.plant = GripperPlant(design, pump, fingers, seed=seed,
                                   sensor_model=SensorModel(sample_period=1.0 / rate),
                                   command_timeout=timeout)
+        self.judge: Optional[GraspJudge] = None
+        if object_name:
+            self.plant.place_object(OBJECTS[object_name], offset)
+            self.judge = GraspJudge(OBJECTS[object_name], start_offset=offset)
         self.atmospheric = pump.atmospheric_pressure
         self.rejected = 0
         self.received = 0
@@ -71,7 +86,9 @@ class SimPlant(Node):
             self.create_subscription(Float64, f'{f}/pump_command',
                                      lambda msg, f=f: self._on_command(f, msg),
                                      qos_profile_sensor_data)
+        self.create_service(SetBool, 'sim/lift', self._on_lift)
         self._t0 = time.monotonic()
+        self._epoch = self._t0
         self._last: Optional[float] = None
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
@@ -98,6 +115,7 @@ class SimPlant(Node):
         now = self._now()
         if self._last is None:
             self._last = now
+            self._epoch = time.monotonic() - self.plant.time
             return
         elapsed = now - self._last
         if elapsed > 0.0:
@@ -105,8 +123,20 @@ class SimPlant(Node):
             self.plant.advance(min(elapsed, 0.1))
             self._last = now
 
+    def _on_lift(self, request, response):
+        if self.judge is None:
+            response.success, response.message = False, 'no object in the simulation'
+            return response
+        self.plant.lifting = bool(request.data)
+        response.success = True
+        response.message = 'lifting' if request.data else 'on the table'
+        return response
+
     def _tick(self) -> None:
         self._catch_up()
+        if self.judge is not None:
+            self.judge.update(tuple(self.plant.contact_forces), self.plant.object_offset,
+                              self.plant.lifting)
         stamp = self.get_clock().now().to_msg()
         meas = self.plant.measure()
         for name, m in zip(self.plant.names, meas):
@@ -136,8 +166,22 @@ class SimPlant(Node):
                  'plunger_m': finger.state.plunger, 'motor_speed_rad_s': finger.state.motor_speed,
                  'command_rad_s': self.plant.command(name), 'commands_received': self.received,
                  'commands_rejected': self.rejected}))
+        if self.judge is not None:
+            j = self.judge
+            statuses.append(status(
+                f'sim_plant: object {j.obj.name}', DiagnosticStatus.OK,
+                'lifted' if self.plant.lifting else 'on the table',
+                {'outcome': j.outcome(), 'left_force_n': self.plant.contact_forces[0],
+                 'right_force_n': self.plant.contact_forces[1], 'peak_force_n': j.peak_force,
+                 'slide_m': j.max_slide, 'lifting': self.plant.lifting,
+                 'left_contact_time': self._stamp(self.plant.contact_times[0]),
+                 'right_contact_time': self._stamp(self.plant.contact_times[1])}))
         arr.status = statuses
         self.diag_pub.publish(arr)
+
+    def _stamp(self, plant_time: Optional[float]) -> float:
+        """Plant time to this process's monotonic clock (-1 when never)."""
+        return -1.0 if plant_time is None else plant_time + self._epoch
 
 
 def main(args: Optional[List[str]] = None) -> int:

@@ -1,13 +1,13 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-``sim_demo``: bring up the simulated gripper, step both fingers, print a report.
+``sim_demo``: the simulated gripper grasps, holds, lifts and releases an object.
 
-Starts ``sim_plant`` and one ``controller`` per finger as separate processes
-(the installed executables beside this one), commands both fingers to a step
-over the real topics, records ``joint_states`` and the pressures, prints the
-2 % settling time, final error and peak pressure of each finger, opens the
-fingers again, shuts the processes down and writes a PNG of the run.
+Starts the whole stack as ``bringup`` does (sim_plant with an object, two
+controllers, the coordinator) and drives it only through the public API: the
+``grasp`` service, the simulated arm's ``sim/lift``, the ``release`` service.
+Prints contact times, the sync error, the peak pressure and the outcome of the
+hold rule, and writes a PNG of both fingers' angle and pressure.
 """
 
 from __future__ import annotations
@@ -23,68 +23,63 @@ import threading
 import time
 from typing import Dict, List, Optional
 
-FINGERS = ('left', 'right')
-
-
-def _executable(name: str) -> str:
-    here = Path(sys.argv[0]).resolve().parent
-    candidate = here / name
-    return str(candidate) if candidate.is_file() else name
-
 
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``sim_demo``."""
     parser = argparse.ArgumentParser(prog='sim_demo', description=__doc__.strip().splitlines()[0])
     parser.add_argument('--design', default='design1', help='design preset (design1..design4)')
-    parser.add_argument('--angle', type=float, default=90.0, help='step size, deg')
+    parser.add_argument('--object', default='tomato',
+                        help='tomato, strawberry, egg or sponge')
+    parser.add_argument('--offset', type=float, default=0.0005,
+                        help='object offset toward the right finger, m')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simulated fingers')
-    parser.add_argument('--hold', type=float, default=5.0, help='seconds to record the step')
+    parser.add_argument('--lift', type=float, default=2.0, help='seconds the arm lifts')
     parser.add_argument('--png', type=Path, default=Path('sim_demo.png'), help='figure path')
     args = parser.parse_args(argv)
 
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure, JointState
-    from spa_gripper.core.config import load_design, load_pump
-    from spa_gripper.core.simulate import settling_time
-    from std_msgs.msg import Float64
+    from spa_gripper.core.config import load_pump
+    from spa_gripper.core.objects import OBJECTS
+    from spa_gripper.tools.bringup import commands
+    from std_srvs.srv import SetBool, Trigger
 
-    design = load_design(args.design)
+    if args.object not in OBJECTS:
+        parser.error(f'--object must be one of {sorted(OBJECTS)}')
     atm = load_pump().atmospheric_pressure
-    target = math.radians(args.angle)
-    if not 0.0 < target <= design.max_angle:
-        parser.error(f'--angle must lie in (0, {math.degrees(design.max_angle):.0f}] deg')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    common = ['-p', f'design_preset:={args.design}']
-    procs = [subprocess.Popen([_executable('sim_plant'), '--ros-args', *common,
-                               '-p', f'seed:={args.seed}'], env=env)]
-    for f in FINGERS:
-        procs.append(subprocess.Popen([_executable('controller'), '--ros-args', *common,
-                                       '-p', f'finger:={f}', '-r',
-                                       f'__node:=controller_{f}'], env=env))
+    procs = {label: subprocess.Popen(cmd, env=env) for label, cmd in commands(
+        True, args.design, '', '/spa_gripper', args.seed, args.object, args.offset).items()}
     rclpy.init()
     node = Node('sim_demo', namespace='spa_gripper')
     lock = threading.Lock()
     t0 = time.monotonic()
     joints: List = []
-    pressures: Dict[str, List] = {f: [] for f in FINGERS}
-    commands: Dict[str, int] = dict.fromkeys(FINGERS, 0)
+    pressures: Dict[str, List] = {'left': [], 'right': []}
+    diag: Dict[str, dict] = {}
 
     def on_joints(msg) -> None:
         with lock:
             joints.append((time.monotonic() - t0, dict(zip(msg.name, msg.position))))
 
+    def on_diag(msg) -> None:
+        with lock:
+            for s in msg.status:
+                diag[s.name] = {kv.key: kv.value for kv in s.values}
+                diag[s.name]['_message'] = s.message
+
     node.create_subscription(JointState, 'joint_states', on_joints, qos_profile_sensor_data)
-    for f in FINGERS:
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
+    for f in pressures:
         node.create_subscription(
             FluidPressure, f'{f}/pressure',
             lambda m, f=f: pressures[f].append((time.monotonic() - t0, m.fluid_pressure - atm)),
             qos_profile_sensor_data)
-        node.create_subscription(Float64, f'{f}/pump_command',
-                                 lambda m, f=f: commands.__setitem__(f, commands[f] + 1),
-                                 qos_profile_sensor_data)
-    setpoints = {f: node.create_publisher(Float64, f'{f}/setpoint', 10) for f in FINGERS}
+    clients = {name: node.create_client(Trigger, name) for name in ('grasp', 'release')}
+    lift = node.create_client(SetBool, 'sim/lift')
     running = threading.Event()
     running.set()
 
@@ -94,58 +89,84 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
+
+    def call(client, request, timeout: float = 30.0):
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'{client.srv_name} did not answer in {timeout} s')
+            time.sleep(0.02)
+        return future.result()
+
     code = 0
     try:
+        ready = all(c.wait_for_service(timeout_sec=30.0) for c in [*clients.values(), lift])
         deadline = time.monotonic() + 30.0
-        while not (all(c > 10 for c in commands.values())
-                   and all(p.get_subscription_count() for p in setpoints.values())):
-            if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
-                print('sim_demo: the gripper did not come up', file=sys.stderr)
-                return 1
+        while ready and not ('controller: left finger' in diag and
+                             'controller: right finger' in diag and 'coordinator' in diag):
+            ready = time.monotonic() < deadline and all(p.poll() is None for p in procs.values())
             time.sleep(0.05)
-        print(f'gripper up: sim_plant + 2 controllers ({args.design}); step to '
-              f'{args.angle:.0f} deg on both fingers')
-        t_step = time.monotonic() - t0
-        for p in setpoints.values():
-            p.publish(Float64(data=target))
-        time.sleep(args.hold)
-        t_open = time.monotonic() - t0
-        for p in setpoints.values():
-            p.publish(Float64(data=0.0))
-        time.sleep(3.0)
+        if not ready:
+            print('sim_demo: the gripper did not come up', file=sys.stderr)
+            return 1
+        print(f'gripper up ({args.design}); grasping a {args.object} placed '
+              f'{args.offset * 1e3:+.1f} mm off centre')
+        t_grasp = time.monotonic() - t0
+        reply = call(clients['grasp'], Trigger.Request())
+        t_holding = time.monotonic() - t0
+        print(f'grasp: success={reply.success}: {reply.message}')
+        if reply.success:
+            call(lift, SetBool.Request(data=True))
+            time.sleep(args.lift)
+            with lock:
+                outcome = diag.get(f'sim_plant: object {args.object}', {}).get('outcome', '?')
+            call(lift, SetBool.Request(data=False))
+        else:
+            outcome = 'not grasped'
+        time.sleep(0.5)
+        with lock:
+            obj = dict(diag.get(f'sim_plant: object {args.object}', {}))
+            coord = dict(diag.get('coordinator', {}))
+        t_release = time.monotonic() - t0
+        reply_release = call(clients['release'], Trigger.Request())
+        print(f'release: success={reply_release.success}: {reply_release.message}')
+        time.sleep(0.5)
         with lock:
             rows = list(joints)
-        print(f'\n{"finger":<7} {"2 % settling [s]":>17} {"final [deg]":>12} '
-              f'{"error [deg]":>12} {"peak P [kPa]":>13}')
-        for f in FINGERS:
-            name = f'{f}_finger_joint'
-            sel = [(t - t_step, j[name]) for t, j in rows if t_step <= t < t_open]
-            times = [t for t, _ in sel]
-            values = [v for _, v in sel]
-            settle = settling_time(times, values, target, 0.02)
-            tail = [v for t, v in sel if t > t_open - t_step - 0.5]
-            final = math.degrees(sum(tail) / len(tail))
-            peak = max(p for t, p in pressures[f] if t_step <= t < t_open) / 1e3
-            print(f'{f:<7} {settle:17.2f} {final:12.2f} {final - args.angle:12.2f} '
-                  f'{peak:13.1f}')
-            if not math.isfinite(settle) or abs(final - args.angle) > 1.0 or \
-                    peak * 1e3 > design.safe_pressure:
-                code = 1
-        sync = max(abs(j.get('left_finger_joint', 0.0) - j.get('right_finger_joint', 0.0))
-                   for t, j in rows if t >= t_step)
-        print(f'peak |left - right| while moving: {math.degrees(sync):.2f} deg '
-              f'(independent controllers, no coordinator)')
-        _plot(rows, pressures, t_step, args.png)
+        contact = [float(obj.get(f'{f}_contact_time', -1.0)) for f in ('left', 'right')]
+        touched = [c - t0 for c in contact if c > 0]
+        first_contact = min(touched) if touched else t_holding
+        closing = [j for t, j in rows if t_grasp <= t < first_contact]
+        sync = max((abs(j['left_finger_joint'] - j['right_finger_joint']) for j in closing),
+                   default=float('nan'))
+        peak = max(p for f in pressures for t, p in pressures[f] if t >= t_grasp) / 1e3
+        print('\nreport')
+        for f, c in zip(('left', 'right'), contact):
+            print(f'  {f} contact: ' + (f'{c - t0 - t_grasp:.3f} s after the grasp call'
+                                        if c > 0 else 'none'))
+        if all(c > 0 for c in contact):
+            print(f'  contact-time difference: {abs(contact[0] - contact[1]) * 1e3:.0f} ms')
+        print(f'  peak |left - right| while closing: {math.degrees(sync):.2f} deg '
+              f'(coordinator: {math.degrees(float(coord.get("peak_sync_error_rad", "nan"))):.2f}'
+              f' deg)')
+        print(f'  time to HOLDING: {t_holding - t_grasp:.2f} s; peak pressure {peak:.1f} kPa')
+        print(f'  peak contact force {float(obj.get("peak_force_n", "nan")):.2f} N, object slide '
+              f'{float(obj.get("slide_m", "nan")) * 1e3:.1f} mm')
+        print(f'  outcome of the hold rule while lifted: {outcome}')
+        _plot(rows, pressures, t_grasp, (t_holding, t_release), args.png)
         print(f'figure: {args.png.resolve()}')
+        if outcome != 'held' or not reply_release.success:
+            code = 1
         print('outcome:', 'OK' if code == 0 else 'FAILED')
     finally:
         running.clear()
         spinner.join(timeout=5)
         node.destroy_node()
-        for p in procs:
+        for p in procs.values():
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
-        for p in procs:
+        for p in procs.values():
             try:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
@@ -154,19 +175,23 @@ def main(argv: Optional[List[str]] = None) -> int:
     return code
 
 
-def _plot(rows, pressures, t_step: float, path: Path) -> None:
+def _plot(rows, pressures, t_grasp: float, marks, path: Path) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for f in FINGERS:
-        ax1.plot([t - t_step for t, _ in rows],
+    for f in ('left', 'right'):
+        ax1.plot([t - t_grasp for t, _ in rows],
                  [math.degrees(j[f'{f}_finger_joint']) for _, j in rows], label=f)
-        ax2.plot([t - t_step for t, _ in pressures[f]], [p / 1e3 for _, p in pressures[f]],
+        ax2.plot([t - t_grasp for t, _ in pressures[f]], [p / 1e3 for _, p in pressures[f]],
                  label=f)
-    ax1.set(ylabel='bending angle [deg]', title='sim_demo: both fingers, real topics')
-    ax2.set(ylabel='gauge pressure [kPa]', xlabel='time since the step [s]')
+    for ax in (ax1, ax2):
+        for mark, label in zip(marks, ('holding', 'release')):
+            ax.axvline(mark - t_grasp, color='k', lw=0.7, ls='--')
+            ax.text(mark - t_grasp, ax.get_ylim()[1], label, fontsize=8, va='top')
+    ax1.set(ylabel='bending angle [deg]', title='sim_demo: grasp, hold, lift, release')
+    ax2.set(ylabel='gauge pressure [kPa]', xlabel='time since the grasp call [s]')
     ax1.legend()
     ax2.legend()
     fig.tight_layout()

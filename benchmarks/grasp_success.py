@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Grasp success in simulation: open loop vs independent controllers vs the coordinator.
+
+Every grasp draws both fingers independently from the Design 1 family (true wn
+and spread, zeta 0.6 +- 0.1, static gain +- 15 %: mismatched fingers) and places
+one of the four objects up to ``--offset-mm`` off centre; the same seeds serve
+the three strategies.  The hold rule (spa_gripper/core/objects.py, fixed
+before any tuning) judges the true forces: pushed out, crushed, slipped, held.
+
+Usage: python benchmarks/grasp_success.py [--grasps 200] [--offset-mm 1.0]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+import math
+import random
+import sys
+import time
+
+from spa_gripper.core.config import load_design, load_pump
+from spa_gripper.core.grasp_sim import run_grasp, STRATEGIES, summarize
+from spa_gripper.core.objects import OBJECTS
+
+PAPER = {'open_loop': 0.675, 'coordinated': 0.925}
+
+
+def main() -> int:
+    """Run the benchmark and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--grasps', type=int, default=200, help='grasps per strategy')
+    parser.add_argument('--offset-mm', type=float, default=1.0,
+                        help='largest object offset from the centre, mm')
+    args = parser.parse_args()
+    if args.grasps < 4:
+        parser.error('--grasps must be >= 4')
+    design, pump = load_design('design1'), load_pump()
+    objects = list(OBJECTS.values())
+    trials = []
+    for k in range(args.grasps):
+        rng = random.Random(10_000 + k)
+        trials.append((objects[k % len(objects)], 10_000 + k,
+                       rng.uniform(-args.offset_mm, args.offset_mm) * 1e-3))
+    results = {s: [] for s in STRATEGIES}
+    total = args.grasps * len(STRATEGIES)
+    started = time.perf_counter()
+    done = 0
+    for strategy in STRATEGIES:
+        for obj, seed, offset in trials:
+            results[strategy].append(run_grasp(design, pump, obj, strategy, seed, offset))
+            done += 1
+            if done % 10 == 0 or done == total:
+                filled = int(30 * done / total)
+                sys.stderr.write(f'\r[{"#" * filled}{"." * (30 - filled)}] {done}/{total} '
+                                 f'{strategy:<12}')
+                sys.stderr.flush()
+    sys.stderr.write('\n')
+    elapsed = time.perf_counter() - started
+
+    print(f'{args.grasps} seeded grasps per strategy over {len(objects)} objects '
+          f'({", ".join(o.name for o in objects)}), Design 1 fingers drawn independently, '
+          f'object offset uniform within +-{args.offset_mm:g} mm.')
+    print('contact dt = |t_contact,left - t_contact,right| (true contact, plant); sync = peak '
+          '|theta_left - theta_right| before the first contact; holding = time to HOLDING.\n')
+    header = (f'{"strategy":<12} {"success":>8} {"paper":>6} {"contact dt p50/p95 [ms]":>24} '
+              f'{"sync p50/max [deg]":>19} {"holding p50 [s]":>16}  outcomes')
+    print(header)
+    print('-' * len(header))
+    figures = {}
+    for strategy in STRATEGIES:
+        s = summarize(results[strategy])
+        figures[strategy] = s
+        outcomes = Counter(r.outcome for r in results[strategy])
+        paper = PAPER.get(strategy)
+        paper_txt = f'{100 * paper:5.1f}%' if paper is not None else '     -'
+        holding = f'{s["holding_p50"]:.2f}' if math.isfinite(s['holding_p50']) else '-'
+        print(f'{strategy:<12} {100 * s["success"]:7.1f}% {paper_txt:>6} '
+              f'{1e3 * s["contact_dt_p50"]:11.0f} / {1e3 * s["contact_dt_p95"]:<10.0f} '
+              f'{math.degrees(s["sync_p50"]):8.2f} / {math.degrees(s["sync_max"]):<8.2f} '
+              f'{holding:>16}  {dict(outcomes)}')
+    print('\nper object, success %:')
+    for obj in objects:
+        row = []
+        for strategy in STRATEGIES:
+            rs = [r for r in results[strategy] if r.object_name == obj.name]
+            row.append(f'{strategy} {100 * sum(r.success for r in rs) / len(rs):5.1f}')
+        print(f'  {obj.name:<11} ' + '   '.join(row))
+    c, b = figures['coordinated'], figures['independent']
+    print('\nTargets (coordinator): success >= 97 %: '
+          f'{100 * c["success"]:.1f} % {"met" if c["success"] >= 0.97 else "MISSED"}; '
+          f'contact dt p95 <= 50 ms: {1e3 * c["contact_dt_p95"]:.0f} ms '
+          f'{"met" if c["contact_dt_p95"] <= 0.05 else "MISSED"}; '
+          f'sync error below independent: p50 {math.degrees(c["sync_p50"]):.2f} vs '
+          f'{math.degrees(b["sync_p50"]):.2f} deg '
+          f'{"met" if c["sync_p50"] < b["sync_p50"] else "MISSED"}')
+    print(f'{total} grasps simulated in {elapsed:.1f} s wall time.')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,49 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Bring up the gripper with a full ROS 2 install: ``ros2 launch spa_gripper gripper.launch.py``.
+
+A thin mirror of the tested ``bringup`` executable (spa_gripper/tools/bringup.py):
+arguments sim (true|false), design (design1..design4), port, namespace, seed.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition, UnlessCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    """Sim plant or serial driver, two controllers and the coordinator."""
+    sim = LaunchConfiguration('sim')
+    design = LaunchConfiguration('design')
+    port = LaunchConfiguration('port')
+    namespace = LaunchConfiguration('namespace')
+    seed = LaunchConfiguration('seed')
+    hardware_yaml = os.path.join(get_package_share_directory('spa_gripper'), 'config',
+                                 'hardware.yaml')
+    common = {'design_preset': design}
+    nodes = [
+        Node(package='spa_gripper', executable='sim_plant', namespace=namespace,
+             parameters=[common, {'seed': seed}], condition=IfCondition(sim)),
+        Node(package='spa_gripper', executable='sensor_driver', namespace=namespace,
+             parameters=[hardware_yaml, {'port': port}], condition=UnlessCondition(sim)),
+        Node(package='spa_gripper', executable='coordinator', namespace=namespace,
+             parameters=[common]),
+    ]
+    for finger in ('left', 'right'):
+        nodes.append(Node(package='spa_gripper', executable='controller',
+                          name=f'controller_{finger}', namespace=namespace,
+                          parameters=[common, {'finger': finger}]))
+    return LaunchDescription([
+        DeclareLaunchArgument('sim', default_value='true'),
+        DeclareLaunchArgument('design', default_value='design1'),
+        DeclareLaunchArgument('port', default_value='/dev/ttyACM0'),
+        DeclareLaunchArgument('namespace', default_value='spa_gripper'),
+        DeclareLaunchArgument('seed', default_value='0'),
+        *nodes,
+    ])

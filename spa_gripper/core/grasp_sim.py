@@ -1,0 +1,178 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+One simulated grasp, faster than real time, for the three strategies of the benchmark.
+
+* ``open_loop``: the same pressure step to both fingers (the paper's open
+  loop), the pressure that bends a nominal finger to the object's nominal
+  contact angle plus the squeeze;
+* ``independent``: one production controller per finger, each given the same
+  angle setpoint (nominal contact angle plus squeeze), no coordination;
+* ``coordinated``: the :class:`~spa_gripper.core.coordinator.Coordinator`
+  streaming a common reference, detecting contact and holding the squeeze.
+
+In every case the arm lifts at ``lift_time`` (or, coordinated, once HOLDING
+is reported) for ``lift_duration``; the hold rule of
+:mod:`spa_gripper.core.objects` judges the true forces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Dict, Optional
+
+import numpy as np
+
+from spa_gripper.core.controller import ControllerConfig, FingerController, OpenLoopController
+from spa_gripper.core.coordinator import (
+    Coordinator, CoordinatorConfig, FAULT, HOLDING, NO_OBJECT)
+from spa_gripper.core.model import ActuatorDesign, SyringePump
+from spa_gripper.core.objects import contact_angle, GraspJudge, GraspObject
+from spa_gripper.core.plant import GripperPlant
+
+STRATEGIES = ('open_loop', 'independent', 'coordinated')
+
+
+@dataclass(frozen=True)
+class GraspResult:
+    """Figures of one grasp (times in s from the grasp command, angles in rad)."""
+
+    strategy: str
+    object_name: str
+    outcome: str
+    success: bool
+    contact_times: tuple
+    contact_time_difference: float
+    peak_sync_error: float
+    time_to_holding: float
+    peak_pressure: float
+    peak_force: float
+    slide: float
+
+
+def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObject],
+              strategy: str,
+              seed: int, offset: float = 0.0, lift_time: float = 5.0,
+              lift_duration: float = 1.5, timeout: float = 9.0,
+              coordinator_config: Optional[CoordinatorConfig] = None) -> GraspResult:
+    """
+    Simulate one grasp of ``obj`` with ``strategy`` on fingers drawn with ``seed``.
+
+    Parameters
+    ----------
+    design, pump : ActuatorDesign, SyringePump
+        The finger family (each finger drawn independently) and the pumps.
+    obj : GraspObject or None
+        The object (None: nothing to grasp).
+    strategy : str
+        One of :data:`STRATEGIES`.
+    seed : int
+        Seed of the finger draw and the sensor noise.
+    offset : float
+        Object offset toward the right finger, m.
+    lift_time, lift_duration : float
+        When the arm lifts (fixed strategies) and for how long, s.
+    timeout : float
+        Latest time the coordinated grasp may report HOLDING, s.
+    coordinator_config : CoordinatorConfig, optional
+        Coordinator settings (defaults otherwise).
+
+    Returns
+    -------
+    GraspResult
+        Outcome and figures.
+
+    """
+    if strategy not in STRATEGIES:
+        raise ValueError(f'strategy must be one of {STRATEGIES}, got {strategy!r}')
+    plant = GripperPlant(design, pump, ('left', 'right'), seed=seed)
+    plant.place_object(obj, offset)
+    dt = plant.sensors.model.sample_period
+    config = ControllerConfig(design, pump)
+    cfg = coordinator_config or CoordinatorConfig(design, pump)
+    if obj is None:
+        nominal = [cfg.close_angle - cfg.squeeze] * 2
+    else:
+        nominal = [contact_angle(obj, design.length, 0.0, side) for side in (-1, 1)]
+    if strategy == 'open_loop':
+        controllers = {f: OpenLoopController(config) for f in plant.names}
+        for f, theta_c in zip(plant.names, nominal):
+            controllers[f].target_pressure = min(
+                (theta_c + cfg.squeeze) / design.static_gain, config.pressure_ceiling)
+    else:
+        controllers = {f: FingerController(config) for f in plant.names}
+    coordinator = Coordinator(cfg, dt) if strategy == 'coordinated' else None
+    judge = GraspJudge(obj, start_offset=offset) if obj is not None else None
+    t_hold = math.inf
+    lift_start = lift_time
+    peak_sync = 0.0
+    peak_pressure = 0.0
+    started = False
+    n = int(round((max(lift_time, timeout) + lift_duration) / dt))
+    for k in range(n):
+        t = k * dt
+        meas = dict(zip(plant.names, plant.measure()))
+        if coordinator is not None:
+            for f, m in meas.items():
+                coordinator.measure(f, m.theta, m.pressure, t)
+            if not started and k >= 1:
+                coordinator.grasp(t)
+                started = True
+            refs = coordinator.step(t)
+            for f, ref in refs.items():
+                if ref.pressure is not None:
+                    controllers[f].set_pressure_hold(ref.pressure, t)
+                elif ref.point is not None:
+                    p = ref.point
+                    controllers[f].set_reference(p.position, p.velocity, p.acceleration, t)
+            if coordinator.state == HOLDING and t_hold == math.inf:
+                t_hold = t
+                lift_start = t + 0.3
+            if coordinator.state in (NO_OBJECT, FAULT) or (t > timeout and t_hold == math.inf):
+                break
+        elif strategy == 'independent' and k == 1:
+            for f, theta_c in zip(plant.names, nominal):
+                controllers[f].set_setpoint(min(theta_c + cfg.squeeze, design.max_angle), t)
+        for f, m in meas.items():
+            cmd = 0.0 if (coordinator is not None and coordinator.pumps_stopped) else \
+                controllers[f].step(m.theta, m.pressure, t)
+            plant.set_command(f, cmd)
+        lifting = lift_start <= t < lift_start + lift_duration
+        plant.lifting = lifting
+        thetas = [fg.state.theta for fg in plant.fingers]
+        if None in plant.contact_times:
+            peak_sync = max(peak_sync, abs(thetas[0] - thetas[1]))
+        peak_pressure = max(peak_pressure, *(fg.pressure for fg in plant.fingers))
+        if judge is not None:
+            judge.update(tuple(plant.contact_forces), plant.object_offset, lifting)
+        plant.advance(dt)
+        if t >= lift_start + lift_duration:
+            break
+    times = tuple(plant.contact_times)
+    diff = abs(times[0] - times[1]) if None not in times else math.inf
+    outcome = judge.outcome() if judge is not None else 'no_object_placed'
+    if coordinator is not None and coordinator.state in (NO_OBJECT, FAULT):
+        outcome = coordinator.state.lower()
+    return GraspResult(strategy, obj.name if obj else 'none', outcome, outcome == 'held', times,
+                       diff, peak_sync, t_hold, peak_pressure,
+                       judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0)
+
+
+def percentile(values, q: float) -> float:
+    """Return the ``q`` percentile of the finite ``values`` (nan when none)."""
+    arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    return float(np.percentile(arr, q)) if arr.size else math.nan
+
+
+def summarize(results) -> Dict[str, float]:
+    """Success rate and timing figures of a list of :class:`GraspResult`."""
+    results = list(results)
+    return {
+        'success': sum(r.success for r in results) / max(1, len(results)),
+        'contact_dt_p50': percentile([r.contact_time_difference for r in results], 50),
+        'contact_dt_p95': percentile([r.contact_time_difference for r in results], 95),
+        'sync_p50': percentile([r.peak_sync_error for r in results], 50),
+        'sync_max': percentile([r.peak_sync_error for r in results], 100),
+        'holding_p50': percentile([r.time_to_holding for r in results], 50),
+    }

@@ -1,0 +1,245 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``coordinator``: the arm-facing gripper API, synchronized motion and grasping.
+
+Takes ``command`` (std_msgs/Float64, rad: both fingers in sync) and the
+``grasp``, ``release`` and ``stop`` services (std_srvs/Trigger; grasp and
+release reply when holding / open or failed, or at their timeout), streams the
+common reference to the controllers on ``<finger>/reference``
+(trajectory_msgs/JointTrajectoryPoint: positions[0] rad, velocities[0] rad/s,
+accelerations[0] rad/s^2; or, in force control, no position and effort[0] =
+hold gauge pressure in Pa), and publishes ``state`` (std_msgs/String,
+transient_local) and /diagnostics.  The logic lives in
+:mod:`spa_gripper.core.coordinator`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from typing import List, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.coordinator import (
+    CLOSING, Coordinator, CoordinatorConfig, FAULT, OPENING)
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.nodes.common import (
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
+    RELIABLE, run, status)
+from std_msgs.msg import Float64, String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+_ANGLES = ('close_angle', 'squeeze', 'contact_lag', 'contact_deficit', 'sync_lag_start',
+           'sync_lag_stop', 'goal_tolerance')
+_OTHER = ('approach_rate_fraction', 'move_rate_fraction', 'approach_speed', 'stall_speed',
+          'contact_confirm', 'contact_deficit_fraction', 'settle_timeout', 'hold_settle',
+          'stale_timeout')
+
+PARAMETERS = [
+    'design_preset (string, design1); design.* / pump.* overrides',
+    'control_rate (double, 100.0 Hz): reference streaming rate',
+    'grasp_timeout (double, 15 s), release_timeout (double, 10 s)',
+    'close_angle, squeeze, contact_lag, contact_deficit, sync_lag_start, sync_lag_stop, '
+    'goal_tolerance (double, rad)',
+    'approach_speed, stall_speed (rad/s); contact_confirm, settle_timeout, hold_settle, '
+    'stale_timeout (s); approach_rate_fraction, move_rate_fraction, '
+    'contact_deficit_fraction',
+]
+TOPICS = [
+    'sub command (std_msgs/Float64, rad); services grasp, release, stop (std_srvs/Trigger)',
+    'sub joint_states, <finger>/pressure',
+    'pub <finger>/reference (trajectory_msgs/JointTrajectoryPoint)',
+    'pub state (std_msgs/String, transient_local), /diagnostics',
+]
+
+
+class CoordinatorNode(Node):
+    """Thin node around :class:`spa_gripper.core.coordinator.Coordinator`."""
+
+    def __init__(self) -> None:
+        super().__init__('coordinator', namespace=DEFAULT_NAMESPACE)
+        design, pump = declare_design_and_pump(self)
+        defaults = CoordinatorConfig(design, pump)
+        values = {k: self.declare_parameter(k, float(getattr(defaults, k))).value
+                  for k in _ANGLES + _OTHER}
+        rate = self.declare_parameter('control_rate', 100.0).value
+        self.grasp_timeout = self.declare_parameter('grasp_timeout', 15.0).value
+        self.release_timeout = self.declare_parameter('release_timeout', 10.0).value
+        for name, value in (('control_rate', rate), ('grasp_timeout', self.grasp_timeout),
+                            ('release_timeout', self.release_timeout)):
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f'{name} must be positive, got {value}')
+        config = CoordinatorConfig(design, pump, **values)
+        self.core = Coordinator(config, 1.0 / rate)
+        self.changed = threading.Condition()
+        self.period = 1.0 / rate
+        self._stopping = threading.Event()
+        self.rejected = 0
+        self.last_state = None
+        self.ref_pubs = {f: self.create_publisher(JointTrajectoryPoint, f'{f}/reference',
+                                                  RELIABLE) for f in FINGERS}
+        self.state_pub = self.create_publisher(String, 'state', LATCHED)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self.create_subscription(JointState, 'joint_states', self._on_joints,
+                                 qos_profile_sensor_data)
+        for f in FINGERS:
+            self.create_subscription(FluidPressure, f'{f}/pressure',
+                                     lambda m, f=f: self._on_pressure(f, m),
+                                     qos_profile_sensor_data)
+        self.create_subscription(Float64, 'command', self._on_command, RELIABLE)
+        # Services wait for their outcome: they get a group of their own, or they would
+        # block the node's default (mutually exclusive) group and the measurements with it.
+        services = ReentrantCallbackGroup()
+        self.create_service(Trigger, 'grasp', self._grasp, callback_group=services)
+        self.create_service(Trigger, 'release', self._release, callback_group=services)
+        self.create_service(Trigger, 'stop', self._stop, callback_group=services)
+        self.pressures = dict.fromkeys(FINGERS)
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self.create_timer(1.0, self._diagnostics)
+        self._publish_state()
+        self.get_logger().info(f'coordinator up ({design.name}), state {self.core.state}')
+        self._thread.start()
+
+    # -- inputs --------------------------------------------------------------------------
+    def _on_pressure(self, finger: str, msg: FluidPressure) -> None:
+        value = msg.fluid_pressure - self.core.config.pump.atmospheric_pressure
+        if math.isfinite(value):
+            self.pressures[finger] = value
+
+    def _on_joints(self, msg: JointState) -> None:
+        now = time.monotonic()
+        for f in FINGERS:
+            try:
+                theta = msg.position[msg.name.index(joint_name(f))]
+            except (ValueError, IndexError):
+                continue
+            if math.isfinite(theta) and self.pressures[f] is not None:
+                with self.changed:
+                    self.core.measure(f, theta, self.pressures[f], now)
+
+    def _on_command(self, msg: Float64) -> None:
+        try:
+            with self.changed:
+                self.core.command(msg.data, time.monotonic())
+        except InvalidReferenceError as err:
+            self.rejected += 1
+            self.get_logger().warning(f'rejected command: {err}')
+
+    # -- services ------------------------------------------------------------------------
+    def _run_until_done(self, start, busy: tuple, timeout: float, response):
+        """
+        Start an operation and answer when it has left ``busy`` (or at the timeout).
+
+        The control loop runs in its own thread, so waiting here blocks nothing
+        but this service call.
+        """
+        with self.changed:
+            try:
+                start(time.monotonic())
+            except InvalidReferenceError as err:
+                response.success, response.message = False, str(err)
+                return response
+            deadline = time.monotonic() + timeout
+            while self.core.state in busy:
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    response.success = False
+                    response.message = f'timed out after {timeout:g} s in {self.core.state}'
+                    return response
+                self.changed.wait(timeout=min(left, 0.1))
+            ok, message = self.core.outcome or (False, self.core.message)
+            response.success, response.message = ok, f'{self.core.state}: {message}'
+        return response
+
+    def _grasp(self, request, response):
+        return self._run_until_done(self.core.grasp, (CLOSING,), self.grasp_timeout, response)
+
+    def _release(self, request, response):
+        return self._run_until_done(self.core.release, (OPENING,), self.release_timeout,
+                                    response)
+
+    def _stop(self, request, response):
+        with self.changed:
+            self.core.stop(time.monotonic())
+            response.success, response.message = True, self.core.message
+            self.changed.notify_all()
+        return response
+
+    # -- the loop ------------------------------------------------------------------------
+    def _loop(self) -> None:
+        """The control loop, in its own thread at the control rate."""
+        next_tick = time.monotonic()
+        while not self._stopping.is_set():
+            next_tick += self.period
+            delay = next_tick - time.monotonic()
+            if delay > 0.0:
+                self._stopping.wait(delay)
+            else:
+                next_tick = time.monotonic()  # late: do not burst
+            if not self.context.ok():
+                return
+            with self.changed:
+                refs = self.core.step(time.monotonic())
+                for f, ref in refs.items():
+                    msg = JointTrajectoryPoint()
+                    if ref.pressure is not None:
+                        msg.effort = [float(ref.pressure)]
+                    else:
+                        msg.positions = [float(ref.point.position)]
+                        msg.velocities = [float(ref.point.velocity)]
+                        msg.accelerations = [float(ref.point.acceleration)]
+                    try:
+                        self.ref_pubs[f].publish(msg)
+                    except Exception:  # noqa: B902 - the context went away at shutdown
+                        return
+                self._publish_state()
+                self.changed.notify_all()
+
+    def destroy_node(self) -> None:
+        """Stop the control loop thread, then the node."""
+        self._stopping.set()
+        self._thread.join(timeout=2.0)
+        super().destroy_node()
+
+    def _publish_state(self) -> None:
+        state = self.core.state
+        if state != self.last_state:
+            self.last_state = state
+            self.state_pub.publish(String(data=state))
+            text = f'state {state}: {self.core.message}'
+            # rclpy fixes a call site's severity: one call site per severity.
+            if state == FAULT:
+                self.get_logger().error(text)
+            else:
+                self.get_logger().info(text)
+
+    def _diagnostics(self) -> None:
+        c = self.core
+        level = DiagnosticStatus.ERROR if c.state == FAULT else DiagnosticStatus.OK
+        values = {'state': c.state, 'sync_error_rad': c.sync_error,
+                  'peak_sync_error_rad': c.peak_sync_error, 'rejected_commands': self.rejected}
+        for f, w in c.watch.items():
+            values[f'{f}_contact'] = w.contact
+            values[f'{f}_contact_time'] = w.contact_time if w.contact_time is not None else -1.0
+            values[f'{f}_contact_angle_rad'] = w.contact_angle if w.contact_angle else -1.0
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status('coordinator', level, c.message, values)]
+        self.diag_pub.publish(arr)
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run the ``coordinator`` node."""
+    handle_help('coordinator', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    return run(CoordinatorNode, args, threads=3)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

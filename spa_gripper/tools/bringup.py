@@ -1,0 +1,117 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``bringup``: start the whole gripper as separate processes under one namespace.
+
+``sim_plant`` (``--sim``, the default) or ``sensor_driver`` (``--hardware``,
+with ``config/hardware.yaml`` and ``--port``), one ``controller`` per finger
+and the ``coordinator``, all from the chosen design preset.  Ctrl-C (or
+SIGTERM) shuts them all down cleanly; if one dies, the others are stopped and
+bringup exits non-zero.  ``launch/gripper.launch.py`` mirrors it for a full
+ROS 2 install.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import Dict, List, Optional
+
+from spa_gripper.core.config import config_dir, DESIGN_NAMES
+
+
+def _executable(name: str) -> str:
+    here = Path(sys.argv[0]).resolve().parent
+    candidate = here / name
+    return str(candidate) if candidate.is_file() else name
+
+
+def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
+             obj: str = '', offset: float = 0.0) -> Dict[str, List[str]]:
+    """Return the command line of every process, by label."""
+    common = ['-r', f'__ns:={namespace}', '-p', f'design_preset:={design}']
+    out: Dict[str, List[str]] = {}
+    if sim:
+        out['sim_plant'] = [_executable('sim_plant'), '--ros-args', *common,
+                            '-p', f'seed:={seed}']
+        if obj:
+            out['sim_plant'] += ['-p', f'object:={obj}', '-p', f'object_offset:={offset:.6f}']
+    else:
+        out['sensor_driver'] = [_executable('sensor_driver'), '--ros-args',
+                                '-r', f'__ns:={namespace}', '--params-file',
+                                str(config_dir() / 'hardware.yaml'), '-p', f'port:={port}']
+    for finger in ('left', 'right'):
+        out[f'controller_{finger}'] = [_executable('controller'), '--ros-args', *common,
+                                       '-p', f'finger:={finger}', '-r',
+                                       f'__node:=controller_{finger}']
+    out['coordinator'] = [_executable('coordinator'), '--ros-args', *common]
+    return out
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of ``bringup``."""
+    parser = argparse.ArgumentParser(prog='bringup', description=__doc__.strip().splitlines()[0])
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument('--sim', dest='sim', action='store_true', default=True,
+                      help='simulated gripper (default)')
+    mode.add_argument('--hardware', dest='sim', action='store_false',
+                      help='the real rig through sensor_driver')
+    parser.add_argument('--design', default='design1', choices=DESIGN_NAMES)
+    parser.add_argument('--port', default='/dev/ttyACM0', help='serial port (hardware)')
+    parser.add_argument('--namespace', default='/spa_gripper')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the simulated fingers')
+    parser.add_argument('--object', default='', help='simulated object between the fingers '
+                        '(tomato, strawberry, egg, sponge)')
+    parser.add_argument('--object-offset', type=float, default=0.0,
+                        help='object offset toward the right finger, m (sim)')
+    args = parser.parse_args(argv)
+    if not args.namespace.startswith('/'):
+        parser.error('--namespace must be absolute, e.g. /spa_gripper')
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    procs: Dict[str, subprocess.Popen] = {}
+    stopping = {'flag': False}
+
+    def on_signal(signum, frame) -> None:
+        stopping['flag'] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    code = 0
+    try:
+        for label, cmd in commands(args.sim, args.design, args.port, args.namespace,
+                                   args.seed, args.object, args.object_offset).items():
+            procs[label] = subprocess.Popen(cmd, env=env, start_new_session=True)
+            print(f'[bringup] started {label} (pid {procs[label].pid})', flush=True)
+        while not stopping['flag']:
+            dead = [(k, p.returncode) for k, p in procs.items() if p.poll() is not None]
+            if dead:
+                label, rc = dead[0]
+                print(f'[bringup] {label} exited with {rc}: stopping the gripper',
+                      file=sys.stderr, flush=True)
+                code = 1
+                break
+            time.sleep(0.1)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 10.0
+        for label, p in procs.items():
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                print(f'[bringup] {label} did not stop: killing it', file=sys.stderr)
+                p.kill()
+                p.wait()
+        print('[bringup] all processes stopped', flush=True)
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
