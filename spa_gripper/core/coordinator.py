@@ -82,7 +82,9 @@ class CoordinatorConfig:
     hold_settle : float
         Time in pressure hold before HOLDING is reported.
     stale_timeout : float
-        Measurements older than this during an operation give FAULT.
+        Measurements older than this during an operation give FAULT (the
+        controllers already stop their pumps after 5 sensor periods; this is
+        the gripper-level verdict, tolerant of a busy machine's hiccups).
 
     """
 
@@ -103,7 +105,7 @@ class CoordinatorConfig:
     goal_tolerance: float = math.radians(2.0)
     settle_timeout: float = 3.0
     hold_settle: float = 0.4
-    stale_timeout: float = 0.2
+    stale_timeout: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ('close_angle', 'approach_speed', 'squeeze', 'contact_lag', 'stall_speed',
@@ -290,6 +292,10 @@ class Coordinator:
             w.predicted = theta
             w.predicted_rate = 0.0
         w.theta, w.pressure, w.stamp = theta, pressure, t
+
+    def measurements_fresh(self, t: float) -> bool:
+        """Whether both fingers were measured within ``stale_timeout`` of ``t``."""
+        return self._fresh(t)
 
     def _fresh(self, t: float) -> bool:
         return all(t - w.stamp <= self.config.stale_timeout for w in self.watch.values())

@@ -174,7 +174,7 @@ class CoordinatorNode(Node):
 
     # -- the loop ------------------------------------------------------------------------
     def _loop(self) -> None:
-        """The control loop, in its own thread at the control rate."""
+        """Run the control loop, in its own thread at the control rate."""
         next_tick = time.monotonic()
         while not self._stopping.is_set():
             next_tick += self.period
@@ -223,7 +223,8 @@ class CoordinatorNode(Node):
     def _diagnostics(self) -> None:
         c = self.core
         level = DiagnosticStatus.ERROR if c.state == FAULT else DiagnosticStatus.OK
-        values = {'state': c.state, 'sync_error_rad': c.sync_error,
+        values = {'state': c.state, 'measurements_fresh': c.measurements_fresh(time.monotonic()),
+                  'sync_error_rad': c.sync_error,
                   'peak_sync_error_rad': c.peak_sync_error, 'rejected_commands': self.rejected}
         for f, w in c.watch.items():
             values[f'{f}_contact'] = w.contact

@@ -1,0 +1,156 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Objects, the hold rule, contact in the plant, and the coordinator (no ROS)."""
+
+import math
+
+import pytest
+from spa_gripper.core.coordinator import (
+    CLOSING, Coordinator, CoordinatorConfig, FAULT, IDLE, MOVING, STOPPED)
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.grasp_sim import run_grasp
+from spa_gripper.core.objects import (
+    contact_angle, GraspJudge, GraspObject, OBJECTS, SAFETY_FACTOR, SLIDE_TOLERANCE,
+    tip_travel)
+from spa_gripper.core.plant import FingerTruth, GripperPlant
+
+
+def test_contact_geometry():
+    obj = OBJECTS['tomato']
+    left = contact_angle(obj, 0.094, 0.0, -1)
+    right = contact_angle(obj, 0.094, 0.0, 1)
+    assert left == pytest.approx(right)
+    assert tip_travel(left, 0.094) == pytest.approx((0.090 - obj.width) / 2.0)
+    # An object offset toward the right finger is touched earlier by it.
+    assert contact_angle(obj, 0.094, 0.003, 1) < right < contact_angle(obj, 0.094, 0.003, -1)
+    tiny = GraspObject('pea', 0.001, 100.0, 0.001, 0.5, 1.0)
+    assert contact_angle(tiny, 0.02, 0.0, 1) is None  # a short finger never reaches it
+
+
+def test_hold_rule_cases():
+    obj = GraspObject('box', 0.05, 500.0, 0.1, 0.5, 5.0)
+    need = SAFETY_FACTOR * obj.weight / (2 * obj.friction)
+    held = GraspJudge(obj)
+    held.update((need * 1.1, need * 1.1), 0.0, lifting=True)
+    assert held.outcome() == 'held'
+    slipped = GraspJudge(obj)
+    slipped.update((need * 0.9, need * 2.0), 0.0, lifting=True)
+    assert slipped.outcome() == 'slipped'
+    crushed = GraspJudge(obj)
+    crushed.update((5.5, 1.0), 0.0, lifting=False)
+    assert crushed.outcome() == 'crushed'
+    pushed = GraspJudge(obj)
+    pushed.update((1.0, 1.0), SLIDE_TOLERANCE * obj.width * 1.01, lifting=False)
+    pushed.update((need * 2, need * 2), 0.0, lifting=True)
+    assert pushed.outcome() == 'pushed_out'
+    assert GraspJudge(obj).outcome() == 'not_lifted'
+
+
+def _plant(designs, pump, obj, offset=0.0):
+    truth = FingerTruth.nominal(designs['design1'])
+    plant = GripperPlant(designs['design1'], pump, truths=[truth, truth])
+    plant.place_object(obj, offset)
+    return plant
+
+
+def test_a_finger_stops_at_the_object_and_presses_it(designs, pump):
+    obj = OBJECTS['egg']
+    plant = _plant(designs, pump, obj)
+    for _ in range(400):
+        plant.set_command('left', 30.0)
+        plant.set_command('right', 30.0)
+        plant.advance(0.01)
+        if plant.fingers[0].pressure > 40e3:
+            break
+    for _ in range(300):
+        plant.set_command('left', 0.0)
+        plant.set_command('right', 0.0)
+        plant.advance(0.01)
+    theta_c = contact_angle(obj, designs['design1'].length, 0.0, -1)
+    f = plant.fingers[0]
+    assert theta_c < f.state.theta < theta_c + math.radians(2.0)  # a stiff egg barely gives
+    assert plant.contact_forces[0] == pytest.approx(plant.contact_forces[1], rel=1e-6)
+    assert plant.contact_forces[0] > 0.5
+    assert all(t is not None for t in plant.contact_times)
+
+
+def test_one_finger_pushes_the_object_toward_the_other(designs, pump):
+    plant = _plant(designs, pump, OBJECTS['tomato'])
+    for _ in range(300):
+        plant.set_command('left', 30.0 if plant.fingers[0].pressure < 40e3 else 0.0)
+        plant.advance(0.01)
+    assert plant.object_offset > 0.002  # pushed toward the right finger
+
+
+@pytest.mark.parametrize('name', sorted(OBJECTS))
+def test_the_coordinator_grasps_every_object(designs, pump, name):
+    r = run_grasp(designs['design1'], pump, OBJECTS[name], 'coordinated', seed=3,
+                  offset=0.0005)
+    assert r.outcome == 'held', r
+    assert r.peak_force < OBJECTS[name].crush_force
+    assert r.peak_pressure < designs['design1'].safe_pressure
+
+
+def test_no_object_is_reported(designs, pump):
+    r = run_grasp(designs['design1'], pump, None, 'coordinated', seed=4)
+    assert r.outcome == 'no_object'
+
+
+def _fed(designs, pump, thetas=(0.0, 0.0), t=0.0):
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    for f, theta in zip(('left', 'right'), thetas):
+        c.measure(f, theta, 0.0, t)
+    return c
+
+
+def test_requests_are_validated(designs, pump):
+    c = _fed(designs, pump)
+    for bad in (math.nan, math.inf, -0.1, 5.0, 'x'):
+        with pytest.raises(InvalidReferenceError):
+            c.command(bad, 0.0)
+    assert c.state == IDLE and c.move is None
+    stale = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    with pytest.raises(InvalidReferenceError, match='no fresh measurements'):
+        stale.grasp(0.0)
+
+
+def test_the_common_reference_waits_for_a_lagging_finger(designs, pump):
+    c = _fed(designs, pump)
+    c.command(math.radians(60.0), 0.0)
+    t = 0.0
+    for _ in range(300):
+        t += 0.01
+        ref = c.step(t)['left'].point
+        # The left finger follows; the right one is stuck at 0.
+        c.measure('left', ref.position, 0.0, t)
+        c.measure('right', 0.0, 0.0, t)
+    assert c.state == MOVING
+    lag = c.move.sample(c.clock).position
+    assert lag <= c.config.sync_lag_stop + 1e-9  # held within the stop lag of the slow finger
+
+
+def test_stale_measurements_fault_and_stop_pumps(designs, pump):
+    c = _fed(designs, pump)
+    c.grasp(0.0)
+    assert c.state == CLOSING
+    c.step(0.8)  # nothing measured for 0.8 s
+    assert c.state == FAULT and c.pumps_stopped
+    with pytest.raises(InvalidReferenceError):
+        c.grasp(0.9)
+
+
+def test_stop_stops_the_pumps(designs, pump):
+    c = _fed(designs, pump)
+    c.command(1.0, 0.0)
+    c.stop(0.01)
+    assert c.state == STOPPED and c.pumps_stopped
+    c.measure('left', 0.0, 0.0, 0.02)
+    c.measure('right', 0.0, 0.0, 0.02)
+    c.command(0.5, 0.02)
+    assert c.state == MOVING and not c.pumps_stopped
+
+
+def test_holding_is_reported_after_both_contacts(designs, pump):
+    r = run_grasp(designs['design1'], pump, OBJECTS['tomato'], 'coordinated', seed=8)
+    assert math.isfinite(r.time_to_holding)
+    assert r.contact_times[0] is not None and r.contact_times[1] is not None
