@@ -154,3 +154,20 @@ def test_holding_is_reported_after_both_contacts(designs, pump):
     r = run_grasp(designs['design1'], pump, OBJECTS['tomato'], 'coordinated', seed=8)
     assert math.isfinite(r.time_to_holding)
     assert r.contact_times[0] is not None and r.contact_times[1] is not None
+
+
+def test_a_sustained_over_pressure_faults_but_one_noisy_sample_does_not(designs, pump):
+    c = _fed(designs, pump)
+    c.command(0.5, 0.0)
+    safe = designs['design1'].safe_pressure
+    c.measure('left', 0.1, safe + 500.0, 0.01)
+    c.measure('right', 0.1, 0.0, 0.01)
+    c.step(0.01)
+    c.measure('left', 0.1, safe - 500.0, 0.02)
+    c.step(0.02)
+    assert c.state == MOVING
+    for k in range(3, 20):
+        c.measure('left', 0.1, safe + 500.0, 0.01 * k)
+        c.measure('right', 0.1, 0.0, 0.01 * k)
+        c.step(0.01 * k)
+    assert c.state == FAULT and 'above the safe' in c.message

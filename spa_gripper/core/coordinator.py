@@ -81,6 +81,8 @@ class CoordinatorConfig:
         Longest wait for the fingers after the reference ended.
     hold_settle : float
         Time in pressure hold before HOLDING is reported.
+    limit_confirm : float
+        A pressure above the safe pressure for this long gives FAULT.
     stale_timeout : float
         Measurements older than this during an operation give FAULT (the
         controllers already stop their pumps after 5 sensor periods; this is
@@ -106,12 +108,13 @@ class CoordinatorConfig:
     settle_timeout: float = 3.0
     hold_settle: float = 0.4
     stale_timeout: float = 0.5
+    limit_confirm: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ('close_angle', 'approach_speed', 'squeeze', 'contact_lag', 'stall_speed',
                      'contact_confirm',
                      'contact_deficit', 'sync_lag_start', 'sync_lag_stop', 'goal_tolerance',
-                     'settle_timeout', 'hold_settle', 'stale_timeout'):
+                     'settle_timeout', 'hold_settle', 'stale_timeout', 'limit_confirm'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f'{name} must be positive and finite, got {value}')
@@ -152,6 +155,7 @@ class FingerWatch:
     contact_angle: Optional[float] = None
     contact_pressure: Optional[float] = None
     suspect_since: Optional[float] = None
+    over_since: Optional[float] = None
 
 
 class Coordinator:
@@ -310,9 +314,16 @@ class Coordinator:
         if active and not self._fresh(t):
             self._fault('measurements stale')
         for f, w in self.watch.items():
-            if w.pressure > cfg.design.safe_pressure and self.state != FAULT:
-                self._fault(f'{f} pressure {w.pressure / 1e3:.1f} kPa above the safe '
-                            f'{cfg.design.safe_pressure / 1e3:.1f} kPa')
+            # A limit violation is sustained (limit_confirm), not one noisy sample.
+            if w.pressure > cfg.design.safe_pressure:
+                if w.over_since is None:
+                    w.over_since = t
+                if t - w.over_since >= cfg.limit_confirm and self.state != FAULT:
+                    self._fault(f'{f} pressure {w.pressure / 1e3:.1f} kPa above the safe '
+                                f'{cfg.design.safe_pressure / 1e3:.1f} kPa for '
+                                f'{(t - w.over_since) * 1e3:.0f} ms')
+            else:
+                w.over_since = None
         left, right = self.watch['left'], self.watch['right']
         self.sync_error = abs(left.theta - right.theta)
         if self.state not in (MOVING, CLOSING, OPENING, HOLDING):

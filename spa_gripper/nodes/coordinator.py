@@ -40,7 +40,7 @@ _ANGLES = ('close_angle', 'squeeze', 'contact_lag', 'contact_deficit', 'sync_lag
            'sync_lag_stop', 'goal_tolerance')
 _OTHER = ('approach_rate_fraction', 'move_rate_fraction', 'approach_speed', 'stall_speed',
           'contact_confirm', 'contact_deficit_fraction', 'settle_timeout', 'hold_settle',
-          'stale_timeout')
+          'stale_timeout', 'limit_confirm')
 
 PARAMETERS = [
     'design_preset (string, design1); design.* / pump.* overrides',
