@@ -125,3 +125,13 @@ def test_frames_cross_a_pyserial_url_port(designs, pump):
     assert len(readings) == 2
     assert link.counters.discarded_bytes + link.decoder.stats.discarded_bytes == 8
     port.close()
+
+
+def test_duplicate_frames_are_dropped_and_counted(designs, pump):
+    device = DeviceModel(GripperPlant(designs['design1'], pump))
+    link = _link()
+    a, b = device.sample(0.0, 0.01), device.sample(0.01, 0.01)
+    readings = link.receive(a * 10 + b * 3, 1.0)
+    assert len(readings) == 2
+    assert link.counters.duplicate_frames == 11
+    assert link.counters.lost_frames == 0

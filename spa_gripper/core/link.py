@@ -44,6 +44,8 @@ class LinkCounters:
     discarded_bytes: int = 0
     bad_payloads: int = 0
     lost_frames: int = 0
+    duplicate_frames: int = 0
+    sequence_resets: int = 0
     sensor_frames: int = 0
     pump_frames_sent: int = 0
     stale_command_zeroed: int = 0
@@ -133,9 +135,16 @@ class HostLink:
         readings = []
         for frame in self.decoder.feed(data):
             if self._last_sequence is not None:
+                if frame.sequence == self._last_sequence:
+                    # A repeated frame (a flood, a replay) carries nothing new: publishing
+                    # it would run the controllers twice on one sample.
+                    self.counters.duplicate_frames += 1
+                    continue
                 gap = (frame.sequence - self._last_sequence - 1) & 0xFFFF
                 if gap < 0x8000:
                     self.counters.lost_frames += gap
+                else:
+                    self.counters.sequence_resets += 1  # the device restarted its count
             self._last_sequence = frame.sequence
             try:
                 if frame.frame_type == FrameType.SENSOR:

@@ -173,6 +173,10 @@ def test_garbage_partial_frames_and_a_flood_keep_valid_frames_flowing(rig):
         assert np.all(np.abs(np.degrees(rows[:, 1]) - 45.0) < 3.0), f
     after = rig.driver_counters(t1 + 0.1)
     assert _counter(after, 'discarded_bytes') - _counter(before, 'discarded_bytes') >= 5000
+    # The flood repeated every frame 10 times for 1.5 s: the copies are dropped, not published.
+    assert _counter(after, 'duplicate_frames') - _counter(before, 'duplicate_frames') >= 1000
+    rate = len(times) / (times[-1] - times[0])
+    assert rate < 130.0, f'joint_states at {rate:.0f} Hz: duplicates were published'
     assert rig.stack.alive() == list(rig.stack.procs), 'a process died'
 
 
