@@ -390,6 +390,10 @@ class FingerController:
         limit = cfg.pump.max_motor_speed
         omega = min(max(omega, -limit), limit)
         travel = cfg.pump.screw_lead / (2.0 * math.pi) * dt
+        # Dead reckoning drifts (motor lag, reversals); the isothermal plunger position of
+        # the measured pressure is a lower bound on the true one (a leak only adds travel),
+        # so never let the estimate fall below it: the syringe can always vent to ambient.
+        self.plunger = max(self.plunger, self.pump_gain.plunger_for_pressure(x[2]))
         if omega > 0.0 and self.plunger + omega * travel > cfg.pump.stroke - cfg.stroke_margin:
             omega = max(0.0, (cfg.pump.stroke - cfg.stroke_margin - self.plunger) / travel)
         # The retracted end is the syringe's rest position (filled at ambient): keeping

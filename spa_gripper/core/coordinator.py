@@ -184,7 +184,7 @@ class Coordinator:
 
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
-              max_speed: Optional[float] = None) -> None:
+              max_speed: Optional[float] = None, min_pressure: float = 0.0) -> None:
         cfg = self.config
         mean = sum(w.theta for w in self.watch.values()) / 2.0
         start = ReferencePoint(min(max(mean, 0.0), cfg.design.max_angle))
@@ -202,7 +202,7 @@ class Coordinator:
         shortest = 0.05 if max_speed is None else max(
             0.05, 2.1875 * abs(target - start.position) / max_speed)
         self.move = plan_move(self.model, 0.0, start, target,
-                              0.9 * cfg.design.safe_pressure, rate, min_pressure=0.0,
+                              0.9 * cfg.design.safe_pressure, rate, min_pressure=min_pressure,
                               min_duration=shortest, max_duration=max(20.0, 2.0 * shortest))
         self.goal = target
         self.done_time = None
@@ -250,7 +250,9 @@ class Coordinator:
         self._require_fresh(t)
         for w in self.watch.values():
             w.contact = False
-        self._plan(0.0, self.config.move_rate_fraction)
+        # Opening is the fingers' own elastic return (the pump cannot pull below ambient):
+        # plan as if it could, and let the synchronizing clock wait for the slower finger.
+        self._plan(0.0, self.config.move_rate_fraction, min_pressure=-math.inf)
         self._enter(OPENING, 'opening')
 
     def stop(self, t: float) -> None:

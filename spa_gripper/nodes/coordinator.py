@@ -45,7 +45,7 @@ _OTHER = ('approach_rate_fraction', 'move_rate_fraction', 'approach_speed', 'sta
 PARAMETERS = [
     'design_preset (string, design1); design.* / pump.* overrides',
     'control_rate (double, 100.0 Hz): reference streaming rate',
-    'grasp_timeout (double, 15 s), release_timeout (double, 10 s)',
+    'grasp_timeout (double, 15 s), release_timeout (double, 15 s)',
     'close_angle, squeeze, contact_lag, contact_deficit, sync_lag_start, sync_lag_stop, '
     'goal_tolerance (double, rad)',
     'approach_speed, stall_speed (rad/s); contact_confirm, settle_timeout, hold_settle, '
@@ -71,7 +71,7 @@ class CoordinatorNode(Node):
                   for k in _ANGLES + _OTHER}
         rate = self.declare_parameter('control_rate', 100.0).value
         self.grasp_timeout = self.declare_parameter('grasp_timeout', 15.0).value
-        self.release_timeout = self.declare_parameter('release_timeout', 10.0).value
+        self.release_timeout = self.declare_parameter('release_timeout', 15.0).value
         for name, value in (('control_rate', rate), ('grasp_timeout', self.grasp_timeout),
                             ('release_timeout', self.release_timeout)):
             if not math.isfinite(value) or value <= 0.0:

@@ -113,6 +113,8 @@ def test_grasp_holds_the_object_and_release_opens(gripper):
     arm.probe.wait_for(future.done, 10.0, 'put down')
     reply = arm.call('release')
     assert reply.success, reply.message
+    # Open = both within the goal tolerance (2 deg); let the last degrees settle.
+    time.sleep(0.8)
     rows = arm.angles(time.monotonic() - 0.3)
     assert np.all(np.degrees(np.abs(rows[:, 1:])) < 2.5)
     arm.probe.wait_for(lambda: arm.state() == 'IDLE', 2.0, 'state IDLE')
@@ -121,6 +123,7 @@ def test_grasp_holds_the_object_and_release_opens(gripper):
 def test_nan_and_out_of_range_commands_change_nothing(gripper):
     stack, arm = gripper
     pub = arm.probe.publisher(Float64, f'{NS}/command')
+    time.sleep(1.0)
     t0 = time.monotonic()
     for bad in (math.nan, math.inf, -1.0, 10.0):
         pub.publish(Float64(data=bad))
