@@ -96,7 +96,7 @@ class CoordinatorConfig:
     approach_rate_fraction: float = 0.5
     approach_speed: float = 0.6
     move_rate_fraction: float = 0.8
-    squeeze: float = math.radians(40.0)
+    squeeze: float = math.radians(46.0)
     contact_lag: float = math.radians(4.0)
     stall_speed: float = 0.3
     contact_confirm: float = 0.04

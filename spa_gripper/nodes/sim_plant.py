@@ -174,6 +174,7 @@ class SimPlant(Node):
                 {'outcome': j.outcome(), 'left_force_n': self.plant.contact_forces[0],
                  'right_force_n': self.plant.contact_forces[1], 'peak_force_n': j.peak_force,
                  'slide_m': j.max_slide, 'lifting': self.plant.lifting,
+                 'lift_min_force_n': j.lift_min_force if j.lift_samples else -1.0,
                  'left_contact_time': self._stamp(self.plant.contact_times[0]),
                  'right_contact_time': self._stamp(self.plant.contact_times[1])}))
         arr.status = statuses
