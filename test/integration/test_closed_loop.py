@@ -149,9 +149,11 @@ def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
     g = Gripper(tmp_path, seed=9)
     try:
         g.send(math.radians(60.0))
-        time.sleep(0.6)  # mid-move: commands are non-zero
-        with g.probe.lock:
-            assert any(abs(c) > 0.5 for t, c in g.commands['left'][-20:])
+        t_sent = time.monotonic()
+        g.probe.wait_for(  # mid-move: commands are non-zero
+            lambda: any(t > t_sent and abs(c) > 0.5 for t, c in g.commands['left']), 5.0,
+            'the move to start')
+        time.sleep(0.2)
         t_kill = time.monotonic()
         g.stack.kill('sim_plant', signal.SIGKILL)
         time.sleep(1.0)

@@ -173,10 +173,18 @@ def test_command_moves_both_fingers_in_sync_and_stop_holds_at_once(gripper):
         assert after and all(c == 0.0 for c in after), (f, after[:5])
 
 
+def _wait_started(stack: Stack, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while len(re.findall(r'started \w+ \(pid \d+\)', stack.log('bringup'))) < 4:
+        assert time.monotonic() < deadline, stack.log('bringup')
+        time.sleep(0.1)
+
+
 def test_bringup_stops_everything_on_ctrl_c(tmp_path):
     stack = Stack(next_domain_id(), tmp_path)
     proc = stack.start_plain('bringup', 'bringup')
-    time.sleep(4.0)
+    _wait_started(stack)
+    time.sleep(2.0)
     pids = [int(p) for p in re.findall(r'pid (\d+)', stack.log('bringup'))]
     assert len(pids) == 4
     proc.send_signal(signal.SIGINT)
@@ -191,7 +199,8 @@ def test_bringup_stops_everything_when_one_dies(tmp_path):
     import os
     stack = Stack(next_domain_id(), tmp_path)
     proc = stack.start_plain('bringup', 'bringup')
-    time.sleep(4.0)
+    _wait_started(stack)
+    time.sleep(2.0)
     found = dict(re.findall(r'started (\w+) \(pid (\d+)\)', stack.log('bringup')))
     os.kill(int(found['coordinator']), signal.SIGKILL)
     assert proc.wait(timeout=30) == 1
