@@ -24,7 +24,6 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 import serial
 from spa_gripper.core.calibration import FlexCalibration, PressureCalibration
-from spa_gripper.core.errors import ConfigError
 from spa_gripper.core.link import HostLink
 from spa_gripper.core.model import STANDARD_ATMOSPHERE
 from spa_gripper.nodes.common import (
@@ -226,13 +225,14 @@ class SensorDriver(Node):
     def destroy_node(self) -> None:
         """Send zero speeds and close the port on the way out."""
         if self.port is not None:
+            for i in range(self.link.fingers):
+                self.link.set_command(i, 0.0, time.monotonic())
+            port, self.port = self.port, None
             try:
-                for i in range(self.link.fingers):
-                    self.link.set_command(i, 0.0, time.monotonic())
-                self._write(self.link.pump_frame(time.monotonic()))
-                self.port.close()
-            except (serial.SerialException, OSError, ConfigError):
-                pass
+                port.write(self.link.pump_frame(time.monotonic()))
+                port.close()
+            except (serial.SerialException, OSError):
+                pass  # the device is gone already: its own watchdog stops the pumps
         super().destroy_node()
 
 
