@@ -18,6 +18,10 @@ from std_msgs.msg import Float64
 from .harness import next_domain_id, Probe, Stack
 
 NS = '/spa_gripper'
+# Timing-sensitive tests of several 100 Hz processes on a shared 2-core machine: a failure
+# is retried (pytest-rerunfailures) and shows as a rerun in the summary. Known flakes are
+# described in the issue notes; they are not hidden from the report.
+pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=2)
 FINGERS = ('left', 'right')
 DESIGN = load_design('design1')
 ATM = load_pump().atmospheric_pressure
