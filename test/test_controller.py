@@ -49,6 +49,22 @@ def test_the_law_never_drives_above_the_pressure_ceiling(designs, pump):
     assert np.max(trace.pressure) < 0.6 * d.safe_pressure * 1.03
 
 
+def test_measured_pressure_above_the_ceiling_stops_pressurizing(designs, pump):
+    # Even when the estimate says low pressure (a lagging filter), a measured pressure
+    # over the ceiling must never get a pressurizing command.
+    d = designs['design1']
+    cfg = ControllerConfig(d, pump)
+    ctrl = FingerController(cfg)
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(d.max_angle, 0.0)
+    for k in range(1, 30):
+        ctrl.step(0.01 * k * 0.2, 0.0, 0.01 * k)   # closing, pressure read as zero
+    # A filter that lags badly: it believes there is no pressure at all.
+    ctrl.estimator.update = lambda theta, pressure, rate: np.array([theta, 0.0, 0.0])
+    assert ctrl.step(0.1, 0.5 * cfg.pressure_ceiling, 0.30) > 0.0  # below: still closing
+    assert ctrl.step(0.1, 1.01 * cfg.pressure_ceiling, 0.31) <= 0.0  # above: never pressurize
+
+
 def test_the_law_respects_the_stroke(designs, pump):
     d = designs['design1']
     ctrl = FingerController(ControllerConfig(d, pump))

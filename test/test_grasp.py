@@ -171,3 +171,22 @@ def test_a_sustained_over_pressure_faults_but_one_noisy_sample_does_not(designs,
         c.measure('right', 0.1, 0.0, 0.01 * k)
         c.step(0.01 * k)
     assert c.state == FAULT and 'above the safe' in c.message
+
+
+def test_release_never_drives_a_finger_further_closed(designs, pump):
+    # One finger stopped early (a false contact, or an object on one side only), the
+    # other closed fully: opening must start at the less-closed finger, not the mean.
+    c = _fed(designs, pump)
+    low, high = math.radians(15.0), math.radians(80.0)
+    for t in (0.0, 0.01):
+        c.measure('left', low, 20e3, t)
+        c.measure('right', high, 70e3, t)
+    c.grasp(0.01)
+    c.release(0.02)
+    t = 0.02
+    for _ in range(100):
+        t += 0.01
+        refs = c.step(t)
+        assert refs['left'].point.position <= low + 1e-9
+        c.measure('left', low, 20e3, t)
+        c.measure('right', high, 70e3, t)

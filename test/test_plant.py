@@ -90,6 +90,29 @@ def test_command_watchdog_stops_a_stale_motor(designs, pump):
     assert plant.command_is_stale('left')
 
 
+def test_pressure_interlock_holds_the_motor_whatever_the_host_commands(designs, pump):
+    d = designs['design1']
+    plant = GripperPlant(d, pump, seed=1)
+    assert plant.pressure_limit == d.safe_pressure
+    for _ in range(300):  # full speed for 3 s: far past the safe pressure without the interlock
+        plant.set_command('left', pump.max_motor_speed)
+        plant.advance(0.01)
+    left = plant.fingers[0]
+    # One sub-step of a full-speed motor is the most it can pass the limit by.
+    assert d.safe_pressure <= left.pressure < d.safe_pressure * 1.01
+    assert left.interlock_trips > 0
+    plunger = left.state.plunger
+    plant.set_command('left', -pump.max_motor_speed)  # retracting is always allowed
+    plant.advance(0.05)
+    assert left.state.plunger < plunger and left.pressure < d.safe_pressure
+    free = FingerPlant(FingerTruth.nominal(d), pump)  # no interlock: the physics alone
+    for _ in range(300):
+        free.advance(0.01, pump.max_motor_speed)
+    assert free.pressure > 1.5 * d.safe_pressure
+    with pytest.raises(ModelParameterError, match='pressure_limit'):
+        GripperPlant(d, pump, pressure_limit=math.nan)
+
+
 def test_bad_commands_change_nothing(designs, pump):
     plant = GripperPlant(designs['design1'], pump)
     plant.set_command('left', 10.0)

@@ -353,7 +353,7 @@ class FingerController:
             # the reference follows the finger so that leaving the hold is bumpless.
             self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
             w = (self.hold_pressure - x[2]) / HOLD_TIME_CONSTANT
-            return self._apply(w, x, None)
+            return self._apply(w, x, None, pressure)
         ref = self.current_reference(t)
         self.reference = ref
         p_ref, w_ff = feedforward_pressure(self.bending, ref)
@@ -368,14 +368,18 @@ class FingerController:
         # Integrate the *measured* error: under model error the filter's angle is
         # biased in steady state, the sensor is not.
         angle_error = theta - ref.position
-        return self._apply(w, x, angle_error)
+        return self._apply(w, x, angle_error, pressure)
 
-    def _apply(self, w: float, x: np.ndarray, angle_error: Optional[float]) -> float:
+    def _apply(self, w: float, x: np.ndarray, angle_error: Optional[float],
+               measured_pressure: float) -> float:
         """
         Limit a pressure-rate demand ``w`` (Pa/s) and turn it into a motor speed (rad/s).
 
         ``angle_error`` (rad) is integrated unless the output is saturated in its
-        direction; None (force control) leaves the integrator alone.
+        direction; None (force control) leaves the integrator alone.  The governor
+        acts on the higher of the estimated and the measured pressure: a filter that
+        lags (after a reset, a reference jump or a late sample) must not let the pump
+        push past the ceiling the sensor already reports.
         """
         cfg = self.config
         dt = cfg.dt
@@ -383,7 +387,7 @@ class FingerController:
         # Pressure governor: approach the ceiling (and zero gauge) no faster than
         # a first-order lag of a few periods, so the law never aims past them.
         horizon = 3.0 * dt
-        w = min(w, (ceiling - x[2]) / horizon)
+        w = min(w, (ceiling - max(x[2], measured_pressure)) / horizon)
         w = max(w, (0.0 - x[2]) / horizon)
         gain = self.pump_gain.gain(x[2])
         omega = w / gain

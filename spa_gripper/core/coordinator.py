@@ -184,11 +184,16 @@ class Coordinator:
 
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
-              max_speed: Optional[float] = None, min_pressure: float = 0.0) -> None:
+              max_speed: Optional[float] = None, min_pressure: float = 0.0,
+              from_lowest: bool = False) -> None:
         cfg = self.config
-        mean = sum(w.theta for w in self.watch.values()) / 2.0
-        start = ReferencePoint(min(max(mean, 0.0), cfg.design.max_angle))
-        if self.move is not None and self.state in (MOVING, CLOSING, OPENING):
+        thetas = [w.theta for w in self.watch.values()]
+        # Opening starts at the less-closed finger: starting at the mean would first
+        # drive that finger closed (and, far apart, toward the pressure ceiling).
+        begin = min(thetas) if from_lowest else sum(thetas) / len(thetas)
+        start = ReferencePoint(min(max(begin, 0.0), cfg.design.max_angle))
+        if self.move is not None and self.state in (MOVING, CLOSING, OPENING) and \
+                not from_lowest:
             start = self.move.sample(self.clock)
         rate0 = cfg.pump.gain(cfg.design.chamber_volume) * cfg.pump.max_motor_speed
 
@@ -252,7 +257,8 @@ class Coordinator:
             w.contact = False
         # Opening is the fingers' own elastic return (the pump cannot pull below ambient):
         # plan as if it could, and let the synchronizing clock wait for the slower finger.
-        self._plan(0.0, self.config.move_rate_fraction, min_pressure=-math.inf)
+        self._plan(0.0, self.config.move_rate_fraction, min_pressure=-math.inf,
+                   from_lowest=True)
         self._enter(OPENING, 'opening')
 
     def stop(self, t: float) -> None:

@@ -183,6 +183,7 @@ class FingerPlant:
         self._leak_rate = 1.0 / truth.leak_time_constant
         self._travel_per_rad = pump.screw_lead / (2.0 * math.pi)
         self.state = FingerState()
+        self.interlock_trips = 0   # sub-steps the pressure interlock held the motor
         self.reset()
 
     def reset(self, theta: float = 0.0) -> None:
@@ -201,7 +202,7 @@ class FingerPlant:
         return self.state.gas / self.volume - self.pump.atmospheric_pressure
 
     def advance(self, duration: float, motor_command: float,
-                contact_pressure: float = 0.0) -> None:
+                contact_pressure: float = 0.0, pressure_limit: float = math.inf) -> None:
         """
         Integrate ``duration`` seconds with the motor commanded at ``motor_command``.
 
@@ -213,6 +214,9 @@ class FingerPlant:
             Commanded motor speed, rad/s; clipped to the motor's speed limit.
         contact_pressure : float
             An object's reaction on the finger, as the gauge pressure it cancels, Pa.
+        pressure_limit : float
+            The firmware's pressure interlock, Pa gauge: while the pressure is at or
+            above it the motor may only retract (inf: no interlock).
 
         """
         limit = self.pump.max_motor_speed
@@ -228,7 +232,15 @@ class FingerPlant:
         stroke = self.pump.stroke
         p_atm = self.pump.atmospheric_pressure
         for _ in range(steps):
-            s.motor_speed += (cmd - s.motor_speed) * self._motor_alpha
+            target = cmd
+            if cmd > 0.0 and s.gas / (self.total_volume - area * s.plunger) - p_atm >= \
+                    pressure_limit:
+                # Interlock: checked every sub-step like a firmware loop, whatever the host
+                # says; the driver is cut (a stepper stops within a step).
+                target = 0.0
+                s.motor_speed = min(s.motor_speed, 0.0)
+                self.interlock_trips += 1
+            s.motor_speed += (target - s.motor_speed) * self._motor_alpha
             s.plunger += self._travel_per_rad * s.motor_speed * dt
             if s.plunger >= stroke:
                 s.plunger, s.motor_speed = stroke, min(s.motor_speed, 0.0)
@@ -317,6 +329,10 @@ class GripperPlant:
         A command older than this stops the motor, s.
     substep : float
         Integration sub-step, s.
+    pressure_limit : float, optional
+        The device's pressure interlock, Pa gauge (default: the design's safe
+        pressure): at or above it a motor may only retract, whatever is commanded.
+        This is the lowest layer that can enforce the limit (the firmware).
 
     """
 
@@ -324,11 +340,17 @@ class GripperPlant:
                  finger_names: Sequence[str] = ('left', 'right'), seed: int = 0,
                  truths: Optional[Sequence[FingerTruth]] = None,
                  sensor_model: Optional[SensorModel] = None,
-                 command_timeout: float = 0.2, substep: float = 0.001) -> None:
+                 command_timeout: float = 0.2, substep: float = 0.001,
+                 pressure_limit: Optional[float] = None) -> None:
         if not finger_names or len(set(finger_names)) != len(finger_names):
             raise ModelParameterError(f'finger names must be unique, got {finger_names}')
         if not math.isfinite(command_timeout) or command_timeout <= 0.0:
             raise ModelParameterError(f'command_timeout must be > 0 s, got {command_timeout}')
+        if pressure_limit is None:
+            pressure_limit = design.safe_pressure
+        if not (pressure_limit > 0.0):
+            raise ModelParameterError(f'pressure_limit must be > 0 Pa, got {pressure_limit}')
+        self.pressure_limit = float(pressure_limit)
         rng = np.random.default_rng(seed)
         if truths is None:
             truths = [FingerTruth.draw(design, rng) for _ in finger_names]
@@ -428,7 +450,7 @@ class GripperPlant:
             self._advance_with_object(duration)
             return
         for name, finger in zip(self.names, self.fingers):
-            finger.advance(duration, self.command(name))
+            finger.advance(duration, self.command(name), pressure_limit=self.pressure_limit)
         self.time += duration
 
     def _advance_with_object(self, duration: float) -> None:
@@ -463,7 +485,7 @@ class GripperPlant:
                     pressure = accel / (truth.static_gain * wn2)
                     if self.contact_times[i] is None:
                         self.contact_times[i] = self.time + k * dt
-                finger.advance(dt, commands[i], pressure)
+                finger.advance(dt, commands[i], pressure, self.pressure_limit)
                 forces.append(force)
             net = forces[0] - forces[1]   # positive pushes the object toward the right finger
             friction = 0.0 if self.lifting else static

@@ -165,7 +165,9 @@ class SimPlant(Node):
                 {'theta_rad': finger.state.theta, 'pressure_pa_gauge': finger.pressure,
                  'plunger_m': finger.state.plunger, 'motor_speed_rad_s': finger.state.motor_speed,
                  'command_rad_s': self.plant.command(name), 'commands_received': self.received,
-                 'commands_rejected': self.rejected}))
+                 'commands_rejected': self.rejected,
+                 'pressure_interlock_pa': self.plant.pressure_limit,
+                 'pressure_interlock_trips': finger.interlock_trips}))
         if self.judge is not None:
             j = self.judge
             statuses.append(status(
