@@ -192,6 +192,23 @@ def load_design(name_or_path: Union[str, Path]) -> ActuatorDesign:
     return design_from_parameters(params['design'], f'{path.name}: design')
 
 
+def load_robustness(name_or_path: Union[str, Path]) -> Dict[str, Any]:
+    """
+    Return the ``robustness`` parameter group of a preset or params file ({} if none).
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing or invalid, or the group is not a mapping.
+
+    """
+    path = _resolve(name_or_path)
+    group = read_parameters(path).get('robustness', {})
+    if not isinstance(group, dict):
+        raise ConfigError(f'{path}: "robustness" must be a parameter group')
+    return group
+
+
 def load_pump(name_or_path: Union[str, Path] = 'pump') -> SyringePump:
     """
     Load the syringe pump preset (``config/pump.yaml`` by default).

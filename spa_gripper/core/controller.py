@@ -25,9 +25,9 @@ The production law (:class:`FingerController`):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 import math
-from typing import Optional
+from typing import Any, Mapping, Optional
 
 import numpy as np
 
@@ -116,6 +116,44 @@ class ControllerConfig:
     def pressure_ceiling(self) -> float:
         """Highest gauge pressure the law drives toward, Pa."""
         return self.pressure_ceiling_fraction * self.design.safe_pressure
+
+
+CONTROLLER_PARAMETER_DEFAULTS = {
+    'control_rate': 100.0, 'natural_frequency_source': 'identified',
+    'pressure_ceiling_fraction': 0.95, 'plan_rate_fraction': 0.9,
+    **{f'weights.{f.name}': getattr(ProductionWeights(), f.name)
+       for f in fields(ProductionWeights)},
+}
+"""The controller's tunable parameters (node parameters and params-file keys) and defaults."""
+
+
+def controller_config_from_values(design: ActuatorDesign, pump: SyringePump,
+                                  values: Mapping[str, Any]) -> ControllerConfig:
+    """
+    Build a :class:`ControllerConfig` from flat parameter values (``weights.angle`` ...).
+
+    Keys missing from ``values`` take :data:`CONTROLLER_PARAMETER_DEFAULTS`; keys
+    it does not know are ignored (a params file carries other nodes' keys too).
+
+    Raises
+    ------
+    ValueError
+        For a value of the wrong type or out of range.
+
+    """
+    merged = dict(CONTROLLER_PARAMETER_DEFAULTS)
+    merged.update({k: v for k, v in values.items() if k in CONTROLLER_PARAMETER_DEFAULTS})
+    try:
+        weights = ProductionWeights(**{k.split('.', 1)[1]: float(v) for k, v in merged.items()
+                                       if k.startswith('weights.')})
+        return ControllerConfig(
+            design, pump, control_rate=float(merged['control_rate']),
+            pressure_ceiling_fraction=float(merged['pressure_ceiling_fraction']),
+            plan_rate_fraction=float(merged['plan_rate_fraction']),
+            natural_frequency_source=merged['natural_frequency_source'],
+            weights=weights)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f'invalid controller parameters: {err}') from err
 
 
 class PumpGain:

@@ -25,3 +25,11 @@ class ControllerDesignError(SpaGripperError, RuntimeError):
 
 class InvalidReferenceError(SpaGripperError, ValueError):
     """A setpoint or reference is not finite or outside the finger's range."""
+
+
+class IdentificationError(SpaGripperError, ValueError):
+    """Recorded data cannot be identified (malformed, no step, a fit that failed)."""
+
+
+class RobustnessError(SpaGripperError, ValueError):
+    """A robustness weight is malformed (unstable, non-minimum-phase) or cannot bound the data."""

@@ -69,14 +69,7 @@ class ControllerNode(Node):
         if self.finger not in FINGERS:
             raise ValueError(f'finger must be one of {list(FINGERS)}, got {self.finger!r}')
         self.design, self.pump = declare_design_and_pump(self)
-        w = ProductionWeights()
-        defaults = {
-            'control_rate': 100.0, 'stale_periods': 5, 'natural_frequency_source': 'identified',
-            'pressure_ceiling_fraction': 0.95, 'plan_rate_fraction': 0.9,
-            'weights.angle': w.angle, 'weights.angular_rate': w.angular_rate,
-            'weights.pressure': w.pressure, 'weights.integral': w.integral,
-            'weights.pressure_rate': w.pressure_rate,
-        }
+        defaults = dict(CONTROLLER_PARAMETER_DEFAULTS, stale_periods=5)
         self.values = {k: self.declare_parameter(k, v).value for k, v in defaults.items()}
         self.controller = self._build(self.values)
         self.joint = joint_name(self.finger)
@@ -116,18 +109,7 @@ class ControllerNode(Node):
         periods = values['stale_periods']
         if not isinstance(periods, int) or not 1 <= periods <= 100:
             raise ValueError(f'stale_periods must be an integer in [1, 100], got {periods!r}')
-        try:
-            weights = ProductionWeights(**{k.split('.', 1)[1]: float(v)
-                                           for k, v in values.items()
-                                           if k.startswith('weights.')})
-            config = ControllerConfig(
-                self.design, self.pump, control_rate=float(rate),
-                pressure_ceiling_fraction=float(values['pressure_ceiling_fraction']),
-                plan_rate_fraction=float(values['plan_rate_fraction']),
-                natural_frequency_source=values['natural_frequency_source'],
-                weights=weights)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f'invalid controller parameters: {err}') from err
+        config = controller_config_from_values(self.design, self.pump, values)
         return FingerController(config)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
