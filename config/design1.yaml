@@ -31,3 +31,10 @@
       chamber_volume: 1.5e-05
       # ASSUMPTION: largest commandable bending angle, rad (120 deg).
       max_angle: 2.0944
+    # DERIVED: robustness weight W_T(s) (descending powers of s) from seven simulated step runs
+    # of this design's family: `identify --simulate 7 --seed 1 --design design1 --nominal preset`.
+    # Replace it with your actuators' own (README: identify, design, verify).
+    robustness:
+      weight_numerator: [0.05480241, 0.38879134, 0.17167948]
+      weight_denominator: [0.01271109, 1.13908691, 1.0]
+      on_failure: refuse

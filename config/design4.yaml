@@ -31,3 +31,10 @@
       chamber_volume: 6.0e-06
       # ASSUMPTION: largest commandable bending angle, rad (120 deg).
       max_angle: 2.0944
+    # DERIVED: robustness weight W_T(s) (descending powers of s) from seven simulated step runs
+    # of this design's family: `identify --simulate 7 --seed 1 --design design4 --nominal preset`.
+    # Replace it with your actuators' own (README: identify, design, verify).
+    robustness:
+      weight_numerator: [0.00201028, 0.03833483, 0.18275576]
+      weight_denominator: [0.00027704, 0.0332891, 1.0]
+      on_failure: refuse

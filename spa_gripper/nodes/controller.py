@@ -13,6 +13,11 @@ accelerations[0] rad/s^2; or no position and effort[0] = a gauge pressure to
 hold, Pa: force control).  While the coordinator's ``state`` is FAULT or
 STOPPED the pump command is zero.  When measurements go stale the pump command is
 zero until they return.
+
+At start (and on every accepted parameter change) the robust-stability test
+``||W_T T||_inf < 1`` runs for the loop as built against the W_T in
+``robustness.weight_*`` (the design preset's, or what ``identify`` wrote);
+``robustness.on_failure`` says whether a failing loop refuses to start or warns.
 """
 
 from __future__ import annotations
@@ -26,9 +31,15 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.controller import ControllerConfig, FingerController
-from spa_gripper.core.errors import InvalidReferenceError, SpaGripperError
-from spa_gripper.core.lqr import ProductionWeights
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.parameter import Parameter
+from spa_gripper.core.config import load_robustness
+from spa_gripper.core.controller import (
+    CONTROLLER_PARAMETER_DEFAULTS, controller_config_from_values, FingerController)
+from spa_gripper.core.errors import (
+    ControllerDesignError, InvalidReferenceError, SpaGripperError)
+from spa_gripper.core.robustness import (
+    ON_FAILURE, robust_check, RobustCheck, RobustnessWeight, weight_from_parameters)
 from spa_gripper.nodes.common import (
     declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
     RELIABLE, run, status)
@@ -45,6 +56,9 @@ PARAMETERS = [
     'plan_rate_fraction (double, 0.9): of the pump pressure rate used by planned moves',
     'weights.angle (rad), weights.angular_rate (rad/s), weights.pressure (Pa), '
     'weights.integral (rad s), weights.pressure_rate (Pa/s): LQI tolerances',
+    'robustness.weight_numerator, robustness.weight_denominator (double arrays, descending '
+    'powers of s; default: the design preset\'s): W_T of the robust check (read-only)',
+    'robustness.on_failure (string, refuse): refuse | warn when ||W_T T||_inf >= 1 (read-only)',
 ]
 TOPICS = [
     'sub joint_states (sensor_msgs/JointState), <finger>/pressure (sensor_msgs/FluidPressure)',
@@ -71,6 +85,8 @@ class ControllerNode(Node):
         self.design, self.pump = declare_design_and_pump(self)
         defaults = dict(CONTROLLER_PARAMETER_DEFAULTS, stale_periods=5)
         self.values = {k: self.declare_parameter(k, v).value for k, v in defaults.items()}
+        self.weight, self.on_failure = self._declare_robustness()
+        self.robust: Optional[RobustCheck] = None
         self.controller = self._build(self.values)
         self.joint = joint_name(self.finger)
         self.pressure: Optional[float] = None
@@ -110,7 +126,49 @@ class ControllerNode(Node):
         if not isinstance(periods, int) or not 1 <= periods <= 100:
             raise ValueError(f'stale_periods must be an integer in [1, 100], got {periods!r}')
         config = controller_config_from_values(self.design, self.pump, values)
-        return FingerController(config)
+        controller = FingerController(config)
+        if self.weight is not None:
+            result = robust_check(controller.design, self.weight)
+            if not result.passed:
+                text = f'robust check {result.summary()}'
+                if self.on_failure == 'refuse':
+                    raise ControllerDesignError(
+                        f'{text}; refused (robustness.on_failure = refuse): detune the weights '
+                        'or re-identify W_T')
+                self.get_logger().warning(f'{text}; running anyway (robustness.on_failure = '
+                                          'warn)')
+            else:
+                self.get_logger().info(f'robust check {result.summary()}')
+            self.robust = result
+        return controller
+
+    def _declare_robustness(self) -> tuple:
+        """Declare the W_T parameters (preset defaults) and validate them."""
+        preset = load_robustness(self.get_parameter('design_preset').value)
+        arrays = {}
+        for key in ('weight_numerator', 'weight_denominator'):
+            default = preset.get(key)
+            name = f'robustness.{key}'
+            if default:
+                value = self.declare_parameter(
+                    name, [float(c) for c in default],
+                    ParameterDescriptor(read_only=True)).value
+            else:
+                value = self.declare_parameter(
+                    name, Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(read_only=True)).value
+            arrays[key] = value
+        on_failure = self.declare_parameter(
+            'robustness.on_failure', str(preset.get('on_failure', 'refuse')),
+            ParameterDescriptor(read_only=True)).value
+        if on_failure not in ON_FAILURE:
+            raise ValueError(f'robustness.on_failure must be one of {list(ON_FAILURE)}, got '
+                             f'{on_failure!r}')
+        weight: Optional[RobustnessWeight] = weight_from_parameters(
+            arrays['weight_numerator'], arrays['weight_denominator'])
+        if weight is None:
+            self.get_logger().warning('no robustness.weight_* (W_T): the robust check is '
+                                      'skipped; run identify to make one')
+        return weight, on_failure
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         candidate = dict(self.values)
@@ -245,7 +303,9 @@ class ControllerNode(Node):
             'theta_dot_estimate_rad_s': float(x[1]), 'pressure_estimate_pa': float(x[2]),
             'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
-            'rejected_inputs': self.rejected, 'last_rejection': self.last_reject})]
+            'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
+            'robust_check': self.robust.summary() if self.robust else 'skipped (no W_T)',
+            'robust_peak': self.robust.peak if self.robust else -1.0})]
         self.diag_pub.publish(arr)
 
 

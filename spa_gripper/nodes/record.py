@@ -1,0 +1,210 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``record``: run open-loop pressure-step experiments on one finger and log them.
+
+Works on a running gripper, simulated (``sim_plant``) or real (``sensor_driver``):
+it drives ``<finger>/pump_command`` itself with a pressure servo (the paper's
+open-loop step), so the finger's controller must not be running; ``record``
+refuses to start while another node publishes that topic.  Each run is written as
+CSV (``<output_dir>/<prefix>N.csv``) and, with ``write_bag``, as a rosbag2 bag of
+the same samples (``<output_dir>/<prefix>N_bag``), both ready for ``identify``.
+Exits 0 when every run is recorded, 1 on a refusal or a safety abort.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+import shutil
+import sys
+from typing import List, Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.bagio import align_streams, write_bag
+from spa_gripper.core.controller import ControllerConfig
+from spa_gripper.core.errors import SpaGripperError
+from spa_gripper.core.experiment import (
+    ABORTED, DONE, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
+from spa_gripper.core.identification import default_step_pressure, save_csv
+from spa_gripper.nodes.common import (
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE)
+from std_msgs.msg import Float64
+
+PARAMETERS = [
+    'finger (string, left): the finger to step',
+    'design_preset (string, design1); design.* / pump.* overrides (--params-file)',
+    'step_pressure (double, 0.0 = the pressure of 60 deg on the nominal gain, Pa gauge)',
+    'pre_time (double, 0.5 s), step_duration (double, 8.0 s), rest_time (double, 4.0 s)',
+    'repeats (int, 1): runs, with rest_time of venting between them',
+    'settle_time (double, 0.0 = 5 / (zeta wn) of the design, s): between runs the finger '
+    'stays vented this long first (its elastic return is over)',
+    "output_dir (string, 'experiments'), prefix (string, 'P'): files <prefix>N.csv",
+    'write_bag (bool, true): also write <prefix>N_bag (rosbag2, sqlite3)',
+    'wait_timeout (double, 5.0 s): give up when no measurements arrive',
+]
+TOPICS = [
+    'sub joint_states (sensor_msgs/JointState), <finger>/pressure (sensor_msgs/FluidPressure)',
+    'pub <finger>/pump_command (std_msgs/Float64, rad/s): only when no one else publishes it',
+]
+
+VENT_TIMEOUT = 5.0
+"""s: the longest the tool vents before it leaves the pump stopped."""
+
+DISCOVERY_TIME = 1.0
+"""s: how long to listen for other pump_command publishers before taking the pump."""
+
+
+class RecordNode(Node):
+    """Moves messages between the topics and :class:`~spa_gripper.core.experiment.StepProtocol`."""
+
+    def __init__(self) -> None:
+        super().__init__('record', namespace=DEFAULT_NAMESPACE)
+        self.finger = self.declare_parameter('finger', 'left').value
+        if self.finger not in FINGERS:
+            raise ValueError(f'finger must be one of {list(FINGERS)}, got {self.finger!r}')
+        self.design, self.pump = declare_design_and_pump(self)
+        step = float(self.declare_parameter('step_pressure', 0.0).value)
+        settle = float(self.declare_parameter('settle_time', 0.0).value)
+        natural_frequency = self.design.true_natural_frequency or \
+            self.design.estimated_natural_frequency
+        config = StepProtocolConfig(
+            step_pressure=step if step > 0.0 else default_step_pressure(self.design),
+            pre_time=float(self.declare_parameter('pre_time', 0.5).value),
+            step_duration=float(self.declare_parameter('step_duration', 8.0).value),
+            rest_time=float(self.declare_parameter('rest_time', 4.0).value),
+            settle_time=settle if settle > 0.0 else 5.0 / (
+                self.design.damping_ratio * natural_frequency),
+            repeats=self.declare_parameter('repeats', 1).value)
+        self.output_dir = Path(self.declare_parameter('output_dir', 'experiments').value)
+        self.prefix = str(self.declare_parameter('prefix', 'P').value)
+        self.write_bag = bool(self.declare_parameter('write_bag', True).value)
+        self.wait_timeout = float(self.declare_parameter('wait_timeout', 5.0).value)
+        self.protocol = StepProtocol(config, ControllerConfig(self.design, self.pump),
+                                     self.pump.atmospheric_pressure, self.prefix)
+        self.topic = f'{self.finger}/pump_command'
+        self.joint = joint_name(self.finger)
+        self.pressure: Optional[float] = None
+        self.first_measurement: Optional[float] = None
+        self.started = self._now()
+        self.pub = None
+        self.vent_start: Optional[float] = None
+        self.done = False
+        self.exit_code = 0
+        self.create_subscription(JointState, 'joint_states', self._on_joints,
+                                 qos_profile_sensor_data)
+        self.create_subscription(FluidPressure, f'{self.finger}/pressure', self._on_pressure,
+                                 qos_profile_sensor_data)
+        self.create_timer(0.1, self._supervise)
+        self.get_logger().info(
+            f'{self.finger} finger: {config.repeats} run(s) of a {config.step_pressure / 1e3:.1f} '
+            f'kPa step, {config.pre_time:g} s + {config.step_duration:g} s, into '
+            f'{self.output_dir}')
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _fail(self, message: str) -> None:
+        self.get_logger().error(message)
+        if self.pub is not None:
+            self.pub.publish(Float64(data=0.0))
+        self.exit_code = 1
+        self.done = True
+
+    def _supervise(self) -> None:
+        if self.done:
+            return
+        now = self._now()
+        if self.first_measurement is None:
+            if now - self.started > self.wait_timeout:
+                self._fail(f'no joint_states/{self.finger}/pressure within '
+                           f'{self.wait_timeout:g} s: is sim_plant or sensor_driver running?')
+            return
+        others = self.count_publishers(self.topic) - (1 if self.pub is not None else 0)
+        if others > 0:
+            self._fail(f'{others} other publisher(s) on {self.topic}: stop the {self.finger} '
+                       'controller first (the experiment drives the pump open loop)')
+            return
+        if self.pub is None and now - self.first_measurement >= DISCOVERY_TIME:
+            self.pub = self.create_publisher(Float64, self.topic, RELIABLE)
+            self.get_logger().info(f'taking {self.topic}: experiment starts')
+
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        value = msg.fluid_pressure - self.pump.atmospheric_pressure
+        if math.isfinite(value):
+            self.pressure = value
+
+    def _on_joints(self, msg: JointState) -> None:
+        if self.done or self.pressure is None:
+            return
+        try:
+            theta = float(msg.position[list(msg.name).index(self.joint)])
+        except (ValueError, IndexError):
+            return
+        if self.first_measurement is None:
+            self.first_measurement = self._now()
+        if self.pub is None:
+            return
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        command = self.protocol.sample(stamp, theta, self.pressure)
+        self.pub.publish(Float64(data=float(command)))
+        if self.protocol.phase not in (DONE, ABORTED):
+            return
+        if self.vent_start is None:
+            # Write the files once, then vent the finger to ambient before leaving.
+            self.vent_start = self._now()
+            self._save()
+            self.get_logger().info(f'{self.protocol.message}; venting')
+        if self.pressure < VENTED_PRESSURE or self._now() - self.vent_start > VENT_TIMEOUT:
+            self.pub.publish(Float64(data=0.0))
+            if self.protocol.phase == ABORTED:
+                self._fail(f'experiment {self.protocol.message}')
+            else:
+                self.done = True
+
+    def _save(self) -> None:
+        for run in self.protocol.finished:
+            experiment = align_streams(run.name, run.joints, run.pressures, run.commands,
+                                       self.pump.atmospheric_pressure)
+            path = save_csv(experiment, self.output_dir / f'{run.name}.csv')
+            self.get_logger().info(f'wrote {path} ({experiment.time.size} samples)')
+            if self.write_bag:
+                bag = self.output_dir / f'{run.name}_bag'
+                if bag.exists():
+                    shutil.rmtree(bag)
+                write_bag(bag, self.finger, run.joints, run.pressures, run.commands,
+                          namespace=self.get_namespace())
+                self.get_logger().info(f'wrote {bag}')
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """Run the ``record`` node until its runs are recorded (init, spin, destroy, shutdown)."""
+    handle_help('record', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = RecordNode()
+        while rclpy.ok() and not node.done:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        code = node.exit_code
+        if node.pub is not None:
+            node.pub.publish(Float64(data=0.0))  # leave the pump stopped
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 1
+    except (ValueError, SpaGripperError) as err:
+        print(f'[FATAL] {err}', file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
