@@ -35,6 +35,6 @@
     # of this design's family: `identify --simulate 7 --seed 1 --design design1 --nominal preset`.
     # Replace it with your actuators' own (README: identify, design, verify).
     robustness:
-      weight_numerator: [0.05480241, 0.38879134, 0.17167948]
-      weight_denominator: [0.01271109, 1.13908691, 1.0]
+      weight_numerator: [0.0553148, 0.36560516, 0.16043689]
+      weight_denominator: [0.01280438, 1.10106314, 1.0]
       on_failure: refuse

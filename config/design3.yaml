@@ -35,6 +35,6 @@
     # of this design's family: `identify --simulate 7 --seed 1 --design design3 --nominal preset`.
     # Replace it with your actuators' own (README: identify, design, verify).
     robustness:
-      weight_numerator: [0.05193238, 0.50941183, 0.17455547]
-      weight_denominator: [0.01195911, 1.54438173, 1.0]
+      weight_numerator: [0.05270009, 0.47338116, 0.16229624]
+      weight_denominator: [0.01212424, 1.48071565, 1.0]
       on_failure: refuse

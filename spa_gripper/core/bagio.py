@@ -82,7 +82,7 @@ def align_streams(name: str, joints: Sequence[Tuple[float, float]],
 
 
 def _topic_for(topics: Sequence[str], suffix: str) -> Optional[str]:
-    """The topic named ``suffix`` under any namespace (``/ns/left/pressure``)."""
+    """Return the topic named ``suffix`` under any namespace (``/ns/left/pressure``)."""
     matches = [t for t in topics if t == '/' + suffix or t.endswith('/' + suffix)]
     return matches[0] if matches else None
 

@@ -5,8 +5,9 @@ The open-loop step experiment the ``record`` tool runs (ROS-free).
 
 One run: the pump holds at rest for ``pre_time``, the pressure servo steps to
 ``step_pressure`` for ``step_duration``, then vents to ambient for at least
-``rest_time`` (and until it has stayed vented for ``settle_time``) before the next run.  Every sample of the ``pre_time + step_duration`` window is
-kept as time-stamped streams (angle, absolute pressure, pump command), the same
+``rest_time`` (and until it has stayed vented for ``settle_time``) before the
+next run.  Every sample of the ``pre_time + step_duration`` window is kept as
+time-stamped streams (angle, absolute pressure, pump command), the same
 streams a bag holds, so CSV and bag of one run come from identical data.
 
 Safety: the pressure servo never targets more than 90 % of the safe pressure, a

@@ -52,7 +52,7 @@ class StepExperiment:
         Label (P1, P2, ... in the paper).
     time : numpy.ndarray
         Sample times, s, strictly increasing.
-    input : numpy.ndarray
+    command : numpy.ndarray
         The commanded input: pump motor speed (rad/s) or pressure (Pa), see ``input_kind``.
     angle : numpy.ndarray
         Measured bending angle, rad.
@@ -65,7 +65,7 @@ class StepExperiment:
 
     name: str
     time: np.ndarray
-    input: np.ndarray
+    command: np.ndarray
     angle: np.ndarray
     pressure: np.ndarray
     input_kind: str = 'motor_speed'
@@ -75,13 +75,13 @@ class StepExperiment:
             raise IdentificationError(
                 f'{self.name}: input_kind must be one of {INPUT_KINDS}, got {self.input_kind!r}')
         arrays = {}
-        for key in ('time', 'input', 'angle', 'pressure'):
+        for key in ('time', 'command', 'angle', 'pressure'):
             value = np.asarray(getattr(self, key), dtype=float).ravel()
             arrays[key] = value
             object.__setattr__(self, key, value)
         n = arrays['time'].size
         if any(a.size != n for a in arrays.values()):
-            raise IdentificationError(f'{self.name}: time, input, angle and pressure differ in '
+            raise IdentificationError(f'{self.name}: time, command, angle and pressure differ in '
                                       f'length ({[a.size for a in arrays.values()]})')
         if n < MIN_SAMPLES:
             raise IdentificationError(f'{self.name}: {n} samples; at least {MIN_SAMPLES} needed')
@@ -110,7 +110,7 @@ class StepExperiment:
         def at(values: np.ndarray) -> np.ndarray:
             return np.interp(t, self.time, values)
 
-        return StepExperiment(self.name, t - t[0], at(self.input), at(self.angle),
+        return StepExperiment(self.name, t - t[0], at(self.command), at(self.angle),
                               at(self.pressure), self.input_kind)
 
 
@@ -130,7 +130,7 @@ def save_csv(experiment: StepExperiment, path: Union[str, Path]) -> Path:
         writer = csv.writer(f)
         writer.writerow(['time_s', _INPUT_COLUMNS[experiment.input_kind], 'angle_rad',
                          'pressure_pa_gauge'])
-        for row in zip(experiment.time, experiment.input, experiment.angle,
+        for row in zip(experiment.time, experiment.command, experiment.angle,
                        experiment.pressure):
             writer.writerow([repr(float(v)) for v in row])
     return path
@@ -188,7 +188,8 @@ def load_csv(path: Union[str, Path], name: Optional[str] = None) -> StepExperime
 # -- the second-order fit ----------------------------------------------------------------
 def simulate_bending(time: np.ndarray, pressure: np.ndarray, natural_frequency: float,
                      damping_ratio: float, static_gain: float, dead_time: float = 0.0,
-                     initial_angle: Optional[float] = None) -> np.ndarray:
+                     initial_angle: Optional[float] = None,
+                     initial_pressure: Optional[float] = None) -> np.ndarray:
     """
     Angle of the second-order bending model driven by a pressure record.
 
@@ -207,8 +208,9 @@ def simulate_bending(time: np.ndarray, pressure: np.ndarray, natural_frequency: 
     dead_time : float
         Input delay, s (fractional delays are interpolated).
     initial_angle : float, optional
-        Angle at the first sample, rad; the model starts at rest there (default:
-        at rest at the first pressure).
+        Angle at rest before the record, rad (default: static at the initial pressure).
+    initial_pressure : float, optional
+        Pressure at rest before the record, Pa (default: the first sample).
 
     Returns
     -------
@@ -217,7 +219,8 @@ def simulate_bending(time: np.ndarray, pressure: np.ndarray, natural_frequency: 
 
     """
     dt = float(time[1] - time[0])
-    p = np.interp(time - dead_time, time, pressure, left=pressure[0]) - pressure[0]
+    p_rest = float(pressure[0]) if initial_pressure is None else initial_pressure
+    p = np.interp(time - dead_time, time, pressure, left=pressure[0]) - p_rest
     wn, z = natural_frequency, damping_ratio
     num = [static_gain * wn * wn]
     den = [1.0, 2.0 * z * wn, wn * wn]
@@ -225,8 +228,45 @@ def simulate_bending(time: np.ndarray, pressure: np.ndarray, natural_frequency: 
     # and bias wn up to compensate).
     bd, ad, _ = signal.cont2discrete((num, den), dt, method='foh')
     theta = signal.lfilter(np.ravel(bd), ad, p)
-    base = static_gain * pressure[0] if initial_angle is None else initial_angle
+    base = static_gain * p_rest if initial_angle is None else initial_angle
     return theta + base
+
+
+PRESSURE_FILTER_CUTOFF = 5.0
+"""Hz: zero-phase low-pass of the measured pressure before it drives the model."""
+
+
+def smooth_pressure(pressure: np.ndarray, dt: float,
+                    cutoff: float = PRESSURE_FILTER_CUTOFF) -> np.ndarray:
+    """
+    Zero-phase (forward-backward) 2nd-order Butterworth low-pass of a pressure record.
+
+    Sensor noise and ADC steps on the *input* bias an output-error fit (errors in
+    variables); the bending responds far below ``cutoff``, and a zero-phase filter
+    adds no delay.  Records too short or sampled too slowly are returned as is.
+    """
+    nyquist = 0.5 / dt
+    if cutoff >= 0.9 * nyquist or pressure.size < 20:
+        return pressure
+    b, a = signal.butter(2, cutoff / nyquist)
+    return signal.filtfilt(b, a, pressure)
+
+
+def rest_baseline(experiment: StepExperiment) -> Tuple[float, float]:
+    """
+    Angle (rad) and pressure (Pa) at rest before the step: means over the pre-step samples.
+
+    One sample is noise and quantization (a quarter degree on the flex ADC); the
+    pre-step mean is the rest the model starts from.  Pre-step = before the
+    pressure has moved 5 % of its total change (at least the first sample).
+    """
+    p, y = experiment.pressure, experiment.angle
+    n_tail = max(5, p.size // 10)
+    change = float(np.mean(p[-n_tail:]) - p[0])
+    moved = np.abs(p - p[0]) > 0.05 * abs(change) if change != 0.0 else np.zeros(p.size, bool)
+    first = int(np.argmax(moved)) if np.any(moved) else p.size
+    first = max(first, 1)
+    return float(np.mean(y[:first])), float(np.mean(p[:first]))
 
 
 def nrmse_fit(measured: np.ndarray, model: np.ndarray) -> float:
@@ -275,9 +315,9 @@ class SecondOrderFit:
     def model_angle(self, experiment: StepExperiment) -> np.ndarray:
         """Return the fitted model's angle for ``experiment`` (resampled uniformly), rad."""
         run = experiment.uniform()
+        y0, p0 = rest_baseline(run)
         return simulate_bending(run.time, run.pressure, self.natural_frequency,
-                                self.damping_ratio, self.static_gain, self.dead_time,
-                                float(run.angle[0]))
+                                self.damping_ratio, self.static_gain, self.dead_time, y0, p0)
 
 
 _PARAMETERS = ('damping_ratio', 'natural_frequency', 'static_gain', 'dead_time')
@@ -318,10 +358,12 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
 
     """
     run = experiment.uniform()
-    t, p, y = run.time, run.pressure, run.angle
+    t, y = run.time, run.angle
+    y0, p0 = rest_baseline(run)
+    p = smooth_pressure(run.pressure, float(t[1] - t[0]))
     n_tail = max(5, t.size // 10)
-    dp = float(np.mean(p[-n_tail:]) - p[0])
-    dy = float(np.mean(y[-n_tail:]) - y[0])
+    dp = float(np.mean(p[-n_tail:]) - p0)
+    dy = float(np.mean(y[-n_tail:]) - y0)
     if abs(dp) < 1.0e3 or abs(dy) < math.radians(2.0):
         raise IdentificationError(
             f'{experiment.name}: no step in the record (pressure change {dp:.0f} Pa, angle '
@@ -355,21 +397,32 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
     def residual(v: np.ndarray) -> np.ndarray:
         q = unpack(v)
         return simulate_bending(t, p, q['natural_frequency'], q['damping_ratio'],
-                                q['static_gain'], q['dead_time'], float(y[0])) - y
+                                q['static_gain'], q['dead_time'], y0, p0) - y
 
     lb = np.array([lower[n] / scale[n] for n in free])
     ub = np.array([upper[n] / scale[n] for n in free])
     result = None
-    # A few starting dampings: the cost has local minima trading zeta against wn.
-    for zeta0 in (0.3, 0.6, 1.0):
-        x0 = np.array([(zeta0 if n == 'damping_ratio' else guess[n]) / scale[n] for n in free])
-        x0 = np.clip(x0, lb + 1e-9, ub - 1e-9)
-        try:
-            trial = optimize.least_squares(residual, x0, bounds=(lb, ub), x_scale='jac')
-        except (ValueError, np.linalg.LinAlgError) as err:
-            raise IdentificationError(f'{experiment.name}: the fit failed: {err}') from err
-        if trial.success and (result is None or trial.cost < result.cost):
-            result = trial
+    # A few starting dampings: the cost has local minima trading zeta against wn; and
+    # the dead time trades against wn too, so the best delay-free fit is a start as well.
+    starts = [np.array([(z0 if n == 'damping_ratio' else guess[n]) / scale[n] for n in free])
+              for z0 in (0.3, 0.6, 1.0)]
+    for attempt in range(2):
+        for x0 in starts:
+            x0 = np.clip(x0, lb + 1e-9, ub - 1e-9)
+            fixed = {'dead_time': 0.0} if attempt == 0 and 'dead_time' in free else {}
+            lo, hi = lb.copy(), ub.copy()
+            for name in fixed:
+                i = free.index(name)
+                x0[i], lo[i], hi[i] = 0.0, 0.0, 1e-12
+            try:
+                trial = optimize.least_squares(residual, x0, bounds=(lo, hi), x_scale='jac')
+            except (ValueError, np.linalg.LinAlgError) as err:
+                raise IdentificationError(f'{experiment.name}: the fit failed: {err}') from err
+            if trial.success and (result is None or trial.cost < result.cost):
+                result = trial
+        if 'dead_time' not in free or result is None:
+            break
+        starts = [result.x.copy()]
     if result is None:
         raise IdentificationError(f'{experiment.name}: the fit did not converge')
     values = unpack(result.x)
@@ -381,7 +434,7 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
         cov = np.linalg.pinv(jac.T @ jac) * sigma2
     except np.linalg.LinAlgError:
         cov = np.full((len(free), len(free)), math.nan)
-    errors = {n: 0.0 for n in _PARAMETERS}
+    errors = dict.fromkeys(_PARAMETERS, 0.0)
     for i, n in enumerate(free):
         errors[n] = float(math.sqrt(max(cov[i, i], 0.0)) * scale[n])
     model = y + res
@@ -392,7 +445,7 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
 
 
 def _frequency_guess(t: np.ndarray, p: np.ndarray, y: np.ndarray, gain: float) -> float:
-    """Guess wn from the step's first peak, or from its 63 % rise time when it does not overshoot."""
+    """Guess wn from the first peak of the step, or from its 63 % rise time without overshoot."""
     dy = y - y[0]
     final = float(np.mean(dy[-max(5, dy.size // 10):]))
     # Time from the pressure's half rise (the step's own start).
@@ -411,7 +464,7 @@ def _frequency_guess(t: np.ndarray, p: np.ndarray, y: np.ndarray, gain: float) -
 
 @dataclass(frozen=True)
 class ParameterSummary:
-    """Nominal value of a parameter over experiments, its perturbation and a confidence interval."""
+    """A parameter over experiments: nominal value, perturbation and confidence interval."""
 
     nominal: float
     perturbation: float        # half-width of the observed range around the nominal
@@ -575,8 +628,9 @@ def identify_subspace(experiment: StepExperiment, orders: Sequence[int] = (2, 3,
     if run.time.size < 4 * block_rows:
         raise IdentificationError(f'{experiment.name}: {run.time.size} samples at '
                                   f'{sample_period} s are too few for {block_rows} block rows')
-    u = run.pressure - run.pressure[0]
-    y = run.angle - run.angle[0]
+    y0, p0 = rest_baseline(run)
+    u = run.pressure - p0
+    y = run.angle - y0
     # Scale to order one: kPa-like input, degree-like output.
     u_scale = max(float(np.max(np.abs(u))), 1.0)
     y_scale = max(float(np.max(np.abs(y))), 1e-6)

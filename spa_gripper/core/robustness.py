@@ -235,7 +235,7 @@ def fit_weight(omega: np.ndarray, deviations: np.ndarray, order: int = 2,
 # -- the closed loop as implemented ----------------------------------------------------------
 def closed_loop(design: ProductionDesign) -> control.StateSpace:
     """
-    The discrete closed loop of :class:`~spa_gripper.core.controller.FingerController`.
+    Build the discrete closed loop of :class:`~spa_gripper.core.controller.FingerController`.
 
     Per period k (as ``FingerController.step`` runs it, away from the limits):
     prior = Ad xh + Bd w_prev; xh = prior + M (y - C prior); w = -K xh - Ki z;

@@ -27,15 +27,14 @@ import time
 from typing import List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.parameter import Parameter
 from spa_gripper.core.config import load_robustness
 from spa_gripper.core.controller import (
-    CONTROLLER_PARAMETER_DEFAULTS, controller_config_from_values, FingerController)
+    controller_config_from_values, CONTROLLER_PARAMETER_DEFAULTS, FingerController)
 from spa_gripper.core.errors import (
     ControllerDesignError, InvalidReferenceError, SpaGripperError)
 from spa_gripper.core.robustness import (
@@ -57,7 +56,7 @@ PARAMETERS = [
     'weights.angle (rad), weights.angular_rate (rad/s), weights.pressure (Pa), '
     'weights.integral (rad s), weights.pressure_rate (Pa/s): LQI tolerances',
     'robustness.weight_numerator, robustness.weight_denominator (double arrays, descending '
-    'powers of s; default: the design preset\'s): W_T of the robust check (read-only)',
+    "powers of s; default: the design preset's): W_T of the robust check (read-only)",
     'robustness.on_failure (string, refuse): refuse | warn when ||W_T T||_inf >= 1 (read-only)',
 ]
 TOPICS = [
@@ -121,7 +120,6 @@ class ControllerNode(Node):
     # -- configuration ---------------------------------------------------------------
     def _build(self, values: dict) -> FingerController:
         """Validate ``values`` into a frozen config and a checked design."""
-        rate = values['control_rate']
         periods = values['stale_periods']
         if not isinstance(periods, int) or not 1 <= periods <= 100:
             raise ValueError(f'stale_periods must be an integer in [1, 100], got {periods!r}')

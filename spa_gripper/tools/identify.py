@@ -47,7 +47,7 @@ def load_experiments(paths: Sequence[str], finger: str) -> List[StepExperiment]:
 
 
 def nominal_model(summary: FitSummary, design, source: str) -> BendingModel:
-    """The nominal bending model: the identified means, or the design preset's model."""
+    """Return the nominal bending model: the identified means, or the preset's model."""
     if source == 'identified':
         return BendingModel(summary.natural_frequency.nominal, summary.damping_ratio.nominal,
                             summary.static_gain.nominal)

@@ -1,0 +1,109 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Identify, design, verify on installed executables: record -> identify -> robust_check."""
+
+import subprocess
+
+from diagnostic_msgs.msg import DiagnosticArray
+import pytest
+from spa_gripper.core.bagio import load_bag
+from spa_gripper.core.identification import fit_second_order, load_csv
+
+from .harness import executable, next_domain_id, Probe, Stack
+
+pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=2)
+
+
+def _run(stack: Stack, name: str, *args: str, timeout: float = 120.0):
+    return subprocess.run([executable(name), *args], env=stack.env, cwd=stack.log_dir,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_record_identify_and_check_a_simulated_finger(tmp_path):
+    stack = Stack(next_domain_id(), tmp_path)
+    try:
+        stack.start('sim_plant', 'sim_plant', '-p', 'seed:=6')
+        out = tmp_path / 'runs'
+        rec = _run(stack, 'record', '--ros-args', '-p', 'step_duration:=4.0', '-p',
+                   'repeats:=2', '-p', 'rest_time:=0.5', '-p', f'output_dir:={out}')
+        assert rec.returncode == 0, rec.stderr + rec.stdout
+        csvs = sorted(out.glob('P*.csv'))
+        bags = sorted(p for p in out.glob('P*_bag') if p.is_dir())
+        assert [p.name for p in csvs] == ['P1.csv', 'P2.csv']
+        assert [p.name for p in bags] == ['P1_bag', 'P2_bag']
+        # The bag and the CSV of one run are the same samples: the same fit.
+        a = fit_second_order(load_csv(csvs[0]))
+        b = fit_second_order(load_bag(bags[0], 'left'))
+        assert a.damping_ratio == pytest.approx(b.damping_ratio, abs=1e-6)
+        assert a.natural_frequency == pytest.approx(b.natural_frequency, rel=1e-6)
+        # Live data of the Design 1 family: zeta 0.6 +- 0.1 and wn near 1.9 rad/s.
+        assert 0.45 <= a.damping_ratio <= 0.75
+        assert 1.75 <= a.natural_frequency <= 2.05
+        assert a.fit_percent > 95.0
+
+        ident = _run(stack, 'identify', *map(str, csvs), '--out', str(tmp_path / 'id.yaml'),
+                     '--figures', str(tmp_path / 'fig'))
+        assert ident.returncode == 0, ident.stderr
+        assert 'zeta = ' in ident.stdout and 'W_T(s) = ' in ident.stdout
+        for png in ('step_fits.png', 'n4sid_fits.png', 'weight.png'):
+            assert (tmp_path / 'fig' / png).stat().st_size > 10_000
+        from_bags = _run(stack, 'identify', *map(str, bags), '--out',
+                         str(tmp_path / 'id_bag.yaml'))
+        assert from_bags.returncode == 0, from_bags.stderr
+        table = [line.split()[1:] for line in ident.stdout.splitlines()
+                 if line.startswith('P1 ')]
+        table_bag = [line.split()[1:] for line in from_bags.stdout.splitlines()
+                     if line.startswith('P1_bag')]
+        assert table == table_bag   # identical numbers, whichever format
+
+        check = _run(stack, 'robust_check', '--params-file', str(tmp_path / 'id.yaml'),
+                     '--figure', str(tmp_path / 'fig' / 'robust.png'))
+        assert check.returncode == 0, check.stdout + check.stderr
+        assert 'PASS' in check.stdout
+        aggressive = _run(stack, 'robust_check', '--params-file', str(tmp_path / 'id.yaml'),
+                          '--set', 'weights.angle=0.0035', '--set',
+                          'weights.pressure_rate=1e6')
+        assert aggressive.returncode == 1
+        assert 'FAIL' in aggressive.stdout
+    finally:
+        stack.stop()
+
+
+def test_record_refuses_while_a_controller_drives_the_pump(tmp_path):
+    stack = Stack(next_domain_id(), tmp_path)
+    try:
+        stack.start('sim_plant', 'sim_plant')
+        stack.start('controller', 'controller', '-p', 'finger:=left')
+        rec = _run(stack, 'record', '--ros-args', '-p', f'output_dir:={tmp_path / "runs"}',
+                   timeout=60.0)
+        assert rec.returncode == 1
+        assert 'other publisher' in rec.stdout + rec.stderr
+        assert not (tmp_path / 'runs').exists()
+    finally:
+        stack.stop()
+
+
+def test_controller_refuses_a_loop_that_fails_the_robust_check(tmp_path):
+    stack = Stack(next_domain_id(), tmp_path)
+    try:
+        refused = _run(stack, 'controller', '--ros-args', '-p', 'weights.angle:=0.0035',
+                       '-p', 'weights.pressure_rate:=1000000.0', timeout=60.0)
+        assert refused.returncode == 1
+        assert '[FATAL]' in refused.stderr and 'robust check FAIL' in refused.stderr
+        # Told to warn, the same loop starts, says so, and reports the check.
+        stack.start('warned', 'controller', '-p', 'weights.angle:=0.0035', '-p',
+                    'weights.pressure_rate:=1000000.0', '-p', 'robustness.on_failure:=warn')
+        probe = Probe(stack.domain_id)
+        try:
+            diags = probe.record(DiagnosticArray, '/diagnostics', 10)
+            probe.wait_for(lambda: any('robust' in ''.join(kv.key for kv in s.values)
+                                       for _, m in list(diags) for s in m.status), 30.0,
+                           'controller diagnostics')
+        finally:
+            probe.close()
+        log = stack.log('warned')
+        assert 'running anyway' in log
+        values = {kv.key: kv.value for _, m in list(diags) for s in m.status for kv in s.values}
+        assert values['robust_check'].startswith('FAIL')
+    finally:
+        stack.stop()
