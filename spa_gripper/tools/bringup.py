@@ -20,7 +20,7 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Sequence
 
 from spa_gripper.core.config import config_dir, DESIGN_NAMES
 
@@ -32,9 +32,17 @@ def _executable(name: str) -> str:
 
 
 def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
-             obj: str = '', offset: float = 0.0) -> Dict[str, List[str]]:
-    """Return the command line of every process, by label."""
+             obj: str = '', offset: float = 0.0, params_files: Sequence[str] = (),
+             control: bool = True) -> Dict[str, List[str]]:
+    """
+    Return the command line of every process, by label.
+
+    ``params_files`` (e.g. what ``identify`` wrote) go to every node after the
+    preset; ``control=False`` starts only the plant or the driver (for ``record``).
+    """
     common = ['-r', f'__ns:={namespace}', '-p', f'design_preset:={design}']
+    for path in params_files:
+        common += ['--params-file', str(path)]
     out: Dict[str, List[str]] = {}
     if sim:
         out['sim_plant'] = [_executable('sim_plant'), '--ros-args', *common,
@@ -45,6 +53,8 @@ def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
         out['sensor_driver'] = [_executable('sensor_driver'), '--ros-args',
                                 '-r', f'__ns:={namespace}', '--params-file',
                                 str(config_dir() / 'hardware.yaml'), '-p', f'port:={port}']
+    if not control:
+        return out
     for finger in ('left', 'right'):
         out[f'controller_{finger}'] = [_executable('controller'), '--ros-args', *common,
                                        '-p', f'finger:={finger}', '-r',
@@ -69,7 +79,15 @@ def main(argv: Optional[List[str]] = None) -> int:
                         '(tomato, strawberry, egg, sponge)')
     parser.add_argument('--object-offset', type=float, default=0.0,
                         help='object offset toward the right finger, m (sim)')
+    parser.add_argument('--params-file', action='append', default=[],
+                        help='ros__parameters file for every node, after the preset '
+                        '(repeatable), e.g. the output of identify')
+    parser.add_argument('--no-control', dest='control', action='store_false',
+                        help='start only sim_plant or sensor_driver (to run record)')
     args = parser.parse_args(argv)
+    for path in args.params_file:
+        if not Path(path).is_file():
+            parser.error(f'--params-file {path}: no such file')
     if not args.namespace.startswith('/'):
         parser.error('--namespace must be absolute, e.g. /spa_gripper')
     env = dict(os.environ)
@@ -85,7 +103,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     code = 0
     try:
         for label, cmd in commands(args.sim, args.design, args.port, args.namespace,
-                                   args.seed, args.object, args.object_offset).items():
+                                   args.seed, args.object, args.object_offset,
+                                   args.params_file, args.control).items():
             procs[label] = subprocess.Popen(cmd, env=env, start_new_session=True)
             print(f'[bringup] started {label} (pid {procs[label].pid})', flush=True)
         while not stopping['flag']:
