@@ -156,9 +156,12 @@ class FingerPlant:
     """
     One finger with its syringe pump, integrated with fixed sub-steps.
 
-    The bending dynamics are integrated exactly (matrix exponential, pressure
-    held over a sub-step); the gas and the plunger with explicit sub-steps of
-    ``substep`` seconds, much shorter than every time constant.
+    Per sub-step of ``substep`` seconds: the motor lag and the plunger travel
+    exactly (the commanded speed is held), the leak exactly for the mid-step
+    volume, and the bending exactly for a pressure linear over the sub-step
+    (matrix exponential, first-order hold).  The only approximation is the
+    pressure's curvature within a sub-step: second order, under 1e-6 rad over
+    a 5 s run at 1 ms (``benchmarks/sim_speed.py`` measures it).
     """
 
     def __init__(self, truth: FingerTruth, pump: SyringePump, substep: float = 0.001) -> None:
@@ -171,16 +174,23 @@ class FingerPlant:
         self.min_volume = self.total_volume - pump.syringe_volume
         wn, z = truth.omega_n, truth.damping_ratio
         b = truth.static_gain * wn ** 2
-        a = np.array([[0.0, 1.0], [-wn ** 2, -2.0 * z * wn]])
-        # Exact ZOH discretisation of [theta, theta_dot] with P held.
-        big = np.zeros((3, 3))
-        big[:2, :2] = a * substep
-        big[1, 2] = b * substep
-        phi = expm(big)
+        # Exact discretisation of [theta, theta_dot] for a gauge pressure that varies
+        # linearly over the sub-step (first-order hold): the augmented state
+        # [theta, theta_dot, P, dP/dt] has a constant pressure rate over one sub-step.
+        big = np.zeros((4, 4))
+        big[0, 1] = 1.0
+        big[1, 0], big[1, 1], big[1, 2] = -wn ** 2, -2.0 * z * wn, b
+        big[2, 3] = 1.0
+        phi = expm(big * substep)
         self._phi = tuple(map(float, phi[:2, :2].ravel()))
-        self._gamma = (float(phi[0, 2]), float(phi[1, 2]))
-        self._motor_alpha = 1.0 - math.exp(-substep / truth.motor_time_constant)
-        self._leak_rate = 1.0 / truth.leak_time_constant
+        self._gamma = (float(phi[0, 2]), float(phi[1, 2]))            # on P at the start
+        self._gamma_rate = (float(phi[0, 3]) / substep, float(phi[1, 3]) / substep)  # on dP
+        tau = truth.motor_time_constant
+        self._motor_decay = math.exp(-substep / tau)
+        # Plunger travel of an exponentially settling motor over one sub-step, exact.
+        self._travel_settled = substep                       # x cmd
+        self._travel_transient = tau * (1.0 - self._motor_decay)   # x (speed - cmd)
+        self._leak_decay = math.exp(-substep / truth.leak_time_constant)
         self._travel_per_rad = pump.screw_lead / (2.0 * math.pi)
         self.state = FingerState()
         self.interlock_trips = 0   # sub-steps the pressure interlock held the motor
@@ -225,35 +235,52 @@ class FingerPlant:
             cmd = 0.0
         steps = max(1, int(round(duration / self.substep)))
         s = self.state
-        dt = self.substep
         p00, p01, p10, p11 = self._phi
         g0, g1 = self._gamma
+        r0, r1 = self._gamma_rate
         area = self.pump.bore_area
         stroke = self.pump.stroke
         p_atm = self.pump.atmospheric_pressure
+        total = self.total_volume
+        decay, settled, transient = self._motor_decay, self._travel_settled, \
+            self._travel_transient
+        lead, leak = self._travel_per_rad, self._leak_decay
+        # Locals in the loop: attribute stores on the state object cost more than the maths.
+        th, om, x, w, gas = s.theta, s.theta_dot, s.plunger, s.motor_speed, s.gas
+        gauge = gas / (total - area * x) - p_atm - contact_pressure
+        trips = 0
         for _ in range(steps):
             target = cmd
-            if cmd > 0.0 and s.gas / (self.total_volume - area * s.plunger) - p_atm >= \
-                    pressure_limit:
+            if cmd > 0.0 and gauge + contact_pressure >= pressure_limit:
                 # Interlock: checked every sub-step like a firmware loop, whatever the host
                 # says; the driver is cut (a stepper stops within a step).
                 target = 0.0
-                s.motor_speed = min(s.motor_speed, 0.0)
-                self.interlock_trips += 1
-            s.motor_speed += (target - s.motor_speed) * self._motor_alpha
-            s.plunger += self._travel_per_rad * s.motor_speed * dt
-            if s.plunger >= stroke:
-                s.plunger, s.motor_speed = stroke, min(s.motor_speed, 0.0)
-            elif s.plunger <= 0.0:
-                s.plunger, s.motor_speed = 0.0, max(s.motor_speed, 0.0)
-            volume = self.total_volume - area * s.plunger
-            p_abs = s.gas / volume
-            # Laminar leak to ambient: dp/dt = -(p - p_atm) / tau at fixed volume.
-            s.gas -= (p_abs - p_atm) * volume * self._leak_rate * dt
-            gauge = s.gas / volume - p_atm - contact_pressure
-            theta = p00 * s.theta + p01 * s.theta_dot + g0 * gauge
-            s.theta_dot = p10 * s.theta + p11 * s.theta_dot + g1 * gauge
-            s.theta = theta
+                if w > 0.0:
+                    w = 0.0
+                trips += 1
+            # Motor: first-order lag, exact; the plunger integrates it exactly.
+            x0 = x
+            x = x0 + lead * (target * settled + (w - target) * transient)
+            w = target + (w - target) * decay
+            if x >= stroke:
+                x = stroke
+                if w > 0.0:
+                    w = 0.0
+            elif x <= 0.0:
+                x = 0.0
+                if w < 0.0:
+                    w = 0.0
+            # Laminar leak to ambient, d(pV)/dt = -(pV - p_atm V) / tau, exact for the
+            # mid-step volume.
+            ambient = p_atm * (total - area * 0.5 * (x0 + x))
+            gas = ambient + (gas - ambient) * leak
+            new_gauge = gas / (total - area * x) - p_atm - contact_pressure
+            rate = new_gauge - gauge
+            th, om = (p00 * th + p01 * om + g0 * gauge + r0 * rate,
+                      p10 * th + p11 * om + g1 * gauge + r1 * rate)
+            gauge = new_gauge
+        s.theta, s.theta_dot, s.plunger, s.motor_speed, s.gas = th, om, x, w, gas
+        self.interlock_trips += trips
 
 
 @dataclass(frozen=True)
