@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 import math
-from typing import Any, Mapping, Optional
+from typing import Any, List, Mapping, Optional
 
 import numpy as np
 
@@ -185,28 +185,60 @@ class PumpGain:
 
 
 class KalmanEstimator:
-    """Steady-state Kalman filter on [theta, theta_dot, P] with input dP/dt."""
+    """
+    Steady-state Kalman filter on [theta, theta_dot, P] with input dP/dt.
+
+    The per-sample update is unrolled on Python floats: at three states numpy's
+    per-call overhead and temporary arrays cost more than the arithmetic.
+    """
 
     def __init__(self, design: ProductionDesign) -> None:
         self.ad = design.Ad
         self.bd = design.Bd[:, 0]
         self.m = design.kalman_gain
-        self.x = np.zeros(3)
+        self._a = tuple(float(v) for v in np.asarray(design.Ad).ravel())
+        self._b = tuple(float(v) for v in self.bd)
+        self._m = tuple(float(v) for v in np.asarray(self.m).ravel())
+        self.x = [0.0, 0.0, 0.0]
         self.initialised = False
 
     def reset(self, theta: float, pressure: float) -> None:
         """Start from a measurement at rest."""
-        self.x = np.array([theta, 0.0, pressure])
+        self.x = [float(theta), 0.0, float(pressure)]
         self.initialised = True
 
-    def update(self, theta: float, pressure: float, last_input: float) -> np.ndarray:
-        """Predict with the last applied pressure rate (Pa/s), correct with y = [theta, P]."""
+    def update(self, theta: float, pressure: float, last_input: float) -> List[float]:
+        """
+        Predict with the last applied pressure rate, correct with y = [theta, P].
+
+        Parameters
+        ----------
+        theta : float
+            Measured angle, rad.
+        pressure : float
+            Measured gauge pressure, Pa.
+        last_input : float
+            Pressure rate applied over the last period, Pa/s.
+
+        Returns
+        -------
+        list of float
+            The estimate [theta (rad), theta_dot (rad/s), P (Pa)] (the filter's own list).
+
+        """
         if not self.initialised:
             self.reset(theta, pressure)
             return self.x
-        prior = self.ad @ self.x + self.bd * last_input
-        innovation = np.array([theta - prior[0], pressure - prior[2]])
-        self.x = prior + self.m @ innovation
+        a00, a01, a02, a10, a11, a12, a20, a21, a22 = self._a
+        b0, b1, b2 = self._b
+        m00, m01, m10, m11, m20, m21 = self._m
+        x0, x1, x2 = self.x
+        p0 = a00 * x0 + a01 * x1 + a02 * x2 + b0 * last_input
+        p1 = a10 * x0 + a11 * x1 + a12 * x2 + b1 * last_input
+        p2 = a20 * x0 + a21 * x1 + a22 * x2 + b2 * last_input
+        e0 = theta - p0
+        e1 = pressure - p2
+        self.x = [p0 + m00 * e0 + m01 * e1, p1 + m10 * e0 + m11 * e1, p2 + m20 * e0 + m21 * e1]
         return self.x
 
 
@@ -258,7 +290,7 @@ class FingerController:
         self.bending = model.bending
         self.pump_gain = PumpGain(config.pump, config.design.chamber_volume)
         self.estimator = KalmanEstimator(self.design)
-        self._k = self.design.K.copy()
+        self._k = tuple(float(v) for v in self.design.K)
         self._ki = self.design.Ki
         self.integral = 0.0
         self.plunger = 0.0
@@ -401,8 +433,9 @@ class FingerController:
             w_ff = 0.0 if prev is None else (p_ref - prev) / dt
             self._last_stream_pressure = p_ref
         p_ref = min(max(p_ref, 0.0), cfg.pressure_ceiling)
-        error = x - np.array([ref.position, ref.velocity, p_ref])
-        w = w_ff - float(self._k @ error) - self._ki * self.integral
+        k0, k1, k2 = self._k
+        w = w_ff - (k0 * (x[0] - ref.position) + k1 * (x[1] - ref.velocity) +
+                    k2 * (x[2] - p_ref)) - self._ki * self.integral
         # Integrate the *measured* error: under model error the filter's angle is
         # biased in steady state, the sensor is not.
         angle_error = theta - ref.position
@@ -456,7 +489,7 @@ class FingerController:
     @property
     def estimate(self) -> np.ndarray:
         """Return the state estimate [theta (rad), theta_dot (rad/s), P (Pa)]."""
-        return self.estimator.x.copy()
+        return np.array(self.estimator.x, dtype=float)
 
 
 class PaperLqrController:
@@ -492,7 +525,7 @@ class PaperLqrController:
     def step(self, theta: float, pressure: float, t: float) -> float:
         """Return the motor speed (rad/s) for the measured angle and pressure."""
         x = self.estimator.update(theta, pressure, self.last_rate)
-        x_can = self.to_canonical @ x
+        x_can = self.to_canonical @ np.asarray(x)
         u = float(-(self.lqr.K @ x_can).item() + self.lqr.Nbar * self.setpoint)
         limit = self.config.pump.max_motor_speed
         u = min(max(u, -limit), limit)

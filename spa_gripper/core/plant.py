@@ -192,9 +192,22 @@ class FingerPlant:
         self._travel_transient = tau * (1.0 - self._motor_decay)   # x (speed - cmd)
         self._leak_decay = math.exp(-substep / truth.leak_time_constant)
         self._travel_per_rad = pump.screw_lead / (2.0 * math.pi)
+        self._packed: Optional[tuple] = None
         self.state = FingerState()
         self.interlock_trips = 0   # sub-steps the pressure interlock held the motor
         self.reset()
+
+    def _constants(self) -> tuple:
+        """Every constant of the sub-step, in one tuple (one unpack per call, not 17 lookups)."""
+        key = (self._leak_decay,)
+        if self._packed is None or self._packed[0] != key:
+            pump = self.pump
+            self._packed = (key, (*self._phi, *self._gamma, *self._gamma_rate, pump.bore_area,
+                                  pump.stroke, pump.atmospheric_pressure, self.total_volume,
+                                  self._motor_decay, self._travel_settled,
+                                  self._travel_transient, self._travel_per_rad,
+                                  self._leak_decay))
+        return self._packed[1]
 
     def reset(self, theta: float = 0.0) -> None:
         """Return to rest: syringe retracted, ambient pressure, finger at ``theta``."""
@@ -235,16 +248,8 @@ class FingerPlant:
             cmd = 0.0
         steps = max(1, int(round(duration / self.substep)))
         s = self.state
-        p00, p01, p10, p11 = self._phi
-        g0, g1 = self._gamma
-        r0, r1 = self._gamma_rate
-        area = self.pump.bore_area
-        stroke = self.pump.stroke
-        p_atm = self.pump.atmospheric_pressure
-        total = self.total_volume
-        decay, settled, transient = self._motor_decay, self._travel_settled, \
-            self._travel_transient
-        lead, leak = self._travel_per_rad, self._leak_decay
+        (p00, p01, p10, p11, g0, g1, r0, r1, area, stroke, p_atm, total, decay, settled,
+         transient, lead, leak) = self._constants()
         # Locals in the loop: attribute stores on the state object cost more than the maths.
         th, om, x, w, gas = s.theta, s.theta_dot, s.plunger, s.motor_speed, s.gas
         gauge = gas / (total - area * x) - p_atm - contact_pressure

@@ -91,14 +91,36 @@ class SmoothMove:
         s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
         if s >= 1.0:
             return ReferencePoint(self.target)
-        c = self.coefficients
+        c0, c1, c2, c3, c4, c5, c6, c7 = self.coefficients
         d = self.duration
-        sp = [1.0, s, s * s, s ** 3, s ** 4, s ** 5, s ** 6, s ** 7]
-        pos = sum(c[k] * sp[k] for k in range(8))
-        vel = sum(k * c[k] * sp[k - 1] for k in range(1, 8)) / d
-        acc = sum(k * (k - 1) * c[k] * sp[k - 2] for k in range(2, 8)) / d ** 2
-        jerk = sum(k * (k - 1) * (k - 2) * c[k] * sp[k - 3] for k in range(3, 8)) / d ** 3
-        return ReferencePoint(pos, vel, acc, jerk)
+        # Horner on the polynomial and its derivatives (this runs every control period).
+        pos = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * (c5 + s * (c6 + s * c7))))))
+        vel = c1 + s * (2 * c2 + s * (3 * c3 + s * (4 * c4 + s * (5 * c5 + s * (
+            6 * c6 + s * 7 * c7)))))
+        acc = 2 * c2 + s * (6 * c3 + s * (12 * c4 + s * (20 * c5 + s * (30 * c6 + s * 42 * c7))))
+        jerk = 6 * c3 + s * (24 * c4 + s * (60 * c5 + s * (120 * c6 + s * 210 * c7)))
+        return ReferencePoint(pos, vel / d, acc / (d * d), jerk / (d * d * d))
+
+    def sample_grid(self, s: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                   np.ndarray]:
+        """
+        Position, velocity, acceleration and jerk at normalised times ``s`` in [0, 1].
+
+        Vectorised (the planner checks a whole move at once); units rad, rad/s,
+        rad/s^2, rad/s^3.
+        """
+        c = np.asarray(self.coefficients)
+        d = self.duration
+        k = np.arange(8.0)
+        powers = s[:, None] ** np.maximum(k - np.arange(4.0)[:, None, None], 0.0)
+        # powers[j] holds s^(k - j); the falling factorials k (k-1) ... give the derivatives.
+        falling = np.ones((4, 8))
+        for j in range(1, 4):
+            falling[j] = falling[j - 1] * np.maximum(k - (j - 1), 0.0)
+        mask = k[None, :] >= np.arange(4.0)[:, None]
+        terms = (falling * mask * c)[:, None, :] * powers
+        out = terms.sum(axis=2)
+        return out[0], out[1] / d, out[2] / d ** 2, out[3] / d ** 3
 
 
 def feedforward_pressure(model: BendingModel, ref: ReferencePoint) -> Tuple[float, float]:
@@ -159,14 +181,27 @@ def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: flo
     upper = max(max_pressure, p_start) + slack
     lower = min(min_pressure, p_start) - slack
 
+    wn, z, b = model.omega_n, model.damping_ratio, model.pressure_gain
+
+    def rates(p: np.ndarray) -> np.ndarray:
+        try:
+            r = np.asarray(rate_at(p), dtype=float)
+            if r.shape == p.shape:
+                return r
+        except (TypeError, ValueError):
+            pass
+        return np.array([rate_at(float(v)) for v in p])
+
     def fits(duration: float) -> bool:
-        move = SmoothMove.between(t0, duration, start, target)
-        for s in grid:
-            p, p_dot = feedforward_pressure(model, move.sample(t0 + s * duration))
-            rate = max(rate_at(p), abs(p_dot_start) if s == 0.0 else 0.0)
-            if p > upper or p < lower or abs(p_dot) > rate:
-                return False
-        return True
+        # The whole move at once: feedforward pressure and rate on the grid (vectorised).
+        pos, vel, acc, jerk = SmoothMove.between(t0, duration, start, target).sample_grid(grid)
+        p = (acc + 2.0 * z * wn * vel + wn * wn * pos) / b
+        if p.max() > upper or p.min() < lower:
+            return False
+        p_dot = (jerk + 2.0 * z * wn * acc + wn * wn * vel) / b
+        rate = rates(p)
+        rate[0] = max(rate[0], abs(p_dot_start))
+        return bool(np.all(np.abs(p_dot) <= rate))
 
     if abs(target - start.position) < 1e-9 and start.velocity == 0.0:
         return SmoothMove.between(t0, min_duration, start, target)
