@@ -193,21 +193,24 @@ class FingerPlant:
         self._leak_decay = math.exp(-substep / truth.leak_time_constant)
         self._travel_per_rad = pump.screw_lead / (2.0 * math.pi)
         self._packed: Optional[tuple] = None
+        self._steps: dict = {}   # sub-steps per advance() duration
         self.state = FingerState()
         self.interlock_trips = 0   # sub-steps the pressure interlock held the motor
         self.reset()
 
     def _constants(self) -> tuple:
         """Every constant of the sub-step, in one tuple (one unpack per call, not 17 lookups)."""
-        key = (self._leak_decay,)
-        if self._packed is None or self._packed[0] != key:
+        packed = self._packed
+        if packed is None or packed[0] != self._leak_decay:
             pump = self.pump
-            self._packed = (key, (*self._phi, *self._gamma, *self._gamma_rate, pump.bore_area,
-                                  pump.stroke, pump.atmospheric_pressure, self.total_volume,
-                                  self._motor_decay, self._travel_settled,
-                                  self._travel_transient, self._travel_per_rad,
-                                  self._leak_decay))
-        return self._packed[1]
+            lead = self._travel_per_rad
+            packed = self._packed = (self._leak_decay, (
+                *self._phi, *self._gamma, *self._gamma_rate, pump.bore_area, pump.stroke,
+                pump.atmospheric_pressure, self.total_volume, self._motor_decay,
+                lead * self._travel_settled, lead * self._travel_transient, self._leak_decay,
+                pump.atmospheric_pressure * self.total_volume,
+                0.5 * pump.atmospheric_pressure * pump.bore_area, pump.max_motor_speed))
+        return packed[1]
 
     def reset(self, theta: float = 0.0) -> None:
         """Return to rest: syringe retracted, ambient pressure, finger at ``theta``."""
@@ -242,21 +245,25 @@ class FingerPlant:
             above it the motor may only retract (inf: no interlock).
 
         """
-        limit = self.pump.max_motor_speed
-        cmd = min(max(float(motor_command), -limit), limit)
-        if not math.isfinite(cmd):
-            cmd = 0.0
-        steps = max(1, int(round(duration / self.substep)))
+        (p00, p01, p10, p11, g0, g1, r0, r1, area, stroke, p_atm, total, decay,
+         lead_settled, lead_transient, leak, ambient_full, ambient_half_area,
+         limit) = self._constants()
+        cmd = float(motor_command)
+        if not -limit <= cmd <= limit:   # also false for NaN
+            cmd = 0.0 if cmd != cmd else math.copysign(limit, cmd)
+        steps = self._steps.get(duration)
+        if steps is None:
+            steps = self._steps.setdefault(duration, max(1, int(round(duration / self.substep))))
         s = self.state
-        (p00, p01, p10, p11, g0, g1, r0, r1, area, stroke, p_atm, total, decay, settled,
-         transient, lead, leak) = self._constants()
         # Locals in the loop: attribute stores on the state object cost more than the maths.
         th, om, x, w, gas = s.theta, s.theta_dot, s.plunger, s.motor_speed, s.gas
-        gauge = gas / (total - area * x) - p_atm - contact_pressure
+        offset = p_atm + contact_pressure
+        limit_gauge = pressure_limit - contact_pressure
+        gauge = gas / (total - area * x) - offset
         trips = 0
         for _ in range(steps):
             target = cmd
-            if cmd > 0.0 and gauge + contact_pressure >= pressure_limit:
+            if cmd > 0.0 and gauge >= limit_gauge:
                 # Interlock: checked every sub-step like a firmware loop, whatever the host
                 # says; the driver is cut (a stepper stops within a step).
                 target = 0.0
@@ -265,7 +272,7 @@ class FingerPlant:
                 trips += 1
             # Motor: first-order lag, exact; the plunger integrates it exactly.
             x0 = x
-            x = x0 + lead * (target * settled + (w - target) * transient)
+            x += lead_settled * target + lead_transient * (w - target)
             w = target + (w - target) * decay
             if x >= stroke:
                 x = stroke
@@ -277,9 +284,9 @@ class FingerPlant:
                     w = 0.0
             # Laminar leak to ambient, d(pV)/dt = -(pV - p_atm V) / tau, exact for the
             # mid-step volume.
-            ambient = p_atm * (total - area * 0.5 * (x0 + x))
+            ambient = ambient_full - ambient_half_area * (x0 + x)
             gas = ambient + (gas - ambient) * leak
-            new_gauge = gas / (total - area * x) - p_atm - contact_pressure
+            new_gauge = gas / (total - area * x) - offset
             rate = new_gauge - gauge
             th, om = (p00 * th + p01 * om + g0 * gauge + r0 * rate,
                       p10 * th + p11 * om + g1 * gauge + r1 * rate)
