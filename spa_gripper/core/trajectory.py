@@ -101,8 +101,7 @@ class SmoothMove:
         jerk = 6 * c3 + s * (24 * c4 + s * (60 * c5 + s * (120 * c6 + s * 210 * c7)))
         return ReferencePoint(pos, vel / d, acc / (d * d), jerk / (d * d * d))
 
-    def sample_grid(self, s: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                   np.ndarray]:
+    def sample_grid(self, s: np.ndarray) -> Tuple[np.ndarray, ...]:
         """
         Position, velocity, acceleration and jerk at normalised times ``s`` in [0, 1].
 
