@@ -109,7 +109,7 @@ class ControllerNode(Node):
         self.pumps_stopped = False
         self.create_subscription(String, 'state', self._on_state, LATCHED)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._watchdog = self.create_timer(1.0 / self.values['control_rate'], self._check_stale)
+        self._watchdog = self.create_timer(self._watchdog_period(self.values), self._check_stale)
         self.create_timer(1.0, self._diagnostics)
         d = self.controller.design
         self.get_logger().info(
@@ -187,12 +187,12 @@ class ControllerNode(Node):
         controller.move = self.controller.move
         controller.streamed = self.controller.streamed
         controller.integral = self.controller.integral
-        rate_changed = candidate['control_rate'] != self.values['control_rate']
+        rate_changed = self._watchdog_period(candidate) != self._watchdog_period(self.values)
         self.values = candidate
         self.controller = controller
         if rate_changed:
             self._watchdog.cancel()
-            self._watchdog = self.create_timer(1.0 / candidate['control_rate'],
+            self._watchdog = self.create_timer(self._watchdog_period(candidate),
                                                self._check_stale)
         self.get_logger().info('parameters updated: ' + ', '.join(p.name for p in params))
         return SetParametersResult(successful=True)
@@ -272,6 +272,16 @@ class ControllerNode(Node):
         if now - start >= 1.0:
             self.measured_rate = (self.steps - count) / (now - start)
             self._rate_window = (now, self.steps)
+
+    @staticmethod
+    def _watchdog_period(values: dict) -> float:
+        """
+        Return the stale check's period: half the stale window, s.
+
+        Checking at every control period would wake the node as often as the sensors
+        do (a third of its CPU at 100 Hz) for a decision that needs only the window.
+        """
+        return 0.5 * values['stale_periods'] / values['control_rate']
 
     def _check_stale(self) -> None:
         period = 1.0 / self.values['control_rate']

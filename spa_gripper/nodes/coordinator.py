@@ -17,21 +17,23 @@ transient_local) and /diagnostics.  The logic lives in
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
-from typing import List, Optional
+from typing import Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.callback_groups import ReentrantCallbackGroup
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.coordinator import (
     CLOSING, Coordinator, CoordinatorConfig, FAULT, OPENING)
-from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.errors import InvalidReferenceError, SpaGripperError
 from spa_gripper.nodes.common import (
     declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
-    RELIABLE, run, status)
+    RELIABLE, status)
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -52,6 +54,9 @@ PARAMETERS = [
     'stale_timeout (s); approach_rate_fraction, move_rate_fraction, '
     'contact_deficit_fraction',
 ]
+REPEAT_PERIOD = 1.0
+"""s: an unchanged reference is re-sent this often (a restarted controller gets it)."""
+
 TOPICS = [
     'sub command (std_msgs/Float64, rad); services grasp, release, stop (std_srvs/Trigger)',
     'sub joint_states, <finger>/pressure',
@@ -78,9 +83,10 @@ class CoordinatorNode(Node):
                 raise ValueError(f'{name} must be positive, got {value}')
         config = CoordinatorConfig(design, pump, **values)
         self.core = Coordinator(config, 1.0 / rate)
-        self.changed = threading.Condition()
         self.period = 1.0 / rate
-        self._stopping = threading.Event()
+        # The core is shared with the service node's thread: every access holds this.
+        self.changed = threading.Condition()
+        self._last_refs: Dict[str, Tuple[tuple, float]] = {}
         self.rejected = 0
         self.last_state = None
         self.ref_pubs = {f: self.create_publisher(JointTrajectoryPoint, f'{f}/reference',
@@ -94,18 +100,11 @@ class CoordinatorNode(Node):
                                      lambda m, f=f: self._on_pressure(f, m),
                                      qos_profile_sensor_data)
         self.create_subscription(Float64, 'command', self._on_command, RELIABLE)
-        # Services wait for their outcome: they get a group of their own, or they would
-        # block the node's default (mutually exclusive) group and the measurements with it.
-        services = ReentrantCallbackGroup()
-        self.create_service(Trigger, 'grasp', self._grasp, callback_group=services)
-        self.create_service(Trigger, 'release', self._release, callback_group=services)
-        self.create_service(Trigger, 'stop', self._stop, callback_group=services)
         self.pressures = dict.fromkeys(FINGERS)
-        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self.create_timer(self.period, self._tick)
         self.create_timer(1.0, self._diagnostics)
         self._publish_state()
         self.get_logger().info(f'coordinator up ({design.name}), state {self.core.state}')
-        self._thread.start()
 
     # -- inputs --------------------------------------------------------------------------
     def _on_pressure(self, finger: str, msg: FluidPressure) -> None:
@@ -133,80 +132,36 @@ class CoordinatorNode(Node):
             self.get_logger().warning(f'rejected command: {err}')
 
     # -- services ------------------------------------------------------------------------
-    def _run_until_done(self, start, busy: tuple, timeout: float, response):
-        """
-        Start an operation and answer when it has left ``busy`` (or at the timeout).
-
-        The control loop runs in its own thread, so waiting here blocks nothing
-        but this service call.
-        """
-        with self.changed:
-            try:
-                start(time.monotonic())
-            except InvalidReferenceError as err:
-                response.success, response.message = False, str(err)
-                return response
-            deadline = time.monotonic() + timeout
-            while self.core.state in busy:
-                left = deadline - time.monotonic()
-                if left <= 0.0:
-                    response.success = False
-                    response.message = f'timed out after {timeout:g} s in {self.core.state}'
-                    return response
-                self.changed.wait(timeout=min(left, 0.1))
-            ok, message = self.core.outcome or (False, self.core.message)
-            response.success, response.message = ok, f'{self.core.state}: {message}'
-        return response
-
-    def _grasp(self, request, response):
-        return self._run_until_done(self.core.grasp, (CLOSING,), self.grasp_timeout, response)
-
-    def _release(self, request, response):
-        return self._run_until_done(self.core.release, (OPENING,), self.release_timeout,
-                                    response)
-
-    def _stop(self, request, response):
-        with self.changed:
-            self.core.stop(time.monotonic())
-            response.success, response.message = True, self.core.message
-            self.changed.notify_all()
-        return response
-
     # -- the loop ------------------------------------------------------------------------
-    def _loop(self) -> None:
-        """Run the control loop, in its own thread at the control rate."""
-        next_tick = time.monotonic()
-        while not self._stopping.is_set():
-            next_tick += self.period
-            delay = next_tick - time.monotonic()
-            if delay > 0.0:
-                self._stopping.wait(delay)
-            else:
-                next_tick = time.monotonic()  # late: do not burst
-            if not self.context.ok():
-                return
-            with self.changed:
-                refs = self.core.step(time.monotonic())
-                for f, ref in refs.items():
-                    msg = JointTrajectoryPoint()
-                    if ref.pressure is not None:
-                        msg.effort = [float(ref.pressure)]
-                    else:
-                        msg.positions = [float(ref.point.position)]
-                        msg.velocities = [float(ref.point.velocity)]
-                        msg.accelerations = [float(ref.point.acceleration)]
-                    try:
-                        self.ref_pubs[f].publish(msg)
-                    except Exception:  # noqa: B902 - the context went away at shutdown
-                        return
-                self._publish_state()
-                self.changed.notify_all()
+    def _tick(self) -> None:
+        """Run one control period: step the core, stream the references, wake the services."""
+        with self.changed:
+            now = time.monotonic()
+            refs = self.core.step(now)
+            self._stream(refs, now)
+            self._publish_state()
+            self.changed.notify_all()
 
-    def destroy_node(self) -> None:
-        """Stop the control loop thread, then the node."""
-        self._stopping.set()
-        self._thread.join(timeout=2.0)
-        super().destroy_node()
+    def _stream(self, refs: dict, now: float) -> None:
+        """Publish each finger's reference (an unchanged one once a second)."""
+        for f, ref in refs.items():
+            if ref.pressure is not None:
+                key = ('hold', float(ref.pressure))
+            else:
+                p = ref.point
+                key = ('point', float(p.position), float(p.velocity), float(p.acceleration))
+            last = self._last_refs.get(f)
+            # A reference that did not change is re-sent once a second, not every period
+            # (at rest that halves the controllers' wake-ups); a changing one every period.
+            if last is not None and last[0] == key and now - last[1] < REPEAT_PERIOD:
+                continue
+            msg = JointTrajectoryPoint()
+            if key[0] == 'hold':
+                msg.effort = [key[1]]
+            else:
+                msg.positions, msg.velocities, msg.accelerations = [key[1]], [key[2]], [key[3]]
+            self.ref_pubs[f].publish(msg)
+            self._last_refs[f] = (key, now)
 
     def _publish_state(self) -> None:
         state = self.core.state
@@ -236,10 +191,88 @@ class CoordinatorNode(Node):
         self.diag_pub.publish(arr)
 
 
+class CoordinatorServices(Node):
+    """
+    The grasp, release and stop services, on a node and an executor thread of their own.
+
+    grasp and release answer when the operation is over, so their callbacks wait;
+    waiting in the control node's executor would stall its measurements and loop,
+    and rclpy's MultiThreadedExecutor costs most of a core.  Two single-threaded
+    executors, one per node, cost little; they share the core under one lock.
+    """
+
+    def __init__(self, control: CoordinatorNode) -> None:
+        super().__init__('coordinator_services', namespace=control.get_namespace())
+        self.control = control
+        self.create_service(Trigger, 'grasp', self._grasp)
+        self.create_service(Trigger, 'release', self._release)
+        self.create_service(Trigger, 'stop', self._stop)
+
+    def _run_until_done(self, start, busy: tuple, timeout: float, response):
+        """Start an operation and answer when it has left ``busy`` (or at the timeout)."""
+        control = self.control
+        with control.changed:
+            try:
+                start(time.monotonic())
+            except InvalidReferenceError as err:
+                response.success, response.message = False, str(err)
+                return response
+            deadline = time.monotonic() + timeout
+            while control.core.state in busy:
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    response.success = False
+                    response.message = f'timed out after {timeout:g} s in {control.core.state}'
+                    return response
+                control.changed.wait(timeout=min(left, 0.1))
+            ok, message = control.core.outcome or (False, control.core.message)
+            response.success, response.message = ok, f'{control.core.state}: {message}'
+        return response
+
+    def _grasp(self, request, response):
+        c = self.control
+        return self._run_until_done(c.core.grasp, (CLOSING,), c.grasp_timeout, response)
+
+    def _release(self, request, response):
+        c = self.control
+        return self._run_until_done(c.core.release, (OPENING,), c.release_timeout, response)
+
+    def _stop(self, request, response):
+        with self.control.changed:
+            self.control.core.stop(time.monotonic())
+            response.success, response.message = True, self.control.core.message
+            self.control.changed.notify_all()
+        return response
+
+
 def main(args: Optional[List[str]] = None) -> int:
-    """Run the ``coordinator`` node."""
+    """Run the ``coordinator`` (init, spin in try, destroy and try_shutdown in finally)."""
     handle_help('coordinator', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
-    return run(CoordinatorNode, args, threads=3)
+    rclpy.init(args=args)
+    control = services = None
+    code = 0
+    thread = None
+    try:
+        control = CoordinatorNode()
+        services = CoordinatorServices(control)
+        service_executor = SingleThreadedExecutor()
+        service_executor.add_node(services)
+        thread = threading.Thread(target=service_executor.spin, daemon=True)
+        thread.start()
+        rclpy.spin(control, executor=SingleThreadedExecutor())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, SpaGripperError) as err:
+        print(f'[FATAL] {err}', file=sys.stderr)
+        code = 1
+    finally:
+        for node in (services, control):
+            if node is not None:
+                node.destroy_node()
+        rclpy.try_shutdown()
+        if thread is not None:
+            thread.join(timeout=2.0)
+    return code
 
 
 if __name__ == '__main__':

@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The latency floor: a bare rclpy relay with the controller's topics, QoS and message sizes.
+
+Subscribes ``joint_states`` and ``left/pressure`` (``qos_profile_sensor_data``, as the
+controller does) and publishes one std_msgs/Float64 on ``left/pump_command`` (reliable,
+depth 10) per ``joint_states`` once a pressure has arrived.  No control, no timers.
+Spins rclpy's default SingleThreadedExecutor (rclpy.experimental.EventsExecutor of this
+rclpy 7.1.6 wheel busy-loops at 100 % of a core and ignores SIGINT, so it is not used).
+"""
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Float64
+
+
+class Relay(Node):
+    """Subscribe, publish: nothing else."""
+
+    def __init__(self) -> None:
+        super().__init__('relay', namespace='/spa_gripper')
+        self.pressure = None
+        self.pub = self.create_publisher(
+            Float64, 'left/pump_command',
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.create_subscription(JointState, 'joint_states', self._on_joints,
+                                 qos_profile_sensor_data)
+        self.create_subscription(FluidPressure, 'left/pressure', self._on_pressure,
+                                 qos_profile_sensor_data)
+
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        self.pressure = msg.fluid_pressure
+
+    def _on_joints(self, msg: JointState) -> None:
+        if self.pressure is not None:
+            self.pub.publish(Float64(data=msg.position[0]))
+
+
+def main() -> None:
+    """Run the relay (the Jazzy main idiom)."""
+    rclpy.init()
+    node = None
+    try:
+        node = Relay()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
