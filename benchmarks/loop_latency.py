@@ -11,8 +11,9 @@ same probe, rates and message sizes run first against ``benchmarks/relay_node.py
 (``control_rate`` set to the probe rate).  Each command answers one sample, in order,
 so after a quiet period the k-th command belongs to the k-th sample (the relay echoes
 each sample's distinct angle and is paired by value); a lost message is counted, and an
-in-order pairing after a loss is an upper bound (the table says which pairing it used).  CPU is the node
-process's user + system time over the measured window (from /proc), as % of one core.
+in-order pairing after a loss is an upper bound (the table says which pairing it used).
+CPU is the node process's user + system time over the measured window (from /proc), as %
+of one core.
 
 Usage: python benchmarks/loop_latency.py [--seconds 5] [--rates 100 500 1000]
 """

@@ -21,12 +21,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from spa_gripper.core.errors import ControllerDesignError
-from spa_gripper.core.model import FullSystemModel
+from spa_gripper.core.model import FullSystemModel, python_control
+
+if TYPE_CHECKING:
+    import control
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,7 @@ class PaperLqr:
     def closed_loop(self) -> control.StateSpace:
         """Return the reference-to-angle closed loop ``(A - B K, B Nbar, C)``."""
         ss = self.model.canonical_state_space()
-        return control.ss(ss.A - ss.B @ self.K, ss.B * self.Nbar, ss.C, 0.0)
+        return python_control().ss(ss.A - ss.B @ self.K, ss.B * self.Nbar, ss.C, 0.0)
 
 
 def design_paper_lqr(model: FullSystemModel, p: float = 2000.0) -> PaperLqr:
@@ -92,7 +95,7 @@ def design_paper_lqr(model: FullSystemModel, p: float = 2000.0) -> PaperLqr:
     ss = model.canonical_state_space()
     q = p * np.diag([1.0, 0.1, 0.0])
     r = np.array([[1.0]])
-    k, y, poles = control.lqr(ss.A, ss.B, q, r)
+    k, y, poles = python_control().lqr(ss.A, ss.B, q, r)
     k = np.asarray(k, dtype=float)
     y = np.asarray(y, dtype=float)
     a_cl = ss.A - ss.B @ k
@@ -242,6 +245,7 @@ def design_production(model: FullSystemModel, dt: float,
     a = np.array([[0.0, 1.0, 0.0], [-wn ** 2, -2.0 * z * wn, b], [0.0, 0.0, 0.0]])
     bm = np.array([[0.0], [0.0], [1.0]])
     c = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    control = python_control()
     plant_d = control.c2d(control.ss(a, bm, c, np.zeros((2, 1))), dt, method='zoh')
     ad, bd = np.asarray(plant_d.A), np.asarray(plant_d.B)
     # Augment with z[k+1] = z[k] + dt (theta[k] - r[k]).

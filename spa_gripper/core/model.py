@@ -20,12 +20,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Optional
+from typing import Optional, TYPE_CHECKING
 
-import control
 import numpy as np
-
 from spa_gripper.core.errors import ModelParameterError, UnitsError
+
+if TYPE_CHECKING:  # python-control loads lazily (see python_control)
+    import control
+
+
+def python_control():
+    """Return the python-control module, imported on first use."""
+    # python-control (and the matplotlib and scipy.signal it loads, ~80 MB) is imported where
+    # it is used: the plant and coordinator processes never need it.
+    import control
+    return control
+
 
 STANDARD_GRAVITY = 9.80665
 """Standard gravity, m/s^2; converts Table II's weights (N) to masses (kg)."""
@@ -323,7 +333,7 @@ class BendingModel:
     def transfer_function(self) -> control.TransferFunction:
         """theta(s)/P(s) = b / (s**2 + 2 zeta wn s + wn**2), rad/Pa."""
         wn, z = self.omega_n, self.damping_ratio
-        return control.tf([self.pressure_gain], [1.0, 2.0 * z * wn, wn ** 2])
+        return python_control().tf([self.pressure_gain], [1.0, 2.0 * z * wn, wn ** 2])
 
     def poles(self) -> np.ndarray:
         """Poles -zeta wn +- j wn sqrt(1 - zeta**2), rad/s."""
@@ -440,7 +450,7 @@ class StateSpace:
 
     def to_control(self) -> control.StateSpace:
         """Return the python-control StateSpace."""
-        return control.ss(self.A, self.B, self.C, self.D)
+        return python_control().ss(self.A, self.B, self.C, self.D)
 
 
 @dataclass(frozen=True)
@@ -504,7 +514,7 @@ class FullSystemModel:
     def transfer_function(self) -> control.TransferFunction:
         """theta(s)/omega_m(s) = g b / (s (s**2 + 2 zeta wn s + wn**2))."""
         wn, z = self.omega_n, self.damping_ratio
-        return control.tf([self.lumped_gain], [1.0, 2.0 * z * wn, wn ** 2, 0.0])
+        return python_control().tf([self.lumped_gain], [1.0, 2.0 * z * wn, wn ** 2, 0.0])
 
     def poles(self) -> np.ndarray:
         """Open-loop poles: 0 and -zeta wn +- j wn sqrt(1 - zeta**2), rad/s."""

@@ -38,7 +38,6 @@ from dataclasses import dataclass
 import math
 from typing import Dict, Optional, Tuple
 
-from scipy.optimize import brentq
 
 STANDARD_GRAVITY = 9.80665
 FINGER_SPACING = 0.090          # m, ASSUMPTION: finger bases 90 mm apart
@@ -128,6 +127,7 @@ def contact_angle(obj: GraspObject, length: float, offset: float,
     peak_theta = 2.3311  # maximiser of (1 - cos t) / t
     if tip_travel(peak_theta, length) < gap:
         return None
+    from scipy.optimize import brentq  # lazily: ~20 MB the node processes do not need
     return float(brentq(lambda t: tip_travel(t, length) - gap, 1e-6, peak_theta))
 
 

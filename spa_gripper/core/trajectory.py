@@ -20,7 +20,6 @@ from typing import Callable, Tuple, Union
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.optimize import linprog
 
 from spa_gripper.core.model import BendingModel
 
@@ -284,6 +283,7 @@ def minimum_settling_time(model: BendingModel, target: float, max_pressure: floa
     """
     if target <= 0.0:
         raise ValueError('target must be positive')
+    from scipy import optimize  # lazily: the node processes never plan a bound
     hold_steps = int(round(hold / dt))
     max_steps = int(round(horizon / dt))
     n_total = max_steps + hold_steps
@@ -302,8 +302,8 @@ def minimum_settling_time(model: BendingModel, target: float, max_pressure: floa
         diff = np.eye(m) - np.eye(m, k=-1)
         rows += [diff, -diff]
         rhs += [np.full(m, max_pressure_rate * dt)] * 2
-        res = linprog(np.zeros(m), A_ub=np.vstack(rows), b_ub=np.concatenate(rhs),
-                      bounds=[(0.0, max_pressure)] * m, method='highs')
+        res = optimize.linprog(np.zeros(m), A_ub=np.vstack(rows), b_ub=np.concatenate(rhs),
+                                    bounds=[(0.0, max_pressure)] * m, method='highs')
         return res.status == 0
 
     lo, hi = 1, max_steps
