@@ -141,7 +141,8 @@ class LatencyProbe:
             latency = (np.array([t for t, _ in received[:n]]) -
                        np.array([t for t, _ in sent[:n]])) * 1e6
             paired = 'in order' if lost == 0 else 'in order after a loss (upper bound)'
-        return {'paired': paired,'p50': float(np.percentile(latency, 50)), 'p99': float(np.percentile(latency, 99)),
+        return {'paired': paired, 'p50': float(np.percentile(latency, 50)),
+                'p99': float(np.percentile(latency, 99)),
                 'max': float(latency.max()), 'lost': lost, 'sent': len(sent),
                 'cpu': 100.0 * (cpu1 - cpu0) / (wall1 - wall0)}
 

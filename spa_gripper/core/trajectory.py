@@ -303,7 +303,7 @@ def minimum_settling_time(model: BendingModel, target: float, max_pressure: floa
         rows += [diff, -diff]
         rhs += [np.full(m, max_pressure_rate * dt)] * 2
         res = optimize.linprog(np.zeros(m), A_ub=np.vstack(rows), b_ub=np.concatenate(rhs),
-                                    bounds=[(0.0, max_pressure)] * m, method='highs')
+                               bounds=[(0.0, max_pressure)] * m, method='highs')
         return res.status == 0
 
     lo, hi = 1, max_steps
