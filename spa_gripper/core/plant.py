@@ -308,14 +308,25 @@ class Measurement:
 class Sensors:
     """Flex and pressure sensors with noise, quantization and range limits."""
 
+    BATCH = 512
+    """Standard-normal draws taken from the generator at a time (one call, not one per sample)."""
+
     def __init__(self, model: SensorModel, rng: np.random.Generator) -> None:
         self.model = model
         self.rng = rng
+        self._normals: List[float] = []
+
+    def _normal(self) -> float:
+        """Return the next standard-normal draw (batched: numpy's per-call cost dominates)."""
+        if not self._normals:
+            self._normals = self.rng.standard_normal(self.BATCH).tolist()
+            self._normals.reverse()
+        return self._normals.pop()
 
     def flex_counts(self, theta: float) -> int:
         """Return flex ADC counts for ``theta`` (rad), with noise, clipped to the ADC."""
         m = self.model
-        noisy = theta + self.rng.normal(0.0, m.flex_noise_std)
+        noisy = theta + m.flex_noise_std * self._normal()
         # Zero angle sits at count 100 so that small negative bends stay readable.
         counts = int(round(noisy / m.flex_resolution)) + 100
         return min(max(counts, 0), m.adc_counts)
@@ -327,7 +338,7 @@ class Sensors:
     def pressure_counts(self, gauge: float) -> int:
         """Return pressure ADC counts for ``gauge`` (Pa), ratiometric 0.5-4.5 V."""
         m = self.model
-        noisy = gauge + self.rng.normal(0.0, m.pressure_noise_std)
+        noisy = gauge + m.pressure_noise_std * self._normal()
         fraction = 0.1 + 0.8 * noisy / m.pressure_range
         counts = int(round(fraction * m.adc_counts))
         return min(max(counts, 0), m.adc_counts)
