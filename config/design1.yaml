@@ -35,6 +35,6 @@
     # of this design's family: `identify --simulate 7 --seed 1 --design design1 --nominal preset`.
     # Replace it with your actuators' own (README: identify, design, verify).
     robustness:
-      weight_numerator: [0.0553148, 0.36560516, 0.16043689]
-      weight_denominator: [0.01280438, 1.10106314, 1.0]
+      weight_numerator: [0.05329014, 0.37630189, 0.16419451]
+      weight_denominator: [0.01205376, 1.11998714, 1.0]
       on_failure: refuse

@@ -35,6 +35,6 @@
     # of this design's family: `identify --simulate 7 --seed 1 --design design2 --nominal preset`.
     # Replace it with your actuators' own (README: identify, design, verify).
     robustness:
-      weight_numerator: [0.10157367, 0.5849387, 0.16650592]
-      weight_denominator: [0.02345318, 1.83538531, 1.0]
+      weight_numerator: [0.01323091, 0.75766455, 0.16208945]
+      weight_denominator: [0.00609216, 2.52596171, 1.0]
       on_failure: refuse

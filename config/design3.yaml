@@ -35,6 +35,6 @@
     # of this design's family: `identify --simulate 7 --seed 1 --design design3 --nominal preset`.
     # Replace it with your actuators' own (README: identify, design, verify).
     robustness:
-      weight_numerator: [0.05270009, 0.47338116, 0.16229624]
-      weight_denominator: [0.01212424, 1.48071565, 1.0]
+      weight_numerator: [0.03030436, 0.44889731, 0.16275041]
+      weight_denominator: [0.00698759, 1.40087253, 1.0]
       on_failure: refuse

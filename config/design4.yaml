@@ -35,6 +35,6 @@
     # of this design's family: `identify --simulate 7 --seed 1 --design design4 --nominal preset`.
     # Replace it with your actuators' own (README: identify, design, verify).
     robustness:
-      weight_numerator: [0.00210138, 0.03855498, 0.17684644]
-      weight_denominator: [0.00027646, 0.03325435, 1.0]
+      weight_numerator: [0.00173664, 0.0362601, 0.18484656]
+      weight_denominator: [0.00028263, 0.03362296, 1.0]
       on_failure: refuse

@@ -360,9 +360,9 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
     run = experiment.uniform()
     t, y = run.time, run.angle
     y0, p0 = rest_baseline(run)
-    p = smooth_pressure(run.pressure, float(t[1] - t[0]))
+    p_raw = run.pressure
     n_tail = max(5, t.size // 10)
-    dp = float(np.mean(p[-n_tail:]) - p0)
+    dp = float(np.mean(p_raw[-n_tail:]) - p0)
     dy = float(np.mean(y[-n_tail:]) - y0)
     if abs(dp) < 1.0e3 or abs(dy) < math.radians(2.0):
         raise IdentificationError(
@@ -370,7 +370,10 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
             f'change {math.degrees(dy):.2f} deg); need >= 1 kPa and >= 2 deg')
     k0 = static_gain if static_gain is not None else dy / dp
     if natural_frequency is None:
-        natural_frequency = _frequency_guess(t, p, y, k0)
+        natural_frequency = _frequency_guess(t, p_raw, y, k0)
+    # Prefilter above the finger's band: 5 Hz, or five times wn for a fast finger.
+    cutoff = max(PRESSURE_FILTER_CUTOFF, 5.0 * natural_frequency / (2.0 * math.pi))
+    p = smooth_pressure(p_raw, float(t[1] - t[0]), cutoff)
     guess = {'damping_ratio': 0.5, 'natural_frequency': natural_frequency,
              'static_gain': k0, 'dead_time': 0.0}
     free = ['damping_ratio']
@@ -404,25 +407,24 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
     result = None
     # A few starting dampings: the cost has local minima trading zeta against wn; and
     # the dead time trades against wn too, so the best delay-free fit is a start as well.
-    starts = [np.array([(z0 if n == 'damping_ratio' else guess[n]) / scale[n] for n in free])
-              for z0 in (0.3, 0.6, 1.0)]
-    for attempt in range(2):
-        for x0 in starts:
-            x0 = np.clip(x0, lb + 1e-9, ub - 1e-9)
-            fixed = {'dead_time': 0.0} if attempt == 0 and 'dead_time' in free else {}
-            lo, hi = lb.copy(), ub.copy()
-            for name in fixed:
-                i = free.index(name)
-                x0[i], lo[i], hi[i] = 0.0, 0.0, 1e-12
-            try:
-                trial = optimize.least_squares(residual, x0, bounds=(lo, hi), x_scale='jac')
-            except (ValueError, np.linalg.LinAlgError) as err:
-                raise IdentificationError(f'{experiment.name}: the fit failed: {err}') from err
-            if trial.success and (result is None or trial.cost < result.cost):
-                result = trial
-        if 'dead_time' not in free or result is None:
-            break
-        starts = [result.x.copy()]
+    starts = [np.array([(z0 if n == 'damping_ratio' else
+                         w0 * guess[n] if n == 'natural_frequency' else guess[n]) / scale[n]
+                        for n in free])
+              for z0 in (0.3, 0.6, 1.0) for w0 in (0.85, 1.0, 1.2)]
+    if fit_dead_time:
+        # The best delay-free fit is one more start: the dead time trades against wn, and
+        # from a delay-free start the search only improves on it.
+        base = fit_second_order(experiment, natural_frequency, static_gain,
+                                fit_natural_frequency, fit_static_gain, False, max_dead_time)
+        starts.append(np.array([getattr(base, n) / scale[n] for n in free]))
+    for x0 in starts:
+        x0 = np.clip(x0, lb + 1e-9, ub - 1e-9)
+        try:
+            trial = optimize.least_squares(residual, x0, bounds=(lb, ub), x_scale='jac')
+        except (ValueError, np.linalg.LinAlgError) as err:
+            raise IdentificationError(f'{experiment.name}: the fit failed: {err}') from err
+        if trial.success and (result is None or trial.cost < result.cost):
+            result = trial
     if result is None:
         raise IdentificationError(f'{experiment.name}: the fit did not converge')
     values = unpack(result.x)
@@ -670,6 +672,17 @@ STEP_ANGLE = math.radians(60.0)
 """Nominal angle of the default identification step, rad (mid-range: linear, no end stop)."""
 
 
+def default_step_duration(design) -> float:
+    """
+    Length of the default step record, s: at least 8 s and ten time constants 1 / (zeta wn).
+
+    A record that ends before the response settles leaves the static gain and the
+    damping trading against each other (slow Design 2 needs about 15 s).
+    """
+    wn = design.true_natural_frequency or design.estimated_natural_frequency
+    return max(8.0, 10.0 / (design.damping_ratio * wn))
+
+
 def default_step_pressure(design) -> float:
     """
     Gauge pressure of the default step, Pa: 60 deg on the nominal gain, at most 70 % of safe.
@@ -682,7 +695,7 @@ def default_step_pressure(design) -> float:
 
 def simulate_step_experiments(design, pump, count: int = 7, seed: int = 0,
                               step_pressure: Optional[float] = None, pre_time: float = 0.5,
-                              duration: float = 8.0, sensor_model=None
+                              duration: Optional[float] = None, sensor_model=None
                               ) -> Tuple[List[StepExperiment], list]:
     """
     Open-loop pressure-step runs of fingers drawn from the design's family (the paper's P1-P7).
@@ -690,7 +703,8 @@ def simulate_step_experiments(design, pump, count: int = 7, seed: int = 0,
     Each run draws a new finger truth (wn, zeta, gain) and new sensor noise, holds
     the pump at rest for ``pre_time`` and then servoes the pressure to
     ``step_pressure`` (default: :func:`default_step_pressure`) with the open-loop
-    pressure servo, recording at the sensor rate.
+    pressure servo for ``duration`` (default: :func:`default_step_duration`), recording
+    at the sensor rate.
 
     Returns
     -------
@@ -706,6 +720,8 @@ def simulate_step_experiments(design, pump, count: int = 7, seed: int = 0,
         raise IdentificationError(f'count must be >= 1, got {count}')
     if step_pressure is None:
         step_pressure = default_step_pressure(design)
+    if duration is None:
+        duration = default_step_duration(design)
     if not 0.0 < step_pressure <= 0.95 * design.safe_pressure:
         raise IdentificationError(f'step pressure {step_pressure} Pa must lie in (0, 95 % of '
                                   f'the safe {design.safe_pressure} Pa]')

@@ -30,7 +30,8 @@ from spa_gripper.core.controller import ControllerConfig
 from spa_gripper.core.errors import SpaGripperError
 from spa_gripper.core.experiment import (
     ABORTED, DONE, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
-from spa_gripper.core.identification import default_step_pressure, save_csv
+from spa_gripper.core.identification import (
+    default_step_duration, default_step_pressure, save_csv)
 from spa_gripper.nodes.common import (
     declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE)
 from std_msgs.msg import Float64
@@ -39,7 +40,8 @@ PARAMETERS = [
     'finger (string, left): the finger to step',
     'design_preset (string, design1); design.* / pump.* overrides (--params-file)',
     'step_pressure (double, 0.0 = the pressure of 60 deg on the nominal gain, Pa gauge)',
-    'pre_time (double, 0.5 s), step_duration (double, 8.0 s), rest_time (double, 4.0 s)',
+    'pre_time (double, 0.5 s), rest_time (double, 4.0 s)',
+    'step_duration (double, 0.0 = max(8 s, 10 / (zeta wn)) of the design, s)',
     'repeats (int, 1): runs, with rest_time of venting between them',
     'settle_time (double, 0.0 = 5 / (zeta wn) of the design, s): between runs the finger '
     'stays vented this long first (its elastic return is over)',
@@ -70,12 +72,13 @@ class RecordNode(Node):
         self.design, self.pump = declare_design_and_pump(self)
         step = float(self.declare_parameter('step_pressure', 0.0).value)
         settle = float(self.declare_parameter('settle_time', 0.0).value)
+        duration = float(self.declare_parameter('step_duration', 0.0).value)
         natural_frequency = self.design.true_natural_frequency or \
             self.design.estimated_natural_frequency
         config = StepProtocolConfig(
             step_pressure=step if step > 0.0 else default_step_pressure(self.design),
             pre_time=float(self.declare_parameter('pre_time', 0.5).value),
-            step_duration=float(self.declare_parameter('step_duration', 8.0).value),
+            step_duration=duration if duration > 0.0 else default_step_duration(self.design),
             rest_time=float(self.declare_parameter('rest_time', 4.0).value),
             settle_time=settle if settle > 0.0 else 5.0 / (
                 self.design.damping_ratio * natural_frequency),
