@@ -245,6 +245,14 @@ class CoordinatorServices(Node):
         return response
 
 
+def _spin_quietly(executor: SingleThreadedExecutor) -> None:
+    """Spin ``executor`` until the context shuts down (the expected end, not an error)."""
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``coordinator`` (init, spin in try, destroy and try_shutdown in finally)."""
     handle_help('coordinator', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
@@ -257,7 +265,7 @@ def main(args: Optional[List[str]] = None) -> int:
         services = CoordinatorServices(control)
         service_executor = SingleThreadedExecutor()
         service_executor.add_node(services)
-        thread = threading.Thread(target=service_executor.spin, daemon=True)
+        thread = threading.Thread(target=_spin_quietly, args=(service_executor,), daemon=True)
         thread.start()
         rclpy.spin(control, executor=SingleThreadedExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):

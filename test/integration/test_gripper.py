@@ -54,6 +54,9 @@ class Arm:
                             'state and joint_states')
         self.probe.wait_for(lambda: self.coordinator_status().get('measurements_fresh') ==
                             'True', 30.0, 'the coordinator to see both fingers')
+        # Ready = both controllers running (they design, check and start after the plant).
+        self.probe.wait_for(lambda: all(len(c) > 50 for c in self.commands.values()), 30.0,
+                            'pump commands from both controllers')
 
     def coordinator_status(self) -> dict:
         with self.probe.lock:
