@@ -22,6 +22,7 @@ At start (and on every accepted parameter change) the robust-stability test
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from typing import List, Optional
@@ -99,10 +100,14 @@ class ControllerNode(Node):
         self.measured_rate = 0.0
         self.pub = self.create_publisher(Float64, f'{self.finger}/pump_command', RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
-        self.create_subscription(JointState, 'joint_states', self._on_joints,
-                                 qos_profile_sensor_data)
+        # The sensor-data profile (best effort, volatile), with a queue of 20 ms of samples
+        # at the control rate: depth 5 dropped samples at 1000 Hz when the executor jittered.
+        sensor_qos = copy.copy(qos_profile_sensor_data)
+        sensor_qos.depth = max(qos_profile_sensor_data.depth,
+                               math.ceil(0.02 * self.values['control_rate']))
+        self.create_subscription(JointState, 'joint_states', self._on_joints, sensor_qos)
         self.create_subscription(FluidPressure, f'{self.finger}/pressure', self._on_pressure,
-                                 qos_profile_sensor_data)
+                                 sensor_qos)
         self.create_subscription(Float64, f'{self.finger}/setpoint', self._on_setpoint, RELIABLE)
         self.create_subscription(JointTrajectoryPoint, f'{self.finger}/reference',
                                  self._on_reference, RELIABLE)
