@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The simulated truth plant."""
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -36,9 +37,9 @@ def test_truth_differs_from_the_controller_model(designs, pump):
 
 
 def test_isothermal_compression(designs, pump):
-    truth = FingerTruth.nominal(designs['design1'])
+    # No leak for the hand check.
+    truth = replace(FingerTruth.nominal(designs['design1']), leak_time_constant=math.inf)
     finger = FingerPlant(truth, pump)
-    finger._leak_decay = 1.0  # no leak for the hand check
     finger.advance(0.5, 20.0)
     volume = finger.volume
     assert finger.pressure == pytest.approx(
@@ -48,9 +49,9 @@ def test_isothermal_compression(designs, pump):
 
 
 def test_static_bending_matches_the_true_gain(designs, pump):
-    truth = FingerTruth.nominal(designs['design1'])
+    # No leak: it would make the pressure drift under the finger.
+    truth = replace(FingerTruth.nominal(designs['design1']), leak_time_constant=math.inf)
     finger = FingerPlant(truth, pump)
-    finger._leak_decay = 1.0  # a leak would make the pressure drift under the finger
     finger.advance(0.3, 30.0)
     for _ in range(2000):
         finger.advance(0.01, 0.0)

@@ -193,12 +193,9 @@ class KalmanEstimator:
     """
 
     def __init__(self, design: ProductionDesign) -> None:
-        self.ad = design.Ad
-        self.bd = design.Bd[:, 0]
-        self.m = design.kalman_gain
         self._a = tuple(float(v) for v in np.asarray(design.Ad).ravel())
-        self._b = tuple(float(v) for v in self.bd)
-        self._m = tuple(float(v) for v in np.asarray(self.m).ravel())
+        self._b = tuple(float(v) for v in np.asarray(design.Bd).ravel())
+        self._m = tuple(float(v) for v in np.asarray(design.kalman_gain).ravel())
         self.x = [0.0, 0.0, 0.0]
         self.initialised = False
 

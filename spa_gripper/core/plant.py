@@ -182,35 +182,25 @@ class FingerPlant:
         big[1, 0], big[1, 1], big[1, 2] = -wn ** 2, -2.0 * z * wn, b
         big[2, 3] = 1.0
         phi = expm(big * substep)
-        self._phi = tuple(map(float, phi[:2, :2].ravel()))
-        self._gamma = (float(phi[0, 2]), float(phi[1, 2]))            # on P at the start
-        self._gamma_rate = (float(phi[0, 3]) / substep, float(phi[1, 3]) / substep)  # on dP
         tau = truth.motor_time_constant
-        self._motor_decay = math.exp(-substep / tau)
-        # Plunger travel of an exponentially settling motor over one sub-step, exact.
-        self._travel_settled = substep                       # x cmd
-        self._travel_transient = tau * (1.0 - self._motor_decay)   # x (speed - cmd)
-        self._leak_decay = math.exp(-substep / truth.leak_time_constant)
-        self._travel_per_rad = pump.screw_lead / (2.0 * math.pi)
-        self._packed: Optional[tuple] = None
+        motor_decay = math.exp(-substep / tau)
+        lead = pump.screw_lead / (2.0 * math.pi)   # plunger travel per motor radian, m
+        p_atm = pump.atmospheric_pressure
+        # Every constant of the sub-step in one tuple: one unpack per advance(), not 19
+        # attribute lookups.  Plunger travel of an exponentially settling motor over one
+        # sub-step is exact: lead (cmd h + (speed - cmd) tau (1 - e^(-h / tau))).
+        self._constants = (
+            *map(float, phi[:2, :2].ravel()),                      # bending transition
+            float(phi[0, 2]), float(phi[1, 2]),                    # on P at the start
+            float(phi[0, 3]) / substep, float(phi[1, 3]) / substep,  # on the change of P
+            pump.bore_area, pump.stroke, p_atm, self.total_volume, motor_decay,
+            lead * substep, lead * tau * (1.0 - motor_decay),
+            math.exp(-substep / truth.leak_time_constant),         # leak over one sub-step
+            p_atm * self.total_volume, 0.5 * p_atm * pump.bore_area, pump.max_motor_speed)
         self._steps: dict = {}   # sub-steps per advance() duration
         self.state = FingerState()
         self.interlock_trips = 0   # sub-steps the pressure interlock held the motor
         self.reset()
-
-    def _constants(self) -> tuple:
-        """Every constant of the sub-step, in one tuple (one unpack per call, not 17 lookups)."""
-        packed = self._packed
-        if packed is None or packed[0] != self._leak_decay:
-            pump = self.pump
-            lead = self._travel_per_rad
-            packed = self._packed = (self._leak_decay, (
-                *self._phi, *self._gamma, *self._gamma_rate, pump.bore_area, pump.stroke,
-                pump.atmospheric_pressure, self.total_volume, self._motor_decay,
-                lead * self._travel_settled, lead * self._travel_transient, self._leak_decay,
-                pump.atmospheric_pressure * self.total_volume,
-                0.5 * pump.atmospheric_pressure * pump.bore_area, pump.max_motor_speed))
-        return packed[1]
 
     def reset(self, theta: float = 0.0) -> None:
         """Return to rest: syringe retracted, ambient pressure, finger at ``theta``."""
@@ -247,7 +237,7 @@ class FingerPlant:
         """
         (p00, p01, p10, p11, g0, g1, r0, r1, area, stroke, p_atm, total, decay,
          lead_settled, lead_transient, leak, ambient_full, ambient_half_area,
-         limit) = self._constants()
+         limit) = self._constants
         cmd = float(motor_command)
         if not -limit <= cmd <= limit:   # also false for NaN
             cmd = 0.0 if cmd != cmd else math.copysign(limit, cmd)
