@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import threading
@@ -31,11 +30,13 @@ import time
 from typing import Dict, List, Tuple
 
 import numpy as np
+from procstat import cpu_seconds
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.tools.bringup import stop_processes
 from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parents[1]
@@ -44,12 +45,6 @@ ATMOSPHERIC = 101325.0
 STALE_PERIODS = 100
 """The controller runs with stale_periods:=100 here (default 5) so the probe's quiet gaps do
 not make it publish stale zeros; nothing else differs from the default configuration."""
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of process ``pid``, s (from /proc/<pid>/stat)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 class LatencyProbe:
@@ -177,12 +172,7 @@ def run_target(label: str, command, rates, seconds: float,
             out[rate] = probe.measure(rate, seconds, proc.pid)
         finally:
             probe.close()
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop_processes({label: proc})
     return out
 
 

@@ -19,35 +19,21 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import threading
 import time
 from typing import Dict
 
+from procstat import cpu_seconds, rss_mb
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
-from spa_gripper.tools.bringup import commands
+from spa_gripper.tools.bringup import commands, stop_processes
 from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of process ``pid``, s."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def rss_mb(pid: int) -> float:
-    """Resident set size of process ``pid``, MB."""
-    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
-        if line.startswith('VmRSS:'):
-            return int(line.split()[1]) / 1024.0
-    return float('nan')
 
 
 def measure(procs: Dict[str, subprocess.Popen], seconds: float) -> Dict[str, tuple]:
@@ -122,13 +108,7 @@ def main() -> int:
         spinner.join(timeout=5)
         node.destroy_node()
         rclpy.try_shutdown(context=context)
-        for p in procs.values():
-            p.send_signal(signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs)
     print(f'whole simulated stack at default rates (design1, 100 Hz), {args.seconds:g} s per '
           'phase; CPU in % of one core')
     print(f'{"process":<18} {"CPU idle":>9} {"CPU moving":>11} {"RSS [MB]":>9}')

@@ -20,7 +20,7 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Callable, Dict, List, Optional, Sequence
 
 from spa_gripper.core.config import config_dir, DESIGN_NAMES
 
@@ -61,6 +61,27 @@ def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
                                        f'__node:=controller_{finger}']
     out['coordinator'] = [_executable('coordinator'), '--ros-args', *common]
     return out
+
+
+def stop_processes(procs: Dict[str, subprocess.Popen], timeout: float = 10.0,
+                   on_kill: Optional[Callable[[str], None]] = None) -> None:
+    """
+    Stop every process: SIGINT, up to ``timeout`` s in total, then SIGKILL what is left.
+
+    ``on_kill`` is told the label of each process that had to be killed.
+    """
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for label, proc in procs.items():
+        try:
+            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            if on_kill is not None:
+                on_kill(label)
+            proc.kill()
+            proc.wait()
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -117,17 +138,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                 break
             time.sleep(0.1)
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 10.0
-        for label, p in procs.items():
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                print(f'[bringup] {label} did not stop: killing it', file=sys.stderr)
-                p.kill()
-                p.wait()
+        stop_processes(procs, on_kill=lambda label: print(
+            f'[bringup] {label} did not stop: killing it', file=sys.stderr))
         print('[bringup] all processes stopped', flush=True)
     return code
 

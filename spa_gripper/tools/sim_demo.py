@@ -16,7 +16,6 @@ import argparse
 import math
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import threading
@@ -44,7 +43,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from sensor_msgs.msg import FluidPressure, JointState
     from spa_gripper.core.config import load_pump
     from spa_gripper.core.objects import OBJECTS
-    from spa_gripper.tools.bringup import commands
+    from spa_gripper.tools.bringup import commands, stop_processes
     from std_srvs.srv import SetBool, Trigger
 
     if args.object not in OBJECTS:
@@ -163,14 +162,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         running.clear()
         spinner.join(timeout=5)
         node.destroy_node()
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs)
         rclpy.try_shutdown()
     return code
 

@@ -17,6 +17,7 @@ from typing import Callable, Dict, List, Optional
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from spa_gripper.tools.bringup import stop_processes
 
 REPO = Path(__file__).resolve().parents[2]
 _domains = itertools.count()
@@ -82,16 +83,7 @@ class Stack:
 
     def stop(self) -> None:
         """SIGINT everything, then SIGKILL what is left."""
-        for proc in self.procs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 10.0
-        for proc in self.procs.values():
-            try:
-                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop_processes(self.procs)
 
 
 class Probe:
