@@ -11,7 +11,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from spa_gripper.core.config import (
@@ -103,18 +103,18 @@ def handle_help(prog: str, description: str, parameters: Sequence[str],
 
 
 def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
-        threads: int = 1) -> int:
+        until: Optional[Callable[[Node], bool]] = None) -> int:
     """
     Jazzy main idiom: init, spin in try, destroy and try_shutdown in finally.
 
-    ``threads > 1`` spins a MultiThreadedExecutor (services that wait for an
-    outcome while the control timer keeps running).
+    With ``until`` the node is spun only until ``until(node)`` is true (a tool
+    that finishes, like ``record``).
 
     Returns
     -------
     int
-        Process exit code: 0 after a clean shutdown, 1 when the node refused
-        its configuration.
+        Process exit code: the node's ``exit_code`` if it has one, else 0 after a
+        clean shutdown; 1 when the node refused its configuration.
 
     """
     rclpy.init(args=args)
@@ -122,8 +122,11 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
     code = 0
     try:
         node = node_factory()
-        executor = MultiThreadedExecutor(threads) if threads > 1 else None
-        rclpy.spin(node, executor=executor)
+        if until is None:
+            rclpy.spin(node)
+        else:
+            while rclpy.ok() and not until(node):
+                rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, SpaGripperError) as err:
@@ -133,6 +136,7 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         code = 1
     finally:
         if node is not None:
+            code = getattr(node, 'exit_code', code)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -17,23 +17,20 @@ from __future__ import annotations
 import math
 from pathlib import Path
 import shutil
-import sys
 from typing import List, Optional
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.bagio import align_streams, write_bag
 from spa_gripper.core.controller import ControllerConfig
-from spa_gripper.core.errors import SpaGripperError
 from spa_gripper.core.experiment import (
     ABORTED, DONE, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
 from spa_gripper.core.identification import (
     default_step_duration, default_step_pressure, save_csv)
 from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE)
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE,
+    run)
 from std_msgs.msg import Float64
 
 PARAMETERS = [
@@ -97,7 +94,7 @@ class RecordNode(Node):
         self.pub = None
         self.vent_start: Optional[float] = None
         self.done = False
-        self.exit_code = 0
+        self.exit_code = 1   # until every run is recorded (an interrupted run fails)
         self.create_subscription(JointState, 'joint_states', self._on_joints,
                                  qos_profile_sensor_data)
         self.create_subscription(FluidPressure, f'{self.finger}/pressure', self._on_pressure,
@@ -167,46 +164,34 @@ class RecordNode(Node):
             if self.protocol.phase == ABORTED:
                 self._fail(f'experiment {self.protocol.message}')
             else:
+                self.exit_code = 0
                 self.done = True
 
+    def destroy_node(self) -> None:
+        """Leave the pump stopped, then destroy the node."""
+        if self.pub is not None:
+            self.pub.publish(Float64(data=0.0))
+        super().destroy_node()
+
     def _save(self) -> None:
-        for run in self.protocol.finished:
-            experiment = align_streams(run.name, run.joints, run.pressures, run.commands,
-                                       self.pump.atmospheric_pressure)
-            path = save_csv(experiment, self.output_dir / f'{run.name}.csv')
+        for record in self.protocol.finished:
+            experiment = align_streams(record.name, record.joints, record.pressures,
+                                       record.commands, self.pump.atmospheric_pressure)
+            path = save_csv(experiment, self.output_dir / f'{record.name}.csv')
             self.get_logger().info(f'wrote {path} ({experiment.time.size} samples)')
             if self.write_bag:
-                bag = self.output_dir / f'{run.name}_bag'
+                bag = self.output_dir / f'{record.name}_bag'
                 if bag.exists():
                     shutil.rmtree(bag)
-                write_bag(bag, self.finger, run.joints, run.pressures, run.commands,
+                write_bag(bag, self.finger, record.joints, record.pressures, record.commands,
                           namespace=self.get_namespace())
                 self.get_logger().info(f'wrote {bag}')
 
 
 def main(args: Optional[List[str]] = None) -> int:
-    """Run the ``record`` node until its runs are recorded (init, spin, destroy, shutdown)."""
+    """Run the ``record`` node until its runs are recorded."""
     handle_help('record', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = RecordNode()
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        code = node.exit_code
-        if node.pub is not None:
-            node.pub.publish(Float64(data=0.0))  # leave the pump stopped
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 1
-    except (ValueError, SpaGripperError) as err:
-        print(f'[FATAL] {err}', file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run(RecordNode, args, until=lambda node: node.done)
 
 
 if __name__ == '__main__':
