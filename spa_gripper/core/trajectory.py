@@ -181,13 +181,16 @@ def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: flo
 
     wn, z, b = model.omega_n, model.damping_ratio, model.pressure_gain
 
+    # Whether the rate limit takes an array (numpy arithmetic) or only scalars (max(), ...):
+    # found out once, not on every candidate duration.
+    try:
+        vectorised = np.asarray(rate_at(grid), dtype=float).shape == grid.shape
+    except (TypeError, ValueError):
+        vectorised = False
+
     def rates(p: np.ndarray) -> np.ndarray:
-        try:
-            r = np.asarray(rate_at(p), dtype=float)
-            if r.shape == p.shape:
-                return r
-        except (TypeError, ValueError):
-            pass
+        if vectorised:
+            return np.asarray(rate_at(p), dtype=float)
         return np.array([rate_at(float(v)) for v in p])
 
     def fits(duration: float) -> bool:
