@@ -5,14 +5,17 @@
 import math
 
 import pytest
-from spa_gripper.core.coordinator import (
-    CLOSING, Coordinator, CoordinatorConfig, FAULT, IDLE, MOVING, STOPPED)
+from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.errors import InvalidReferenceError
 from spa_gripper.core.grasp_sim import run_grasp
 from spa_gripper.core.objects import (
     contact_angle, GraspJudge, GraspObject, OBJECTS, SAFETY_FACTOR, SLIDE_TOLERANCE,
     tip_travel)
 from spa_gripper.core.plant import FingerTruth, GripperPlant
+from spa_gripper.core.states import ControllerState, GripperState
+
+CLOSING, FAULT, IDLE = GripperState.CLOSING, GripperState.FAULT, GripperState.IDLE
+MOVING, STOPPED = GripperState.MOVING, GripperState.STOPPED
 
 
 def test_contact_geometry():
@@ -94,12 +97,24 @@ def test_the_coordinator_grasps_every_object(designs, pump, name):
 def test_no_object_is_reported(designs, pump):
     r = run_grasp(designs['design1'], pump, None, 'coordinated', seed=4)
     assert r.outcome == 'no_object'
+    assert 'without contact' in r.message
+
+
+def _feed(c, t, thetas=(0.0, 0.0), pressures=(0.0, 0.0), controllers=True):
+    for f, theta, p in zip(('left', 'right'), thetas, pressures):
+        c.measure(f, theta, p, t)
+        if controllers:
+            c.controller_report(f, ControllerState.HELD_AT_ZERO if c.pumps_stopped else
+                                ControllerState.RUNNING, t)
+            c.controller_output(f, t)
 
 
 def _fed(designs, pump, thetas=(0.0, 0.0), t=0.0):
+    """A coordinator past STARTING: both controllers running, both fingers measured."""
     c = Coordinator(CoordinatorConfig(designs['design1'], pump))
-    for f, theta in zip(('left', 'right'), thetas):
-        c.measure(f, theta, 0.0, t)
+    _feed(c, t, thetas)
+    c.step(t)
+    assert c.state == IDLE, c.message
     return c
 
 
@@ -109,9 +124,8 @@ def test_requests_are_validated(designs, pump):
         with pytest.raises(InvalidReferenceError):
             c.command(bad, 0.0)
     assert c.state == IDLE and c.move is None
-    stale = Coordinator(CoordinatorConfig(designs['design1'], pump))
     with pytest.raises(InvalidReferenceError, match='no fresh measurements'):
-        stale.grasp(0.0)
+        c.grasp(1.0)
 
 
 def test_the_common_reference_waits_for_a_lagging_finger(designs, pump):
@@ -122,8 +136,7 @@ def test_the_common_reference_waits_for_a_lagging_finger(designs, pump):
         t += 0.01
         ref = c.step(t)['left'].point
         # The left finger follows; the right one is stuck at 0.
-        c.measure('left', ref.position, 0.0, t)
-        c.measure('right', 0.0, 0.0, t)
+        _feed(c, t, (ref.position, 0.0))
     assert c.state == MOVING
     lag = c.move.sample(c.clock).position
     assert lag <= c.config.sync_lag_stop + 1e-9  # held within the stop lag of the slow finger
@@ -144,8 +157,7 @@ def test_stop_stops_the_pumps(designs, pump):
     c.command(1.0, 0.0)
     c.stop(0.01)
     assert c.state == STOPPED and c.pumps_stopped
-    c.measure('left', 0.0, 0.0, 0.02)
-    c.measure('right', 0.0, 0.0, 0.02)
+    _feed(c, 0.02)
     c.command(0.5, 0.02)
     assert c.state == MOVING and not c.pumps_stopped
 
@@ -160,15 +172,13 @@ def test_a_sustained_over_pressure_faults_but_one_noisy_sample_does_not(designs,
     c = _fed(designs, pump)
     c.command(0.5, 0.0)
     safe = designs['design1'].safe_pressure
-    c.measure('left', 0.1, safe + 500.0, 0.01)
-    c.measure('right', 0.1, 0.0, 0.01)
+    _feed(c, 0.01, (0.1, 0.1), (safe + 500.0, 0.0))
     c.step(0.01)
-    c.measure('left', 0.1, safe - 500.0, 0.02)
+    _feed(c, 0.02, (0.1, 0.1), (safe - 500.0, 0.0))
     c.step(0.02)
     assert c.state == MOVING
     for k in range(3, 20):
-        c.measure('left', 0.1, safe + 500.0, 0.01 * k)
-        c.measure('right', 0.1, 0.0, 0.01 * k)
+        _feed(c, 0.01 * k, (0.1, 0.1), (safe + 500.0, 0.0))
         c.step(0.01 * k)
     assert c.state == FAULT and 'above the safe' in c.message
 
@@ -179,8 +189,7 @@ def test_release_never_drives_a_finger_further_closed(designs, pump):
     c = _fed(designs, pump)
     low, high = math.radians(15.0), math.radians(80.0)
     for t in (0.0, 0.01):
-        c.measure('left', low, 20e3, t)
-        c.measure('right', high, 70e3, t)
+        _feed(c, t, (low, high), (20e3, 70e3))
     c.grasp(0.01)
     c.release(0.02)
     t = 0.02
@@ -188,5 +197,4 @@ def test_release_never_drives_a_finger_further_closed(designs, pump):
         t += 0.01
         refs = c.step(t)
         assert refs['left'].point.position <= low + 1e-9
-        c.measure('left', low, 20e3, t)
-        c.measure('right', high, 70e3, t)
+        _feed(c, t, (low, high), (20e3, 70e3))

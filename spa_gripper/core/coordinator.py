@@ -5,24 +5,32 @@ Synchronized two-finger motion and grasping, ROS-free.
 
 :class:`Coordinator` turns arm requests (move to an angle, grasp, release,
 stop) into one common, time-parametrised smooth reference for both fingers
-and watches the fingers:
+and watches the fingers and their controllers:
 
+* **Readiness.** It starts in STARTING and reports IDLE only when both
+  controllers say RUNNING, both are seen commanding their pumps, and both
+  fingers are measured; until then ``command``, ``grasp`` and ``release`` are
+  refused with what it waits for.  Afterwards a controller that stops running
+  (its state is not RUNNING for ``controller_grace``, or no pump command for
+  ``controller_timeout``) is a FAULT.
 * **Synchronization.** The common reference runs on its own clock, which
   slows (and stops) when a free finger lags it by more than
   ``sync_lag_start`` (all of ``sync_lag_stop``), so a slow finger is waited for
   instead of left behind.
-* **Contact detection** without tactile sensors: a finger that lags the
-  reference by more than ``contact_lag`` while it has stopped moving, or whose
-  bending deficit (the angle the bending model predicts from the measured
-  pressure, minus the measured angle) exceeds ``contact_deficit`` plus
-  ``contact_deficit_fraction`` of the prediction, for ``contact_confirm``
-  seconds, has touched.  A touching finger switches to pressure hold at its
-  contact pressure (it stops pushing) while the other closes; when both
-  touch, each holds its contact pressure plus the pressure of ``squeeze``
-  (a bending offset beyond the contact angle), and after ``hold_settle`` the
-  state is HOLDING.
-* **Outcomes.** NO_OBJECT when the fingers close fully without contact;
-  FAULT on stale measurements or a pressure above the safe pressure.
+* **Contact** is what the physics proves, not a lack of progress: the bending
+  deficit of :mod:`spa_gripper.core.contact` (the finger is actuated and
+  blocked), for ``contact_confirm``.  A finger that lags with no progress is a
+  FAULT (its controller does not act); a free finger at the pressure ceiling
+  short of ``close_angle`` ends the grasp as NO_OBJECT, saying which finger
+  could not close.  A touching finger switches to pressure hold at the
+  static pressure of its contact angle (it rests against the object without
+  pushing) while the other closes; when both touch, each holds that pressure
+  plus the pressure of ``squeeze`` (a bending offset beyond contact), and after
+  ``hold_settle`` HOLDING is reported only if both fingers' estimated contact
+  forces reach ``min_hold_force``.  A hold that loses its force for
+  ``hold_settle`` becomes NO_OBJECT.
+* **Outcomes** (:class:`~spa_gripper.core.states.Outcome`) carry the evidence
+  of each finger: contact angle, deficit, estimated force.
 
 The references it returns per finger are either a position point
 (position, velocity, acceleration) or a pressure hold (``pressure``).
@@ -32,16 +40,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional
 
+from spa_gripper.core.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.errors import InvalidReferenceError
 from spa_gripper.core.model import ActuatorDesign, BendingModel, SyringePump
+from spa_gripper.core.states import (
+    ControllerState, FingerEvidence, GripperState, Outcome)
 from spa_gripper.core.trajectory import plan_move, ReferencePoint, SmoothMove
 
 FINGERS = ('left', 'right')
-
-IDLE, MOVING, CLOSING, HOLDING, OPENING = 'IDLE', 'MOVING', 'CLOSING', 'HOLDING', 'OPENING'
-NO_OBJECT, FAULT, STOPPED = 'NO_OBJECT', 'FAULT', 'STOPPED'
+S = GripperState
 
 
 @dataclass(frozen=True)
@@ -67,12 +76,27 @@ class CoordinatorConfig:
         The same for commanded moves and release.
     squeeze : float
         Bending offset beyond the contact angle held in a grasp.
-    contact_lag, stall_speed, contact_confirm : float
-        Contact by lack of progress: lag over ``contact_lag`` while slower than
-        ``stall_speed`` (rad/s) for ``contact_confirm``.
     contact_deficit, contact_deficit_fraction : float
         Contact by bending deficit: deficit over ``contact_deficit`` plus this
-        fraction of the predicted angle (the model's gain error).
+        fraction of the free bending (the static-gain error).
+    contact_confirm : float
+        A deficit must last this long.
+    stall_speed : float
+        Slower than this (rad/s) at the ceiling is stopped there.
+    ceiling_fraction : float
+        Fraction of the safe pressure held pressures are capped at, and near which
+        a free finger counts as at the ceiling (at most the controllers'
+        ``pressure_ceiling_fraction``).
+    ceiling_confirm : float
+        At the ceiling and stopped this long: that finger cannot close.
+    response_timeout : float
+        A finger lagging by more than ``sync_lag_start`` with no pressure or angle
+        progress for this long: its controller does not respond (FAULT).
+    tip_stiffness : float
+        Finger tip stiffness for the contact-force estimate, N/m (ASSUMPTION,
+        calibrate with a force gauge).
+    min_hold_force : float
+        Estimated contact force each finger must show before HOLDING, N.
     sync_lag_start, sync_lag_stop : float
         The common reference slows from the first lag and stops at the second.
     goal_tolerance : float
@@ -84,9 +108,14 @@ class CoordinatorConfig:
     limit_confirm : float
         A pressure above the safe pressure for this long gives FAULT.
     stale_timeout : float
-        Measurements older than this during an operation give FAULT (the
-        controllers already stop their pumps after 5 sensor periods; this is
-        the gripper-level verdict, tolerant of a busy machine's hiccups).
+        Measurements older than this give FAULT (the controllers already stop
+        their pumps after 5 sensor periods; this is the gripper-level verdict,
+        tolerant of a busy machine's hiccups).
+    controller_timeout : float
+        No pump command from a controller for this long: it is not running.
+    controller_grace : float
+        A controller state other than RUNNING is tolerated this long (a state
+        change travelling to the controller and back).
 
     """
 
@@ -97,11 +126,15 @@ class CoordinatorConfig:
     approach_speed: float = 0.6
     move_rate_fraction: float = 0.8
     squeeze: float = math.radians(46.0)
-    contact_lag: float = math.radians(4.0)
-    stall_speed: float = 0.3
-    contact_confirm: float = 0.04
     contact_deficit: float = math.radians(3.0)
     contact_deficit_fraction: float = 0.2
+    contact_confirm: float = 0.04
+    stall_speed: float = 0.3
+    ceiling_fraction: float = 0.9
+    ceiling_confirm: float = 0.3
+    response_timeout: float = 1.0
+    tip_stiffness: float = 25.0
+    min_hold_force: float = 0.2
     sync_lag_start: float = math.radians(2.0)
     sync_lag_stop: float = math.radians(6.0)
     goal_tolerance: float = math.radians(2.0)
@@ -109,12 +142,15 @@ class CoordinatorConfig:
     hold_settle: float = 0.4
     stale_timeout: float = 0.5
     limit_confirm: float = 0.1
+    controller_timeout: float = 0.3
+    controller_grace: float = 0.25
 
     def __post_init__(self) -> None:
-        for name in ('close_angle', 'approach_speed', 'squeeze', 'contact_lag', 'stall_speed',
-                     'contact_confirm',
-                     'contact_deficit', 'sync_lag_start', 'sync_lag_stop', 'goal_tolerance',
-                     'settle_timeout', 'hold_settle', 'stale_timeout', 'limit_confirm'):
+        for name in ('close_angle', 'approach_speed', 'squeeze', 'stall_speed',
+                     'contact_confirm', 'contact_deficit', 'ceiling_confirm', 'response_timeout',
+                     'tip_stiffness', 'min_hold_force', 'sync_lag_start', 'sync_lag_stop',
+                     'goal_tolerance', 'settle_timeout', 'hold_settle', 'stale_timeout',
+                     'limit_confirm', 'controller_timeout', 'controller_grace'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f'{name} must be positive and finite, got {value}')
@@ -122,14 +158,27 @@ class CoordinatorConfig:
             raise ValueError('close_angle exceeds the design max_angle')
         if not self.sync_lag_start < self.sync_lag_stop:
             raise ValueError('sync_lag_start must be below sync_lag_stop')
-        if not self.contact_lag < self.sync_lag_stop:
-            raise ValueError('contact_lag must be below sync_lag_stop, or a blocked finger '
-                             'would stop the reference before its contact is seen')
         for name in ('approach_rate_fraction', 'move_rate_fraction'):
             if not 0.05 <= getattr(self, name) <= 1.0:
                 raise ValueError(f'{name} must lie in [0.05, 1]')
         if not 0.0 <= self.contact_deficit_fraction < 1.0:
             raise ValueError('contact_deficit_fraction must lie in [0, 1)')
+        if not 0.1 <= self.ceiling_fraction <= 1.0:
+            raise ValueError('ceiling_fraction must lie in [0.1, 1]')
+
+    @property
+    def ceiling_pressure(self) -> float:
+        """Highest pressure held or planned, Pa."""
+        return self.ceiling_fraction * self.design.safe_pressure
+
+    def contact_config(self) -> ContactConfig:
+        """Return the per-finger contact rules these settings give."""
+        return ContactConfig(
+            length=self.design.length, ceiling_pressure=self.ceiling_pressure,
+            deficit=self.contact_deficit, deficit_fraction=self.contact_deficit_fraction,
+            confirm=self.contact_confirm, tip_stiffness=self.tip_stiffness,
+            stall_speed=self.stall_speed, ceiling_confirm=self.ceiling_confirm,
+            response_lag=self.sync_lag_start, response_timeout=self.response_timeout)
 
 
 @dataclass(frozen=True)
@@ -142,20 +191,20 @@ class FingerReference:
 
 @dataclass
 class FingerWatch:
-    """Per-finger observation state."""
+    """Per-finger observation state (measurements, contact, controller health)."""
 
     theta: float = 0.0
     speed: float = 0.0
     pressure: float = 0.0
-    predicted: float = 0.0
-    predicted_rate: float = 0.0
     stamp: float = -math.inf
     contact: bool = False
     contact_time: Optional[float] = None
     contact_angle: Optional[float] = None
     contact_pressure: Optional[float] = None
-    suspect_since: Optional[float] = None
     over_since: Optional[float] = None
+    controller: Optional[ControllerState] = None
+    controller_since: float = -math.inf    # since when its state is unacceptable
+    output_stamp: float = -math.inf        # last pump command seen
 
 
 class Coordinator:
@@ -167,19 +216,22 @@ class Coordinator:
         d = config.design
         self.model = BendingModel(d.true_natural_frequency or d.estimated_natural_frequency,
                                   d.damping_ratio, d.static_gain)
-        self.state = IDLE
-        self.message = 'ready'
+        self.state = S.STARTING
+        self.message = 'waiting for both controllers and measurements'
         self.watch = {f: FingerWatch() for f in FINGERS}
+        contact = config.contact_config()
+        self.detectors = {f: ContactDetector(contact, self.model) for f in FINGERS}
         self.move: Optional[SmoothMove] = None
         self.clock = 0.0          # the common reference's own time
         self.last_t: Optional[float] = None
         self.goal = 0.0
         self.done_time: Optional[float] = None
         self.hold_since: Optional[float] = None
+        self.weak_since: Optional[float] = None
         self.peak_sync_error = 0.0
         self.sync_error = 0.0
-        self.outcome: Optional[Tuple[bool, str]] = None
-        self._held = dict.fromkeys(FINGERS)
+        self.outcome: Optional[Outcome] = None
+        self._held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
         self._rest: Dict[str, FingerReference] = {}
 
     # -- requests ------------------------------------------------------------------------
@@ -192,7 +244,7 @@ class Coordinator:
         # drive that finger closed (and, far apart, toward the pressure ceiling).
         begin = min(thetas) if from_lowest else sum(thetas) / len(thetas)
         start = ReferencePoint(min(max(begin, 0.0), cfg.design.max_angle))
-        if self.move is not None and self.state in (MOVING, CLOSING, OPENING) and \
+        if self.move is not None and self.state in (S.MOVING, S.CLOSING, S.OPENING) and \
                 not from_lowest:
             start = self.move.sample(self.clock)
         rate0 = cfg.pump.gain(cfg.design.chamber_volume) * cfg.pump.max_motor_speed
@@ -207,7 +259,7 @@ class Coordinator:
         shortest = 0.05 if max_speed is None else max(
             0.05, 2.1875 * abs(target - start.position) / max_speed)
         self.move = plan_move(self.model, 0.0, start, target,
-                              0.9 * cfg.design.safe_pressure, rate, min_pressure=min_pressure,
+                              cfg.ceiling_pressure, rate, min_pressure=min_pressure,
                               min_duration=shortest, max_duration=max(20.0, 2.0 * shortest))
         self.goal = target
         self.done_time = None
@@ -221,7 +273,8 @@ class Coordinator:
         Raises
         ------
         InvalidReferenceError
-            For a non-finite or out-of-range angle; nothing changes.
+            For a non-finite or out-of-range angle, or when the gripper is not
+            ready (STARTING, FAULT, a controller not running); nothing changes.
 
         """
         try:
@@ -231,62 +284,81 @@ class Coordinator:
         if not math.isfinite(angle) or not 0.0 <= angle <= self.config.design.max_angle:
             raise InvalidReferenceError(
                 f'command {angle} rad is outside [0, {self.config.design.max_angle:.4f}] rad')
-        self._refuse_when_faulted()
-        self._require_fresh(t)
+        self._require_ready(t, allow_fault=False)
         self._plan(angle, self.config.move_rate_fraction)
-        self._enter(MOVING, f'moving to {math.degrees(angle):.1f} deg')
+        self._enter(S.MOVING, f'moving to {math.degrees(angle):.1f} deg')
 
     def grasp(self, t: float) -> None:
-        """Close both fingers in sync until contact, then squeeze and hold."""
-        self._refuse_when_faulted()
-        self._require_fresh(t)
-        for w in self.watch.values():
+        """
+        Close both fingers in sync until contact, then squeeze and hold.
+
+        Raises
+        ------
+        InvalidReferenceError
+            When the gripper is not ready (see :meth:`command`); nothing changes.
+
+        """
+        self._require_ready(t, allow_fault=False)
+        for f, w in self.watch.items():
             w.contact = False
             w.contact_time = w.contact_angle = w.contact_pressure = None
-            w.suspect_since = None
+            self.detectors[f].reset_rules()
         self.peak_sync_error = 0.0
         self._plan(self.config.close_angle, self.config.approach_rate_fraction,
                    self.config.approach_speed)
         self.hold_since = None
-        self._enter(CLOSING, 'closing')
+        self.weak_since = None
+        self._enter(S.CLOSING, 'closing')
 
     def release(self, t: float) -> None:
-        """Open both fingers in sync (also the way out of FAULT, if the sensors are back)."""
-        self._require_fresh(t)
+        """
+        Open both fingers in sync (also the way out of FAULT, with sensors and controllers back).
+
+        Raises
+        ------
+        InvalidReferenceError
+            While STARTING, without fresh measurements or with a controller gone.
+
+        """
+        self._require_ready(t, allow_fault=True)
         for w in self.watch.values():
             w.contact = False
         # Opening is the fingers' own elastic return (the pump cannot pull below ambient):
         # plan as if it could, and let the synchronizing clock wait for the slower finger.
         self._plan(0.0, self.config.move_rate_fraction, min_pressure=-math.inf,
                    from_lowest=True)
-        self._enter(OPENING, 'opening')
+        self._enter(S.OPENING, 'opening')
 
     def stop(self, t: float) -> None:
         """Stop now: the pumps stop and the syringes hold the air they have."""
         self.move = None
-        self._enter(STOPPED, 'stopped by request: pumps stopped, holding')
-        self.outcome = (True, 'stopped')
+        self._enter(S.STOPPED, 'stopped by request: pumps stopped, holding')
+        self.outcome = Outcome(True, 'stopped', self.evidence())
 
-    def _require_fresh(self, t: float) -> None:
+    def _require_ready(self, t: float, allow_fault: bool) -> None:
+        if self.state == S.STARTING:
+            raise InvalidReferenceError(f'not ready (STARTING: {self.message}): refused')
+        if self.state == S.FAULT and not allow_fault:
+            raise InvalidReferenceError(f'in FAULT ({self.message}); release first')
         if not self._fresh(t):
             stale = [f for f, w in self.watch.items()
                      if t - w.stamp > self.config.stale_timeout]
             raise InvalidReferenceError(f'no fresh measurements from {stale}: refused')
+        # Leaving FAULT or STOPPED, a controller holding its pump at zero is expected.
+        problems = self._controller_problems(t, tolerate_held=True, immediate=True)
+        if problems:
+            raise InvalidReferenceError('; '.join(problems) + ': refused')
 
-    def _refuse_when_faulted(self) -> None:
-        if self.state == FAULT:
-            raise InvalidReferenceError(f'in FAULT ({self.message}); release first')
-
-    def _enter(self, state: str, message: str) -> None:
+    def _enter(self, state: GripperState, message: str) -> None:
         self.state = state
         self.message = message
-        if state == IDLE and self.move is not None:
+        if state == S.IDLE and self.move is not None:
             goal = ReferencePoint(self.goal)
             self._rest = {f: FingerReference(point=goal) for f in FINGERS}
-        elif state in (NO_OBJECT, FAULT, STOPPED):
+        elif state in (S.NO_OBJECT, S.FAULT, S.STOPPED):
             self._rest = {f: self._hold_here(f) for f in FINGERS}
 
-    # -- measurements --------------------------------------------------------------------
+    # -- measurements and controller reports ---------------------------------------------
     def measure(self, finger: str, theta: float, pressure: float, t: float) -> None:
         """Take a measurement of ``finger``: angle (rad), gauge pressure (Pa), time (s)."""
         w = self.watch[finger]
@@ -294,16 +366,20 @@ class Coordinator:
             dt = t - w.stamp
             alpha = min(1.0, dt / 0.05)  # 50 ms low-pass on the speed
             w.speed += alpha * ((theta - w.theta) / dt - w.speed)
-            # The bending model driven by the measured pressure: where a free finger would be.
-            m = self.model
-            acc = m.pressure_gain * pressure - m.omega_n ** 2 * w.predicted - \
-                2.0 * m.damping_ratio * m.omega_n * w.predicted_rate
-            w.predicted_rate += acc * dt
-            w.predicted += w.predicted_rate * dt
-        else:
-            w.predicted = theta
-            w.predicted_rate = 0.0
+        self.detectors[finger].measure(theta, pressure, t)
         w.theta, w.pressure, w.stamp = theta, pressure, t
+
+    def controller_report(self, finger: str, state: ControllerState, t: float) -> None:
+        """Take ``finger``'s controller state (its ``controller_state`` topic) at time ``t``."""
+        w = self.watch[finger]
+        state = ControllerState(state)
+        if state != w.controller:
+            w.controller = state
+            w.controller_since = t
+
+    def controller_output(self, finger: str, t: float) -> None:
+        """Note that ``finger``'s controller commanded its pump at time ``t``."""
+        self.watch[finger].output_stamp = t
 
     def measurements_fresh(self, t: float) -> bool:
         """Whether both fingers were measured within ``stale_timeout`` of ``t``."""
@@ -312,21 +388,71 @@ class Coordinator:
     def _fresh(self, t: float) -> bool:
         return all(t - w.stamp <= self.config.stale_timeout for w in self.watch.values())
 
+    def _controller_problems(self, t: float, tolerate_held: bool,
+                             immediate: bool = False) -> List[str]:
+        """
+        Return what is wrong with the controllers at ``t`` (empty when both run).
+
+        ``tolerate_held`` accepts HELD_AT_ZERO (the gripper is in FAULT or STOPPED);
+        ``immediate`` ignores the grace (a request, not a running operation).
+        """
+        cfg = self.config
+        out = []
+        for f, w in self.watch.items():
+            silent = t - w.output_stamp
+            if silent > cfg.controller_timeout:
+                out.append(f'{f} controller not responding: no pump command '
+                           + ('seen yet' if math.isinf(silent) else f'for {silent:.2f} s'))
+                continue
+            ok = w.controller == ControllerState.RUNNING or (
+                tolerate_held and w.controller == ControllerState.HELD_AT_ZERO)
+            if ok:
+                continue
+            held_for = t - w.controller_since
+            if immediate or held_for >= cfg.controller_grace:
+                name = w.controller.value if w.controller is not None else 'no state'
+                out.append(f'{f} controller {name}' +
+                           ('' if immediate else f' for {held_for:.2f} s'))
+        return out
+
+    def _waiting_for(self, t: float) -> List[str]:
+        cfg = self.config
+        out = []
+        for f, w in self.watch.items():
+            if w.controller != ControllerState.RUNNING:
+                name = w.controller.value if w.controller is not None else 'no report yet'
+                out.append(f'{f} controller ({name})')
+            elif t - w.output_stamp > cfg.controller_timeout:
+                out.append(f'{f} controller pump commands')
+            if t - w.stamp > cfg.stale_timeout:
+                out.append(f'{f} measurements')
+        return out
+
     # -- the loop ------------------------------------------------------------------------
     def step(self, t: float) -> Dict[str, FingerReference]:
         """Advance to time ``t`` (s); return each finger's reference."""
         cfg = self.config
         dt = self.dt if self.last_t is None else max(0.0, t - self.last_t)
         self.last_t = t
-        active = self.state in (MOVING, CLOSING, HOLDING, OPENING)
-        if active and not self._fresh(t):
+        if self.state == S.STARTING:
+            waiting = self._waiting_for(t)
+            if waiting:
+                self.message = 'waiting for ' + ', '.join(waiting)
+            else:
+                self._enter(S.IDLE, 'ready: both controllers running on fresh measurements')
+            return dict(self._rest)
+        if self.state.active and not self._fresh(t):
             self._fault('measurements stale')
+        if self.state not in (S.FAULT, S.STOPPED):
+            problems = self._controller_problems(t, tolerate_held=False)
+            if problems:
+                self._fault('; '.join(problems))
         for f, w in self.watch.items():
             # A limit violation is sustained (limit_confirm), not one noisy sample.
             if w.pressure > cfg.design.safe_pressure:
                 if w.over_since is None:
                     w.over_since = t
-                if t - w.over_since >= cfg.limit_confirm and self.state != FAULT:
+                if t - w.over_since >= cfg.limit_confirm and self.state != S.FAULT:
                     self._fault(f'{f} pressure {w.pressure / 1e3:.1f} kPa above the safe '
                                 f'{cfg.design.safe_pressure / 1e3:.1f} kPa for '
                                 f'{(t - w.over_since) * 1e3:.0f} ms')
@@ -334,12 +460,15 @@ class Coordinator:
                 w.over_since = None
         left, right = self.watch['left'], self.watch['right']
         self.sync_error = abs(left.theta - right.theta)
-        if self.state not in (MOVING, CLOSING, OPENING, HOLDING):
+        if not self.state.active:
             # At rest: hold where the last operation left the fingers (nothing before any).
             return dict(self._rest)
-        if self.state == HOLDING:
+        if self.state == S.HOLDING:
+            self._check_hold(t)
+            if self.state != S.HOLDING:
+                return dict(self._rest)
             return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
-        if self.state == CLOSING and not (left.contact or right.contact):
+        if self.state == S.CLOSING and not (left.contact or right.contact):
             self.peak_sync_error = max(self.peak_sync_error, self.sync_error)
         ref = self.move.sample(self.clock)
         # Synchronization: the slowest free finger sets the pace of the common clock.
@@ -352,8 +481,9 @@ class Coordinator:
         self.clock += pace * dt
         ref = self.move.sample(self.clock)
         point = ReferencePoint(ref.position, ref.velocity * pace, ref.acceleration * pace)
-        if self.state == CLOSING:
-            return self._closing(t, point, direction)
+        if self.state == S.CLOSING:
+            out = self._closing(t, point, direction)
+            return out if self.state.active else dict(self._rest)
         return self._moving(t, point)
 
     def _hold_here(self, finger: str) -> FingerReference:
@@ -371,12 +501,12 @@ class Coordinator:
                         for w in self.watch.values())
             late = t - self.done_time > cfg.settle_timeout
             if close or late:
-                what = 'open' if self.state == OPENING else \
+                what = 'open' if self.state == S.OPENING else \
                     f'at {math.degrees(self.goal):.1f} deg'
-                self.outcome = (close, what if close else
-                                f'goal not reached within {cfg.settle_timeout:g} s '
-                                f'(blocked or slow): {self._angles()}')
-                self._enter(IDLE, self.outcome[1])
+                self.outcome = Outcome(close, what if close else
+                                       f'goal not reached within {cfg.settle_timeout:g} s '
+                                       f'(blocked or slow): {self._angles()}', self.evidence())
+                self._enter(S.IDLE, self.outcome.message)
         return {f: FingerReference(point=point) for f in FINGERS}
 
     def _closing(self, t: float, point: ReferencePoint,
@@ -384,45 +514,59 @@ class Coordinator:
         cfg = self.config
         out = {}
         for f, w in self.watch.items():
+            det = self.detectors[f]
             if not w.contact:
-                lag = direction * (point.position - w.theta)
-                deficit = w.predicted - w.theta
-                stalled = lag > cfg.contact_lag and abs(w.speed) < cfg.stall_speed
-                pressed = deficit > cfg.contact_deficit + \
-                    cfg.contact_deficit_fraction * max(w.predicted, 0.0)
-                if stalled or pressed:
-                    if w.suspect_since is None:
-                        w.suspect_since = t
-                    if t - w.suspect_since >= cfg.contact_confirm:
-                        w.contact = True
-                        w.contact_time = w.suspect_since
-                        w.contact_angle = w.theta
-                        # Hold the static pressure of the contact angle: the finger rests
-                        # against the object without pushing (the pressure that moved it
-                        # there was mostly accelerating it, and would become force).
-                        w.contact_pressure = w.theta / cfg.design.static_gain
-                else:
-                    w.suspect_since = None
+                verdict = det.assess(t, w.speed, direction * (point.position - w.theta))
+                if verdict == Verdict.CONTACT:
+                    w.contact = True
+                    w.contact_time = det.contact_time
+                    w.contact_angle = det.contact_angle
+                    # Hold the static pressure of the contact angle: the finger rests
+                    # against the object without pushing (the pressure that moved it
+                    # there was mostly accelerating it, and would become force).
+                    w.contact_pressure = min(det.static_pressure(w.theta), cfg.ceiling_pressure)
+                elif verdict == Verdict.NOT_RESPONDING:
+                    self._fault(f'{f} controller not responding: it lags the reference by '
+                                f'{math.degrees(direction * (point.position - w.theta)):.1f} '
+                                f'deg with no progress for {cfg.response_timeout:g} s '
+                                f'({det.describe()})')
+                    return {}
+                elif verdict == Verdict.AT_CEILING:
+                    other = [g for g, v in self.watch.items() if g != f and v.contact]
+                    touched = f'; {other[0]} touched at ' \
+                        f'{math.degrees(self.watch[other[0]].contact_angle):.1f} deg' \
+                        if other else ''
+                    self._finish(S.NO_OBJECT, False,
+                                 f'{f} could not close beyond {math.degrees(w.theta):.1f} deg: '
+                                 f'at the pressure ceiling ({w.pressure / 1e3:.1f} kPa) with no '
+                                 f'contact (deficit {math.degrees(det.deficit):.1f} deg)'
+                                 + touched)
+                    return {}
             if w.contact:
                 out[f] = FingerReference(pressure=w.contact_pressure)
             else:
                 out[f] = FingerReference(point=point)
-        both = all(w.contact for w in self.watch.values())
-        if both:
+        if all(w.contact for w in self.watch.values()):
             if self.hold_since is None:
                 self.hold_since = t
                 for f, w in self.watch.items():
-                    squeeze = cfg.squeeze / cfg.design.static_gain
-                    self._held[f] = min(w.contact_pressure + squeeze,
-                                        0.9 * cfg.design.safe_pressure)
+                    det = self.detectors[f]
+                    squeeze = det.static_pressure(cfg.squeeze)
+                    self._held[f] = min(w.contact_pressure + squeeze, cfg.ceiling_pressure)
             if t - self.hold_since >= cfg.hold_settle:
+                weak = self._weak_fingers()
+                if weak:
+                    self._finish(S.NO_OBJECT, False, 'no hold: ' + '; '.join(weak))
+                    return {}
                 left, right = self.watch['left'], self.watch['right']
                 difference = abs(left.contact_time - right.contact_time) * 1e3
-                self.outcome = (True, f'holding: contact at {math.degrees(left.contact_angle):.1f}'
-                                f' / {math.degrees(right.contact_angle):.1f} deg, contact-time '
-                                f'difference {difference:.0f} ms, squeeze '
-                                f'{math.degrees(cfg.squeeze):.0f} deg')
-                self._enter(HOLDING, self.outcome[1])
+                self._finish(S.HOLDING, True,
+                             f'holding: contact at {math.degrees(left.contact_angle):.1f} / '
+                             f'{math.degrees(right.contact_angle):.1f} deg, contact-time '
+                             f'difference {difference:.0f} ms, squeeze '
+                             f'{math.degrees(cfg.squeeze):.0f} deg, estimated force '
+                             f'{self.contact_force("left"):.2f} / '
+                             f'{self.contact_force("right"):.2f} N')
             return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
         if self.clock >= self.move.duration:
             if self.done_time is None:
@@ -431,21 +575,68 @@ class Coordinator:
             closed = all(abs(w.theta - cfg.close_angle) <= cfg.goal_tolerance for w in free)
             if closed or t - self.done_time > cfg.settle_timeout:
                 touched = [f for f, w in self.watch.items() if w.contact]
-                msg = 'closed fully without contact' if not touched else \
+                msg = f'closed fully to {math.degrees(cfg.close_angle):.0f} deg without contact' \
+                    if not touched else \
                     f'only {touched[0]} touched something; the other closed fully'
-                self.outcome = (False, msg)
-                self._enter(NO_OBJECT, msg)
+                if not closed:
+                    msg = f'the fingers did not reach {math.degrees(cfg.close_angle):.0f} deg ' \
+                          f'within {cfg.settle_timeout:g} s and showed no contact ' \
+                          f'({self._angles()})'
+                self._finish(S.NO_OBJECT, False, msg)
+                return {}
         return out
+
+    def _weak_fingers(self) -> List[str]:
+        """Describe the fingers whose estimated contact force is below ``min_hold_force``."""
+        return [f'{f} shows {self.contact_force(f):.2f} N (< {self.config.min_hold_force:g} N, '
+                f'{self.detectors[f].describe()})'
+                for f in FINGERS if self.contact_force(f) < self.config.min_hold_force]
+
+    def _check_hold(self, t: float) -> None:
+        """Keep HOLDING only while both fingers show their contact force."""
+        weak = self._weak_fingers()
+        if not weak:
+            self.weak_since = None
+            return
+        if self.weak_since is None:
+            self.weak_since = t
+        if t - self.weak_since >= self.config.hold_settle:
+            self._finish(S.NO_OBJECT, False, 'lost the hold: ' + '; '.join(weak))
+
+    def _finish(self, state: GripperState, success: bool, message: str) -> None:
+        self.outcome = Outcome(success, message, self.evidence())
+        if state != S.HOLDING:
+            self.move = None
+        self._enter(state, message)
 
     def _fault(self, reason: str) -> None:
         self.move = None
-        self.outcome = (False, f'fault: {reason}')
-        self._enter(FAULT, reason + ': pumps stopped')
+        self.outcome = Outcome(False, f'fault: {reason}', self.evidence())
+        self._enter(S.FAULT, reason + ': pumps stopped')
 
     def _angles(self) -> str:
         return ', '.join(f'{f} {math.degrees(w.theta):.1f} deg' for f, w in self.watch.items())
 
+    # -- what the measurements say -------------------------------------------------------
+    def contact_force(self, finger: str) -> float:
+        """Estimated tip contact force of ``finger``, N (0 when no contact is detected)."""
+        if not self.watch[finger].contact:
+            return 0.0
+        return self.detectors[finger].force()
+
+    def evidence(self) -> Dict[str, FingerEvidence]:
+        """Per-finger evidence now (contact angle, deficit, estimated force)."""
+        out = {}
+        for f, w in self.watch.items():
+            det = self.detectors[f]
+            out[f] = FingerEvidence(
+                contact=w.contact,
+                contact_angle=w.contact_angle if w.contact_angle is not None else math.nan,
+                angle=w.theta, pressure=w.pressure, deficit=det.deficit,
+                force=self.contact_force(f))
+        return out
+
     @property
     def pumps_stopped(self) -> bool:
         """Whether the controllers must hold their pumps at zero (FAULT, STOPPED)."""
-        return self.state in (FAULT, STOPPED)
+        return self.state.pumps_stopped

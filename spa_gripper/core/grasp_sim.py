@@ -25,11 +25,11 @@ from typing import Dict, Optional
 import numpy as np
 
 from spa_gripper.core.controller import ControllerConfig, FingerController, OpenLoopController
-from spa_gripper.core.coordinator import (
-    Coordinator, CoordinatorConfig, FAULT, HOLDING, NO_OBJECT)
+from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.model import ActuatorDesign, SyringePump
 from spa_gripper.core.objects import contact_angle, GraspJudge, GraspObject
 from spa_gripper.core.plant import GripperPlant
+from spa_gripper.core.states import ControllerState, GripperState
 
 STRATEGIES = ('open_loop', 'independent', 'coordinated')
 
@@ -49,6 +49,15 @@ class GraspResult:
     peak_pressure: float
     peak_force: float
     slide: float
+    message: str = ''
+    holding_forces: tuple = ()
+    estimated_forces: tuple = ()
+    force_error_max: float = math.nan
+    """Largest |estimated - true| contact force of either finger while HOLDING, N."""
+    settled_forces: tuple = ()
+    """True contact forces at the end of the hold (after the lift), N."""
+    settled_estimates: tuple = ()
+    """The coordinator's estimates at the same moment, N."""
 
 
 def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObject],
@@ -109,6 +118,11 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     peak_sync = 0.0
     peak_pressure = 0.0
     started = False
+    holding_forces: tuple = ()
+    estimated_forces: tuple = ()
+    force_error = math.nan
+    settled_forces: tuple = ()
+    settled_estimates: tuple = ()
     n = int(round((max(lift_time, timeout) + lift_duration) / dt))
     for k in range(n):
         t = k * dt
@@ -116,7 +130,12 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         if coordinator is not None:
             for f, m in meas.items():
                 coordinator.measure(f, m.theta, m.pressure, t)
-            if not started and k >= 1:
+                # The controllers run in this loop: they report RUNNING and command.
+                coordinator.controller_report(f, ControllerState.HELD_AT_ZERO if
+                                              coordinator.pumps_stopped else
+                                              ControllerState.RUNNING, t)
+                coordinator.controller_output(f, t)
+            if not started and coordinator.state == GripperState.IDLE:
                 coordinator.grasp(t)
                 started = True
             refs = coordinator.step(t)
@@ -126,10 +145,18 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
                 elif ref.point is not None:
                     p = ref.point
                     controllers[f].set_reference(p.position, p.velocity, p.acceleration, t)
-            if coordinator.state == HOLDING and t_hold == math.inf:
-                t_hold = t
-                lift_start = t + 0.3
-            if coordinator.state in (NO_OBJECT, FAULT) or (t > timeout and t_hold == math.inf):
+            if coordinator.state == GripperState.HOLDING:
+                estimate = tuple(coordinator.contact_force(f) for f in plant.names)
+                error = max(abs(e - f) for e, f in zip(estimate, plant.contact_forces))
+                force_error = error if math.isnan(force_error) else max(force_error, error)
+                settled_forces, settled_estimates = tuple(plant.contact_forces), estimate
+                if t_hold == math.inf:
+                    t_hold = t
+                    lift_start = t + 0.3
+                    holding_forces = tuple(plant.contact_forces)
+                    estimated_forces = estimate
+            if coordinator.state in (GripperState.NO_OBJECT, GripperState.FAULT) or \
+                    (t > timeout and t_hold == math.inf):
                 break
         elif strategy == 'independent' and k == 1:
             for f, theta_c in zip(plant.names, nominal):
@@ -152,11 +179,16 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     times = tuple(plant.contact_times)
     diff = abs(times[0] - times[1]) if None not in times else math.inf
     outcome = judge.outcome() if judge is not None else 'no_object_placed'
-    if coordinator is not None and coordinator.state in (NO_OBJECT, FAULT):
+    if coordinator is not None and coordinator.state in (GripperState.NO_OBJECT,
+                                                         GripperState.FAULT):
         outcome = coordinator.state.lower()
+    message = coordinator.outcome.text() if coordinator is not None and \
+        coordinator.outcome is not None else ''
     return GraspResult(strategy, obj.name if obj else 'none', outcome, outcome == 'held', times,
                        diff, peak_sync, t_hold, peak_pressure,
-                       judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0)
+                       judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0,
+                       message, holding_forces, estimated_forces, force_error,
+                       settled_forces, settled_estimates)
 
 
 def percentile(values, q: float) -> float:

@@ -6,14 +6,17 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import fields
+import signal
 import sys
+import threading
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from spa_gripper.core.config import (
     design_from_parameters, load_design, load_pump, pump_from_parameters)
 from spa_gripper.core.errors import SpaGripperError
@@ -102,13 +105,62 @@ def handle_help(prog: str, description: str, parameters: Sequence[str],
         sys.exit(0)
 
 
+class StopRequest:
+    """
+    SIGINT and SIGTERM as a flag, instead of rclpy's handler.
+
+    rclpy's own handler shuts the context down at the first signal, so a node
+    can no longer publish the zero pump command on its way out, and a second
+    SIGINT (a terminal's and ``ros2 launch``'s, both) raises KeyboardInterrupt
+    in the middle of the teardown.  With this the first signal asks the spin
+    loop to end, later ones are ignored, and the node's ``destroy_node`` runs on
+    a live context.
+    """
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.signals = 0
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, signum, frame) -> None:
+        self.signals += 1
+        self.event.set()
+
+    @property
+    def requested(self) -> bool:
+        """Whether a stop was asked for."""
+        return self.event.is_set()
+
+
+def init(args: Optional[List[str]] = None) -> StopRequest:
+    """``rclpy.init`` without rclpy's signal handlers; return the stop flag that replaces them."""
+    stop = StopRequest()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    return stop
+
+
+def spin_until(executor: Executor, stop: StopRequest,
+               until: Optional[Callable[[], bool]] = None, period: float = 0.1) -> None:
+    """
+    Spin ``executor`` until a stop is requested, the context ends, or ``until()`` is true.
+
+    ``period`` bounds how long a signal waits to be seen (the wait returns at
+    least that often), s.
+    """
+    while not stop.requested and executor.context.ok() and (until is None or not until()):
+        executor.spin_once(timeout_sec=period)
+
+
 def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         until: Optional[Callable[[Node], bool]] = None) -> int:
     """
     Jazzy main idiom: init, spin in try, destroy and try_shutdown in finally.
 
     With ``until`` the node is spun only until ``until(node)`` is true (a tool
-    that finishes, like ``record``).
+    that finishes, like ``record``).  SIGINT and SIGTERM end the spin (see
+    :class:`StopRequest`); the node's ``destroy_node`` then runs with the
+    context still up, so it can leave its pump at zero.
 
     Returns
     -------
@@ -117,16 +169,14 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         clean shutdown; 1 when the node refused its configuration.
 
     """
-    rclpy.init(args=args)
+    stop = init(args)
     node = None
     code = 0
     try:
         node = node_factory()
-        if until is None:
-            rclpy.spin(node)
-        else:
-            while rclpy.ok() and not until(node):
-                rclpy.spin_once(node, timeout_sec=0.1)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin_until(executor, stop, None if until is None else (lambda: until(node)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, SpaGripperError) as err:

@@ -14,6 +14,13 @@ hold, Pa: force control).  While the coordinator's ``state`` is FAULT or
 STOPPED the pump command is zero.  When measurements go stale the pump command is
 zero until they return.
 
+It reports what it does on ``<finger>/controller_state`` (std_msgs/String,
+transient_local): STARTING (designing its gains, or no fresh measurement yet),
+RUNNING (a pump command per fresh sample), STALE (measurements stale: pump
+zero), HELD_AT_ZERO (the gripper is in FAULT or STOPPED: pump zero).  The
+coordinator reports the gripper ready only when both controllers say RUNNING.
+On shutdown (SIGINT, SIGTERM) it commands zero before it goes.
+
 At start (and on every accepted parameter change) the robust-stability test
 ``||W_T T||_inf < 1`` runs for the loop as built against the W_T in
 ``robustness.weight_*`` (the design preset's, or what ``identify`` wrote);
@@ -40,6 +47,7 @@ from spa_gripper.core.errors import (
     ControllerDesignError, InvalidReferenceError, SpaGripperError)
 from spa_gripper.core.robustness import (
     ON_FAILURE, robust_check, RobustCheck, RobustnessWeight, weight_from_parameters)
+from spa_gripper.core.states import ControllerState, GripperState, parse_state
 from spa_gripper.nodes.common import (
     declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
     RELIABLE, run, status)
@@ -67,11 +75,10 @@ TOPICS = [
     'or no position and effort[0] = hold gauge pressure, Pa)',
     'sub state (std_msgs/String, transient_local): FAULT or STOPPED hold the pump at zero',
     'pub <finger>/pump_command (std_msgs/Float64, rad/s)',
+    'pub <finger>/controller_state (std_msgs/String, transient_local): STARTING, RUNNING, '
+    'STALE, HELD_AT_ZERO',
     'pub /diagnostics (diagnostic_msgs/DiagnosticArray)',
 ]
-
-PUMPS_STOPPED_STATES = ('FAULT', 'STOPPED')
-"""Coordinator states in which every controller holds its pump at zero."""
 
 
 class ControllerNode(Node):
@@ -82,6 +89,11 @@ class ControllerNode(Node):
         self.finger = self.declare_parameter('finger', 'left').value
         if self.finger not in FINGERS:
             raise ValueError(f'finger must be one of {list(FINGERS)}, got {self.finger!r}')
+        # Say STARTING before the (slow) gain design, so nobody takes silence for readiness.
+        self.control_state: Optional[ControllerState] = None
+        self.state_pub = self.create_publisher(String, f'{self.finger}/controller_state',
+                                               LATCHED)
+        self._set_state(ControllerState.STARTING, 'designing the gains')
         self.design, self.pump = declare_design_and_pump(self)
         defaults = dict(CONTROLLER_PARAMETER_DEFAULTS, stale_periods=5)
         self.values = {k: self.declare_parameter(k, v).value for k, v in defaults.items()}
@@ -217,8 +229,21 @@ class ControllerNode(Node):
         except InvalidReferenceError as err:
             self._reject('setpoint', err)
 
+    def _set_state(self, state: ControllerState, why: str) -> None:
+        """Publish ``state`` on ``controller_state`` when it changes, and log why."""
+        if state == self.control_state:
+            return
+        self.control_state = state
+        self.state_pub.publish(String(data=state.value))
+        self.get_logger().info(f'controller state {state.value}: {why}')
+
     def _on_state(self, msg: String) -> None:
-        stopped = msg.data in PUMPS_STOPPED_STATES
+        try:
+            gripper = parse_state(GripperState, msg.data)
+        except ValueError as err:
+            self._reject('state', err)
+            return
+        stopped = gripper.pumps_stopped
         if stopped and not self.pumps_stopped:
             self.get_logger().warning(f'coordinator state {msg.data}: pump command zero')
             self.pub.publish(Float64(data=0.0))
@@ -269,9 +294,11 @@ class ControllerNode(Node):
         self.measure_time = now
         if self.pumps_stopped:
             self.pub.publish(Float64(data=0.0))
+            self._set_state(ControllerState.HELD_AT_ZERO, 'the gripper holds the pumps at zero')
             return
         command = self.controller.step(theta, self.pressure, now)
         self.pub.publish(Float64(data=float(command)))
+        self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
         self.steps += 1
         start, count = self._rate_window
         if now - start >= 1.0:
@@ -295,6 +322,17 @@ class ControllerNode(Node):
                 self.get_logger().warning('measurements stale: pump command zero')
                 self.stale = True
             self.pub.publish(Float64(data=0.0))
+            if self.control_state != ControllerState.STARTING:
+                self._set_state(ControllerState.STALE, 'measurements stale: pump command zero')
+
+    def destroy_node(self) -> None:
+        """Command zero and say so before going (the context is still up: see common.run)."""
+        try:
+            self.pub.publish(Float64(data=0.0))
+            self._set_state(ControllerState.HELD_AT_ZERO, 'shutting down: pump command zero')
+        except Exception as err:  # noqa: B902 - a dead context must not hide the teardown
+            self.get_logger().warning(f'could not send the final zero command: {err}')
+        super().destroy_node()
 
     def _diagnostics(self) -> None:
         c = self.controller
@@ -310,6 +348,7 @@ class ControllerNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status(f'controller: {self.finger} finger', level, message, {
+            'controller_state': self.control_state.value if self.control_state else 'none',
             'measurement_age_s': age if math.isfinite(age) else -1.0,
             'loop_rate_hz': self.measured_rate, 'steps': self.steps,
             'reference_rad': ref.position, 'theta_estimate_rad': float(x[0]),

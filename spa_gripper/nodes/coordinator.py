@@ -10,7 +10,13 @@ common reference to the controllers on ``<finger>/reference``
 (trajectory_msgs/JointTrajectoryPoint: positions[0] rad, velocities[0] rad/s,
 accelerations[0] rad/s^2; or, in force control, no position and effort[0] =
 hold gauge pressure in Pa), and publishes ``state`` (std_msgs/String,
-transient_local) and /diagnostics.  The logic lives in
+transient_local), ``<finger>/contact_force`` (std_msgs/Float64, N: estimated
+from the bending deficit, 0 without contact) and /diagnostics.
+
+It reports STARTING, and refuses ``command`` and ``grasp``, until both
+controllers say RUNNING on ``<finger>/controller_state`` and are seen
+commanding their pumps (``<finger>/pump_command``); afterwards a controller
+that stops running puts the gripper in FAULT.  The logic lives in
 :mod:`spa_gripper.core.coordinator`.
 """
 
@@ -28,40 +34,45 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.coordinator import (
-    CLOSING, Coordinator, CoordinatorConfig, FAULT, OPENING)
+from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.errors import InvalidReferenceError, SpaGripperError
+from spa_gripper.core.states import ControllerState, GripperState, parse_state
 from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
-    RELIABLE, status)
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, init, joint_name,
+    LATCHED, RELIABLE, spin_until, status)
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-_ANGLES = ('close_angle', 'squeeze', 'contact_lag', 'contact_deficit', 'sync_lag_start',
+_ANGLES = ('close_angle', 'squeeze', 'contact_deficit', 'sync_lag_start',
            'sync_lag_stop', 'goal_tolerance')
 _OTHER = ('approach_rate_fraction', 'move_rate_fraction', 'approach_speed', 'stall_speed',
           'contact_confirm', 'contact_deficit_fraction', 'settle_timeout', 'hold_settle',
-          'stale_timeout', 'limit_confirm')
+          'stale_timeout', 'limit_confirm', 'ceiling_fraction', 'ceiling_confirm',
+          'response_timeout', 'tip_stiffness', 'min_hold_force', 'controller_timeout',
+          'controller_grace')
 
 PARAMETERS = [
     'design_preset (string, design1); design.* / pump.* overrides',
     'control_rate (double, 100.0 Hz): reference streaming rate',
     'grasp_timeout (double, 15 s), release_timeout (double, 15 s)',
-    'close_angle, squeeze, contact_lag, contact_deficit, sync_lag_start, sync_lag_stop, '
+    'close_angle, squeeze, contact_deficit, sync_lag_start, sync_lag_stop, '
     'goal_tolerance (double, rad)',
     'approach_speed, stall_speed (rad/s); contact_confirm, settle_timeout, hold_settle, '
-    'stale_timeout (s); approach_rate_fraction, move_rate_fraction, '
-    'contact_deficit_fraction',
+    'stale_timeout, limit_confirm, ceiling_confirm, response_timeout, controller_timeout, '
+    'controller_grace (s); approach_rate_fraction, move_rate_fraction, '
+    'contact_deficit_fraction, ceiling_fraction; tip_stiffness (N/m), min_hold_force (N)',
 ]
 REPEAT_PERIOD = 1.0
 """s: an unchanged reference is re-sent this often (a restarted controller gets it)."""
 
 TOPICS = [
     'sub command (std_msgs/Float64, rad); services grasp, release, stop (std_srvs/Trigger)',
-    'sub joint_states, <finger>/pressure',
+    'sub joint_states, <finger>/pressure, <finger>/controller_state, <finger>/pump_command',
     'pub <finger>/reference (trajectory_msgs/JointTrajectoryPoint)',
-    'pub state (std_msgs/String, transient_local), /diagnostics',
+    'pub state (std_msgs/String, transient_local): STARTING, IDLE, MOVING, CLOSING, HOLDING, '
+    'OPENING, NO_OBJECT, FAULT, STOPPED',
+    'pub <finger>/contact_force (std_msgs/Float64, N), /diagnostics',
 ]
 
 
@@ -89,9 +100,13 @@ class CoordinatorNode(Node):
         self._last_refs: Dict[str, Tuple[tuple, float]] = {}
         self.rejected = 0
         self.last_state = None
+        self.last_message = ''
         self.ref_pubs = {f: self.create_publisher(JointTrajectoryPoint, f'{f}/reference',
                                                   RELIABLE) for f in FINGERS}
         self.state_pub = self.create_publisher(String, 'state', LATCHED)
+        self.force_pubs = {f: self.create_publisher(Float64, f'{f}/contact_force', RELIABLE)
+                           for f in FINGERS}
+        self._last_forces: Dict[str, Tuple[float, float]] = {}
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         self.create_subscription(JointState, 'joint_states', self._on_joints,
                                  qos_profile_sensor_data)
@@ -100,6 +115,12 @@ class CoordinatorNode(Node):
                                      lambda m, f=f: self._on_pressure(f, m),
                                      qos_profile_sensor_data)
         self.create_subscription(Float64, 'command', self._on_command, RELIABLE)
+        for f in FINGERS:
+            self.create_subscription(String, f'{f}/controller_state',
+                                     lambda m, f=f: self._on_controller_state(f, m), LATCHED)
+            self.create_subscription(Float64, f'{f}/pump_command',
+                                     lambda m, f=f: self._on_pump_command(f),
+                                     qos_profile_sensor_data)
         self.pressures = dict.fromkeys(FINGERS)
         self.create_timer(self.period, self._tick)
         self.create_timer(1.0, self._diagnostics)
@@ -123,6 +144,19 @@ class CoordinatorNode(Node):
                 with self.changed:
                     self.core.measure(f, theta, self.pressures[f], now)
 
+    def _on_controller_state(self, finger: str, msg: String) -> None:
+        try:
+            state = parse_state(ControllerState, msg.data)
+        except ValueError as err:
+            self.get_logger().warning(f'{finger} controller_state ignored: {err}')
+            return
+        with self.changed:
+            self.core.controller_report(finger, state, time.monotonic())
+
+    def _on_pump_command(self, finger: str) -> None:
+        # Only the fact matters: the controller is alive and acting on samples.
+        self.core.controller_output(finger, time.monotonic())
+
     def _on_command(self, msg: Float64) -> None:
         try:
             with self.changed:
@@ -139,8 +173,19 @@ class CoordinatorNode(Node):
             now = time.monotonic()
             refs = self.core.step(now)
             self._stream(refs, now)
+            self._publish_forces(now)
             self._publish_state()
             self.changed.notify_all()
+
+    def _publish_forces(self, now: float) -> None:
+        """Publish each finger's contact-force estimate (an unchanged one once a second)."""
+        for f in FINGERS:
+            force = round(self.core.contact_force(f), 3)
+            last = self._last_forces.get(f)
+            if last is not None and last[0] == force and now - last[1] < REPEAT_PERIOD:
+                continue
+            self.force_pubs[f].publish(Float64(data=force))
+            self._last_forces[f] = (force, now)
 
     def _stream(self, refs: dict, now: float) -> None:
         """Publish each finger's reference (an unchanged one once a second)."""
@@ -165,26 +210,39 @@ class CoordinatorNode(Node):
 
     def _publish_state(self) -> None:
         state = self.core.state
+        if state == GripperState.STARTING and self.core.message != self.last_message:
+            # Not ready yet: say what it is waiting for, each time that changes.
+            self.last_message = self.core.message
+            self.get_logger().info(f'state STARTING: {self.core.message}')
         if state != self.last_state:
             self.last_state = state
-            self.state_pub.publish(String(data=state))
-            text = f'state {state}: {self.core.message}'
+            self.state_pub.publish(String(data=state.value))
+            text = f'state {state.value}: {self.core.message}'
             # rclpy fixes a call site's severity: one call site per severity.
-            if state == FAULT:
+            if state == GripperState.FAULT:
                 self.get_logger().error(text)
             else:
                 self.get_logger().info(text)
 
     def _diagnostics(self) -> None:
         c = self.core
-        level = DiagnosticStatus.ERROR if c.state == FAULT else DiagnosticStatus.OK
-        values = {'state': c.state, 'measurements_fresh': c.measurements_fresh(time.monotonic()),
+        if c.state == GripperState.FAULT:
+            level = DiagnosticStatus.ERROR
+        elif c.state == GripperState.STARTING:
+            level = DiagnosticStatus.WARN
+        else:
+            level = DiagnosticStatus.OK
+        values = {'state': c.state.value,
+                  'measurements_fresh': c.measurements_fresh(time.monotonic()),
                   'sync_error_rad': c.sync_error,
                   'peak_sync_error_rad': c.peak_sync_error, 'rejected_commands': self.rejected}
         for f, w in c.watch.items():
             values[f'{f}_contact'] = w.contact
             values[f'{f}_contact_time'] = w.contact_time if w.contact_time is not None else -1.0
             values[f'{f}_contact_angle_rad'] = w.contact_angle if w.contact_angle else -1.0
+            values[f'{f}_contact_force_n'] = c.contact_force(f)
+            values[f'{f}_deficit_rad'] = c.detectors[f].deficit
+            values[f'{f}_controller'] = w.controller.value if w.controller else 'none'
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status('coordinator', level, c.message, values)]
@@ -225,17 +283,22 @@ class CoordinatorServices(Node):
                     response.message = f'timed out after {timeout:g} s in {control.core.state}'
                     return response
                 control.changed.wait(timeout=min(left, 0.1))
-            ok, message = control.core.outcome or (False, control.core.message)
-            response.success, response.message = ok, f'{control.core.state}: {message}'
+            outcome = control.core.outcome
+            ok, message = (outcome.success, outcome.text()) if outcome else \
+                (False, control.core.message)
+            response.success = ok
+            response.message = f'{control.core.state.value}: {message}'
         return response
 
     def _grasp(self, request, response):
         c = self.control
-        return self._run_until_done(c.core.grasp, (CLOSING,), c.grasp_timeout, response)
+        return self._run_until_done(c.core.grasp, (GripperState.CLOSING,), c.grasp_timeout,
+                                    response)
 
     def _release(self, request, response):
         c = self.control
-        return self._run_until_done(c.core.release, (OPENING,), c.release_timeout, response)
+        return self._run_until_done(c.core.release, (GripperState.OPENING,), c.release_timeout,
+                                    response)
 
     def _stop(self, request, response):
         with self.control.changed:
@@ -245,18 +308,10 @@ class CoordinatorServices(Node):
         return response
 
 
-def _spin_quietly(executor: SingleThreadedExecutor) -> None:
-    """Spin ``executor`` until the context shuts down (the expected end, not an error)."""
-    try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
-
-
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``coordinator`` (init, spin in try, destroy and try_shutdown in finally)."""
     handle_help('coordinator', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
-    rclpy.init(args=args)
+    stop = init(args)
     control = services = None
     code = 0
     thread = None
@@ -265,21 +320,25 @@ def main(args: Optional[List[str]] = None) -> int:
         services = CoordinatorServices(control)
         service_executor = SingleThreadedExecutor()
         service_executor.add_node(services)
-        thread = threading.Thread(target=_spin_quietly, args=(service_executor,), daemon=True)
+        thread = threading.Thread(target=spin_until, args=(service_executor, stop),
+                                  daemon=True)
         thread.start()
-        rclpy.spin(control, executor=SingleThreadedExecutor())
+        control_executor = SingleThreadedExecutor()
+        control_executor.add_node(control)
+        spin_until(control_executor, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, SpaGripperError) as err:
         print(f'[FATAL] {err}', file=sys.stderr)
         code = 1
     finally:
+        stop.event.set()
+        if thread is not None:
+            thread.join(timeout=2.0)
         for node in (services, control):
             if node is not None:
                 node.destroy_node()
         rclpy.try_shutdown()
-        if thread is not None:
-            thread.join(timeout=2.0)
     return code
 
 

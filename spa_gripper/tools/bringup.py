@@ -7,8 +7,10 @@
 with ``config/hardware.yaml`` and ``--port``), one ``controller`` per finger
 and the ``coordinator``, all from the chosen design preset.  Ctrl-C (or
 SIGTERM) shuts them all down cleanly; if one dies, the others are stopped and
-bringup exits non-zero.  ``launch/gripper.launch.py`` mirrors it for a full
-ROS 2 install.
+bringup exits non-zero.  It watches the coordinator's public ``state`` (as an
+arm program would) and prints ``gripper ready`` when it first reads IDLE; if
+the gripper is not ready within ``--ready-timeout`` it stops everything and
+exits 1.  ``launch/gripper.launch.py`` mirrors it for a full ROS 2 install.
 """
 
 from __future__ import annotations
@@ -105,12 +107,17 @@ def main(argv: Optional[List[str]] = None) -> int:
                         '(repeatable), e.g. the output of identify')
     parser.add_argument('--no-control', dest='control', action='store_false',
                         help='start only sim_plant or sensor_driver (to run record)')
+    parser.add_argument('--ready-timeout', type=float, default=60.0,
+                        help='s to wait for the public ready state (IDLE) before giving up '
+                        '(0: do not watch)')
     args = parser.parse_args(argv)
     for path in args.params_file:
         if not Path(path).is_file():
             parser.error(f'--params-file {path}: no such file')
     if not args.namespace.startswith('/'):
         parser.error('--namespace must be absolute, e.g. /spa_gripper')
+    if not args.ready_timeout >= 0.0:
+        parser.error('--ready-timeout must be >= 0')
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     procs: Dict[str, subprocess.Popen] = {}
@@ -122,12 +129,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     code = 0
+    watcher = None
     try:
+        started = time.monotonic()
         for label, cmd in commands(args.sim, args.design, args.port, args.namespace,
                                    args.seed, args.object, args.object_offset,
                                    args.params_file, args.control).items():
             procs[label] = subprocess.Popen(cmd, env=env, start_new_session=True)
             print(f'[bringup] started {label} (pid {procs[label].pid})', flush=True)
+        if args.control and args.ready_timeout > 0.0:
+            watcher = StateWatcher(args.namespace)
+        ready = False
         while not stopping['flag']:
             dead = [(k, p.returncode) for k, p in procs.items() if p.poll() is not None]
             if dead:
@@ -136,12 +148,64 @@ def main(argv: Optional[List[str]] = None) -> int:
                       file=sys.stderr, flush=True)
                 code = 1
                 break
-            time.sleep(0.1)
+            if watcher is None:
+                time.sleep(0.1)
+                continue
+            watcher.spin(0.1)
+            elapsed = time.monotonic() - started
+            if not ready and watcher.state == 'IDLE':
+                ready = True
+                print(f'[bringup] gripper ready: state IDLE {elapsed:.1f} s after start',
+                      flush=True)
+            elif not ready and elapsed > args.ready_timeout:
+                print(f'[bringup] the gripper is not ready after {args.ready_timeout:g} s '
+                      f'(state {watcher.state or "never published"}); see the coordinator\'s '
+                      'log above: stopping the gripper', file=sys.stderr, flush=True)
+                code = 1
+                break
     finally:
+        if watcher is not None:
+            watcher.close()
         stop_processes(procs, on_kill=lambda label: print(
             f'[bringup] {label} did not stop: killing it', file=sys.stderr))
         print('[bringup] all processes stopped', flush=True)
     return code
+
+
+class StateWatcher:
+    """The coordinator's ``state`` as an arm program reads it (its own rclpy context)."""
+
+    def __init__(self, namespace: str) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        from spa_gripper.nodes.common import LATCHED
+        from std_msgs.msg import String
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        # bringup handles SIGINT itself (it stops the children): no rclpy handler.
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('bringup_watch', context=self.context)
+        self.state = ''
+        self.node.create_subscription(String, f'{namespace.rstrip("/")}/state',
+                                      self._on_state, LATCHED)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_state(self, msg) -> None:
+        if msg.data != self.state:
+            self.state = msg.data
+
+    def spin(self, timeout: float) -> None:
+        """Handle what arrived, waiting up to ``timeout`` s."""
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def close(self) -> None:
+        """Destroy the node and shut its context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
 
 
 if __name__ == '__main__':

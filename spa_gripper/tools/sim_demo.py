@@ -43,7 +43,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     from sensor_msgs.msg import FluidPressure, JointState
     from spa_gripper.core.config import load_pump
     from spa_gripper.core.objects import OBJECTS
+    from spa_gripper.nodes.common import LATCHED
     from spa_gripper.tools.bringup import commands, stop_processes
+    from std_msgs.msg import String
     from std_srvs.srv import SetBool, Trigger
 
     if args.object not in OBJECTS:
@@ -59,6 +61,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     joints: List = []
     pressures: Dict[str, List] = {'left': [], 'right': []}
     diag: Dict[str, dict] = {}
+    states: List[str] = []
 
     def on_joints(msg) -> None:
         with lock:
@@ -72,6 +75,7 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     node.create_subscription(JointState, 'joint_states', on_joints, qos_profile_sensor_data)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
+    node.create_subscription(String, 'state', lambda m: states.append(m.data), LATCHED)
     for f in pressures:
         node.create_subscription(
             FluidPressure, f'{f}/pressure',
@@ -100,17 +104,21 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     code = 0
     try:
-        ready = all(c.wait_for_service(timeout_sec=30.0) for c in [*clients.values(), lift])
-        deadline = time.monotonic() + 30.0
-        while ready and not ('controller: left finger' in diag and
-                             'controller: right finger' in diag and 'coordinator' in diag):
-            ready = time.monotonic() < deadline and all(p.poll() is None for p in procs.values())
+        # Ready is what the arm can see: the coordinator's public state reads IDLE.
+        deadline = time.monotonic() + 60.0
+        ready = False
+        while not ready and time.monotonic() < deadline and \
+                all(p.poll() is None for p in procs.values()):
+            ready = bool(states) and states[-1] == 'IDLE'
             time.sleep(0.05)
+        ready = ready and all(c.wait_for_service(timeout_sec=10.0)
+                              for c in [*clients.values(), lift])
         if not ready:
-            print('sim_demo: the gripper did not come up', file=sys.stderr)
+            print(f'sim_demo: the gripper did not become ready (state '
+                  f'{states[-1] if states else "never published"})', file=sys.stderr)
             return 1
-        print(f'gripper up ({args.design}); grasping a {args.object} placed '
-              f'{args.offset * 1e3:+.1f} mm off centre')
+        print(f'gripper ready ({args.design}, state IDLE after {time.monotonic() - t0:.1f} s); '
+              f'grasping a {args.object} placed {args.offset * 1e3:+.1f} mm off centre')
         t_grasp = time.monotonic() - t0
         reply = call(clients['grasp'], Trigger.Request())
         t_holding = time.monotonic() - t0

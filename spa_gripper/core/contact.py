@@ -1,0 +1,265 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Contact detection and contact-force estimation for one soft finger, without tactile sensors.
+
+The physics: a free finger driven by the measured gauge pressure ``P`` bends
+as the bending model says (``theta'' + 2 zeta wn theta' + wn^2 theta = b P``).
+A finger that an object blocks bends less: the *bending deficit*
+``d = theta_free - theta`` (the model driven by the measured pressure, minus
+the measured angle) is the evidence of contact.  A lack of progress alone is
+not: a finger whose controller does not act, or which has reached the
+pressure ceiling, also stops, with no deficit.
+
+:class:`ContactDetector` turns one finger's measurements into a
+:class:`Verdict` per control period:
+
+* ``CONTACT`` (after ``SUSPECT``): the deficit exceeds ``deficit`` plus
+  ``deficit_fraction`` of the predicted bending, sustained for ``confirm``.
+  Since the prediction is driven by the measured pressure, the finger is being
+  actuated (its pressure is well above what the free finger needs at its
+  angle) and it is blocked;
+* ``AT_CEILING``: the finger is free (no deficit) but its pressure is at the
+  controllers' ceiling and it has stopped: it cannot close further;
+* ``NOT_RESPONDING``: the finger lags its reference but neither its pressure
+  nor its angle has progressed for ``response_timeout``: nobody is driving it;
+* ``FREE`` otherwise.
+
+**Contact-force model** (:meth:`ContactDetector.force`).  The finger is a
+linear spring at its tip, of stiffness ``tip_stiffness`` (N/m): an obstacle
+that holds the tip back by the arc ``L d`` from where the pressure would bend
+it pushes on it with ``F = k_tip L d``, with the quasi-static deficit
+``d = k_s P - theta``: a finger pressed on an object is stiffened by it and
+barely moves, so its inertia and damping matter little, while the free-finger
+dynamics (used for detection, where the finger still moves freely) would lag
+every pressure change and under-read the force by 20-30 % (measured; an
+inverse-dynamics estimate low-passed at 2-5 wn was tried and was no better:
+it is noisier and the simulated contact's damping is not the finger's).
+Assumptions: contact at the tip; quasi-static (a soft object still being
+compressed reads high until it settles); a linear finger; the
+nominal static gain (the truth's gain error times the free bending is the
+main error: 15 % of 90 deg is 13 deg, 0.5 N on Design 1); the tip stiffness
+is the finger's (an ASSUMPTION to calibrate on a rig with a force gauge).
+Measured against the simulated plant's contact force: see
+``test/test_contact.py`` and ``benchmarks/grasp_success.py``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import enum
+import math
+from typing import Optional, Tuple
+
+from spa_gripper.core.model import BendingModel
+
+
+class Verdict(enum.StrEnum):
+    """What one finger's measurements say in one control period."""
+
+    FREE = 'FREE'
+    SUSPECT = 'SUSPECT'
+    CONTACT = 'CONTACT'
+    AT_CEILING = 'AT_CEILING'
+    NOT_RESPONDING = 'NOT_RESPONDING'
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    """
+    Thresholds of the contact rules (angles in rad, pressures in Pa, times in s).
+
+    Attributes
+    ----------
+    length : float
+        Finger length, m.
+    ceiling_pressure : float
+        The highest gauge pressure the controllers drive a finger to, Pa.
+    deficit, deficit_fraction, confirm : float
+        Contact: deficit over ``deficit`` + ``deficit_fraction`` x the predicted
+        bending, for ``confirm`` s.
+    tip_stiffness : float
+        Finger tip stiffness, N/m (force model).
+    ceiling_margin : float
+        A pressure within this of the ceiling is "at the ceiling", Pa.
+    stall_speed : float
+        Slower than this is stopped, rad/s.
+    ceiling_confirm : float
+        At the ceiling and stopped for this long: cannot close further, s.
+    response_lag : float
+        A lag behind the reference over this asks for progress, rad.
+    response_timeout : float
+        No progress for this long while lagging: not responding, s.
+    response_pressure, response_angle : float
+        Progress: the pressure rose by this (Pa) or the angle by this (rad).
+
+    """
+
+    length: float
+    ceiling_pressure: float
+    deficit: float = math.radians(3.0)
+    deficit_fraction: float = 0.2
+    confirm: float = 0.04
+    tip_stiffness: float = 25.0
+    ceiling_margin: float = 3000.0
+    stall_speed: float = 0.3
+    ceiling_confirm: float = 0.3
+    response_lag: float = math.radians(2.0)
+    response_timeout: float = 1.0
+    response_pressure: float = 2000.0
+    response_angle: float = math.radians(1.0)
+
+    def __post_init__(self) -> None:
+        for name in ('length', 'ceiling_pressure', 'deficit', 'confirm', 'tip_stiffness',
+                     'ceiling_margin', 'stall_speed', 'ceiling_confirm', 'response_lag',
+                     'response_timeout', 'response_pressure', 'response_angle'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f'{name} must be positive and finite, got {value}')
+        if not 0.0 <= self.deficit_fraction < 1.0:
+            raise ValueError('deficit_fraction must lie in [0, 1)')
+
+
+class ContactDetector:
+    """
+    One finger's free-bending prediction, contact rules and force estimate.
+
+    Parameters
+    ----------
+    config : ContactConfig
+        Thresholds.
+    model : BendingModel
+        The finger's nominal bending model (the controller's).
+
+    """
+
+    def __init__(self, config: ContactConfig, model: BendingModel) -> None:
+        self.config = config
+        self.model = model
+        self.predicted = 0.0        # free bending driven by the measured pressure, rad
+        self.predicted_rate = 0.0   # rad/s
+        self.theta = 0.0
+        self.pressure = 0.0
+        self.stamp: Optional[float] = None
+        self.reset_rules()
+
+    # -- prediction ---------------------------------------------------------------------
+    def measure(self, theta: float, pressure: float, t: float) -> None:
+        """
+        Take one measurement: angle (rad), gauge pressure (Pa), time (s).
+
+        Advances the free-bending model with the measured pressure (semi-implicit
+        Euler over the sample interval; the first sample starts it at rest at the
+        measured angle).
+        """
+        if self.stamp is not None and t > self.stamp:
+            dt = t - self.stamp
+            m = self.model
+            acc = m.pressure_gain * pressure - m.omega_n ** 2 * self.predicted - \
+                2.0 * m.damping_ratio * m.omega_n * self.predicted_rate
+            self.predicted_rate += acc * dt
+            self.predicted += self.predicted_rate * dt
+        elif self.stamp is None:
+            self.predicted = theta
+            self.predicted_rate = 0.0
+        self.theta, self.pressure, self.stamp = theta, pressure, t
+
+    @property
+    def free_bending(self) -> float:
+        """Where the measured pressure would bend the free finger, rad."""
+        return self.predicted
+
+    @property
+    def deficit(self) -> float:
+        """Bending deficit: free bending minus measured angle, rad."""
+        return self.free_bending - self.theta
+
+    @property
+    def threshold(self) -> float:
+        """Deficit above which the finger is blocked, rad."""
+        cfg = self.config
+        return cfg.deficit + cfg.deficit_fraction * max(self.free_bending, 0.0)
+
+    @property
+    def static_deficit(self) -> float:
+        """Quasi-static bending deficit ``k_s P - theta``, rad (what the force uses)."""
+        return self.model.static_gain * self.pressure - self.theta
+
+    def force(self) -> float:
+        """Estimated tip contact force, N (``k_tip L max(deficit, 0)``; see the module)."""
+        return self.config.tip_stiffness * self.config.length * max(self.static_deficit, 0.0)
+
+    def static_pressure(self, angle: float) -> float:
+        """Gauge pressure that holds the free finger at ``angle`` (nominal gain), Pa."""
+        return angle / self.model.static_gain
+
+    # -- the rules ----------------------------------------------------------------------
+    def reset_rules(self) -> None:
+        """Forget suspicion and progress windows (a new grasp starts)."""
+        self.verdict = Verdict.FREE
+        self.suspect_since: Optional[float] = None
+        self.contact_time: Optional[float] = None
+        self.contact_angle: Optional[float] = None
+        self._ceiling_since: Optional[float] = None
+        self._window: Optional[Tuple[float, float, float]] = None
+
+    def assess(self, t: float, speed: float, lag: float) -> Verdict:
+        """
+        Apply the rules to the latest measurement.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        speed : float
+            Filtered angular speed, rad/s.
+        lag : float
+            How far the finger is behind its reference, in the closing direction, rad.
+
+        Returns
+        -------
+        Verdict
+            ``CONTACT`` stays until :meth:`reset_rules`.
+
+        """
+        if self.verdict == Verdict.CONTACT:
+            return self.verdict
+        cfg = self.config
+        blocked = self.deficit > self.threshold
+        if blocked:
+            if self.suspect_since is None:
+                self.suspect_since = t
+            if t - self.suspect_since >= cfg.confirm:
+                self.verdict = Verdict.CONTACT
+                self.contact_time = self.suspect_since
+                self.contact_angle = self.theta
+                return self.verdict
+            self.verdict = Verdict.SUSPECT
+            return self.verdict
+        self.suspect_since = None
+        at_ceiling = self.pressure >= cfg.ceiling_pressure - cfg.ceiling_margin and \
+            abs(speed) < cfg.stall_speed
+        if at_ceiling:
+            if self._ceiling_since is None:
+                self._ceiling_since = t
+            if t - self._ceiling_since >= cfg.ceiling_confirm:
+                self.verdict = Verdict.AT_CEILING
+                return self.verdict
+        else:
+            self._ceiling_since = None
+        if lag <= cfg.response_lag:
+            self._window = None
+        elif self._window is None or self.pressure - self._window[1] >= cfg.response_pressure \
+                or self.theta - self._window[2] >= cfg.response_angle:
+            self._window = (t, self.pressure, self.theta)   # progress: a new window
+        elif t - self._window[0] >= cfg.response_timeout:
+            self.verdict = Verdict.NOT_RESPONDING
+            return self.verdict
+        self.verdict = Verdict.FREE
+        return self.verdict
+
+    def describe(self) -> str:
+        """Angle, pressure and deficit in degrees and kPa, for messages."""
+        return (f'{math.degrees(self.theta):.1f} deg at {self.pressure / 1e3:.1f} kPa, '
+                f'deficit {math.degrees(self.deficit):.1f} deg (threshold '
+                f'{math.degrees(self.threshold):.1f} deg)')

@@ -1,0 +1,276 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Contact rules, the force estimate, readiness and controller health (no ROS)."""
+
+import dataclasses
+import math
+import random
+
+import numpy as np
+import pytest
+from spa_gripper.core.contact import ContactConfig, ContactDetector, Verdict
+from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.grasp_sim import run_grasp
+from spa_gripper.core.model import BendingModel
+from spa_gripper.core.objects import OBJECTS
+from spa_gripper.core.states import (
+    ControllerState, FingerEvidence, GripperState, Outcome, parse_state)
+
+S = GripperState
+DT = 0.01
+
+
+def _detector(design):
+    model = BendingModel(design.true_natural_frequency, design.damping_ratio,
+                         design.static_gain)
+    return ContactDetector(ContactConfig(length=design.length,
+                                         ceiling_pressure=0.9 * design.safe_pressure), model)
+
+
+def _run(det, samples, lag=0.0):
+    """Feed (theta, pressure) samples at 100 Hz; return the verdicts."""
+    out = []
+    for k, (theta, pressure) in enumerate(samples):
+        t = k * DT
+        det.measure(theta, pressure, t)
+        out.append(det.assess(t, 0.0 if k == 0 else (theta - samples[k - 1][0]) / DT, lag))
+    return out
+
+
+def test_a_free_finger_following_its_pressure_is_never_a_contact(designs):
+    d = designs['design1']
+    det = _detector(d)
+    model = det.model
+    # The exact free response to a pressure ramp, integrated finely: no deficit.
+    theta, rate, samples = 0.0, 0.0, []
+    for k in range(400):
+        p = min(k * 200.0, 60e3)
+        for _ in range(10):
+            acc = model.pressure_gain * p - model.omega_n ** 2 * theta - \
+                2 * model.damping_ratio * model.omega_n * rate
+            rate += acc * DT / 10
+            theta += rate * DT / 10
+        samples.append((theta, p))
+    verdicts = _run(det, samples)
+    assert Verdict.CONTACT not in verdicts and Verdict.SUSPECT not in verdicts
+    assert abs(det.deficit) < math.radians(1.0)
+
+
+def test_a_blocked_actuated_finger_is_a_contact_with_its_force(designs):
+    d = designs['design1']
+    det = _detector(d)
+    stop = math.radians(20.0)
+    ramp = np.linspace(0.0, 40e3, 200)
+    samples = [(0.0, 0.0)] * 5 + [(min(stop, d.static_gain * p), p) for p in ramp]
+    verdicts = _run(det, samples)
+    assert verdicts[-1] == Verdict.CONTACT
+    assert Verdict.SUSPECT in verdicts           # confirmed over contact_confirm, not at once
+    assert det.contact_angle == pytest.approx(stop)
+    # F = k_tip L (free bending - angle), with the quasi-static free bending k_s P.
+    free = d.static_gain * 40e3
+    assert det.force() == pytest.approx(25.0 * d.length * (free - stop), rel=0.05)
+
+
+def test_one_blocked_sample_is_not_a_contact(designs):
+    d = designs['design1']
+    det = _detector(d)
+    samples = [(0.0, 0.0)] * 5 + [(0.0, 30e3)] + [(0.0, 0.0)] * 20
+    verdicts = _run(det, samples)
+    assert Verdict.CONTACT not in verdicts
+
+
+def test_a_finger_nobody_drives_is_not_responding_never_a_contact(designs):
+    d = designs['design1']
+    det = _detector(d)
+    # It lags its reference (as when its controller never started) at 0 Pa.
+    verdicts = _run(det, [(0.0, 0.0)] * 150, lag=math.radians(6.0))
+    assert Verdict.CONTACT not in verdicts and Verdict.SUSPECT not in verdicts
+    assert verdicts[-1] == Verdict.NOT_RESPONDING
+    assert verdicts.index(Verdict.NOT_RESPONDING) * DT == pytest.approx(1.0, abs=0.03)
+
+
+def test_a_slow_but_progressing_finger_is_responding(designs):
+    d = designs['design1']
+    det = _detector(d)
+    # Lagging, but its pressure keeps rising (a finger catching up on a slow pump).
+    samples = [(d.static_gain * 15.0 * k, 15.0 * k) for k in range(300)]
+    verdicts = _run(det, samples, lag=math.radians(5.0))
+    assert Verdict.NOT_RESPONDING not in verdicts
+
+
+def test_a_free_finger_at_the_ceiling_short_of_its_goal_is_not_a_touch(designs):
+    d = designs['design1']
+    det = _detector(d)
+    ceiling = 0.9 * d.safe_pressure
+    # A weak finger (gain 15 % low) that stopped at the ceiling.
+    theta = 0.85 * d.static_gain * ceiling
+    verdicts = _run(det, [(theta, ceiling)] * 600, lag=math.radians(6.0))
+    assert Verdict.CONTACT not in verdicts and Verdict.SUSPECT not in verdicts
+    assert verdicts[-1] == Verdict.AT_CEILING
+
+
+def test_sensor_noise_at_rest_is_neither_contact_nor_fault(designs, pump):
+    d = designs['design1']
+    det = _detector(d)
+    rng = random.Random(1)
+    samples = [(rng.gauss(0.0, math.radians(0.2)), max(0.0, rng.gauss(0.0, 450.0)))
+               for _ in range(3000)]
+    verdicts = _run(det, samples)
+    assert set(verdicts) == {Verdict.FREE}
+
+
+def test_contact_config_is_validated(designs):
+    with pytest.raises(ValueError):
+        ContactConfig(length=0.094, ceiling_pressure=-1.0)
+    with pytest.raises(ValueError):
+        ContactConfig(length=0.094, ceiling_pressure=80e3, deficit_fraction=1.5)
+
+
+def test_states_parse_and_outcomes_carry_evidence():
+    assert parse_state(GripperState, 'HOLDING') is S.HOLDING
+    assert S.FAULT.pumps_stopped and S.STOPPED.pumps_stopped and not S.IDLE.pumps_stopped
+    with pytest.raises(ValueError, match='expected one of'):
+        parse_state(ControllerState, 'RUNING')
+    e = FingerEvidence(True, math.radians(20.0), math.radians(30.0), 40e3,
+                       math.radians(10.0), 0.41)
+    text = Outcome(True, 'holding', {'left': e}).text()
+    assert 'contact at 20.0 deg' in text and '0.41 N' in text
+
+
+# -- the coordinator's readiness and controller health ----------------------------------
+def _feed(c, t, controllers=(ControllerState.RUNNING,) * 2, output=True, theta=0.0):
+    for f, state in zip(('left', 'right'), controllers):
+        c.measure(f, theta, 0.0, t)
+        if state is not None:
+            c.controller_report(f, state, t)
+        if output:
+            c.controller_output(f, t)
+
+
+def test_starting_until_both_controllers_run_and_requests_are_refused(designs, pump):
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    t = 0.0
+    for _ in range(50):
+        _feed(c, t, (ControllerState.RUNNING, ControllerState.STARTING))
+        c.step(t)
+        t += DT
+    assert c.state == S.STARTING
+    assert 'right controller (STARTING)' in c.message
+    for request in (lambda: c.grasp(t), lambda: c.command(0.5, t), lambda: c.release(t)):
+        with pytest.raises(InvalidReferenceError, match='not ready'):
+            request()
+    assert c.state == S.STARTING and c.move is None
+    _feed(c, t)
+    c.step(t)
+    assert c.state == S.IDLE
+    c.grasp(t + DT)
+    assert c.state == S.CLOSING
+
+
+def test_a_silent_controller_keeps_it_starting(designs, pump):
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    _feed(c, 0.0, output=False)
+    c.step(0.0)
+    assert c.state == S.STARTING and 'pump commands' in c.message
+
+
+@pytest.mark.parametrize('when', [S.IDLE, S.HOLDING])
+def test_a_controller_that_stops_running_faults_within_half_a_second(designs, pump, when):
+    cfg = CoordinatorConfig(designs['design1'], pump)
+    c = Coordinator(cfg)
+    _feed(c, 0.0)
+    c.step(0.0)
+    if when == S.HOLDING:
+        c.state = S.HOLDING           # as after a grasp (the fingers' state is irrelevant here)
+        c._held = {'left': 10e3, 'right': 10e3}
+        c.weak_since = None
+        c._check_hold = lambda t: None
+    t = 0.01
+    # Left goes STALE; right is fine.
+    while c.state == when and t < 2.0:
+        _feed(c, t, (ControllerState.STALE, ControllerState.RUNNING))
+        c.step(t)
+        t += DT
+    assert c.state == S.FAULT and 'left controller STALE' in c.message
+    assert t - 0.01 <= 0.5
+    # A crash: no pump commands at all.
+    c2 = Coordinator(cfg)
+    _feed(c2, 0.0)
+    c2.step(0.0)
+    t = 0.01
+    while c2.state == S.IDLE and t < 2.0:
+        _feed(c2, t, output=False)
+        c2.step(t)
+        t += DT
+    assert c2.state == S.FAULT and 'not responding' in c2.message and t <= 0.5
+
+
+def test_a_brief_state_change_is_tolerated(designs, pump):
+    # Leaving STOPPED, the controllers report HELD_AT_ZERO until the new state reaches them.
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    _feed(c, 0.0)
+    c.step(0.0)
+    c.stop(0.0)
+    _feed(c, 0.01, (ControllerState.HELD_AT_ZERO,) * 2)
+    c.step(0.01)
+    c.command(0.3, 0.02)
+    for k in range(3, 20):
+        _feed(c, k * DT, (ControllerState.HELD_AT_ZERO,) * 2)
+        c.step(k * DT)
+    assert c.state == S.MOVING
+    for k in range(20, 60):
+        _feed(c, k * DT, (ControllerState.HELD_AT_ZERO,) * 2)
+        c.step(k * DT)
+    assert c.state == S.FAULT and 'HELD_AT_ZERO' in c.message
+
+
+def test_a_grasp_whose_fingers_nobody_drives_faults_and_never_holds(designs, pump):
+    # The live failure of issue 11: controllers that do not act on the references.
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    _feed(c, 0.0)
+    c.step(0.0)
+    c.grasp(0.0)
+    t = 0.0
+    states = set()
+    while c.state == S.CLOSING and t < 10.0:
+        t += DT
+        _feed(c, t)          # they report RUNNING, but the fingers stay at 0 at 0 Pa
+        c.step(t)
+        states.add(c.state)
+    assert S.HOLDING not in states and S.NO_OBJECT not in states
+    assert c.state == S.FAULT and 'not responding' in c.message
+    assert not c.outcome.success and not any(e.contact for e in c.outcome.evidence.values())
+
+
+# -- whole grasps in the fast simulation ------------------------------------------------
+def test_no_object_with_a_weak_finger_says_which_could_not_close(designs, pump):
+    # A lower safe pressure puts close_angle within 4 % of what a nominal finger reaches
+    # at the ceiling: seed 0's left finger (static gain 14 % low) stops short, untouched.
+    d = dataclasses.replace(designs['design1'], safe_pressure=64e3, max_angle=1.9)
+    r = run_grasp(d, pump, None, 'coordinated', seed=0)
+    assert r.outcome == 'no_object', r.message
+    assert r.message.startswith('left could not close beyond'), r.message
+    assert 'pressure ceiling' in r.message and 'touched' not in r.message
+
+
+def test_the_force_estimate_follows_the_simulated_contact_force(designs, pump):
+    """The printed bound: estimate vs the plant's true force, at HOLDING and settled."""
+    d = designs['design1']
+    at_holding, settled, during = [], [], []
+    for k, name in enumerate(sorted(OBJECTS) * 3):
+        r = run_grasp(d, pump, OBJECTS[name], 'coordinated', seed=200 + k, offset=0.0005)
+        assert r.outcome == 'held', r.message
+        during.append(r.force_error_max)
+        at_holding += [e - f for e, f in zip(r.estimated_forces, r.holding_forces)]
+        settled += [(e - f) / f for e, f in zip(r.settled_estimates, r.settled_forces)]
+        # HOLDING is only reported with force on both fingers, in the truth too.
+        assert min(r.holding_forces) > 0.2 and min(r.estimated_forces) >= 0.2
+    print(f'\nforce estimate - simulated contact force over {len(during)} holds: '
+          f'at HOLDING {min(at_holding):+.2f} .. {max(at_holding):+.2f} N; settled (end of '
+          f'the lift) {min(settled):+.0%} .. {max(settled):+.0%}; largest |error| while '
+          f'holding {max(during):.2f} N')
+    # Settled, the error is the static-gain error (+-15 %) times the free bending over the
+    # deficit; at HOLDING a soft object still being compressed reads high.
+    assert max(abs(e) for e in settled) < 0.4
+    assert max(abs(e) for e in at_holding) < 1.0
