@@ -212,14 +212,15 @@ def test_a_brief_state_change_is_tolerated(designs, pump):
     _feed(c, 0.0)
     c.step(0.0)
     c.stop(0.0)
-    _feed(c, 0.01, (ControllerState.HELD_AT_ZERO,) * 2)
-    c.step(0.01)
-    c.command(0.3, 0.02)
-    for k in range(3, 20):
+    for k in range(1, 100):    # a long stop: they hold their pumps at zero for a second
+        _feed(c, k * DT, (ControllerState.HELD_AT_ZERO,) * 2)
+        c.step(k * DT)
+    c.command(0.3, 0.99)
+    for k in range(100, 117):
         _feed(c, k * DT, (ControllerState.HELD_AT_ZERO,) * 2)
         c.step(k * DT)
     assert c.state == S.MOVING
-    for k in range(20, 60):
+    for k in range(117, 150):   # but not for longer than the grace
         _feed(c, k * DT, (ControllerState.HELD_AT_ZERO,) * 2)
         c.step(k * DT)
     assert c.state == S.FAULT and 'HELD_AT_ZERO' in c.message

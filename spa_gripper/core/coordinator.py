@@ -233,6 +233,7 @@ class Coordinator:
         self.outcome: Optional[Outcome] = None
         self._held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
         self._rest: Dict[str, FingerReference] = {}
+        self._pumps_released_at = -math.inf   # when the gripper last left FAULT / STOPPED
 
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
@@ -348,6 +349,9 @@ class Coordinator:
         problems = self._controller_problems(t, tolerate_held=True, immediate=True)
         if problems:
             raise InvalidReferenceError('; '.join(problems) + ': refused')
+        if self.state.pumps_stopped:
+            # The controllers learn of the new state from now on: their grace starts here.
+            self._pumps_released_at = t
 
     def _enter(self, state: GripperState, message: str) -> None:
         self.state = state
@@ -408,7 +412,7 @@ class Coordinator:
                 tolerate_held and w.controller == ControllerState.HELD_AT_ZERO)
             if ok:
                 continue
-            held_for = t - w.controller_since
+            held_for = t - max(w.controller_since, self._pumps_released_at)
             if immediate or held_for >= cfg.controller_grace:
                 name = w.controller.value if w.controller is not None else 'no state'
                 out.append(f'{f} controller {name}' +

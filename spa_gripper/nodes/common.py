@@ -132,6 +132,18 @@ class StopRequest:
         """Whether a stop was asked for."""
         return self.event.is_set()
 
+    @staticmethod
+    def ignore_from_now() -> None:
+        """
+        Ignore SIGINT and SIGTERM for the rest of the process.
+
+        Called once the node is down: Python restores the default handlers while the
+        interpreter finalizes (which, with DDS to tear down, takes a while), and a
+        late second SIGINT would then kill the process with status -2.
+        """
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+
 
 def init(args: Optional[List[str]] = None) -> StopRequest:
     """``rclpy.init`` without rclpy's signal handlers; return the stop flag that replaces them."""
@@ -189,4 +201,5 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
             code = getattr(node, 'exit_code', code)
             node.destroy_node()
         rclpy.try_shutdown()
+        stop.ignore_from_now()
     return code

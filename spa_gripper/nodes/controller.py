@@ -36,6 +36,7 @@ from typing import List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -330,6 +331,8 @@ class ControllerNode(Node):
         try:
             self.pub.publish(Float64(data=0.0))
             self._set_state(ControllerState.HELD_AT_ZERO, 'shutting down: pump command zero')
+            # Reliable subscribers (a driver, a recorder) get the zero before we vanish.
+            self.pub.wait_for_all_acked(Duration(seconds=0.3))
         except Exception as err:  # noqa: B902 - a dead context must not hide the teardown
             self.get_logger().warning(f'could not send the final zero command: {err}')
         super().destroy_node()

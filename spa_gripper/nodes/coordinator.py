@@ -339,6 +339,7 @@ def main(args: Optional[List[str]] = None) -> int:
             if node is not None:
                 node.destroy_node()
         rclpy.try_shutdown()
+        stop.ignore_from_now()
     return code
 
 

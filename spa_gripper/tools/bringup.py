@@ -164,6 +164,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                 code = 1
                 break
     finally:
+        # Stopping now: later signals (a second Ctrl-C, launch's own SIGINT) change nothing,
+        # also while the interpreter finalizes.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if watcher is not None:
             watcher.close()
         stop_processes(procs, on_kill=lambda label: print(

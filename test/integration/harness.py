@@ -17,9 +17,13 @@ from typing import Callable, Dict, List, Optional
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from spa_gripper.tools.bringup import stop_processes
 
 REPO = Path(__file__).resolve().parents[2]
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The QoS of the state topics (reliable, transient_local)."""
 _domains = itertools.count()
 
 
@@ -133,6 +137,20 @@ class Probe:
             if time.monotonic() > deadline:
                 raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
             time.sleep(0.02)
+
+    def controller_states(self, namespace: str = '/spa_gripper',
+                          fingers: tuple = ('left', 'right')) -> Dict[str, List]:
+        """Record each finger's ``controller_state`` (transient_local: the last one arrives)."""
+        from std_msgs.msg import String
+        return {f: self.record(String, f'{namespace}/{f}/controller_state', LATCHED,
+                               lambda m: m.data) for f in fingers}
+
+    def wait_running(self, states: Dict[str, List], timeout: float = 30.0) -> None:
+        """Wait until every controller's last reported state is RUNNING (the public signal)."""
+        def running() -> bool:
+            with self.lock:
+                return all(s and s[-1][1] == 'RUNNING' for s in states.values())
+        self.wait_for(running, timeout, 'controller_state RUNNING from ' + ', '.join(states))
 
     def close(self) -> None:
         """Stop spinning and shut the context down."""

@@ -18,10 +18,6 @@ from std_msgs.msg import Float64
 from .harness import next_domain_id, Probe, Stack
 
 NS = '/spa_gripper'
-# Timing-sensitive tests of several 100 Hz processes on a shared 2-core machine: a failure
-# is retried (pytest-rerunfailures) and shows as a rerun in the summary. Known flakes are
-# described in the issue notes; they are not hidden from the report.
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=2)
 FINGERS = ('left', 'right')
 DESIGN = load_design('design1')
 ATM = load_pump().atmospheric_pressure
@@ -55,8 +51,8 @@ class Gripper:
         self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
         self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
                           for f in FINGERS}
-        self.probe.wait_for(lambda: all(len(c) > 20 for c in self.commands.values()), 30.0,
-                            'pump commands from both controllers')
+        self.controller_states = self.probe.controller_states()
+        self.probe.wait_running(self.controller_states)
 
     def send(self, angle: float) -> None:
         for pub in self.setpoints.values():

@@ -18,10 +18,6 @@ from std_srvs.srv import SetBool, Trigger
 from .harness import next_domain_id, Probe, Stack
 
 NS = '/spa_gripper'
-# Timing-sensitive tests of several 100 Hz processes on a shared 2-core machine: a failure
-# is retried (pytest-rerunfailures) and shows as a rerun in the summary. Known flakes are
-# described in the issue notes; they are not hidden from the report.
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=2)
 
 
 def _latched():
@@ -33,7 +29,7 @@ def _latched():
 class Arm:
     """What an arm program has: topics and services of one gripper."""
 
-    def __init__(self, domain: int) -> None:
+    def __init__(self, domain: int, wait_ready: bool = True) -> None:
         self.probe = Probe(domain, 'arm')
         self.joints = self.probe.record(JointState, f'{NS}/joint_states',
                                         qos_profile_sensor_data,
@@ -42,6 +38,9 @@ class Arm:
         self.commands = {f: self.probe.record(Float64, f'{NS}/{f}/pump_command',
                                               qos_profile_sensor_data, lambda m: m.data)
                          for f in ('left', 'right')}
+        self.forces = {f: self.probe.record(Float64, f'{NS}/{f}/contact_force', 50,
+                                            lambda m: m.data) for f in ('left', 'right')}
+        self.controller_states = self.probe.controller_states(NS)
         self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
         node = self.probe.node
         self.clients = {n: node.create_client(Trigger, f'{NS}/{n}')
@@ -50,13 +49,13 @@ class Arm:
         self.command = None
         for c in self.clients.values():
             assert c.wait_for_service(timeout_sec=30.0)
-        self.probe.wait_for(lambda: self.states and len(self.joints) > 20, 30.0,
-                            'state and joint_states')
-        self.probe.wait_for(lambda: self.coordinator_status().get('measurements_fresh') ==
-                            'True', 30.0, 'the coordinator to see both fingers')
-        # Ready = both controllers running (they design, check and start after the plant).
-        self.probe.wait_for(lambda: all(len(c) > 50 for c in self.commands.values()), 30.0,
-                            'pump commands from both controllers')
+        if wait_ready:
+            self.wait_ready()
+
+    def wait_ready(self, timeout: float = 60.0) -> None:
+        """Wait for what an arm program can see: the public state IDLE."""
+        self.probe.wait_for(lambda: self.states and self.state() == 'IDLE', timeout,
+                            'state IDLE')
 
     def coordinator_status(self) -> dict:
         with self.probe.lock:
@@ -104,11 +103,24 @@ def gripper(tmp_path_factory):
     stack.stop()
 
 
+def _last(records, since: float = -math.inf):
+    return [v for t, v in records if t >= since]
+
+
 def test_grasp_holds_the_object_and_release_opens(gripper):
     stack, arm = gripper
+    assert 'gripper ready: state IDLE' in stack.log('bringup')
+    arm.probe.wait_running(arm.controller_states, 5.0)
     reply = arm.call('grasp')
     assert reply.success and 'holding' in reply.message, reply.message
+    # The reply carries the evidence: per-finger contact angle, deficit and force.
+    for f in ('left', 'right'):
+        assert re.search(rf'{f}: contact at [\d.]+ deg, .* deficit [\d.]+ deg, force [\d.]+ N',
+                         reply.message), reply.message
     arm.probe.wait_for(lambda: arm.state() == 'HOLDING', 2.0, 'state HOLDING')
+    # contact_force: the estimate, from the bending deficit, on both fingers.
+    arm.probe.wait_for(lambda: all(_last(arm.forces[f]) and _last(arm.forces[f])[-1] > 0.2
+                                   for f in ('left', 'right')), 2.0, 'contact forces > 0.2 N')
     t0 = time.monotonic()
     future = arm.lift.call_async(SetBool.Request(data=True))
     arm.probe.wait_for(future.done, 10.0, 'lift')
@@ -128,6 +140,9 @@ def test_grasp_holds_the_object_and_release_opens(gripper):
     rows = arm.angles(time.monotonic() - 0.3)
     assert np.all(np.degrees(np.abs(rows[:, 1:])) < 4.0)
     arm.probe.wait_for(lambda: arm.state() == 'IDLE', 2.0, 'state IDLE')
+    # Free again: no contact, no force.
+    arm.probe.wait_for(lambda: all(_last(arm.forces[f])[-1] == 0.0 for f in ('left', 'right')),
+                       2.0, 'contact forces back to 0')
 
 
 def test_nan_and_out_of_range_commands_change_nothing(gripper):
@@ -191,11 +206,19 @@ def test_bringup_stops_everything_on_ctrl_c(tmp_path):
     stack = Stack(next_domain_id(), tmp_path)
     proc = stack.start_plain('bringup', 'bringup')
     _wait_started(stack)
-    time.sleep(2.0)
+    deadline = time.monotonic() + 60.0
+    while 'gripper ready' not in stack.log('bringup'):
+        assert time.monotonic() < deadline, stack.log('bringup')
+        time.sleep(0.1)
     pids = [int(p) for p in re.findall(r'pid (\d+)', stack.log('bringup'))]
     assert len(pids) == 4
+    # Twice, as a terminal and a launcher both would.
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=30) == 0
+    log = stack.log('bringup')
+    assert 'Traceback' not in log and 'did not stop' not in log, log
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             import os
@@ -229,6 +252,10 @@ def test_no_object_and_sensor_loss(tmp_path):
     try:
         reply = arm.call('grasp')
         assert not reply.success and 'NO_OBJECT' in reply.message, reply.message
+        # Nothing was touched, and the reply says so for each finger.
+        assert 'without contact' in reply.message and 'touched' not in reply.message, \
+            reply.message
+        assert reply.message.count('no contact') == 2, reply.message
         arm.probe.wait_for(lambda: arm.state() == 'NO_OBJECT', 2.0, 'state NO_OBJECT')
         assert arm.call('release').success
         # Sensor loss during a grasp: FAULT, and the pumps stop.
@@ -246,6 +273,102 @@ def test_no_object_and_sensor_loss(tmp_path):
                 late = [c for t, c in arm.commands[f] if t > t_kill + 0.3]
             assert late and all(c == 0.0 for c in late), f
         assert stack.alive() == ['controller_left', 'controller_right', 'coordinator']
+    finally:
+        arm.close()
+        stack.stop()
+
+
+def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_path):
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=3')
+    stack.start('coordinator', 'coordinator')
+    arm = Arm(domain, wait_ready=False)
+    try:
+        arm.probe.wait_for(lambda: arm.states and arm.state() == 'STARTING', 20.0,
+                           'state STARTING')
+        # No controllers: the gripper is not ready, and says what it waits for.
+        reply = arm.call('grasp')
+        assert not reply.success and 'STARTING' in reply.message, reply.message
+        assert 'left controller' in reply.message and 'right controller' in reply.message
+        pub = arm.probe.publisher(Float64, f'{NS}/command')
+        pub.publish(Float64(data=0.5))
+        arm.probe.wait_for(lambda: 'rejected command: not ready' in stack.log('coordinator'),
+                           5.0, 'the command to be rejected')
+        assert arm.state() == 'STARTING'
+        for f in ('left', 'right'):
+            stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}', '-r',
+                        f'__node:=controller_{f}')
+        arm.wait_ready()
+        # (Latched: it arrives once this probe has discovered the new controllers.)
+        arm.probe.wait_running(arm.controller_states, 5.0)
+        with arm.probe.lock:
+            seen = [s for _, s in arm.states]
+        assert seen[-2:] == ['STARTING', 'IDLE'], seen
+        # A controller that dies takes the gripper to FAULT within 0.5 s; the other
+        # controller then holds its pump at zero.
+        time.sleep(0.5)
+        wall_kill = time.time()
+        stack.kill('controller_left')
+        arm.probe.wait_for(lambda: arm.state() == 'FAULT', 2.0, 'state FAULT')
+        # When the coordinator decided (its log's wall-clock stamp), not when this probe
+        # got round to reading the state: the arm's own executor lag is not the gripper's.
+        found = re.search(r'\[ERROR\] \[([\d.]+)\] \[spa_gripper.coordinator\]: state FAULT: '
+                          r'left controller not responding', stack.log('coordinator'))
+        assert found, stack.log('coordinator')
+        delay = float(found.group(1)) - wall_kill
+        print(f'FAULT {delay:.3f} s after the kill')
+        assert 0.0 < delay <= 0.5, f'FAULT {delay:.3f} s after the kill'
+        arm.probe.wait_for(lambda: arm.controller_states['right'][-1][1] == 'HELD_AT_ZERO',
+                           2.0, 'the right controller to hold its pump at zero')
+        # Refused while the left controller is gone; accepted once it is back.
+        reply = arm.call('release')
+        assert not reply.success and 'left controller' in reply.message, reply.message
+        stack.start('controller_left', 'controller', '-p', 'finger:=left', '-r',
+                    '__node:=controller_left')
+        arm.probe.wait_for(lambda: arm.controller_states['left'][-1][1] == 'HELD_AT_ZERO',
+                           30.0, 'the new left controller to report')
+        reply = arm.call('release')
+        assert reply.success, reply.message
+        arm.probe.wait_for(lambda: arm.state() == 'IDLE', 5.0, 'state IDLE')
+        arm.probe.wait_running(arm.controller_states, 5.0)
+    finally:
+        arm.close()
+        stack.stop()
+
+
+def test_a_double_sigint_ends_every_node_cleanly_with_the_pumps_at_zero(tmp_path):
+    # ros2 launch and a terminal both deliver SIGINT: every node sees it twice.
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=1')
+    for f in ('left', 'right'):
+        stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}', '-r',
+                    f'__node:=controller_{f}')
+    stack.start('coordinator', 'coordinator')
+    arm = Arm(domain)
+    reliable = {f: arm.probe.record(Float64, f'{NS}/{f}/pump_command', 50, lambda m: m.data)
+                for f in ('left', 'right')}
+    try:
+        pub = arm.probe.publisher(Float64, f'{NS}/command')
+        pub.publish(Float64(data=math.radians(30.0)))
+        # Mid-move, the pumps are running when the signals come.
+        arm.probe.wait_for(lambda: arm.state() == 'MOVING', 5.0, 'state MOVING')
+        arm.probe.wait_for(lambda: all(len(r) > 10 for r in reliable.values()), 10.0,
+                           'pump commands on the reliable subscriptions')
+        order = ['controller_left', 'controller_right', 'coordinator', 'sim_plant']
+        for label in order:
+            stack.procs[label].send_signal(signal.SIGINT)
+        time.sleep(0.02)
+        for label in order:
+            stack.procs[label].send_signal(signal.SIGINT)
+        for label in order:
+            assert stack.procs[label].wait(timeout=15) == 0, (label, stack.log(label))
+            log = stack.log(label)
+            assert 'Traceback' not in log and 'KeyboardInterrupt' not in log, (label, log)
+        with arm.probe.lock:
+            for f in ('left', 'right'):
+                assert reliable[f] and reliable[f][-1][1] == 0.0, (f, reliable[f][-3:])
     finally:
         arm.close()
         stack.stop()

@@ -11,7 +11,6 @@ from spa_gripper.core.identification import fit_second_order, load_csv
 
 from .harness import executable, next_domain_id, Probe, Stack
 
-pytestmark = pytest.mark.flaky(reruns=2, reruns_delay=2)
 
 
 def _run(stack: Stack, name: str, *args: str, timeout: float = 120.0):
