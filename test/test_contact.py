@@ -275,3 +275,25 @@ def test_the_force_estimate_follows_the_simulated_contact_force(designs, pump):
     # deficit; at HOLDING a soft object still being compressed reads high.
     assert max(abs(e) for e in settled) < 0.4
     assert max(abs(e) for e in at_holding) < 1.0
+
+
+def test_its_own_stall_is_not_blamed_on_the_controllers(designs, pump):
+    # A busy machine holds the coordinator up for 0.4 s; the messages that came meanwhile
+    # are read right after its first late step.
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    _feed(c, 0.0)
+    c.step(0.0)
+    c.step(0.4)
+    assert c.state == S.IDLE and c.stalls == 1 and c.longest_stall == pytest.approx(0.4)
+    for k in range(41, 80):
+        _feed(c, k * DT)
+        c.step(k * DT)
+    assert c.state == S.IDLE
+    # A real outage after a stall is still caught, just after the recovery window.
+    c.step(1.2)
+    t = 1.2
+    while c.state == S.IDLE and t < 3.0:
+        t += DT
+        c.step(t)
+    assert c.state == S.FAULT and 'not responding' in c.message
+    assert t <= 1.2 + c.config.stall_recovery + DT

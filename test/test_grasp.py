@@ -146,7 +146,8 @@ def test_stale_measurements_fault_and_stop_pumps(designs, pump):
     c = _fed(designs, pump)
     c.grasp(0.0)
     assert c.state == CLOSING
-    c.step(0.8)  # nothing measured for 0.8 s
+    for k in range(1, 80):  # the loop runs, nothing is measured for 0.8 s
+        c.step(k * 0.01)
     assert c.state == FAULT and c.pumps_stopped
     with pytest.raises(InvalidReferenceError):
         c.grasp(0.9)

@@ -116,6 +116,12 @@ class CoordinatorConfig:
     controller_grace : float
         A controller state other than RUNNING is tolerated this long (a state
         change travelling to the controller and back).
+    stall_gap, stall_recovery : float
+        A step this long after the previous one means the coordinator itself was
+        held up (a busy machine): the messages that arrived meanwhile are still
+        queued, so stale-measurement and controller-timeout verdicts wait
+        ``stall_recovery`` for them to be read (the stall is counted in
+        ``stalls`` / ``longest_stall``).
 
     """
 
@@ -142,15 +148,18 @@ class CoordinatorConfig:
     hold_settle: float = 0.4
     stale_timeout: float = 0.5
     limit_confirm: float = 0.1
-    controller_timeout: float = 0.3
+    controller_timeout: float = 0.25
     controller_grace: float = 0.25
+    stall_gap: float = 0.1
+    stall_recovery: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ('close_angle', 'approach_speed', 'squeeze', 'stall_speed',
                      'contact_confirm', 'contact_deficit', 'ceiling_confirm', 'response_timeout',
                      'tip_stiffness', 'min_hold_force', 'sync_lag_start', 'sync_lag_stop',
                      'goal_tolerance', 'settle_timeout', 'hold_settle', 'stale_timeout',
-                     'limit_confirm', 'controller_timeout', 'controller_grace'):
+                     'limit_confirm', 'controller_timeout', 'controller_grace', 'stall_gap',
+                     'stall_recovery'):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f'{name} must be positive and finite, got {value}')
@@ -234,6 +243,9 @@ class Coordinator:
         self._held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
         self._rest: Dict[str, FingerReference] = {}
         self._pumps_released_at = -math.inf   # when the gripper last left FAULT / STOPPED
+        self._judge_ages_from = -math.inf     # age-based verdicts wait after a stall
+        self.stalls = 0
+        self.longest_stall = 0.0
 
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
@@ -438,6 +450,13 @@ class Coordinator:
         cfg = self.config
         dt = self.dt if self.last_t is None else max(0.0, t - self.last_t)
         self.last_t = t
+        if dt > cfg.stall_gap:
+            # This loop itself was held up (a busy machine): what arrived meanwhile is
+            # still queued behind this step, so ages say nothing yet about the senders.
+            self.stalls += 1
+            self.longest_stall = max(self.longest_stall, dt)
+            self._judge_ages_from = t + cfg.stall_recovery
+        judge_ages = t >= self._judge_ages_from
         if self.state == S.STARTING:
             waiting = self._waiting_for(t)
             if waiting:
@@ -445,9 +464,9 @@ class Coordinator:
             else:
                 self._enter(S.IDLE, 'ready: both controllers running on fresh measurements')
             return dict(self._rest)
-        if self.state.active and not self._fresh(t):
+        if judge_ages and self.state.active and not self._fresh(t):
             self._fault('measurements stale')
-        if self.state not in (S.FAULT, S.STOPPED):
+        if judge_ages and self.state not in (S.FAULT, S.STOPPED):
             problems = self._controller_problems(t, tolerate_held=False)
             if problems:
                 self._fault('; '.join(problems))

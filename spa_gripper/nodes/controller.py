@@ -127,6 +127,8 @@ class ControllerNode(Node):
         self.pumps_stopped = False
         self.create_subscription(String, 'state', self._on_state, LATCHED)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._last_check = time.monotonic()
+        self.own_stalls = 0
         self._watchdog = self.create_timer(self._watchdog_period(self.values), self._check_stale)
         self.create_timer(1.0, self._diagnostics)
         d = self.controller.design
@@ -318,7 +320,15 @@ class ControllerNode(Node):
 
     def _check_stale(self) -> None:
         period = 1.0 / self.values['control_rate']
-        if self._now() - self.measure_time > self.values['stale_periods'] * period:
+        now = self._now()
+        late = now - self._last_check > 2.0 * self._watchdog_period(self.values)
+        self._last_check = now
+        if late:
+            # This process itself was held up: the samples that came meanwhile are still
+            # queued behind this timer. Judge at the next check, once they are read.
+            self.own_stalls += 1
+            return
+        if now - self.measure_time > self.values['stale_periods'] * period:
             if not self.stale:
                 self.get_logger().warning('measurements stale: pump command zero')
                 self.stale = True
@@ -359,6 +369,7 @@ class ControllerNode(Node):
             'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
+            'own_stalls': self.own_stalls,
             'robust_check': self.robust.summary() if self.robust else 'skipped (no W_T)',
             'robust_peak': self.robust.peak if self.robust else -1.0})]
         self.diag_pub.publish(arr)

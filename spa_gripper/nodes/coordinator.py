@@ -50,7 +50,7 @@ _OTHER = ('approach_rate_fraction', 'move_rate_fraction', 'approach_speed', 'sta
           'contact_confirm', 'contact_deficit_fraction', 'settle_timeout', 'hold_settle',
           'stale_timeout', 'limit_confirm', 'ceiling_fraction', 'ceiling_confirm',
           'response_timeout', 'tip_stiffness', 'min_hold_force', 'controller_timeout',
-          'controller_grace')
+          'controller_grace', 'stall_gap', 'stall_recovery')
 
 PARAMETERS = [
     'design_preset (string, design1); design.* / pump.* overrides',
@@ -60,7 +60,7 @@ PARAMETERS = [
     'goal_tolerance (double, rad)',
     'approach_speed, stall_speed (rad/s); contact_confirm, settle_timeout, hold_settle, '
     'stale_timeout, limit_confirm, ceiling_confirm, response_timeout, controller_timeout, '
-    'controller_grace (s); approach_rate_fraction, move_rate_fraction, '
+    'controller_grace, stall_gap, stall_recovery (s); approach_rate_fraction, move_rate_fraction, '
     'contact_deficit_fraction, ceiling_fraction; tip_stiffness (N/m), min_hold_force (N)',
 ]
 REPEAT_PERIOD = 1.0
@@ -235,7 +235,8 @@ class CoordinatorNode(Node):
         values = {'state': c.state.value,
                   'measurements_fresh': c.measurements_fresh(time.monotonic()),
                   'sync_error_rad': c.sync_error,
-                  'peak_sync_error_rad': c.peak_sync_error, 'rejected_commands': self.rejected}
+                  'peak_sync_error_rad': c.peak_sync_error, 'rejected_commands': self.rejected,
+                  'loop_stalls': c.stalls, 'longest_stall_s': c.longest_stall}
         for f, w in c.watch.items():
             values[f'{f}_contact'] = w.contact
             values[f'{f}_contact_time'] = w.contact_time if w.contact_time is not None else -1.0

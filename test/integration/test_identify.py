@@ -12,7 +12,6 @@ from spa_gripper.core.identification import fit_second_order, load_csv
 from .harness import executable, next_domain_id, Probe, Stack
 
 
-
 def _run(stack: Stack, name: str, *args: str, timeout: float = 120.0):
     return subprocess.run([executable(name), *args], env=stack.env, cwd=stack.log_dir,
                           capture_output=True, text=True, timeout=timeout)

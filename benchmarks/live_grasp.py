@@ -1,0 +1,262 @@
+#!/usr/bin/env python3
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Live grasps: the real processes over DDS, driven only through the public contract.
+
+Per trial: ``bringup --object O --object-offset X --seed S`` (a fresh gripper on
+a DDS domain of its own), wait for ``state`` == IDLE (the public ready signal),
+call ``grasp``, lift with ``sim/lift`` for ``--lift`` s, read the hold rule's
+outcome and the plant's measured contact forces from sim_plant's
+/diagnostics, put down, ``release``, Ctrl-C bringup.  The trials are the
+fast simulation's (``spa_gripper.core.grasp_sim``, same objects, seeds and
+offsets), which is run on them too.
+
+Prints: live success, false successes (HOLDING while the plant measured less
+than 0.2 N on either finger), time from bringup to ready (p50, p95), the fast
+simulation's success on the same trials, and each failure.  ``--hogs N`` runs N
+busy CPU-hog processes beside the stack (the loaded-machine run).
+
+Usage: python benchmarks/live_grasp.py [--trials 40] [--hogs 0] [--offset-mm 1.0]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+import math
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Dict, List, Optional
+
+import numpy as np
+
+FALSE_SUCCESS_FORCE = 0.2   # N: HOLDING with less than this on a finger is a false success
+LATCHED_DEPTH = 1
+
+
+class Arm:
+    """An arm program's view of one gripper: state, diagnostics, the services."""
+
+    def __init__(self, domain: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+        from std_srvs.srv import SetBool, Trigger
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('live_grasp_arm', context=self.context)
+        latched = QoSProfile(depth=LATCHED_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.lock = threading.Lock()
+        self.states: List = []
+        self.objects: List = []
+        self.node.create_subscription(String, '/spa_gripper/state', self._on_state, latched)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
+        self.clients = {n: self.node.create_client(Trigger, f'/spa_gripper/{n}')
+                        for n in ('grasp', 'release')}
+        self.lift = self.node.create_client(SetBool, '/spa_gripper/sim/lift')
+        self.Trigger, self.SetBool = Trigger, SetBool
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while self.running and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _on_state(self, msg) -> None:
+        with self.lock:
+            self.states.append((time.monotonic(), msg.data))
+
+    def _on_diag(self, msg) -> None:
+        now = time.monotonic()
+        for s in msg.status:
+            if s.name.startswith('sim_plant: object'):
+                with self.lock:
+                    self.objects.append((now, {kv.key: kv.value for kv in s.values}))
+
+    def state(self) -> str:
+        with self.lock:
+            return self.states[-1][1] if self.states else ''
+
+    def wait(self, predicate, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.02)
+        return True
+
+    def call(self, client, request, timeout: float = 30.0):
+        if not client.wait_for_service(timeout_sec=10.0):
+            raise TimeoutError(f'{client.srv_name} is not available')
+        future = client.call_async(request)
+        if not self.wait(future.done, timeout):
+            raise TimeoutError(f'{client.srv_name} did not answer in {timeout} s')
+        return future.result()
+
+    def object_report(self, since: float, timeout: float = 3.0) -> Optional[dict]:
+        """The first object diagnostics report received after ``since``."""
+        def found():
+            with self.lock:
+                return [v for t, v in self.objects if t > since]
+        self.wait(lambda: bool(found()), timeout)
+        reports = found()
+        return reports[0] if reports else None
+
+    def close(self) -> None:
+        self.running = False
+        self.thread.join(timeout=5)
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
+              log_dir: Path) -> Dict:
+    """One live grasp through the public contract; returns its figures."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    log = open(log_dir / f'trial_{seed}.log', 'w')
+    started = time.monotonic()
+    proc = subprocess.Popen(['bringup', '--object', obj, '--object-offset', f'{offset:.6f}',
+                             '--seed', str(seed)], env=env, stdout=log,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    arm = Arm(domain)
+    out = {'object': obj, 'seed': seed, 'offset': offset, 'ready_s': math.nan,
+           'success': False, 'false_success': False, 'outcome': '', 'reply': ''}
+    try:
+        if not arm.wait(lambda: arm.state() == 'IDLE' or proc.poll() is not None, 60.0) or \
+                proc.poll() is not None:
+            out['outcome'] = f'not ready (state {arm.state() or "none"})'
+            return out
+        out['ready_s'] = time.monotonic() - started
+        reply = arm.call(arm.clients['grasp'], arm.Trigger.Request())
+        out['reply'] = reply.message
+        if not reply.success:
+            out['outcome'] = 'grasp refused or failed: ' + reply.message.split(';')[0]
+        else:
+            t_hold = time.monotonic()
+            report = arm.object_report(t_hold)
+            forces = (float(report['left_force_n']), float(report['right_force_n'])) \
+                if report else (math.nan, math.nan)
+            out['holding_forces'] = forces
+            out['false_success'] = not min(forces) >= FALSE_SUCCESS_FORCE
+            arm.call(arm.lift, arm.SetBool.Request(data=True))
+            t_lift = time.monotonic()
+            time.sleep(lift)
+            # A report from inside the lift window judges the hold rule.
+            report = arm.object_report(t_lift + 0.3)
+            arm.call(arm.lift, arm.SetBool.Request(data=False))
+            outcome = report['outcome'] if report else 'no report'
+            out['outcome'] = outcome
+            out['success'] = outcome == 'held'
+        arm.call(arm.clients['release'], arm.Trigger.Request())
+    except TimeoutError as err:
+        out['outcome'] = f'timeout: {err}'
+    finally:
+        arm.close()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            code = proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            code = proc.wait()
+        out['exit_code'] = code
+        log.close()
+    return out
+
+
+def start_hogs(n: int) -> List[subprocess.Popen]:
+    """N processes that spin a core each."""
+    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
+
+
+def main() -> int:
+    """Run the live trials and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--trials', type=int, default=40)
+    parser.add_argument('--hogs', type=int, default=0, help='busy CPU-hog processes beside')
+    parser.add_argument('--offset-mm', type=float, default=1.0)
+    parser.add_argument('--lift', type=float, default=1.5, help='lift duration, s')
+    parser.add_argument('--first-seed', type=int, default=30_000)
+    args = parser.parse_args()
+    if args.trials < 1:
+        parser.error('--trials must be >= 1')
+    from spa_gripper.core.config import load_design, load_pump
+    from spa_gripper.core.grasp_sim import run_grasp
+    from spa_gripper.core.objects import OBJECTS
+
+    names = sorted(OBJECTS)
+    trials = []
+    for k in range(args.trials):
+        seed = args.first_seed + k
+        rng = random.Random(seed)
+        trials.append((names[k % len(names)], seed,
+                       rng.uniform(-args.offset_mm, args.offset_mm) * 1e-3))
+    design, pump = load_design('design1'), load_pump()
+    fast = [run_grasp(design, pump, OBJECTS[o], 'coordinated', s, x, lift_duration=args.lift)
+            for o, s, x in trials]
+    base = int(os.environ.get('ROS_DOMAIN_ID', '120'))
+    hogs = start_hogs(args.hogs)
+    results = []
+    log_dir = Path(tempfile.mkdtemp(prefix='live_grasp_'))
+    began = time.monotonic()
+    try:
+        for k, (obj, seed, offset) in enumerate(trials):
+            r = run_trial(obj, seed, offset, 1 + (base + k) % 100, args.lift, log_dir)
+            results.append(r)
+            ok = sum(x['success'] for x in results)
+            sys.stderr.write(f'\r[{k + 1}/{len(trials)}] {ok} held, '
+                             f'{sum(x["false_success"] for x in results)} false, '
+                             f'{time.monotonic() - began:.0f} s ')
+            sys.stderr.flush()
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    sys.stderr.write('\n')
+    n = len(results)
+    live = sum(r['success'] for r in results) / n
+    sim = sum(r.success for r in fast) / n
+    false = sum(r['false_success'] for r in results)
+    ready = np.array([r['ready_s'] for r in results if math.isfinite(r['ready_s'])])
+    print(f'live grasps over DDS, {n} trials ({args.hogs} CPU hogs beside the stack), '
+          f'objects {", ".join(names)}, offsets up to +-{args.offset_mm:g} mm; '
+          f'{time.monotonic() - began:.0f} s; logs in {log_dir}')
+    print(f'  live success        {live:6.1%}  (target >= {"95" if args.hogs else "97"} %)')
+    print(f'  fast simulation     {sim:6.1%}  on the same trials; live - fast '
+          f'{(live - sim) * 100:+.1f} pp (target within 3 pp)')
+    print(f'  false successes     {false:6d}  (HOLDING while the plant measured < '
+          f'{FALSE_SUCCESS_FORCE} N on a finger; target 0)')
+    if ready.size:
+        print(f'  bringup -> ready    p50 {np.percentile(ready, 50):.2f} s, p95 '
+              f'{np.percentile(ready, 95):.2f} s, max {ready.max():.2f} s')
+    print(f'  bringup exit codes  {dict(Counter(r["exit_code"] for r in results))}')
+    by = Counter((r['object'], r['success']) for r in results)
+    print('  per object          ' + ', '.join(
+        f'{o} {by[(o, True)]}/{by[(o, True)] + by[(o, False)]}' for o in names))
+    for r, f in zip(results, fast):
+        if not r['success'] or r['false_success'] or not f.success:
+            print(f'  - {r["object"]} seed {r["seed"]} offset {r["offset"] * 1e3:+.2f} mm: '
+                  f'live {r["outcome"]}{" FALSE SUCCESS" if r["false_success"] else ""}; '
+                  f'fast {f.outcome}; reply: {r["reply"][:160]}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
