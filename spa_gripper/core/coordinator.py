@@ -112,10 +112,13 @@ class CoordinatorConfig:
         their pumps after 5 sensor periods; this is the gripper-level verdict,
         tolerant of a busy machine's hiccups).
     controller_timeout : float
-        No pump command from a controller for this long: it is not running.
+        No pump command from a controller for this long: it is not running (its
+        device stops the pump on its own after 0.2 s; a host hiccup shorter than
+        this is ridden through, a crash is a FAULT within 0.5 s).
     controller_grace : float
         A controller state other than RUNNING is tolerated this long (a state
-        change travelling to the controller and back).
+        change travelling to the controller and back, a short STALE spell on a
+        busy machine).
     stall_gap, stall_recovery : float
         A step this long after the previous one means the coordinator itself was
         held up (a busy machine): the messages that arrived meanwhile are still
@@ -148,8 +151,8 @@ class CoordinatorConfig:
     hold_settle: float = 0.4
     stale_timeout: float = 0.5
     limit_confirm: float = 0.1
-    controller_timeout: float = 0.25
-    controller_grace: float = 0.25
+    controller_timeout: float = 0.4
+    controller_grace: float = 0.4
     stall_gap: float = 0.1
     stall_recovery: float = 0.1
 

@@ -107,6 +107,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                         '(repeatable), e.g. the output of identify')
     parser.add_argument('--no-control', dest='control', action='store_false',
                         help='start only sim_plant or sensor_driver (to run record)')
+    parser.add_argument('--nice', type=int, default=-10,
+                        help='niceness of the gripper processes (default -10: the control path '
+                        'before the rest of the machine; needs root or CAP_SYS_NICE, else 0 '
+                        'with a note; 0 leaves them as they are)')
     parser.add_argument('--ready-timeout', type=float, default=60.0,
                         help='s to wait for the public ready state (IDLE) before giving up '
                         '(0: do not watch)')
@@ -118,6 +122,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         parser.error('--namespace must be absolute, e.g. /spa_gripper')
     if not args.ready_timeout >= 0.0:
         parser.error('--ready-timeout must be >= 0')
+    if not -20 <= args.nice <= 19:
+        parser.error('--nice must lie in [-20, 19]')
+    nice = usable_niceness(args.nice)
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     procs: Dict[str, subprocess.Popen] = {}
@@ -135,8 +142,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         for label, cmd in commands(args.sim, args.design, args.port, args.namespace,
                                    args.seed, args.object, args.object_offset,
                                    args.params_file, args.control).items():
-            procs[label] = subprocess.Popen(cmd, env=env, start_new_session=True)
-            print(f'[bringup] started {label} (pid {procs[label].pid})', flush=True)
+            procs[label] = subprocess.Popen(
+                cmd, env=env, start_new_session=True,
+                preexec_fn=(lambda: os.setpriority(os.PRIO_PROCESS, 0, nice)) if nice else None)
+            print(f'[bringup] started {label} (pid {procs[label].pid}, nice {nice:+d})',
+                  flush=True)
         if args.control and args.ready_timeout > 0.0:
             watcher = StateWatcher(args.namespace)
         ready = False
@@ -174,6 +184,28 @@ def main(argv: Optional[List[str]] = None) -> int:
             f'[bringup] {label} did not stop: killing it', file=sys.stderr))
         print('[bringup] all processes stopped', flush=True)
     return code
+
+
+def usable_niceness(wanted: int) -> int:
+    """
+    Return ``wanted`` if this process may give its children that niceness, else 0.
+
+    A negative niceness (a higher priority than the arm PC's other work: drivers,
+    planning, perception) needs root or CAP_SYS_NICE; without it bringup says so
+    and runs the gripper at the default priority.
+    """
+    if wanted >= 0:
+        return wanted
+    current = os.getpriority(os.PRIO_PROCESS, 0)
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, wanted)
+    except PermissionError:
+        print(f'[bringup] may not raise the priority to nice {wanted} (needs root or '
+              'CAP_SYS_NICE): the gripper runs at nice 0, and a busy machine can stall it',
+              file=sys.stderr, flush=True)
+        return 0
+    os.setpriority(os.PRIO_PROCESS, 0, current)
+    return wanted
 
 
 class StateWatcher:

@@ -197,7 +197,7 @@ def test_command_moves_both_fingers_in_sync_and_stop_holds_at_once(gripper):
 
 def _wait_started(stack: Stack, timeout: float = 30.0) -> None:
     deadline = time.monotonic() + timeout
-    while len(re.findall(r'started \w+ \(pid \d+\)', stack.log('bringup'))) < 4:
+    while len(re.findall(r'started \w+ \(pid \d+', stack.log('bringup'))) < 4:
         assert time.monotonic() < deadline, stack.log('bringup')
         time.sleep(0.1)
 
@@ -231,7 +231,7 @@ def test_bringup_stops_everything_when_one_dies(tmp_path):
     proc = stack.start_plain('bringup', 'bringup')
     _wait_started(stack)
     time.sleep(2.0)
-    found = dict(re.findall(r'started (\w+) \(pid (\d+)\)', stack.log('bringup')))
+    found = dict(re.findall(r'started (\w+) \(pid (\d+)', stack.log('bringup')))
     os.kill(int(found['coordinator']), signal.SIGKILL)
     assert proc.wait(timeout=30) == 1
     assert 'coordinator exited' in stack.log('bringup')
