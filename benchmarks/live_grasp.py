@@ -17,7 +17,7 @@ than 0.2 N on either finger), time from bringup to ready (p50, p95), the fast
 simulation's success on the same trials, and each failure.  ``--hogs N`` runs N
 busy CPU-hog processes beside the stack (the loaded-machine run).
 
-Usage: python benchmarks/live_grasp.py [--trials 40] [--hogs 0] [--offset-mm 1.0]
+Usage: python benchmarks/live_grasp.py [--trials 40] [--hogs 0] [--offset-mm 1.0] [--nice N]
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ class Arm:
         return future.result()
 
     def object_report(self, since: float, timeout: float = 3.0) -> Optional[dict]:
-        """The first object diagnostics report received after ``since``."""
+        """Return the first object diagnostics report received after ``since``."""
         def found():
             with self.lock:
                 return [v for t, v in self.objects if t > since]
@@ -126,14 +126,15 @@ class Arm:
 
 
 def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
-              log_dir: Path) -> Dict:
+              log_dir: Path, nice: Optional[int] = None) -> Dict:
     """One live grasp through the public contract; returns its figures."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
     log = open(log_dir / f'trial_{seed}.log', 'w')
     started = time.monotonic()
+    extra = [] if nice is None else ['--nice', str(nice)]
     proc = subprocess.Popen(['bringup', '--object', obj, '--object-offset', f'{offset:.6f}',
-                             '--seed', str(seed)], env=env, stdout=log,
+                             '--seed', str(seed), *extra], env=env, stdout=log,
                             stderr=subprocess.STDOUT, start_new_session=True)
     arm = Arm(domain)
     out = {'object': obj, 'seed': seed, 'offset': offset, 'ready_s': math.nan,
@@ -194,6 +195,8 @@ def main() -> int:
     parser.add_argument('--offset-mm', type=float, default=1.0)
     parser.add_argument('--lift', type=float, default=1.5, help='lift duration, s')
     parser.add_argument('--first-seed', type=int, default=30_000)
+    parser.add_argument('--nice', type=int, default=None,
+                        help="bringup's --nice for the gripper processes (default: bringup's)")
     args = parser.parse_args()
     if args.trials < 1:
         parser.error('--trials must be >= 1')
@@ -218,7 +221,8 @@ def main() -> int:
     began = time.monotonic()
     try:
         for k, (obj, seed, offset) in enumerate(trials):
-            r = run_trial(obj, seed, offset, 1 + (base + k) % 100, args.lift, log_dir)
+            r = run_trial(obj, seed, offset, 1 + (base + k) % 100, args.lift, log_dir,
+                          args.nice)
             results.append(r)
             ok = sum(x['success'] for x in results)
             sys.stderr.write(f'\r[{k + 1}/{len(trials)}] {ok} held, '
@@ -235,7 +239,9 @@ def main() -> int:
     sim = sum(r.success for r in fast) / n
     false = sum(r['false_success'] for r in results)
     ready = np.array([r['ready_s'] for r in results if math.isfinite(r['ready_s'])])
-    print(f'live grasps over DDS, {n} trials ({args.hogs} CPU hogs beside the stack), '
+    nice = "bringup's default" if args.nice is None else args.nice
+    print(f'live grasps over DDS, {n} trials ({args.hogs} CPU hogs beside the stack, '
+          f'gripper at nice {nice}), '
           f'objects {", ".join(names)}, offsets up to +-{args.offset_mm:g} mm; '
           f'{time.monotonic() - began:.0f} s; logs in {log_dir}')
     print(f'  live success        {live:6.1%}  (target >= {"95" if args.hogs else "97"} %)')
