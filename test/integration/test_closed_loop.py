@@ -74,11 +74,57 @@ class Gripper:
         self.stack.stop()
 
 
+# Tests that start their own processes come before those of this module-scoped stack,
+# which lives until the end of the module: two stacks at once load a 2-core machine.
 @pytest.fixture(scope='module')
 def gripper(tmp_path_factory):
     g = Gripper(tmp_path_factory.mktemp('closed_loop'))
     yield g
     g.close()
+
+
+def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
+    g = Gripper(tmp_path, seed=9)
+    try:
+        g.send(math.radians(60.0))
+        t_sent = time.monotonic()
+        g.probe.wait_for(  # mid-move: commands are non-zero
+            lambda: any(t > t_sent and abs(c) > 0.5 for t, c in g.commands['left']), 5.0,
+            'the move to start')
+        time.sleep(0.2)
+        t_kill = time.monotonic()
+        g.stack.kill('sim_plant', signal.SIGKILL)
+        time.sleep(1.0)
+        for f in FINGERS:
+            with g.probe.lock:
+                after = [(t, c) for t, c in g.commands[f] if t > t_kill]
+            nonzero = [t for t, c in after if c != 0.0]
+            last = max(nonzero) - t_kill if nonzero else 0.0
+            assert last <= 0.2, f'{f}: non-zero command {last:.3f} s after the sim died'
+            assert after and after[-1][1] == 0.0, f'{f}: no zero command after the sim died'
+        # Control resumes when measurements return.
+        g.stack.start('sim_plant_again', 'sim_plant', '-p', 'seed:=9')
+        t_back = time.monotonic()
+        g.probe.wait_for(lambda: any(t > t_back and c != 0.0 for t, c in g.commands['left']),
+                         20.0, 'control to resume')
+        for f in FINGERS:
+            g.probe.wait_for(
+                lambda f=f: 'control running' in g.stack.log(f'controller_{f}').split('stale')[-1],
+                5.0, f'the {f} controller to log that control runs again')
+    finally:
+        g.close()
+
+
+@pytest.mark.parametrize('args,message', [
+    (('-p', 'finger:=middle'), 'finger must be one of'),
+    (('-p', 'design.length:=94.0'), '94 mm is 0.094 m'),
+    (('-p', 'control_rate:=5.0'), 'control_rate'),
+])
+def test_controller_refuses_bad_parameters_at_start(tmp_path, args, message):
+    stack = Stack(next_domain_id(), tmp_path)
+    proc = stack.start('controller', 'controller', *args)
+    assert proc.wait(timeout=60) == 1
+    assert message in stack.log('controller')
 
 
 def test_step_to_90_degrees_settles_on_both_fingers(gripper):
@@ -145,38 +191,6 @@ def test_square_wave_is_tracked(gripper):
     assert max(opening) < 0.25 * 60.0, f'opening edges: end-of-half-period errors {opening} deg'
 
 
-def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
-    g = Gripper(tmp_path, seed=9)
-    try:
-        g.send(math.radians(60.0))
-        t_sent = time.monotonic()
-        g.probe.wait_for(  # mid-move: commands are non-zero
-            lambda: any(t > t_sent and abs(c) > 0.5 for t, c in g.commands['left']), 5.0,
-            'the move to start')
-        time.sleep(0.2)
-        t_kill = time.monotonic()
-        g.stack.kill('sim_plant', signal.SIGKILL)
-        time.sleep(1.0)
-        for f in FINGERS:
-            with g.probe.lock:
-                after = [(t, c) for t, c in g.commands[f] if t > t_kill]
-            nonzero = [t for t, c in after if c != 0.0]
-            last = max(nonzero) - t_kill if nonzero else 0.0
-            assert last <= 0.2, f'{f}: non-zero command {last:.3f} s after the sim died'
-            assert after and after[-1][1] == 0.0, f'{f}: no zero command after the sim died'
-        # Control resumes when measurements return.
-        g.stack.start('sim_plant_again', 'sim_plant', '-p', 'seed:=9')
-        t_back = time.monotonic()
-        g.probe.wait_for(lambda: any(t > t_back and c != 0.0 for t, c in g.commands['left']),
-                         20.0, 'control to resume')
-        for f in FINGERS:
-            g.probe.wait_for(
-                lambda f=f: 'control running' in g.stack.log(f'controller_{f}').split('stale')[-1],
-                5.0, f'the {f} controller to log that control runs again')
-    finally:
-        g.close()
-
-
 def test_parameters_are_validated_on_set(gripper):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
@@ -204,15 +218,3 @@ def test_parameters_are_validated_on_set(gripper):
     time.sleep(0.5)
     with gripper.probe.lock:
         assert sum(1 for t, _ in gripper.commands['left'] if t > t0) > 20
-
-
-@pytest.mark.parametrize('args,message', [
-    (('-p', 'finger:=middle'), 'finger must be one of'),
-    (('-p', 'design.length:=94.0'), '94 mm is 0.094 m'),
-    (('-p', 'control_rate:=5.0'), 'control_rate'),
-])
-def test_controller_refuses_bad_parameters_at_start(tmp_path, args, message):
-    stack = Stack(next_domain_id(), tmp_path)
-    proc = stack.start('controller', 'controller', *args)
-    assert proc.wait(timeout=60) == 1
-    assert message in stack.log('controller')

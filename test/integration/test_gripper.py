@@ -103,96 +103,13 @@ def gripper(tmp_path_factory):
     stack.stop()
 
 
+# The tests that start their own processes come first: the module-scoped stack above lives
+# until the end of the module, and its four processes beside another stack once stalled a
+# 2-core machine for 0.3 s (a grasp ended in FAULT at the device's pressure interlock).
+
+
 def _last(records, since: float = -math.inf):
     return [v for t, v in records if t >= since]
-
-
-def test_grasp_holds_the_object_and_release_opens(gripper):
-    stack, arm = gripper
-    assert 'gripper ready: state IDLE' in stack.log('bringup')
-    arm.probe.wait_running(arm.controller_states, 5.0)
-    reply = arm.call('grasp')
-    assert reply.success and 'holding' in reply.message, reply.message
-    # The reply carries the evidence: per-finger contact angle, deficit and force.
-    for f in ('left', 'right'):
-        assert re.search(rf'{f}: contact at [\d.]+ deg, .* deficit [\d.]+ deg, force [\d.]+ N',
-                         reply.message), reply.message
-    arm.probe.wait_for(lambda: arm.state() == 'HOLDING', 2.0, 'state HOLDING')
-    # contact_force: the estimate, from the bending deficit, on both fingers.
-    arm.probe.wait_for(lambda: all(_last(arm.forces[f]) and _last(arm.forces[f])[-1] > 0.2
-                                   for f in ('left', 'right')), 2.0, 'contact forces > 0.2 N')
-    t0 = time.monotonic()
-    future = arm.lift.call_async(SetBool.Request(data=True))
-    arm.probe.wait_for(future.done, 10.0, 'lift')
-    time.sleep(1.0)
-    # The simulated plant judges the hold rule while lifted (diagnostics at 1 Hz).
-    arm.probe.wait_for(lambda: arm.object_status(t0 + 0.5).get('lifting') == 'True', 5.0,
-                       'a diagnostics report while lifted')
-    status = arm.object_status(t0 + 0.5)
-    assert status['outcome'] == 'held', status
-    future = arm.lift.call_async(SetBool.Request(data=False))
-    arm.probe.wait_for(future.done, 10.0, 'put down')
-    reply = arm.call('release')
-    assert reply.success, reply.message
-    # Open = both within the goal tolerance (2 deg) when release answers; after a hard
-    # squeeze the fingers have been seen to rest up to ~3 deg (issue 5 note).
-    time.sleep(0.8)
-    rows = arm.angles(time.monotonic() - 0.3)
-    assert np.all(np.degrees(np.abs(rows[:, 1:])) < 4.0)
-    arm.probe.wait_for(lambda: arm.state() == 'IDLE', 2.0, 'state IDLE')
-    # Free again: no contact, no force.
-    arm.probe.wait_for(lambda: all(_last(arm.forces[f])[-1] == 0.0 for f in ('left', 'right')),
-                       2.0, 'contact forces back to 0')
-
-
-def test_nan_and_out_of_range_commands_change_nothing(gripper):
-    stack, arm = gripper
-    pub = arm.probe.publisher(Float64, f'{NS}/command')
-    time.sleep(1.0)
-    t0 = time.monotonic()
-    for bad in (math.nan, math.inf, -1.0, 10.0):
-        pub.publish(Float64(data=bad))
-    time.sleep(1.0)
-    assert arm.state() == 'IDLE'
-    rows = arm.angles(t0)
-    assert np.all(np.degrees(np.abs(rows[:, 1:])) < 4.0)
-    # Nothing moved: the spread over the window is the sensor's, not a motion.
-    assert np.all(np.ptp(np.degrees(rows[:, 1:]), axis=0) < 1.5)
-    assert stack.log('bringup').count('rejected command') >= 4
-
-
-def test_command_moves_both_fingers_in_sync_and_stop_holds_at_once(gripper):
-    stack, arm = gripper
-    arm.call('release')  # the sponge is still there: open and stay clear of it
-    pub = arm.probe.publisher(Float64, f'{NS}/command')
-    seen = len(arm.states)
-    pub.publish(Float64(data=math.radians(12.0)))
-
-    def moved_and_done() -> bool:
-        with arm.probe.lock:
-            later = [state for _, state in arm.states[seen:]]
-        return 'MOVING' in later and later[-1] == 'IDLE'
-
-    arm.probe.wait_for(moved_and_done, 15.0, 'MOVING, then IDLE')
-    # IDLE means both within the goal tolerance (2 deg); the hold then settles.
-    time.sleep(0.5)
-    rows = arm.angles(time.monotonic() - 0.3)
-    assert np.all(np.abs(np.degrees(rows[:, 1:]) - 12.0) < 2.5)
-    seen = len(arm.states)
-    pub.publish(Float64(data=0.0))
-    arm.probe.wait_for(lambda: 'MOVING' in [s for _, s in arm.states[seen:]], 5.0,
-                       'the move back to start')
-    time.sleep(0.3)
-    t_stop = time.monotonic()
-    reply = arm.call('stop')
-    assert reply.success
-    arm.probe.wait_for(lambda: arm.state() == 'STOPPED', 2.0, 'state STOPPED')
-    time.sleep(0.5)
-    assert arm.state() == 'STOPPED'
-    for f in ('left', 'right'):
-        with arm.probe.lock:
-            after = [c for t, c in arm.commands[f] if t > t_stop + 0.1]
-        assert after and all(c == 0.0 for c in after), (f, after[:5])
 
 
 def _wait_started(stack: Stack, timeout: float = 30.0) -> None:
@@ -372,3 +289,91 @@ def test_a_double_sigint_ends_every_node_cleanly_with_the_pumps_at_zero(tmp_path
     finally:
         arm.close()
         stack.stop()
+
+
+def test_grasp_holds_the_object_and_release_opens(gripper):
+    stack, arm = gripper
+    assert 'gripper ready: state IDLE' in stack.log('bringup')
+    arm.probe.wait_running(arm.controller_states, 5.0)
+    reply = arm.call('grasp')
+    assert reply.success and 'holding' in reply.message, reply.message
+    # The reply carries the evidence: per-finger contact angle, deficit and force.
+    for f in ('left', 'right'):
+        assert re.search(rf'{f}: contact at [\d.]+ deg, .* deficit [\d.]+ deg, force [\d.]+ N',
+                         reply.message), reply.message
+    arm.probe.wait_for(lambda: arm.state() == 'HOLDING', 2.0, 'state HOLDING')
+    # contact_force: the estimate, from the bending deficit, on both fingers.
+    arm.probe.wait_for(lambda: all(_last(arm.forces[f]) and _last(arm.forces[f])[-1] > 0.2
+                                   for f in ('left', 'right')), 2.0, 'contact forces > 0.2 N')
+    t0 = time.monotonic()
+    future = arm.lift.call_async(SetBool.Request(data=True))
+    arm.probe.wait_for(future.done, 10.0, 'lift')
+    time.sleep(1.0)
+    # The simulated plant judges the hold rule while lifted (diagnostics at 1 Hz).
+    arm.probe.wait_for(lambda: arm.object_status(t0 + 0.5).get('lifting') == 'True', 5.0,
+                       'a diagnostics report while lifted')
+    status = arm.object_status(t0 + 0.5)
+    assert status['outcome'] == 'held', status
+    future = arm.lift.call_async(SetBool.Request(data=False))
+    arm.probe.wait_for(future.done, 10.0, 'put down')
+    reply = arm.call('release')
+    assert reply.success, reply.message
+    # Open = both within the goal tolerance (2 deg) when release answers; after a hard
+    # squeeze the fingers have been seen to rest up to ~3 deg (issue 5 note).
+    time.sleep(0.8)
+    rows = arm.angles(time.monotonic() - 0.3)
+    assert np.all(np.degrees(np.abs(rows[:, 1:])) < 4.0)
+    arm.probe.wait_for(lambda: arm.state() == 'IDLE', 2.0, 'state IDLE')
+    # Free again: no contact, no force.
+    arm.probe.wait_for(lambda: all(_last(arm.forces[f])[-1] == 0.0 for f in ('left', 'right')),
+                       2.0, 'contact forces back to 0')
+
+
+def test_nan_and_out_of_range_commands_change_nothing(gripper):
+    stack, arm = gripper
+    pub = arm.probe.publisher(Float64, f'{NS}/command')
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    for bad in (math.nan, math.inf, -1.0, 10.0):
+        pub.publish(Float64(data=bad))
+    time.sleep(1.0)
+    assert arm.state() == 'IDLE'
+    rows = arm.angles(t0)
+    assert np.all(np.degrees(np.abs(rows[:, 1:])) < 4.0)
+    # Nothing moved: the spread over the window is the sensor's, not a motion.
+    assert np.all(np.ptp(np.degrees(rows[:, 1:]), axis=0) < 1.5)
+    assert stack.log('bringup').count('rejected command') >= 4
+
+
+def test_command_moves_both_fingers_in_sync_and_stop_holds_at_once(gripper):
+    stack, arm = gripper
+    arm.call('release')  # the sponge is still there: open and stay clear of it
+    pub = arm.probe.publisher(Float64, f'{NS}/command')
+    seen = len(arm.states)
+    pub.publish(Float64(data=math.radians(12.0)))
+
+    def moved_and_done() -> bool:
+        with arm.probe.lock:
+            later = [state for _, state in arm.states[seen:]]
+        return 'MOVING' in later and later[-1] == 'IDLE'
+
+    arm.probe.wait_for(moved_and_done, 15.0, 'MOVING, then IDLE')
+    # IDLE means both within the goal tolerance (2 deg); the hold then settles.
+    time.sleep(0.5)
+    rows = arm.angles(time.monotonic() - 0.3)
+    assert np.all(np.abs(np.degrees(rows[:, 1:]) - 12.0) < 2.5)
+    seen = len(arm.states)
+    pub.publish(Float64(data=0.0))
+    arm.probe.wait_for(lambda: 'MOVING' in [s for _, s in arm.states[seen:]], 5.0,
+                       'the move back to start')
+    time.sleep(0.3)
+    t_stop = time.monotonic()
+    reply = arm.call('stop')
+    assert reply.success
+    arm.probe.wait_for(lambda: arm.state() == 'STOPPED', 2.0, 'state STOPPED')
+    time.sleep(0.5)
+    assert arm.state() == 'STOPPED'
+    for f in ('left', 'right'):
+        with arm.probe.lock:
+            after = [c for t, c in arm.commands[f] if t > t_stop + 0.1]
+        assert after and all(c == 0.0 for c in after), (f, after[:5])
