@@ -297,3 +297,15 @@ def test_its_own_stall_is_not_blamed_on_the_controllers(designs, pump):
         c.step(t)
     assert c.state == S.FAULT and 'not responding' in c.message
     assert t <= 1.2 + c.config.stall_recovery + DT
+
+
+def test_a_loop_that_is_always_late_still_judges(designs, pump):
+    # Every step 0.15 s late and the controllers silent: FAULT all the same.
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    _feed(c, 0.0)
+    c.step(0.0)
+    t = 0.0
+    while c.state == S.IDLE and t < 3.0:
+        t += 0.15
+        c.step(t)
+    assert c.state == S.FAULT and t <= 0.75

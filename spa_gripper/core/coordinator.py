@@ -247,6 +247,7 @@ class Coordinator:
         self._rest: Dict[str, FingerReference] = {}
         self._pumps_released_at = -math.inf   # when the gripper last left FAULT / STOPPED
         self._judge_ages_from = -math.inf     # age-based verdicts wait after a stall
+        self._deferred = False
         self.stalls = 0
         self.longest_stall = 0.0
 
@@ -453,12 +454,18 @@ class Coordinator:
         cfg = self.config
         dt = self.dt if self.last_t is None else max(0.0, t - self.last_t)
         self.last_t = t
-        if dt > cfg.stall_gap:
-            # This loop itself was held up (a busy machine): what arrived meanwhile is
-            # still queued behind this step, so ages say nothing yet about the senders.
+        late = dt > cfg.stall_gap
+        if late:
             self.stalls += 1
             self.longest_stall = max(self.longest_stall, dt)
+        if late and not self._deferred:
+            # This loop itself was held up (a busy machine): what arrived meanwhile is
+            # still queued behind this step, so ages say nothing yet about the senders.
+            # Only once in a row: a loop that is always late still judges every other step.
+            self._deferred = True
             self._judge_ages_from = t + cfg.stall_recovery
+        elif t >= self._judge_ages_from:
+            self._deferred = False
         judge_ages = t >= self._judge_ages_from
         if self.state == S.STARTING:
             waiting = self._waiting_for(t)

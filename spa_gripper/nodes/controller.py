@@ -129,6 +129,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._last_check = time.monotonic()
         self.own_stalls = 0
+        self._skipped = False
         self._watchdog = self.create_timer(self._watchdog_period(self.values), self._check_stale)
         self.create_timer(1.0, self._diagnostics)
         d = self.controller.design
@@ -323,11 +324,14 @@ class ControllerNode(Node):
         now = self._now()
         late = now - self._last_check > 2.0 * self._watchdog_period(self.values)
         self._last_check = now
-        if late:
+        if late and not self._skipped:
             # This process itself was held up: the samples that came meanwhile are still
-            # queued behind this timer. Judge at the next check, once they are read.
+            # queued behind this timer. Judge at the next check, once they are read (only
+            # once in a row: a process that is always late still judges every other check).
             self.own_stalls += 1
+            self._skipped = True
             return
+        self._skipped = False
         if now - self.measure_time > self.values['stale_periods'] * period:
             if not self.stale:
                 self.get_logger().warning('measurements stale: pump command zero')

@@ -18,6 +18,7 @@ from typing import List, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.objects import GraspJudge, OBJECTS
 from spa_gripper.core.plant import GripperPlant, SensorModel
@@ -89,6 +90,7 @@ class SimPlant(Node):
         self.create_service(SetBool, 'sim/lift', self._on_lift)
         self._t0 = time.monotonic()
         self._epoch = self._t0
+        self._stamp_epoch = self.get_clock().now().nanoseconds
         self._last: Optional[float] = None
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
@@ -116,6 +118,7 @@ class SimPlant(Node):
         if self._last is None:
             self._last = now
             self._epoch = time.monotonic() - self.plant.time
+            self._stamp_epoch = self.get_clock().now().nanoseconds - int(self.plant.time * 1e9)
             return
         elapsed = now - self._last
         if elapsed > 0.0:
@@ -137,7 +140,10 @@ class SimPlant(Node):
         if self.judge is not None:
             self.judge.update(tuple(self.plant.contact_forces), self.plant.object_offset,
                               self.plant.lifting)
-        stamp = self.get_clock().now().to_msg()
+        # Stamped by the device clock (the plant's time), like the firmware's SENSOR frames:
+        # a stalled host loses wall time the plant did not live, and data recorded from
+        # these stamps keeps the simulated dynamics intact.
+        stamp = Time(nanoseconds=self._stamp_epoch + int(self.plant.time * 1e9)).to_msg()
         meas = self.plant.measure()
         for name, m in zip(self.plant.names, meas):
             p = FluidPressure()
