@@ -338,10 +338,15 @@ def test_nan_and_out_of_range_commands_change_nothing(gripper):
         pub.publish(Float64(data=bad))
     time.sleep(1.0)
     assert arm.state() == 'IDLE'
+    # Nothing was accepted: the state never left IDLE...
+    with arm.probe.lock:
+        assert [s for t, s in arm.states if t >= t0] in ([], ['IDLE']), arm.states[-3:]
+    # ...and nothing moved. The spread allows the sensor's quantization (0.25 deg) and the
+    # last degree of the elastic return after the previous test's release (seen 1.5 deg
+    # under two CPU hogs); an accepted command would move the fingers tens of degrees.
     rows = arm.angles(t0)
     assert np.all(np.degrees(np.abs(rows[:, 1:])) < 4.0)
-    # Nothing moved: the spread over the window is the sensor's, not a motion.
-    assert np.all(np.ptp(np.degrees(rows[:, 1:]), axis=0) < 1.5)
+    assert np.all(np.ptp(np.degrees(rows[:, 1:]), axis=0) < 3.0)
     assert stack.log('bringup').count('rejected command') >= 4
 
 
