@@ -135,14 +135,15 @@ class CoordinatorConfig:
     approach_speed: float = 0.6
     move_rate_fraction: float = 0.8
     squeeze: float = math.radians(46.0)
-    contact_deficit: float = math.radians(3.0)
-    contact_deficit_fraction: float = 0.2
-    contact_confirm: float = 0.04
-    stall_speed: float = 0.3
+    # The contact rules' defaults are ContactConfig's: one source for each threshold.
+    contact_deficit: float = ContactConfig.deficit
+    contact_deficit_fraction: float = ContactConfig.deficit_fraction
+    contact_confirm: float = ContactConfig.confirm
+    stall_speed: float = ContactConfig.stall_speed
     ceiling_fraction: float = 0.9
-    ceiling_confirm: float = 0.3
-    response_timeout: float = 1.0
-    tip_stiffness: float = 25.0
+    ceiling_confirm: float = ContactConfig.ceiling_confirm
+    response_timeout: float = ContactConfig.response_timeout
+    tip_stiffness: float = ContactConfig.tip_stiffness
     min_hold_force: float = 0.2
     sync_lag_start: float = math.radians(2.0)
     sync_lag_stop: float = math.radians(6.0)

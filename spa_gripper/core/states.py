@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import enum
 import math
-from typing import Dict, Tuple
+from typing import Dict
 
 
 class GripperState(enum.StrEnum):
@@ -140,7 +140,3 @@ class Outcome:
         parts = [self.message]
         parts += [f'{finger}: {e.describe()}' for finger, e in self.evidence.items()]
         return '; '.join(parts)
-
-    def as_tuple(self) -> Tuple[bool, str]:
-        """``(success, message)``."""
-        return self.success, self.message

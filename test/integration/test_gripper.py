@@ -108,6 +108,20 @@ def gripper(tmp_path_factory):
 # 2-core machine for 0.3 s (a grasp ended in FAULT at the device's pressure interlock).
 
 
+def _start_controller(stack: Stack, finger: str) -> None:
+    stack.start(f'controller_{finger}', 'controller', '-p', f'finger:={finger}', '-r',
+                f'__node:=controller_{finger}')
+
+
+def _start_gripper(stack: Stack, seed: int, controllers: bool = True) -> None:
+    """sim_plant, the two controllers (unless told not to) and the coordinator, as processes."""
+    stack.start('sim_plant', 'sim_plant', '-p', f'seed:={seed}')
+    if controllers:
+        for f in ('left', 'right'):
+            _start_controller(stack, f)
+    stack.start('coordinator', 'coordinator')
+
+
 def _last(records, since: float = -math.inf):
     return [v for t, v in records if t >= since]
 
@@ -160,11 +174,7 @@ def test_bringup_stops_everything_when_one_dies(tmp_path):
 def test_no_object_and_sensor_loss(tmp_path):
     domain = next_domain_id()
     stack = Stack(domain, tmp_path)
-    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=6')
-    for f in ('left', 'right'):
-        stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}', '-r',
-                    f'__node:=controller_{f}')
-    stack.start('coordinator', 'coordinator')
+    _start_gripper(stack, seed=6)
     arm = Arm(domain)
     try:
         reply = arm.call('grasp')
@@ -198,8 +208,7 @@ def test_no_object_and_sensor_loss(tmp_path):
 def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_path):
     domain = next_domain_id()
     stack = Stack(domain, tmp_path)
-    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=3')
-    stack.start('coordinator', 'coordinator')
+    _start_gripper(stack, seed=3, controllers=False)
     arm = Arm(domain, wait_ready=False)
     try:
         arm.probe.wait_for(lambda: arm.states and arm.state() == 'STARTING', 20.0,
@@ -214,8 +223,7 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
                            5.0, 'the command to be rejected')
         assert arm.state() == 'STARTING'
         for f in ('left', 'right'):
-            stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}', '-r',
-                        f'__node:=controller_{f}')
+            _start_controller(stack, f)
         arm.wait_ready()
         # (Latched: it arrives once this probe has discovered the new controllers.)
         arm.probe.wait_running(arm.controller_states, 5.0)
@@ -241,8 +249,7 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         # Refused while the left controller is gone; accepted once it is back.
         reply = arm.call('release')
         assert not reply.success and 'left controller' in reply.message, reply.message
-        stack.start('controller_left', 'controller', '-p', 'finger:=left', '-r',
-                    '__node:=controller_left')
+        _start_controller(stack, 'left')
         arm.probe.wait_for(lambda: arm.controller_states['left'][-1][1] == 'HELD_AT_ZERO',
                            30.0, 'the new left controller to report')
         reply = arm.call('release')
@@ -258,11 +265,7 @@ def test_a_double_sigint_ends_every_node_cleanly_with_the_pumps_at_zero(tmp_path
     # ros2 launch and a terminal both deliver SIGINT: every node sees it twice.
     domain = next_domain_id()
     stack = Stack(domain, tmp_path)
-    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=1')
-    for f in ('left', 'right'):
-        stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}', '-r',
-                    f'__node:=controller_{f}')
-    stack.start('coordinator', 'coordinator')
+    _start_gripper(stack, seed=1)
     arm = Arm(domain)
     reliable = {f: arm.probe.record(Float64, f'{NS}/{f}/pump_command', 50, lambda m: m.data)
                 for f in ('left', 'right')}
