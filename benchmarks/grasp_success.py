@@ -22,9 +22,9 @@ import random
 import sys
 import time
 
-from spa_gripper.core.config import load_design, load_pump
-from spa_gripper.core.grasp_sim import run_grasp, STRATEGIES, summarize
-from spa_gripper.core.objects import OBJECTS
+from spa_gripper.core.model.presets import load_design, load_pump
+from spa_gripper.core.sim.grasp_trials import run_grasp, STRATEGIES, summarize
+from spa_gripper.core.sim.objects import OBJECTS
 
 PAPER = {'open_loop': 0.675, 'coordinated': 0.925}
 

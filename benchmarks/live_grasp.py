@@ -9,7 +9,7 @@ a DDS domain of its own), wait for ``state`` == IDLE (the public ready signal),
 call ``grasp``, lift with ``sim/lift`` for ``--lift`` s, read the hold rule's
 outcome and the plant's measured contact forces from sim_plant's
 /diagnostics, put down, ``release``, Ctrl-C bringup.  The trials are the
-fast simulation's (``spa_gripper.core.grasp_sim``, same objects, seeds and
+fast simulation's (``spa_gripper.core.sim.grasp_trials``, same objects, seeds and
 offsets), which is run on them too.
 
 Prints: live success, false successes (HOLDING while the plant measured less
@@ -200,9 +200,9 @@ def main() -> int:
     args = parser.parse_args()
     if args.trials < 1:
         parser.error('--trials must be >= 1')
-    from spa_gripper.core.config import load_design, load_pump
-    from spa_gripper.core.grasp_sim import run_grasp
-    from spa_gripper.core.objects import OBJECTS
+    from spa_gripper.core.model.presets import load_design, load_pump
+    from spa_gripper.core.sim.grasp_trials import run_grasp
+    from spa_gripper.core.sim.objects import OBJECTS
 
     names = sorted(OBJECTS)
     trials = []

@@ -25,11 +25,11 @@ import numpy as np
 from pyinstrument import Profiler
 import scipy.linalg
 
-from spa_gripper.core.config import load_design, load_pump
-from spa_gripper.core.controller import ControllerConfig, FingerController
-from spa_gripper.core.grasp_sim import run_grasp
-from spa_gripper.core.objects import OBJECTS
-from spa_gripper.core.plant import GripperPlant
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.model.presets import load_design, load_pump
+from spa_gripper.core.sim.grasp_trials import run_grasp
+from spa_gripper.core.sim.objects import OBJECTS
+from spa_gripper.core.sim.plant import GripperPlant
 
 FORBIDDEN = {
     'numpy.linalg.inv': (np.linalg, 'inv'), 'numpy.linalg.solve': (np.linalg, 'solve'),

@@ -6,10 +6,10 @@ How the per-step cost grows with the number of fingers and with the control rate
 
 In one process, as a plant process and a controller process would run them:
 
-* fingers 2, 4, 8, 16: one :class:`~spa_gripper.core.plant.GripperPlant` with N fingers
+* fingers 2, 4, 8, 16: one :class:`~spa_gripper.core.sim.plant.GripperPlant` with N fingers
   (cost of one 10 ms simulation step: advance + sensor sampling) and N
-  :class:`~spa_gripper.core.controller.FingerController` (cost of one control step of
-  all N, tracking a move);
+  :class:`~spa_gripper.core.control.finger_controller.FingerController` (cost of one control
+  step of all N, tracking a move);
 * control rate 100, 500, 1000 Hz: one finger's control step and simulation step at that
   period, and their cost per simulated second.
 
@@ -30,9 +30,9 @@ from typing import Callable, List
 
 import numpy as np
 
-from spa_gripper.core.config import load_design, load_pump
-from spa_gripper.core.controller import ControllerConfig, FingerController
-from spa_gripper.core.plant import GripperPlant
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.model.presets import load_design, load_pump
+from spa_gripper.core.sim.plant import GripperPlant
 
 
 def best_per_step(run: Callable[[int], None], steps: int, repeats: int) -> float:

@@ -9,7 +9,7 @@ Simulation speed: the core plant against solve_ivp step by step, and Monte Carlo
    on the same truth model (bending, motor lag, plunger, isothermal gas with leak).  Baseline:
    the obvious implementation, ``solve_ivp`` (RK45) called once per control period, at the
    loosest tolerance of 1e-3 ... 1e-9 whose angle error stays under 1e-6 rad over the run.
-   The core plant (:class:`spa_gripper.core.plant.FingerPlant`, 1 ms sub-steps) must meet the
+   The core plant (:class:`spa_gripper.core.sim.plant.FingerPlant`, 1 ms sub-steps) must meet the
    same accuracy.  Printed: error, wall time (best of ``--repeats``), real-time factor, ratio.
 2. Monte Carlo: ``--grasps`` coordinated grasps (Design 1 fingers, the four objects in turn,
    offsets up to 1 mm) on ``--workers`` processes; grasps per second and the total time,
@@ -35,10 +35,10 @@ for _var in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
 import numpy as np  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
-from spa_gripper.core.config import load_design, load_pump  # noqa: E402
-from spa_gripper.core.grasp_sim import run_grasp  # noqa: E402
-from spa_gripper.core.objects import OBJECTS  # noqa: E402
-from spa_gripper.core.plant import FingerPlant, FingerTruth  # noqa: E402
+from spa_gripper.core.model.presets import load_design, load_pump  # noqa: E402
+from spa_gripper.core.sim.grasp_trials import run_grasp  # noqa: E402
+from spa_gripper.core.sim.objects import OBJECTS  # noqa: E402
+from spa_gripper.core.sim.plant import FingerPlant, FingerTruth  # noqa: E402
 
 PERIOD = 0.01
 DURATION = 5.0

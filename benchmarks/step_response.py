@@ -27,13 +27,15 @@ import time
 
 import numpy as np
 
-from spa_gripper.core.config import DESIGN_NAMES, load_design, load_pump
-from spa_gripper.core.controller import (
-    ControllerConfig, FingerController, OpenLoopController, PaperLqrController, PumpGain)
-from spa_gripper.core.model import BendingModel
-from spa_gripper.core.plant import GripperPlant
-from spa_gripper.core.simulate import simulate, step_metrics, summarize
-from spa_gripper.core.trajectory import minimum_settling_time
+from spa_gripper.core.control.baselines import OpenLoopController, PaperLqrController
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.control.trajectory import minimum_settling_time
+from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
+from spa_gripper.core.model.pump import PumpGain
+from spa_gripper.core.sim.closed_loop import simulate, step_metrics
+from spa_gripper.core.sim.grasp_trials import summarize
+from spa_gripper.core.sim.plant import GripperPlant
 
 PAPER_TABLE_III = {'design1': (91.1, 1.13), 'design2': (92.1, 4.09),
                    'design3': (91.9, 2.23), 'design4': (90.5, 0.76)}

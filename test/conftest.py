@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from spa_gripper.core.config import DESIGN_NAMES, load_design, load_pump
+from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 
 REPO = Path(__file__).resolve().parents[1]
 

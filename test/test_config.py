@@ -5,9 +5,9 @@
 from pathlib import Path
 
 import pytest
-from spa_gripper.core.config import (
-    config_dir, DESIGN_NAMES, load_design, load_pump, read_parameters)
 from spa_gripper.core.errors import ConfigError
+from spa_gripper.core.model.presets import (
+    config_dir, DESIGN_NAMES, load_design, load_pump, read_parameters)
 import yaml
 
 

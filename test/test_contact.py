@@ -8,14 +8,14 @@ import random
 
 import numpy as np
 import pytest
-from spa_gripper.core.contact import ContactConfig, ContactDetector, Verdict
-from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.grasp_sim import run_grasp
-from spa_gripper.core.model import BendingModel
-from spa_gripper.core.objects import OBJECTS
-from spa_gripper.core.states import (
+from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
+from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
+from spa_gripper.core.grasp.states import (
     ControllerState, FingerEvidence, GripperState, Outcome, parse_state)
+from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.sim.grasp_trials import run_grasp
+from spa_gripper.core.sim.objects import OBJECTS
 
 S = GripperState
 DT = 0.01

@@ -6,13 +6,14 @@ import math
 
 import numpy as np
 import pytest
-from spa_gripper.core.controller import (
-    ControllerConfig, FingerController, OpenLoopController, PaperLqrController, PumpGain)
-from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.plant import GripperPlant
-from spa_gripper.core.simulate import simulate, step_metrics
-from spa_gripper.core.trajectory import (
+from spa_gripper.core.control.baselines import OpenLoopController, PaperLqrController
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.control.trajectory import (
     feedforward_pressure, minimum_settling_time, plan_move, ReferencePoint, SmoothMove)
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.model.pump import PumpGain
+from spa_gripper.core.sim.closed_loop import simulate, step_metrics
+from spa_gripper.core.sim.plant import GripperPlant
 
 
 def _step(design, pump, cls, seed=1, target=math.pi / 2, duration=6.0, **kw):
@@ -168,7 +169,7 @@ def test_time_optimal_bound_is_below_what_the_controller_reaches(designs, pump):
 
 
 def test_settling_time_definition():
-    from spa_gripper.core.simulate import settling_time
+    from spa_gripper.core.sim.closed_loop import settling_time
     t = [0.0, 0.1, 0.2, 0.3, 0.4]
     assert settling_time(t, [0.0, 0.5, 1.1, 0.99, 1.0], 1.0) == pytest.approx(0.3)
     assert settling_time(t, [1.0] * 5, 1.0) == 0.0

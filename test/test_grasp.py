@@ -5,14 +5,13 @@
 import math
 
 import pytest
-from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.grasp_sim import run_grasp
-from spa_gripper.core.objects import (
-    contact_angle, GraspJudge, GraspObject, OBJECTS, SAFETY_FACTOR, SLIDE_TOLERANCE,
-    tip_travel)
-from spa_gripper.core.plant import FingerTruth, GripperPlant
-from spa_gripper.core.states import ControllerState, GripperState
+from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
+from spa_gripper.core.grasp.states import ControllerState, GripperState
+from spa_gripper.core.sim.grasp_trials import run_grasp
+from spa_gripper.core.sim.objects import (
+    contact_angle, GraspJudge, GraspObject, OBJECTS, SAFETY_FACTOR, SLIDE_TOLERANCE, tip_travel)
+from spa_gripper.core.sim.plant import FingerTruth, GripperPlant
 
 CLOSING, FAULT, IDLE = GripperState.CLOSING, GripperState.FAULT, GripperState.IDLE
 MOVING, STOPPED = GripperState.MOVING, GripperState.STOPPED

@@ -7,21 +7,23 @@ import math
 import control
 import numpy as np
 import pytest
-from spa_gripper.core import bagio
-from spa_gripper.core.config import load_robustness
-from spa_gripper.core.controller import ControllerConfig, FingerController
-from spa_gripper.core.errors import IdentificationError, RobustnessError
-from spa_gripper.core.experiment import (
-    ABORTED, DONE, StepProtocol, StepProtocolConfig)
-from spa_gripper.core.identification import (
-    fit_second_order, identify_subspace, load_csv, nrmse_fit, save_csv,
-    simulate_step_experiments, StepExperiment, summarize_fits, summarize_parameter)
-from spa_gripper.core.lqr import ProductionWeights
-from spa_gripper.core.model import BendingModel
-from spa_gripper.core.plant import GripperPlant
-from spa_gripper.core.robustness import (
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.control.gains import ProductionWeights
+from spa_gripper.core.control.robustness import (
     bending_response, closed_loop, fit_weight, frequency_grid, multiplicative_deviations,
     robust_check, RobustnessWeight, weight_from_parameters)
+from spa_gripper.core.errors import IdentificationError, RobustnessError
+from spa_gripper.core.identification import bags
+from spa_gripper.core.identification.damping import (
+    fit_second_order, nrmse_fit, summarize_fits, summarize_parameter)
+from spa_gripper.core.identification.records import load_csv, save_csv, StepExperiment
+from spa_gripper.core.identification.step_protocol import (
+    ABORTED, DONE, StepProtocol, StepProtocolConfig)
+from spa_gripper.core.identification.subspace import identify_subspace
+from spa_gripper.core.identification.synthetic import simulate_step_experiments
+from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.model.presets import load_robustness
+from spa_gripper.core.sim.plant import GripperPlant
 
 
 @pytest.fixture(scope='module')
@@ -199,21 +201,21 @@ def test_bag_and_csv_of_the_same_run_give_the_same_fit(tmp_path, family):
     run = runs[2]
     t0 = 1.8e9 + 0.125   # absolute ROS time stamps, as a live recording has them
     joints = [(t0 + t, a) for t, a in zip(run.time, run.angle)]
-    pressures = [(t0 + t, p + bagio.ATMOSPHERIC_PRESSURE) for t, p in zip(run.time, run.pressure)]
+    pressures = [(t0 + t, p + bags.ATMOSPHERIC_PRESSURE) for t, p in zip(run.time, run.pressure)]
     commands = [(t0 + t, c) for t, c in zip(run.time, run.command)]
-    csv_run = load_csv(save_csv(bagio.align_streams('P3', joints, pressures, commands),
+    csv_run = load_csv(save_csv(bags.align_streams('P3', joints, pressures, commands),
                                 tmp_path / 'P3.csv'))
     for storage in ('sqlite3', 'mcap'):
-        bag = bagio.write_bag(tmp_path / f'P3_{storage}', 'left', joints, pressures, commands,
-                              storage=storage)
-        bag_run = bagio.load_bag(bag, 'left')
+        bag = bags.write_bag(tmp_path / f'P3_{storage}', 'left', joints, pressures, commands,
+                             storage=storage)
+        bag_run = bags.load_bag(bag, 'left')
         np.testing.assert_allclose(bag_run.angle, csv_run.angle, rtol=0, atol=1e-12)
         np.testing.assert_allclose(bag_run.time, csv_run.time, rtol=0, atol=1e-6)
         a, b = fit_second_order(bag_run), fit_second_order(csv_run)
         assert a.damping_ratio == pytest.approx(b.damping_ratio, abs=1e-6)
         assert a.natural_frequency == pytest.approx(b.natural_frequency, rel=1e-6)
     with pytest.raises(IdentificationError, match='right'):
-        bagio.load_bag(tmp_path / 'P3_sqlite3', 'right')
+        bags.load_bag(tmp_path / 'P3_sqlite3', 'right')
 
 
 def test_csv_errors_are_clear(tmp_path, family):

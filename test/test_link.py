@@ -7,12 +7,12 @@ import re
 
 import numpy as np
 import pytest
-from spa_gripper.core.calibration import fit_flex, FlexCalibration, PressureCalibration
-from spa_gripper.core.device import DeviceModel, STATUS_WATCHDOG
 from spa_gripper.core.errors import ConfigError
-from spa_gripper.core.link import HostLink
-from spa_gripper.core.plant import GripperPlant, SensorModel, Sensors
-from spa_gripper.core.protocol import decode_sensor, FrameDecoder, FrameType
+from spa_gripper.core.hardware.calibration import fit_flex, FlexCalibration, PressureCalibration
+from spa_gripper.core.hardware.link import HostLink
+from spa_gripper.core.hardware.protocol import decode_sensor, FrameDecoder, FrameType
+from spa_gripper.core.sim.firmware import DeviceModel, STATUS_WATCHDOG
+from spa_gripper.core.sim.plant import GripperPlant, SensorModel, Sensors
 from spa_gripper.tools.calibrate_flex import main as calibrate_main
 import yaml
 

@@ -45,6 +45,46 @@ def test_copyright_headers():
     assert not missing, f'files without the copyright header: {missing}'
 
 
+# Which core subpackages each may import (besides itself and the top-level core modules,
+# errors and parameters): the architecture, checked.
+ALLOWED_CORE_IMPORTS = {
+    'model': set(),
+    'control': {'model'},
+    'grasp': {'model', 'control'},
+    'hardware': {'model'},
+    'sim': {'model', 'control', 'grasp', 'hardware'},
+    'identification': {'model', 'control', 'sim'},
+}
+
+
+def _core_imports(path: Path):
+    """Yield the ``spa_gripper.core.*`` modules ``path`` imports (at any depth)."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names if a.name.startswith('spa_gripper.core'))
+        elif isinstance(node, ast.ImportFrom) and (node.module or '').startswith(
+                'spa_gripper.core'):
+            yield node.module
+
+
+def test_core_subpackages_import_only_what_the_architecture_allows():
+    core = REPO / 'spa_gripper' / 'core'
+    packages = {p.name for p in core.iterdir() if (p / '__init__.py').exists()}
+    assert packages == set(ALLOWED_CORE_IMPORTS), 'update ALLOWED_CORE_IMPORTS with the layout'
+    top_level = {p.stem for p in core.glob('*.py')} - {'__init__'}
+    offenders = []
+    for package in sorted(packages):
+        for path in sorted((core / package).rglob('*.py')):
+            for module in _core_imports(path):
+                parts = module.split('.')
+                target = parts[2] if len(parts) > 2 else None
+                if target is None or target == package or target in top_level:
+                    continue
+                if target not in ALLOWED_CORE_IMPORTS[package]:
+                    offenders.append(f'{path.relative_to(core)} imports {module}')
+    assert not offenders, offenders
+
+
 def test_core_never_imports_rclpy():
     offenders = []
     for path in sorted((REPO / 'spa_gripper' / 'core').rglob('*.py')):

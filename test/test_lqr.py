@@ -7,9 +7,10 @@ import math
 import control
 import numpy as np
 import pytest
+from spa_gripper.core.control.gains import design_paper_lqr, design_production, ProductionWeights
 from spa_gripper.core.errors import ControllerDesignError
-from spa_gripper.core.lqr import design_paper_lqr, design_production, ProductionWeights
-from spa_gripper.core.model import BendingModel, FullSystemModel
+from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.model.system import FullSystemModel
 
 
 def _authors_model() -> FullSystemModel:

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from spa_gripper.core.errors import ModelParameterError, UnitsError
-from spa_gripper.core.model import (
-    ActuatorDesign, BendingModel, FullSystemModel, natural_frequency,
-    second_moment_for_frequency, SyringePump)
+from spa_gripper.core.model.finger import (
+    ActuatorDesign, BendingModel, natural_frequency, second_moment_for_frequency)
+from spa_gripper.core.model.pump import SyringePump
+from spa_gripper.core.model.system import FullSystemModel
 
 TABLE_II = {  # design: (estimated wn rad/s, error %)
     'design1': (1.812, 4.86), 'design2': (1.372, 16.84),

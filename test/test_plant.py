@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from spa_gripper.core.errors import ModelParameterError
-from spa_gripper.core.plant import FingerPlant, FingerTruth, GripperPlant, SensorModel, Sensors
+from spa_gripper.core.sim.plant import FingerPlant, FingerTruth, GripperPlant, SensorModel, Sensors
 
 
 def test_seeded_runs_repeat(designs, pump):

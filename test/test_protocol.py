@@ -4,7 +4,7 @@
 
 from hypothesis import given, settings, strategies as st
 import pytest
-from spa_gripper.core.protocol import (
+from spa_gripper.core.hardware.protocol import (
     crc16, decode_pump, decode_sensor, encode_frame, encode_pump, encode_sensor, Frame,
     FrameDecoder, FrameType, MAX_FRAME, MAX_PAYLOAD, ProtocolError, SensorSample)
 

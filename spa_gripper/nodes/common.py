@@ -17,9 +17,9 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from spa_gripper.core.config import (
-    design_from_parameters, load_design, load_pump, pump_from_parameters)
 from spa_gripper.core.errors import SpaGripperError
+from spa_gripper.core.model.presets import (
+    design_from_parameters, load_design, load_pump, pump_from_parameters)
 
 DEFAULT_NAMESPACE = 'spa_gripper'
 FINGERS = ('left', 'right')

@@ -41,14 +41,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.config import load_robustness
-from spa_gripper.core.controller import (
+from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, CONTROLLER_PARAMETER_DEFAULTS, FingerController)
-from spa_gripper.core.errors import (
-    ControllerDesignError, InvalidReferenceError, SpaGripperError)
-from spa_gripper.core.robustness import (
+from spa_gripper.core.control.robustness import (
     ON_FAILURE, robust_check, RobustCheck, RobustnessWeight, weight_from_parameters)
-from spa_gripper.core.states import ControllerState, GripperState, parse_state
+from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError, SpaGripperError
+from spa_gripper.core.grasp.states import ControllerState, GripperState, parse_state
+from spa_gripper.core.model.presets import load_robustness
 from spa_gripper.nodes.common import (
     declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
     RELIABLE, run, status)
@@ -83,7 +82,7 @@ TOPICS = [
 
 
 class ControllerNode(Node):
-    """Thin node around :class:`spa_gripper.core.controller.FingerController`."""
+    """Thin node around :class:`spa_gripper.core.control.finger_controller.FingerController`."""
 
     def __init__(self) -> None:
         super().__init__('controller', namespace=DEFAULT_NAMESPACE)

@@ -17,7 +17,7 @@ It reports STARTING, and refuses ``command`` and ``grasp``, until both
 controllers say RUNNING on ``<finger>/controller_state`` and are seen
 commanding their pumps (``<finger>/pump_command``); afterwards a controller
 that stops running puts the gripper in FAULT.  The logic lives in
-:mod:`spa_gripper.core.coordinator`.
+:mod:`spa_gripper.core.grasp.coordinator`.
 """
 
 from __future__ import annotations
@@ -34,12 +34,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.errors import InvalidReferenceError, SpaGripperError
-from spa_gripper.core.states import ControllerState, GripperState, parse_state
+from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
+from spa_gripper.core.grasp.states import ControllerState, GripperState, parse_state
 from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, init, joint_name,
-    LATCHED, RELIABLE, spin_until, status)
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, init, joint_name, LATCHED,
+    RELIABLE, spin_until, status)
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -77,7 +77,7 @@ TOPICS = [
 
 
 class CoordinatorNode(Node):
-    """Thin node around :class:`spa_gripper.core.coordinator.Coordinator`."""
+    """Thin node around :class:`spa_gripper.core.grasp.coordinator.Coordinator`."""
 
     def __init__(self) -> None:
         super().__init__('coordinator', namespace=DEFAULT_NAMESPACE)

@@ -22,15 +22,14 @@ from typing import List, Optional
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.bagio import align_streams, write_bag
-from spa_gripper.core.controller import ControllerConfig
-from spa_gripper.core.experiment import (
+from spa_gripper.core.control.finger_controller import ControllerConfig
+from spa_gripper.core.identification.bags import align_streams, write_bag
+from spa_gripper.core.identification.records import save_csv
+from spa_gripper.core.identification.step_protocol import (
     ABORTED, DONE, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
-from spa_gripper.core.identification import (
-    default_step_duration, default_step_pressure, save_csv)
+from spa_gripper.core.identification.synthetic import default_step_duration, default_step_pressure
 from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE,
-    run)
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE, run)
 from std_msgs.msg import Float64
 
 PARAMETERS = [
@@ -59,7 +58,7 @@ DISCOVERY_TIME = 1.0
 
 
 class RecordNode(Node):
-    """Moves messages between the topics and :class:`~spa_gripper.core.experiment.StepProtocol`."""
+    """Moves messages between the topics and the core's step protocol (``StepProtocol``)."""
 
     def __init__(self) -> None:
         super().__init__('record', namespace=DEFAULT_NAMESPACE)

@@ -23,9 +23,9 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 import serial
-from spa_gripper.core.calibration import FlexCalibration, PressureCalibration
-from spa_gripper.core.link import HostLink
-from spa_gripper.core.model import STANDARD_ATMOSPHERE
+from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
+from spa_gripper.core.hardware.link import HostLink
+from spa_gripper.core.model.units import STANDARD_ATMOSPHERE
 from spa_gripper.nodes.common import (
     DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE, run, status)
 from std_msgs.msg import Float64
@@ -54,7 +54,7 @@ TOPICS = [
 
 
 class SensorDriver(Node):
-    """Thin node around :class:`spa_gripper.core.link.HostLink` and a pyserial port."""
+    """Thin node around :class:`spa_gripper.core.hardware.link.HostLink` and a pyserial port."""
 
     def __init__(self) -> None:
         super().__init__('sensor_driver', namespace=DEFAULT_NAMESPACE)

@@ -6,7 +6,7 @@
 Publishes ``joint_states`` and ``<finger>/pressure`` at the sensor rate and
 takes ``<finger>/pump_command`` exactly like ``sensor_driver``, so nothing
 upstream can tell simulation from hardware.  The truth model lives in
-:mod:`spa_gripper.core.plant`.
+:mod:`spa_gripper.core.sim.plant`.
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.objects import GraspJudge, OBJECTS
-from spa_gripper.core.plant import GripperPlant, SensorModel
+from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
+from spa_gripper.core.sim.plant import GripperPlant, SensorModel
 from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE,
-    run, status)
+    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE, run,
+    status)
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 

@@ -24,7 +24,7 @@ import sys
 import time
 from typing import Callable, Dict, List, Optional, Sequence
 
-from spa_gripper.core.config import config_dir, DESIGN_NAMES
+from spa_gripper.core.model.presets import config_dir, DESIGN_NAMES
 
 
 def _executable(name: str) -> str:

@@ -19,8 +19,8 @@ from pathlib import Path
 import sys
 from typing import List, Optional
 
-from spa_gripper.core.calibration import fit_flex
 from spa_gripper.core.errors import ConfigError
+from spa_gripper.core.hardware.calibration import fit_flex
 import yaml
 
 

@@ -36,11 +36,11 @@ import time
 import tty
 from typing import List, Optional, TextIO
 
-from spa_gripper.core.config import load_design, load_pump
-from spa_gripper.core.device import DeviceModel
 from spa_gripper.core.errors import SpaGripperError
-from spa_gripper.core.plant import GripperPlant, SensorModel
-from spa_gripper.core.protocol import HEADER_SIZE
+from spa_gripper.core.hardware.protocol import HEADER_SIZE
+from spa_gripper.core.model.presets import load_design, load_pump
+from spa_gripper.core.sim.firmware import DeviceModel
+from spa_gripper.core.sim.plant import GripperPlant, SensorModel
 
 
 class Emulator:

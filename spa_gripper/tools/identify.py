@@ -3,7 +3,7 @@
 """
 ``identify``: damping fit, N4SID plant family and robustness weight W_T from step runs.
 
-Inputs are CSV files (see :func:`spa_gripper.core.identification.save_csv`) and
+Inputs are CSV files (see :func:`spa_gripper.core.identification.records.save_csv`) and
 rosbag2 directories (``joint_states``, ``<finger>/pressure``, ``<finger>/pump_command``),
 or ``--simulate N`` seeded runs of the design's simulated family.  Output: a
 ``ros__parameters`` YAML the nodes load with ``--params-file`` (the identified
@@ -22,15 +22,17 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from spa_gripper.core.bagio import load_bag
-from spa_gripper.core.config import load_design, load_pump
-from spa_gripper.core.errors import SpaGripperError
-from spa_gripper.core.identification import (
-    fit_second_order, FitSummary, identify_subspace, load_csv, save_csv, SecondOrderFit,
-    simulate_step_experiments, StepExperiment, SubspaceModel, summarize_fits)
-from spa_gripper.core.model import BendingModel
-from spa_gripper.core.robustness import (
+from spa_gripper.core.control.robustness import (
     bending_response, fit_weight, frequency_grid, multiplicative_deviations, RobustnessWeight)
+from spa_gripper.core.errors import SpaGripperError
+from spa_gripper.core.identification.bags import load_bag
+from spa_gripper.core.identification.damping import (
+    fit_second_order, FitSummary, SecondOrderFit, summarize_fits)
+from spa_gripper.core.identification.records import load_csv, save_csv, StepExperiment
+from spa_gripper.core.identification.subspace import identify_subspace, SubspaceModel
+from spa_gripper.core.identification.synthetic import simulate_step_experiments
+from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.model.presets import load_design, load_pump
 
 
 def load_experiments(paths: Sequence[str], finger: str) -> List[StepExperiment]:

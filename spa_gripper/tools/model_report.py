@@ -11,9 +11,11 @@ from typing import List, Optional
 
 import numpy as np
 
-from spa_gripper.core.config import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.errors import SpaGripperError
-from spa_gripper.core.model import ActuatorDesign, FullSystemModel, SyringePump
+from spa_gripper.core.model.finger import ActuatorDesign
+from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
+from spa_gripper.core.model.pump import SyringePump
+from spa_gripper.core.model.system import FullSystemModel
 
 # Table II of the paper, for the side-by-side column.
 PAPER_TABLE_II = {

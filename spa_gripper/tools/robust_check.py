@@ -19,12 +19,12 @@ from pathlib import Path
 import sys
 from typing import Any, Dict, List, Optional
 
-from spa_gripper.core.config import (
-    design_from_parameters, load_design, load_pump, load_robustness, read_parameters)
-from spa_gripper.core.controller import (
+from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, ControllerConfig, FingerController)
+from spa_gripper.core.control.robustness import robust_check, RobustCheck, weight_from_parameters
 from spa_gripper.core.errors import SpaGripperError
-from spa_gripper.core.robustness import robust_check, RobustCheck, weight_from_parameters
+from spa_gripper.core.model.presets import (
+    design_from_parameters, load_design, load_pump, load_robustness, read_parameters)
 
 
 def _flatten(values: Dict[str, Any], prefix: str = '') -> Dict[str, Any]:

@@ -36,13 +36,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--png', type=Path, default=Path('sim_demo.png'), help='figure path')
     args = parser.parse_args(argv)
 
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
+    import rclpy
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure, JointState
-    from spa_gripper.core.config import load_pump
-    from spa_gripper.core.objects import OBJECTS
+    from spa_gripper.core.model.presets import load_pump
+    from spa_gripper.core.sim.objects import OBJECTS
     from spa_gripper.nodes.common import LATCHED
     from spa_gripper.tools.bringup import commands, stop_processes
     from std_msgs.msg import String

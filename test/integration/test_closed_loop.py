@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.config import load_design, load_pump
-from spa_gripper.core.simulate import settling_time
+from spa_gripper.core.model.presets import load_design, load_pump
+from spa_gripper.core.sim.closed_loop import settling_time
 from std_msgs.msg import Float64
 
 from .harness import next_domain_id, Probe, Stack

@@ -6,8 +6,9 @@ import subprocess
 
 from diagnostic_msgs.msg import DiagnosticArray
 import pytest
-from spa_gripper.core.bagio import load_bag
-from spa_gripper.core.identification import fit_second_order, load_csv
+from spa_gripper.core.identification.bags import load_bag
+from spa_gripper.core.identification.damping import fit_second_order
+from spa_gripper.core.identification.records import load_csv
 
 from .harness import executable, next_domain_id, Probe, Stack
 

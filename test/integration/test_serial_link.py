@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
-from spa_gripper.core.simulate import settling_time
+from spa_gripper.core.sim.closed_loop import settling_time
 from std_msgs.msg import Float64
 
 from .harness import next_domain_id, Probe, Stack

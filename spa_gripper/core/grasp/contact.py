@@ -51,7 +51,7 @@ import enum
 import math
 from typing import Optional, Tuple
 
-from spa_gripper.core.model import BendingModel
+from spa_gripper.core.model.finger import BendingModel
 
 
 class Verdict(enum.StrEnum):

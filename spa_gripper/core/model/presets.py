@@ -16,13 +16,17 @@ from pathlib import Path
 from typing import Any, Dict, Mapping, Union
 
 from spa_gripper.core.errors import ConfigError, ModelParameterError
-from spa_gripper.core.model import ActuatorDesign, SyringePump
+from spa_gripper.core.model.finger import ActuatorDesign
+from spa_gripper.core.model.pump import SyringePump
 import yaml
+
 
 PACKAGE = 'spa_gripper'
 
+
 DESIGN_NAMES = ('design1', 'design2', 'design3', 'design4')
 """The Table II presets shipped in ``config/``."""
+
 
 _DESIGN_KEYS = {
     'name': str, 'youngs_modulus': float, 'weight': float, 'length': float,
@@ -31,12 +35,17 @@ _DESIGN_KEYS = {
     'damping_ratio': float, 'damping_ratio_spread': float, 'static_gain': float,
     'safe_pressure': float, 'chamber_volume': float, 'max_angle': float,
 }
+
+
 _DESIGN_OPTIONAL = {'estimated_natural_frequency', 'true_natural_frequency',
                     'true_natural_frequency_spread'}
+
+
 _PUMP_KEYS = {
     'screw_lead': float, 'bore_diameter': float, 'stroke': float,
     'max_motor_speed': float, 'tube_volume': float, 'atmospheric_pressure': float,
 }
+
 
 # A preset's printed "Estimated" wn must agree with eq. (6) on its own numbers.
 ESTIMATE_TOLERANCE = 0.005  # rad/s

@@ -29,9 +29,9 @@ from typing import Optional, Sequence, Tuple
 import control
 import numpy as np
 from scipy import optimize
+from spa_gripper.core.control.gains import ProductionDesign
 from spa_gripper.core.errors import RobustnessError
-from spa_gripper.core.lqr import ProductionDesign
-from spa_gripper.core.model import BendingModel
+from spa_gripper.core.model.finger import BendingModel
 
 
 def frequency_grid(natural_frequency: float, low: float = 0.05, high: float = 10.0,
@@ -235,7 +235,9 @@ def fit_weight(omega: np.ndarray, deviations: np.ndarray, order: int = 2,
 # -- the closed loop as implemented ----------------------------------------------------------
 def closed_loop(design: ProductionDesign) -> control.StateSpace:
     """
-    Build the discrete closed loop of :class:`~spa_gripper.core.controller.FingerController`.
+    Build the discrete closed loop of the production finger controller.
+
+    That is :class:`~spa_gripper.core.control.finger_controller.FingerController`.
 
     Per period k (as ``FingerController.step`` runs it, away from the limits):
     prior = Ad xh + Bd w_prev; xh = prior + M (y - C prior); w = -K xh - Ki z;

@@ -3,7 +3,7 @@
 """
 Closed-loop simulation faster than real time, and step-response metrics.
 
-The same :class:`~spa_gripper.core.plant.GripperPlant` backs ``sim_plant``; here
+The same :class:`~spa_gripper.core.sim.plant.GripperPlant` backs ``sim_plant``; here
 it runs in a plain loop with the controllers called once per sensor sample.
 """
 
@@ -14,8 +14,7 @@ import math
 from typing import Callable, Dict, List, Sequence
 
 import numpy as np
-
-from spa_gripper.core.plant import GripperPlant
+from spa_gripper.core.sim.plant import GripperPlant
 
 
 @dataclass

@@ -28,12 +28,14 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 from scipy.linalg import expm
-
 from spa_gripper.core.errors import ModelParameterError
-from spa_gripper.core.model import ActuatorDesign, PSI, SyringePump
-from spa_gripper.core.objects import (
-    FINGER_SPACING, FINGER_TIP_STIFFNESS, GraspObject, SLIDE_DAMPING, STANDARD_GRAVITY,
-    TABLE_FRICTION, tip_travel)
+from spa_gripper.core.model.finger import ActuatorDesign
+from spa_gripper.core.model.pump import SyringePump
+from spa_gripper.core.model.units import PSI, STANDARD_GRAVITY
+from spa_gripper.core.sim.objects import (
+    FINGER_SPACING, FINGER_TIP_STIFFNESS, GraspObject, SLIDE_DAMPING, TABLE_FRICTION,
+    tip_travel)
+
 
 PRESSURE_SENSOR_RANGE = 80.0 * PSI
 """Full scale of the paper's pressure sensor, Pa gauge (0-80 psi)."""

@@ -21,10 +21,13 @@ from dataclasses import dataclass, field
 import math
 from typing import List, Optional, Tuple
 
-from spa_gripper.core.controller import ControllerConfig, OpenLoopController
+from spa_gripper.core.control.baselines import OpenLoopController
+from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.errors import IdentificationError
 
+
 PRE, STEP, REST, DONE, ABORTED = 'PRE', 'STEP', 'REST', 'DONE', 'ABORTED'
+
 
 VENTED_PRESSURE = 1.0e3
 """Pa gauge: below this the finger counts as vented."""

@@ -42,6 +42,8 @@ class GripperState(enum.StrEnum):
 
 
 PUMPS_STOPPED = frozenset({GripperState.FAULT, GripperState.STOPPED})
+
+
 ACTIVE = frozenset({GripperState.MOVING, GripperState.CLOSING, GripperState.HOLDING,
                     GripperState.OPENING})
 

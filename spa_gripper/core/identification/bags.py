@@ -18,7 +18,8 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from spa_gripper.core.errors import IdentificationError
-from spa_gripper.core.identification import StepExperiment
+from spa_gripper.core.identification.records import StepExperiment
+
 
 ATMOSPHERIC_PRESSURE = 101325.0
 """Pa: FluidPressure carries absolute pressure; the experiments hold gauge pressure."""

@@ -38,13 +38,23 @@ from dataclasses import dataclass
 import math
 from typing import Dict, Optional, Tuple
 
+from spa_gripper.core.model.units import STANDARD_GRAVITY
 
-STANDARD_GRAVITY = 9.80665
 FINGER_SPACING = 0.090          # m, ASSUMPTION: finger bases 90 mm apart
+
+
 FINGER_TIP_STIFFNESS = 25.0     # N/m, ASSUMPTION: a soft silicone finger's tip stiffness
+
+
 SLIDE_DAMPING = 20.0            # N s/m, ASSUMPTION: viscous sliding of an object on a table
+
+
 SLIDE_TOLERANCE = 0.25          # fraction of the width a push may move the object
+
+
 SAFETY_FACTOR = 1.5             # friction must carry 1.5 x the weight
+
+
 TABLE_FRICTION = 0.4            # mu between object and table, ASSUMPTION
 
 

@@ -23,13 +23,27 @@ import math
 import struct
 from typing import List, Sequence, Tuple
 
+
 START = b'\xa5\x5a'
+
+
 VERSION = 1
+
+
 MAX_PAYLOAD = 64
+
+
 _HEADER = struct.Struct('<BBHB')  # version, type, sequence, length
+
+
 HEADER_SIZE = len(START) + _HEADER.size
+
+
 CRC_SIZE = 2
+
+
 MAX_FRAME = HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE
+
 
 PUMP_SPEED_SCALE = 0.01
 """Pump speeds travel as int16 in units of 0.01 rad/s (+-327.67 rad/s)."""
@@ -168,8 +182,6 @@ class FrameDecoder:
         self.stats.discarded_bytes += 1
         del self.buffer[:1]
 
-
-# -- payloads ------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class SensorSample:

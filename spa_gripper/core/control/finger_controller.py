@@ -27,16 +27,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 import math
-from typing import Any, List, Mapping, Optional
+from typing import Any, Mapping, Optional
 
 import numpy as np
-
-from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.lqr import (
-    design_paper_lqr, design_production, NoiseModel, ProductionDesign, ProductionWeights)
-from spa_gripper.core.model import ActuatorDesign, FullSystemModel, SyringePump
-from spa_gripper.core.trajectory import (
+from spa_gripper.core.control.estimator import KalmanEstimator
+from spa_gripper.core.control.gains import design_production, NoiseModel, ProductionWeights
+from spa_gripper.core.control.trajectory import (
     feedforward_pressure, plan_move, ReferencePoint, SmoothMove)
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.model.finger import ActuatorDesign
+from spa_gripper.core.model.pump import PumpGain, SyringePump
+from spa_gripper.core.model.system import FullSystemModel
+
 
 HOLD_TIME_CONSTANT = 0.1
 """Time constant of the pressure servo in force control (pressure hold), s."""
@@ -156,90 +158,7 @@ def controller_config_from_values(design: ActuatorDesign, pump: SyringePump,
         raise ValueError(f'invalid controller parameters: {err}') from err
 
 
-class PumpGain:
-    """
-    Isothermal pump gain at the current pressure, and plunger bookkeeping.
-
-    With ``p V = p_atm V0`` (no leak), ``dP/dt = p A l omega / (2 pi V)`` =
-    ``p**2 A l omega / (2 pi p_atm V0)``: the gain grows with pressure.
-    """
-
-    def __init__(self, pump: SyringePump, chamber_volume: float) -> None:
-        self.pump = pump
-        self.total_volume = pump.syringe_volume + pump.tube_volume + chamber_volume
-        self._k = pump.bore_area * pump.screw_lead / (
-            2.0 * math.pi * pump.atmospheric_pressure * self.total_volume)
-
-    def gain(self, gauge: float) -> float:
-        """Return dP/dt per motor speed at gauge pressure ``gauge``, Pa/rad."""
-        p_abs = max(gauge, -0.5 * self.pump.atmospheric_pressure) + \
-            self.pump.atmospheric_pressure
-        return self._k * p_abs * p_abs
-
-    def plunger_for_pressure(self, gauge: float) -> float:
-        """Plunger position that gives ``gauge`` isothermally from ambient, m."""
-        p_abs = max(gauge, 0.0) + self.pump.atmospheric_pressure
-        volume = self.total_volume * self.pump.atmospheric_pressure / p_abs
-        x = (self.total_volume - volume) / self.pump.bore_area
-        return min(max(x, 0.0), self.pump.stroke)
-
-
-class KalmanEstimator:
-    """
-    Steady-state Kalman filter on [theta, theta_dot, P] with input dP/dt.
-
-    The per-sample update is unrolled on Python floats: at three states numpy's
-    per-call overhead and temporary arrays cost more than the arithmetic.
-    """
-
-    def __init__(self, design: ProductionDesign) -> None:
-        self._a = tuple(float(v) for v in np.asarray(design.Ad).ravel())
-        self._b = tuple(float(v) for v in np.asarray(design.Bd).ravel())
-        self._m = tuple(float(v) for v in np.asarray(design.kalman_gain).ravel())
-        self.x = [0.0, 0.0, 0.0]
-        self.initialised = False
-
-    def reset(self, theta: float, pressure: float) -> None:
-        """Start from a measurement at rest."""
-        self.x = [float(theta), 0.0, float(pressure)]
-        self.initialised = True
-
-    def update(self, theta: float, pressure: float, last_input: float) -> List[float]:
-        """
-        Predict with the last applied pressure rate, correct with y = [theta, P].
-
-        Parameters
-        ----------
-        theta : float
-            Measured angle, rad.
-        pressure : float
-            Measured gauge pressure, Pa.
-        last_input : float
-            Pressure rate applied over the last period, Pa/s.
-
-        Returns
-        -------
-        list of float
-            The estimate [theta (rad), theta_dot (rad/s), P (Pa)] (the filter's own list).
-
-        """
-        if not self.initialised:
-            self.reset(theta, pressure)
-            return self.x
-        a00, a01, a02, a10, a11, a12, a20, a21, a22 = self._a
-        b0, b1, b2 = self._b
-        m00, m01, m10, m11, m20, m21 = self._m
-        x0, x1, x2 = self.x
-        p0 = a00 * x0 + a01 * x1 + a02 * x2 + b0 * last_input
-        p1 = a10 * x0 + a11 * x1 + a12 * x2 + b1 * last_input
-        p2 = a20 * x0 + a21 * x1 + a22 * x2 + b2 * last_input
-        e0 = theta - p0
-        e1 = pressure - p2
-        self.x = [p0 + m00 * e0 + m01 * e1, p1 + m10 * e0 + m11 * e1, p2 + m20 * e0 + m21 * e1]
-        return self.x
-
-
-def _check_angle(design: ActuatorDesign, value: float, what: str) -> float:
+def check_angle(design: ActuatorDesign, value: float, what: str) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -252,7 +171,7 @@ def _check_angle(design: ActuatorDesign, value: float, what: str) -> float:
     return value
 
 
-def _check_finite(value: float, what: str, bound: float) -> float:
+def check_finite(value: float, what: str, bound: float) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -312,7 +231,7 @@ class FingerController:
             For a non-finite or out-of-range angle; nothing changes.
 
         """
-        angle = _check_angle(self.config.design, angle, 'setpoint')
+        angle = check_angle(self.config.design, angle, 'setpoint')
         if not self.estimator.initialised:
             self._pending_setpoint = angle
             return
@@ -342,9 +261,9 @@ class FingerController:
             For non-finite or out-of-range values; nothing changes.
 
         """
-        position = _check_angle(self.config.design, position, 'reference position')
-        velocity = _check_finite(velocity, 'reference velocity', 50.0)
-        acceleration = _check_finite(acceleration, 'reference acceleration', 1000.0)
+        position = check_angle(self.config.design, position, 'reference position')
+        velocity = check_finite(velocity, 'reference velocity', 50.0)
+        acceleration = check_finite(acceleration, 'reference acceleration', 1000.0)
         self.streamed = ReferencePoint(position, velocity, acceleration)
         self.move = None
         self._pending_setpoint = None
@@ -360,7 +279,7 @@ class FingerController:
             For a non-finite pressure or one outside [0, pressure ceiling]; nothing changes.
 
         """
-        pressure = _check_finite(pressure, 'hold pressure', self.config.pressure_ceiling)
+        pressure = check_finite(pressure, 'hold pressure', self.config.pressure_ceiling)
         if pressure < 0.0:
             raise InvalidReferenceError(f'hold pressure must be >= 0 Pa, got {pressure}')
         self.hold_pressure = pressure
@@ -487,76 +406,3 @@ class FingerController:
     def estimate(self) -> np.ndarray:
         """Return the state estimate [theta (rad), theta_dot (rad/s), P (Pa)]."""
         return np.array(self.estimator.x, dtype=float)
-
-
-class PaperLqrController:
-    """
-    The paper's LQR (canonical state, continuous design) run at the control rate.
-
-    The canonical state comes from the same Kalman filter as the production
-    law (the paper does not say how theta_dot was obtained); the input is
-    clipped to the motor limit and nothing else is added: no integral action,
-    no pressure or stroke limit, the step applied as is.
-    """
-
-    def __init__(self, config: ControllerConfig, p: float = 2000.0) -> None:
-        self.config = config
-        model = config.model
-        self.lqr = design_paper_lqr(model, p)
-        self.production = design_production(model, config.dt, config.weights, config.noise)
-        self.estimator = KalmanEstimator(self.production)
-        self.to_canonical = np.linalg.inv(model.canonical_to_physical())
-        self.pump_gain = model.pump_gain
-        self.setpoint = 0.0
-        self.last_rate = 0.0
-
-    def set_setpoint(self, angle: float, t: float) -> None:
-        """Step the reference to ``angle`` (rad)."""
-        self.setpoint = _check_angle(self.config.design, angle, 'setpoint')
-
-    def set_reference(self, position: float, velocity: float, acceleration: float,
-                      t: float) -> None:
-        """Use only the position of a streamed reference (the paper has no feedforward)."""
-        self.set_setpoint(position, t)
-
-    def step(self, theta: float, pressure: float, t: float) -> float:
-        """Return the motor speed (rad/s) for the measured angle and pressure."""
-        x = self.estimator.update(theta, pressure, self.last_rate)
-        x_can = self.to_canonical @ np.asarray(x)
-        u = float(-(self.lqr.K @ x_can).item() + self.lqr.Nbar * self.setpoint)
-        limit = self.config.pump.max_motor_speed
-        u = min(max(u, -limit), limit)
-        self.last_rate = u * self.pump_gain
-        return u
-
-
-class OpenLoopController:
-    """
-    Open loop in angle: a pressure step to the static pressure of the setpoint.
-
-    The pump runs a proportional pressure servo on the pressure sensor (the
-    paper's "open-loop control" uses the pressure sensor the same way).
-    """
-
-    def __init__(self, config: ControllerConfig, pressure_bandwidth: float = 8.0) -> None:
-        self.config = config
-        self.gain = PumpGain(config.pump, config.design.chamber_volume)
-        self.bandwidth = pressure_bandwidth
-        self.target_pressure = 0.0
-
-    def set_setpoint(self, angle: float, t: float) -> None:
-        """Command the static pressure of ``angle`` (rad)."""
-        angle = _check_angle(self.config.design, angle, 'setpoint')
-        self.target_pressure = min(angle / self.config.design.static_gain,
-                                   self.config.pressure_ceiling)
-
-    def set_reference(self, position: float, velocity: float, acceleration: float,
-                      t: float) -> None:
-        """Use only the position of a streamed reference."""
-        self.set_setpoint(position, t)
-
-    def step(self, theta: float, pressure: float, t: float) -> float:
-        """Return the motor speed (rad/s) of the pressure servo."""
-        w = self.bandwidth * (self.target_pressure - pressure)
-        limit = self.config.pump.max_motor_speed
-        return min(max(w / self.gain.gain(pressure), -limit), limit)

@@ -16,16 +16,24 @@ import math
 import struct
 from typing import List, Optional
 
-from spa_gripper.core.plant import GripperPlant
-from spa_gripper.core.protocol import (
-    decode_pump, encode_frame, encode_sensor, FrameDecoder, FrameType, ProtocolError,
-    SensorSample, VERSION)
+from spa_gripper.core.hardware.protocol import (
+    decode_pump, encode_frame, encode_sensor, FrameDecoder, FrameType, ProtocolError, SensorSample,
+    VERSION)
+from spa_gripper.core.sim.plant import GripperPlant
+
 
 FIRMWARE_VERSION = (1, 0, 0)
 
+
 STATUS_WATCHDOG = 0x01
+
+
 STATUS_STROKE_END = 0x02
+
+
 STATUS_PRESSURE_RANGE = 0x04
+
+
 STATUS_COMMAND_REJECTED = 0x08
 
 

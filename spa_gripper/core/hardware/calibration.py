@@ -15,9 +15,8 @@ import math
 from typing import Sequence, Tuple
 
 import numpy as np
-
 from spa_gripper.core.errors import ConfigError
-from spa_gripper.core.model import PSI
+from spa_gripper.core.model.units import PSI
 
 
 @dataclass(frozen=True)

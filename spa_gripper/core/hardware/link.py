@@ -16,10 +16,9 @@ import math
 import struct
 from typing import List, Optional, Sequence, Tuple
 
-from spa_gripper.core.calibration import FlexCalibration, PressureCalibration
-from spa_gripper.core.protocol import (
-    decode_sensor, DecoderStats, encode_frame, encode_pump, FrameDecoder, FrameType,
-    ProtocolError)
+from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
+from spa_gripper.core.hardware.protocol import (
+    decode_sensor, DecoderStats, encode_frame, encode_pump, FrameDecoder, FrameType, ProtocolError)
 
 
 @dataclass(frozen=True)

@@ -20,8 +20,7 @@ from typing import Callable, Tuple, Union
 
 import numpy as np
 from scipy.linalg import expm
-
-from spa_gripper.core.model import BendingModel
+from spa_gripper.core.model.finger import BendingModel
 
 
 @dataclass(frozen=True)

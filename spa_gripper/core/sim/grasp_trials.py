@@ -8,12 +8,12 @@ One simulated grasp, faster than real time, for the three strategies of the benc
   contact angle plus the squeeze;
 * ``independent``: one production controller per finger, each given the same
   angle setpoint (nominal contact angle plus squeeze), no coordination;
-* ``coordinated``: the :class:`~spa_gripper.core.coordinator.Coordinator`
+* ``coordinated``: the :class:`~spa_gripper.core.grasp.coordinator.Coordinator`
   streaming a common reference, detecting contact and holding the squeeze.
 
 In every case the arm lifts at ``lift_time`` (or, coordinated, once HOLDING
 is reported) for ``lift_duration``; the hold rule of
-:mod:`spa_gripper.core.objects` judges the true forces.
+:mod:`spa_gripper.core.sim.objects` judges the true forces.
 """
 
 from __future__ import annotations
@@ -23,13 +23,15 @@ import math
 from typing import Dict, Optional
 
 import numpy as np
+from spa_gripper.core.control.baselines import OpenLoopController
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
+from spa_gripper.core.grasp.states import ControllerState, GripperState
+from spa_gripper.core.model.finger import ActuatorDesign
+from spa_gripper.core.model.pump import SyringePump
+from spa_gripper.core.sim.objects import contact_angle, GraspJudge, GraspObject
+from spa_gripper.core.sim.plant import GripperPlant
 
-from spa_gripper.core.controller import ControllerConfig, FingerController, OpenLoopController
-from spa_gripper.core.coordinator import Coordinator, CoordinatorConfig
-from spa_gripper.core.model import ActuatorDesign, SyringePump
-from spa_gripper.core.objects import contact_angle, GraspJudge, GraspObject
-from spa_gripper.core.plant import GripperPlant
-from spa_gripper.core.states import ControllerState, GripperState
 
 STRATEGIES = ('open_loop', 'independent', 'coordinated')
 

@@ -18,7 +18,7 @@ and watches the fingers and their controllers:
   ``sync_lag_start`` (all of ``sync_lag_stop``), so a slow finger is waited for
   instead of left behind.
 * **Contact** is what the physics proves, not a lack of progress: the bending
-  deficit of :mod:`spa_gripper.core.contact` (the finger is actuated and
+  deficit of :mod:`spa_gripper.core.grasp.contact` (the finger is actuated and
   blocked), for ``contact_confirm``.  A finger that lags with no progress is a
   FAULT (its controller does not act); a free finger at the pressure ceiling
   short of ``close_angle`` ends the grasp as NO_OBJECT, saying which finger
@@ -29,7 +29,7 @@ and watches the fingers and their controllers:
   ``hold_settle`` HOLDING is reported only if both fingers' estimated contact
   forces reach ``min_hold_force``.  A hold that loses its force for
   ``hold_settle`` becomes NO_OBJECT.
-* **Outcomes** (:class:`~spa_gripper.core.states.Outcome`) carry the evidence
+* **Outcomes** (:class:`~spa_gripper.core.grasp.states.Outcome`) carry the evidence
   of each finger: contact angle, deficit, estimated force.
 
 The references it returns per finger are either a position point
@@ -42,14 +42,17 @@ from dataclasses import dataclass
 import math
 from typing import Dict, List, Optional
 
-from spa_gripper.core.contact import ContactConfig, ContactDetector, Verdict
+from spa_gripper.core.control.trajectory import plan_move, ReferencePoint, SmoothMove
 from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.model import ActuatorDesign, BendingModel, SyringePump
-from spa_gripper.core.states import (
-    ControllerState, FingerEvidence, GripperState, Outcome)
-from spa_gripper.core.trajectory import plan_move, ReferencePoint, SmoothMove
+from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
+from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
+from spa_gripper.core.model.finger import ActuatorDesign, BendingModel
+from spa_gripper.core.model.pump import SyringePump
+
 
 FINGERS = ('left', 'right')
+
+
 S = GripperState
 
 

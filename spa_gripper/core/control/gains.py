@@ -24,9 +24,9 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-
 from spa_gripper.core.errors import ControllerDesignError
-from spa_gripper.core.model import FullSystemModel, python_control
+from spa_gripper.core.model.system import FullSystemModel
+from spa_gripper.core.model.units import python_control
 
 if TYPE_CHECKING:
     import control
