@@ -69,8 +69,7 @@ class RecordNode(Node):
         step = float(self.declare_parameter('step_pressure', 0.0).value)
         settle = float(self.declare_parameter('settle_time', 0.0).value)
         duration = float(self.declare_parameter('step_duration', 0.0).value)
-        natural_frequency = self.design.true_natural_frequency or \
-            self.design.estimated_natural_frequency
+        natural_frequency = self.design.identified_natural_frequency
         config = StepProtocolConfig(
             step_pressure=step if step > 0.0 else default_step_pressure(self.design),
             pre_time=float(self.declare_parameter('pre_time', 0.5).value),

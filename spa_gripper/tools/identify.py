@@ -53,7 +53,7 @@ def nominal_model(summary: FitSummary, design, source: str) -> BendingModel:
     if source == 'identified':
         return BendingModel(summary.natural_frequency.nominal, summary.damping_ratio.nominal,
                             summary.static_gain.nominal)
-    wn = design.true_natural_frequency or design.estimated_natural_frequency
+    wn = design.identified_natural_frequency
     return BendingModel(wn, design.damping_ratio, design.static_gain)
 
 

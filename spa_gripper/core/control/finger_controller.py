@@ -25,7 +25,8 @@ The production law (:class:`FingerController`):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
+import enum
 import math
 from typing import Any, Mapping, Optional
 
@@ -33,15 +34,35 @@ import numpy as np
 from spa_gripper.core.control.estimator import KalmanEstimator
 from spa_gripper.core.control.gains import design_production, NoiseModel, ProductionWeights
 from spa_gripper.core.control.trajectory import (
-    feedforward_pressure, plan_move, ReferencePoint, SmoothMove)
+    feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
 from spa_gripper.core.model.finger import ActuatorDesign
 from spa_gripper.core.model.pump import PumpGain, SyringePump
 from spa_gripper.core.model.system import FullSystemModel
+from spa_gripper.core.parameters import check_fields, field_specs, param, values_for
 
 
 HOLD_TIME_CONSTANT = 0.1
 """Time constant of the pressure servo in force control (pressure hold), s."""
+
+
+class ControlMode(enum.StrEnum):
+    """What a :class:`FingerController` follows (one at a time)."""
+
+    IDLE = 'idle'
+    """Holds its reference (where the finger was when control started)."""
+    PENDING_SETPOINT = 'pending_setpoint'
+    """A setpoint came before the first measurement: planned from there."""
+    PLANNED_MOVE = 'planned_move'
+    """A smooth move planned for a setpoint (its end is then held)."""
+    STREAMED = 'streamed'
+    """The coordinator's streamed reference point."""
+    PRESSURE_HOLD = 'pressure_hold'
+    """A gauge pressure held (force control)."""
+
+
+NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
+"""Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
 
 
 @dataclass(frozen=True)
@@ -79,25 +100,26 @@ class ControllerConfig:
 
     design: ActuatorDesign
     pump: SyringePump
-    control_rate: float = 100.0
-    pressure_ceiling_fraction: float = 0.95
-    plan_rate_fraction: float = 0.9
+    control_rate: float = field(default=100.0, metadata=param(
+        'Control (and design) rate; should match the sensor rate.', 'Hz', 10.0, 2000.0))
+    pressure_ceiling_fraction: float = field(default=0.95, metadata=param(
+        'The law never drives above this fraction of the safe pressure (the coordinator '
+        'holds and plans at most its own ceiling_fraction, which must not exceed it).', '',
+        0.1, 1.0))
+    plan_rate_fraction: float = field(default=0.9, metadata=param(
+        "Planned moves use at most this fraction of the pump's pressure rate.", '', 0.05, 1.0))
     stroke_margin: float = 0.002
     weights: ProductionWeights = field(default_factory=ProductionWeights)
     noise: NoiseModel = field(default_factory=NoiseModel)
     min_stability_margin: float = 1.0e-3
-    natural_frequency_source: str = 'identified'
+    natural_frequency_source: str = field(default='identified', metadata=param(
+        "identified: the design's measured wn (design.true_natural_frequency, else the "
+        'estimate); estimated: the Euler-beam wn of eq. (6).', '',
+        choices=NATURAL_FREQUENCY_SOURCES))
 
     def __post_init__(self) -> None:
-        if self.natural_frequency_source not in ('estimated', 'identified'):
-            raise ValueError("natural_frequency_source must be 'estimated' or 'identified', "
-                             f'got {self.natural_frequency_source!r}')
-        if not math.isfinite(self.control_rate) or not 10.0 <= self.control_rate <= 2000.0:
-            raise ValueError(f'control_rate must lie in [10, 2000] Hz, got {self.control_rate}')
-        if not 0.1 <= self.pressure_ceiling_fraction <= 1.0:
-            raise ValueError('pressure_ceiling_fraction must lie in [0.1, 1]')
-        if not 0.05 <= self.plan_rate_fraction <= 1.0:
-            raise ValueError('plan_rate_fraction must lie in [0.05, 1]')
+        check_fields(self)
+        check_fields(self.weights)
         if not 0.0 <= self.stroke_margin < self.pump.stroke / 4.0:
             raise ValueError('stroke_margin must lie in [0, stroke / 4)')
 
@@ -120,13 +142,8 @@ class ControllerConfig:
         return self.pressure_ceiling_fraction * self.design.safe_pressure
 
 
-CONTROLLER_PARAMETER_DEFAULTS = {
-    'control_rate': 100.0, 'natural_frequency_source': 'identified',
-    'pressure_ceiling_fraction': 0.95, 'plan_rate_fraction': 0.9,
-    **{f'weights.{f.name}': getattr(ProductionWeights(), f.name)
-       for f in fields(ProductionWeights)},
-}
-"""The controller's tunable parameters (node parameters and params-file keys) and defaults."""
+CONTROLLER_PARAMETERS = tuple(field_specs(ControllerConfig))
+"""The controller's tunable parameters (node parameters and params-file keys)."""
 
 
 def controller_config_from_values(design: ActuatorDesign, pump: SyringePump,
@@ -134,28 +151,18 @@ def controller_config_from_values(design: ActuatorDesign, pump: SyringePump,
     """
     Build a :class:`ControllerConfig` from flat parameter values (``weights.angle`` ...).
 
-    Keys missing from ``values`` take :data:`CONTROLLER_PARAMETER_DEFAULTS`; keys
-    it does not know are ignored (a params file carries other nodes' keys too).
+    Keys missing from ``values`` keep the defaults of :data:`CONTROLLER_PARAMETERS`;
+    keys it does not know are ignored (a params file carries other nodes' keys too).
 
     Raises
     ------
-    ValueError
+    ConfigError
         For a value of the wrong type or out of range.
 
     """
-    merged = dict(CONTROLLER_PARAMETER_DEFAULTS)
-    merged.update({k: v for k, v in values.items() if k in CONTROLLER_PARAMETER_DEFAULTS})
-    try:
-        weights = ProductionWeights(**{k.split('.', 1)[1]: float(v) for k, v in merged.items()
-                                       if k.startswith('weights.')})
-        return ControllerConfig(
-            design, pump, control_rate=float(merged['control_rate']),
-            pressure_ceiling_fraction=float(merged['pressure_ceiling_fraction']),
-            plan_rate_fraction=float(merged['plan_rate_fraction']),
-            natural_frequency_source=merged['natural_frequency_source'],
-            weights=weights)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f'invalid controller parameters: {err}') from err
+    checked = {s.name: s.check(values[s.name]) for s in CONTROLLER_PARAMETERS
+               if s.name in values}
+    return ControllerConfig(design, pump, **values_for(ControllerConfig, checked))
 
 
 def check_angle(design: ActuatorDesign, value: float, what: str) -> float:
@@ -213,12 +220,55 @@ class FingerController:
         self.last_rate = 0.0        # applied pressure rate, Pa/s
         self.last_command = 0.0     # motor speed, rad/s
         self.saturated = False
+        # The mode and its one payload (the others are None): see ControlMode.
+        self.mode = ControlMode.IDLE
         self.move: Optional[SmoothMove] = None
         self.streamed: Optional[ReferencePoint] = None
-        self._last_stream_pressure: Optional[float] = None
-        self._pending_setpoint: Optional[float] = None
         self.hold_pressure: Optional[float] = None
+        self._pending_setpoint: Optional[float] = None
+        self._last_stream_pressure: Optional[float] = None
         self.reference = ReferencePoint(0.0)
+
+    def _enter(self, mode: ControlMode, move: Optional[SmoothMove] = None,
+               streamed: Optional[ReferencePoint] = None, hold_pressure: Optional[float] = None,
+               pending: Optional[float] = None) -> None:
+        """Switch to ``mode`` with its payload; every other mode's payload is cleared."""
+        self.mode = mode
+        self.move, self.streamed, self.hold_pressure = move, streamed, hold_pressure
+        self._pending_setpoint = pending
+
+    def retuned(self, config: ControllerConfig) -> 'FingerController':
+        """
+        Return a controller built on ``config`` that carries over all of this one's state.
+
+        The mode and its payload (planned move, streamed reference, hold pressure,
+        pending setpoint), the reference, the integrator, the plunger estimate, the
+        last applied input and the state estimate go over unchanged, so a weights or
+        rate change is bumpless in every mode (a held grasp stays held).
+
+        Raises
+        ------
+        ControllerDesignError
+            If the new design misses its stability margin; this one is unchanged.
+        ValueError
+            If ``config`` is for another finger design or pump.
+
+        """
+        if config.design != self.config.design or config.pump != self.config.pump:
+            raise ValueError('a retuned controller must keep the design and the pump')
+        new = FingerController(config)
+        new._enter(self.mode, self.move, self.streamed, self.hold_pressure,
+                   self._pending_setpoint)
+        new._last_stream_pressure = self._last_stream_pressure
+        new.reference = self.reference
+        new.integral = self.integral
+        new.plunger = self.plunger
+        new.last_rate = self.last_rate
+        new.last_command = self.last_command
+        new.saturated = self.saturated
+        new.estimator.x = list(self.estimator.x)
+        new.estimator.initialised = self.estimator.initialised
+        return new
 
     # -- references --------------------------------------------------------------------
     def set_setpoint(self, angle: float, t: float) -> None:
@@ -233,7 +283,7 @@ class FingerController:
         """
         angle = check_angle(self.config.design, angle, 'setpoint')
         if not self.estimator.initialised:
-            self._pending_setpoint = angle
+            self._enter(ControlMode.PENDING_SETPOINT, pending=angle)
             return
         self._plan(angle, t)
 
@@ -245,10 +295,9 @@ class FingerController:
         def rate(gauge: float) -> float:
             return full_speed * self.pump_gain.gain(gauge)
 
-        self.move = plan_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95,
-                              rate, min_pressure=0.0)
-        self.streamed = None
-        self.hold_pressure = None
+        move = plan_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95, rate,
+                         min_pressure=0.0)
+        self._enter(ControlMode.PLANNED_MOVE, move=move)
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
                       t: float) -> None:
@@ -264,10 +313,8 @@ class FingerController:
         position = check_angle(self.config.design, position, 'reference position')
         velocity = check_finite(velocity, 'reference velocity', 50.0)
         acceleration = check_finite(acceleration, 'reference acceleration', 1000.0)
-        self.streamed = ReferencePoint(position, velocity, acceleration)
-        self.move = None
-        self._pending_setpoint = None
-        self.hold_pressure = None
+        self._enter(ControlMode.STREAMED,
+                    streamed=ReferencePoint(position, velocity, acceleration))
 
     def set_pressure_hold(self, pressure: float, t: float) -> None:
         """
@@ -282,16 +329,31 @@ class FingerController:
         pressure = check_finite(pressure, 'hold pressure', self.config.pressure_ceiling)
         if pressure < 0.0:
             raise InvalidReferenceError(f'hold pressure must be >= 0 Pa, got {pressure}')
-        self.hold_pressure = pressure
-        self.move = None
-        self.streamed = None
-        self._pending_setpoint = None
+        self._enter(ControlMode.PRESSURE_HOLD, hold_pressure=pressure)
+
+    def follow(self, reference: FingerReference, t: float) -> None:
+        """
+        Follow a coordinator's reference: a streamed point, or a pressure hold.
+
+        Raises
+        ------
+        InvalidReferenceError
+            For an empty or invalid reference; nothing changes.
+
+        """
+        if reference.pressure is not None:
+            self.set_pressure_hold(reference.pressure, t)
+        elif reference.point is not None:
+            p = reference.point
+            self.set_reference(p.position, p.velocity, p.acceleration, t)
+        else:
+            raise InvalidReferenceError('a reference needs a point or a hold pressure')
 
     def current_reference(self, t: float) -> ReferencePoint:
         """Return the reference in force at time ``t``."""
-        if self.move is not None:
+        if self.mode == ControlMode.PLANNED_MOVE:
             return self.move.sample(t)
-        if self.streamed is not None:
+        if self.mode == ControlMode.STREAMED:
             return self.streamed
         return self.reference
 
@@ -329,12 +391,11 @@ class FingerController:
         if first:
             # Bumpless start: hold where the finger is, know where the plunger is.
             self.plunger = self.pump_gain.plunger_for_pressure(pressure)
-            if self.move is None and self.streamed is None:
+            if self.mode not in (ControlMode.PLANNED_MOVE, ControlMode.STREAMED):
                 self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
-            if self._pending_setpoint is not None:
+            if self.mode == ControlMode.PENDING_SETPOINT:
                 self._plan(self._pending_setpoint, t)
-                self._pending_setpoint = None
-        if self.hold_pressure is not None:
+        if self.mode == ControlMode.PRESSURE_HOLD:
             # Force control: a first-order pressure servo (time constant HOLD_TIME_CONSTANT);
             # the reference follows the finger so that leaving the hold is bumpless.
             self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
@@ -343,7 +404,7 @@ class FingerController:
         ref = self.current_reference(t)
         self.reference = ref
         p_ref, w_ff = feedforward_pressure(self.bending, ref)
-        if self.streamed is not None:
+        if self.mode == ControlMode.STREAMED:
             # A streamed reference has no jerk: differentiate the feedforward pressure.
             prev = self._last_stream_pressure
             w_ff = 0.0 if prev is None else (p_ref - prev) / dt

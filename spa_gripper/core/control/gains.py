@@ -19,7 +19,7 @@ Two designs live here:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import TYPE_CHECKING
 
@@ -27,6 +27,7 @@ import numpy as np
 from spa_gripper.core.errors import ControllerDesignError
 from spa_gripper.core.model.system import FullSystemModel
 from spa_gripper.core.model.units import python_control
+from spa_gripper.core.parameters import param
 
 if TYPE_CHECKING:
     import control
@@ -128,11 +129,16 @@ class ProductionWeights:
 
     """
 
-    angle: float = math.radians(1.0)
-    angular_rate: float = 2.0
-    pressure: float = 40.0e3
-    integral: float = math.radians(0.5)
-    pressure_rate: float = 60.0e3
+    angle: float = field(default=math.radians(1.0), metadata=param(
+        'LQI tolerance on the angle error (smaller: tighter).', 'rad', 1.0e-4, 1.0))
+    angular_rate: float = field(default=2.0, metadata=param(
+        'LQI tolerance on the angular-rate error.', 'rad/s', 1.0e-3, 100.0))
+    pressure: float = field(default=40.0e3, metadata=param(
+        'LQI tolerance on the pressure error.', 'Pa', 10.0, 1.0e6))
+    integral: float = field(default=math.radians(0.5), metadata=param(
+        'LQI tolerance on the integral of the angle error.', 'rad s', 1.0e-5, 10.0))
+    pressure_rate: float = field(default=60.0e3, metadata=param(
+        'LQI tolerance on the input, the pressure rate.', 'Pa/s', 10.0, 1.0e7))
 
 
 @dataclass(frozen=True)
@@ -241,12 +247,13 @@ def design_production(model: FullSystemModel, dt: float,
         value = getattr(weights, name)
         if not math.isfinite(value) or value <= 0.0:
             raise ControllerDesignError(f'weight {name} must be positive, got {value}')
-    wn, z, b = model.omega_n, model.damping_ratio, model.bending.pressure_gain
-    a = np.array([[0.0, 1.0, 0.0], [-wn ** 2, -2.0 * z * wn, b], [0.0, 0.0, 0.0]])
+    # The physical state space with the pressure rate (not the motor speed) as input.
+    physical = model.physical_state_space()
+    c = physical.C
     bm = np.array([[0.0], [0.0], [1.0]])
-    c = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     control = python_control()
-    plant_d = control.c2d(control.ss(a, bm, c, np.zeros((2, 1))), dt, method='zoh')
+    plant_d = control.c2d(control.ss(physical.A, bm, c, np.zeros((2, 1))), dt,
+                          method='zoh')
     ad, bd = np.asarray(plant_d.A), np.asarray(plant_d.B)
     # Augment with z[k+1] = z[k] + dt (theta[k] - r[k]).
     aa = np.zeros((4, 4))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Callable, Tuple, Union
+from typing import Callable, Optional, Tuple, Union
 
 import numpy as np
 from scipy.linalg import expm
@@ -118,6 +118,24 @@ class SmoothMove:
         terms = (falling * mask * c)[:, None, :] * powers
         out = terms.sum(axis=2)
         return out[0], out[1] / d, out[2] / d ** 2, out[3] / d ** 3
+
+
+@dataclass(frozen=True)
+class FingerReference:
+    """
+    What one finger's controller is told: a position point, or a pressure hold.
+
+    Attributes
+    ----------
+    point : ReferencePoint or None
+        Position (rad), velocity (rad/s) and acceleration (rad/s^2) to follow.
+    pressure : float or None
+        Gauge pressure to hold instead (force control), Pa.
+
+    """
+
+    point: Optional[ReferencePoint] = None
+    pressure: Optional[float] = None
 
 
 def feedforward_pressure(model: BendingModel, ref: ReferencePoint) -> Tuple[float, float]:
@@ -228,10 +246,8 @@ def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: flo
 
 def _theta_response_matrix(model: BendingModel, dt: float, n: int) -> np.ndarray:
     """Matrix G with theta[1..n] = G @ P[0..n-1] from rest, P held over each step."""
-    wn, z, b = model.omega_n, model.damping_ratio, model.pressure_gain
     big = np.zeros((3, 3))
-    big[:2, :2] = np.array([[0.0, 1.0], [-wn ** 2, -2.0 * z * wn]]) * dt
-    big[1, 2] = b * dt
+    big[:2, :] = model.state_rows() * dt
     phi_full = expm(big)
     phi, gamma = phi_full[:2, :2], phi_full[:2, 2]
     # Markov parameters h[k] = [1 0] phi^k gamma.

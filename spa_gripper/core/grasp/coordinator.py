@@ -42,15 +42,13 @@ from dataclasses import dataclass
 import math
 from typing import Dict, List, Optional
 
-from spa_gripper.core.control.trajectory import plan_move, ReferencePoint, SmoothMove
+from spa_gripper.core.control.trajectory import (
+    FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
-from spa_gripper.core.model.finger import ActuatorDesign, BendingModel
+from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
 from spa_gripper.core.model.pump import SyringePump
-
-
-FINGERS = ('left', 'right')
 
 
 S = GripperState
@@ -197,14 +195,6 @@ class CoordinatorConfig:
             response_lag=self.sync_lag_start, response_timeout=self.response_timeout)
 
 
-@dataclass(frozen=True)
-class FingerReference:
-    """What one finger's controller is told: a position point, or a pressure hold."""
-
-    point: Optional[ReferencePoint] = None
-    pressure: Optional[float] = None
-
-
 @dataclass
 class FingerWatch:
     """Per-finger observation state (measurements, contact, controller health)."""
@@ -230,7 +220,7 @@ class Coordinator:
         self.config = config
         self.dt = dt
         d = config.design
-        self.model = BendingModel(d.true_natural_frequency or d.estimated_natural_frequency,
+        self.model = BendingModel(d.identified_natural_frequency,
                                   d.damping_ratio, d.static_gain)
         self.state = S.STARTING
         self.message = 'waiting for both controllers and measurements'

@@ -24,7 +24,7 @@ def default_step_duration(design) -> float:
     A record that ends before the response settles leaves the static gain and the
     damping trading against each other (slow Design 2 needs about 15 s).
     """
-    wn = design.true_natural_frequency or design.estimated_natural_frequency
+    wn = design.identified_natural_frequency
     return max(8.0, 10.0 / (design.damping_ratio * wn))
 
 

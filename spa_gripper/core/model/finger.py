@@ -18,14 +18,16 @@ in SI units:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import Optional, TYPE_CHECKING
 
 import numpy as np
 from spa_gripper.core.errors import ModelParameterError, UnitsError
 from spa_gripper.core.model.units import (
-    check_damping_ratio, check_quantity, python_control, STANDARD_GRAVITY)
+    _RANGES, check_damping_ratio, check_quantity, DAMPING_RATIO_RANGE, python_control,
+    STANDARD_GRAVITY)
+from spa_gripper.core.parameters import param
 
 if TYPE_CHECKING:  # python-control loads lazily (see python_control)
     import control
@@ -83,6 +85,21 @@ def second_moment_for_frequency(omega_n: float, youngs_modulus: float,
     return omega_n ** 2 * mass * length ** 2 / (2.0 * youngs_modulus)
 
 
+FINGERS = ('left', 'right')
+"""The gripper's fingers, in wire order."""
+
+
+def bending_rows(omega_n: float, damping_ratio: float, pressure_gain: float) -> np.ndarray:
+    """
+    Return the bending rows of the state matrix on x = [theta, theta_dot, P].
+
+    ``theta'' = -wn^2 theta - 2 zeta wn theta' + b P`` as the 2 x 3 block
+    [[0, 1, 0], [-wn^2, -2 zeta wn, b]] (1/s, 1/s^2, rad/(Pa s^2)).
+    """
+    wn, z = omega_n, damping_ratio
+    return np.array([[0.0, 1.0, 0.0], [-wn ** 2, -2.0 * z * wn, pressure_gain]])
+
+
 @dataclass(frozen=True)
 class ActuatorDesign:
     """
@@ -119,19 +136,34 @@ class ActuatorDesign:
 
     """
 
-    name: str
-    youngs_modulus: float
-    weight: float
-    length: float
-    second_moment_of_area: float
-    damping_ratio: float = 0.6
-    damping_ratio_spread: float = 0.1
-    static_gain: float = 3.0e-5
-    safe_pressure: float = 100.0e3
-    chamber_volume: float = 15.0e-6
-    max_angle: float = math.radians(120.0)
-    true_natural_frequency: Optional[float] = None
-    true_natural_frequency_spread: float = 0.0
+    name: str = field(metadata=param('Design name (the preset).', kind='string'))
+    youngs_modulus: float = field(metadata=param(
+        "Young's modulus E of the finger's silicone.", 'Pa', *_RANGES['youngs_modulus'][:2]))
+    weight: float = field(metadata=param(
+        'Weight M of the finger (Table II prints it in N).', 'N', *_RANGES['weight'][:2]))
+    length: float = field(metadata=param('Finger length L.', 'm', *_RANGES['length'][:2]))
+    second_moment_of_area: float = field(metadata=param(
+        'Second moment of area I of the equivalent beam.', 'm^4',
+        *_RANGES['second_moment_of_area'][:2]))
+    damping_ratio: float = field(default=0.6, metadata=param(
+        'Nominal damping ratio zeta.', '', *DAMPING_RATIO_RANGE))
+    damping_ratio_spread: float = field(default=0.1, metadata=param(
+        'Perturbation of zeta between fingers (below damping_ratio).', '', 0.0,
+        DAMPING_RATIO_RANGE[1]))
+    static_gain: float = field(default=3.0e-5, metadata=param(
+        'Steady bending per gauge pressure, theta / P.', 'rad/Pa', *_RANGES['static_gain'][:2]))
+    safe_pressure: float = field(default=100.0e3, metadata=param(
+        'Highest gauge pressure the finger may see.', 'Pa', *_RANGES['safe_pressure'][:2]))
+    chamber_volume: float = field(default=15.0e-6, metadata=param(
+        'Air volume inside the finger at rest.', 'm^3', *_RANGES['chamber_volume'][:2]))
+    max_angle: float = field(default=math.radians(120.0), metadata=param(
+        'Largest bending angle a command may ask for.', 'rad', 1.0e-3, math.pi))
+    true_natural_frequency: Optional[float] = field(default=None, metadata=param(
+        'Measured natural frequency (Table II "True", or identify\'s fit); unset: none.',
+        'rad/s', 1.0e-3, 1.0e3, kind='double'))
+    true_natural_frequency_spread: float = field(default=0.0, metadata=param(
+        'Standard deviation of the measured natural frequency between fingers.', 'rad/s',
+        0.0, 1.0e3))
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -168,6 +200,13 @@ class ActuatorDesign:
         """Natural frequency from Euler beam theory, eq. (6), rad/s."""
         return natural_frequency(self.youngs_modulus, self.second_moment_of_area,
                                  self.mass, self.length)
+
+    @property
+    def identified_natural_frequency(self) -> float:
+        """Return the measured wn when there is one, else the eq. (6) estimate, rad/s."""
+        if self.true_natural_frequency is not None:
+            return self.true_natural_frequency
+        return self.estimated_natural_frequency
 
     @property
     def natural_frequency_error(self) -> Optional[float]:
@@ -240,6 +279,10 @@ class BendingModel:
     def poles(self) -> np.ndarray:
         """Poles -zeta wn +- j wn sqrt(1 - zeta**2), rad/s."""
         return np.roots([1.0, 2.0 * self.damping_ratio * self.omega_n, self.omega_n ** 2])
+
+    def state_rows(self) -> np.ndarray:
+        """Return the bending rows [[0, 1, 0], [-wn^2, -2 zeta wn, b]] on [theta, theta_dot, P]."""
+        return bending_rows(self.omega_n, self.damping_ratio, self.pressure_gain)
 
     def pressure_for_angle(self, angle: float) -> float:
         """Return the static gauge pressure that holds ``angle`` (rad), Pa."""

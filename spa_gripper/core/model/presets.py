@@ -10,14 +10,16 @@ files without ROS and turns them into the frozen core dataclasses.
 
 from __future__ import annotations
 
+from dataclasses import fields
 import math
 import os
 from pathlib import Path
-from typing import Any, Dict, Mapping, Union
+from typing import Any, Dict, Mapping, Tuple, Union
 
 from spa_gripper.core.errors import ConfigError, ModelParameterError
 from spa_gripper.core.model.finger import ActuatorDesign
 from spa_gripper.core.model.pump import SyringePump
+from spa_gripper.core.parameters import field_specs, FROM_PRESET, ParameterSpec
 import yaml
 
 
@@ -28,24 +30,24 @@ DESIGN_NAMES = ('design1', 'design2', 'design3', 'design4')
 """The Table II presets shipped in ``config/``."""
 
 
-_DESIGN_KEYS = {
-    'name': str, 'youngs_modulus': float, 'weight': float, 'length': float,
-    'second_moment_of_area': float, 'estimated_natural_frequency': float,
-    'true_natural_frequency': float, 'true_natural_frequency_spread': float,
-    'damping_ratio': float, 'damping_ratio_spread': float, 'static_gain': float,
-    'safe_pressure': float, 'chamber_volume': float, 'max_angle': float,
-}
+DESIGN_PRESET = ParameterSpec(
+    'design_preset', 'string', 'design1', description='Design preset (design1-design4, or a '
+    'YAML path) that gives the design.* defaults; a params file overrides any design.* value.',
+    read_only=True)
+DESIGN_PARAMETERS = tuple(field_specs(ActuatorDesign, 'design.', 'design_preset')) + (
+    ParameterSpec('design.estimated_natural_frequency', 'double', FROM_PRESET, 'rad/s',
+                  'The natural frequency the preset states for eq. (6); checked against '
+                  'E, I, M, L (a units slip shows here).', 1.0e-3, 1.0e3, read_only=True,
+                  optional=True, preset='design_preset'),)
+PUMP_PARAMETERS = tuple(field_specs(SyringePump, 'pump.', 'config/pump.yaml'))
+PRESET_PARAMETERS = (DESIGN_PRESET,) + DESIGN_PARAMETERS + PUMP_PARAMETERS
+"""Every node's design and pump parameters: ``design_preset``, ``design.*``, ``pump.*``."""
 
-
-_DESIGN_OPTIONAL = {'estimated_natural_frequency', 'true_natural_frequency',
-                    'true_natural_frequency_spread'}
-
-
-_PUMP_KEYS = {
-    'screw_lead': float, 'bore_diameter': float, 'stroke': float,
-    'max_motor_speed': float, 'tube_volume': float, 'atmospheric_pressure': float,
-}
-
+_TYPES = {'double': float, 'string': str}
+_DESIGN_KEYS = {s.name.split('.', 1)[1]: _TYPES[s.kind] for s in DESIGN_PARAMETERS}
+_DESIGN_OPTIONAL = {s.name.split('.', 1)[1] for s in DESIGN_PARAMETERS if s.optional} | {
+    'true_natural_frequency_spread'}
+_PUMP_KEYS = {s.name.split('.', 1)[1]: _TYPES[s.kind] for s in PUMP_PARAMETERS}
 
 # A preset's printed "Estimated" wn must agree with eq. (6) on its own numbers.
 ESTIMATE_TOLERANCE = 0.005  # rad/s
@@ -233,3 +235,46 @@ def load_pump(name_or_path: Union[str, Path] = 'pump') -> SyringePump:
     if 'pump' not in params or not isinstance(params['pump'], dict):
         raise ConfigError(f'{path}: no "pump" parameter group')
     return pump_from_parameters(params['pump'], f'{path.name}: pump')
+
+
+def preset_values(design_preset: str) -> Dict[str, Any]:
+    """
+    Return the flat ``design.*`` and ``pump.*`` values of a preset (the declaration defaults).
+
+    ``design.true_natural_frequency`` is left out when the preset has none;
+    ``design.estimated_natural_frequency`` is eq. (6) on the preset's numbers.
+
+    Raises
+    ------
+    ConfigError
+        If the preset is missing or invalid.
+
+    """
+    design = load_design(design_preset)
+    pump = load_pump()
+    values: Dict[str, Any] = {f'design.{f.name}': getattr(design, f.name)
+                              for f in fields(design)}
+    values['design.estimated_natural_frequency'] = design.estimated_natural_frequency
+    if values['design.true_natural_frequency'] is None:
+        del values['design.true_natural_frequency']
+    values.update({f'pump.{f.name}': getattr(pump, f.name) for f in fields(pump)})
+    return values
+
+
+def design_and_pump(values: Mapping[str, Any]) -> Tuple[ActuatorDesign, SyringePump]:
+    """
+    Build the design and the pump from flat ``design.*`` / ``pump.*`` values.
+
+    Raises
+    ------
+    ConfigError
+        On unknown, missing, mistyped or physically invalid values.
+
+    """
+    design = design_from_parameters(
+        {k.split('.', 1)[1]: v for k, v in values.items()
+         if k.startswith('design.') and v is not None}, 'design parameters')
+    pump = pump_from_parameters(
+        {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('pump.')},
+        'pump parameters')
+    return design, pump

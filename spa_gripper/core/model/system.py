@@ -116,10 +116,7 @@ class FullSystemModel:
 
         Outputs are the two measured quantities, theta and P.
         """
-        wn, z, b = self.omega_n, self.damping_ratio, self.bending.pressure_gain
-        a = np.array([[0.0, 1.0, 0.0],
-                      [-wn ** 2, -2.0 * z * wn, b],
-                      [0.0, 0.0, 0.0]])
+        a = np.vstack([self.bending.state_rows(), np.zeros((1, 3))])
         bm = np.array([[0.0], [0.0], [self.pump_gain]])
         c = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
         return StateSpace(a, bm, c, np.zeros((2, 1)),

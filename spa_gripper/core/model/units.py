@@ -31,6 +31,16 @@ PSI = 6894.757293168
 """One pound per square inch, Pa."""
 
 
+def gauge_from_absolute(absolute: float, atmospheric: float) -> float:
+    """Return the gauge pressure (Pa) of an absolute pressure (Pa) at ambient ``atmospheric``."""
+    return absolute - atmospheric
+
+
+def absolute_from_gauge(gauge: float, atmospheric: float) -> float:
+    """Return the absolute pressure (Pa) of a gauge pressure (Pa) at ambient ``atmospheric``."""
+    return gauge + atmospheric
+
+
 # Sane ranges, SI units.  A value outside them is almost always a units slip
 # (MPa for Pa, mm for m, grams for kg), so it raises UnitsError with a hint.
 _RANGES = {

@@ -142,11 +142,7 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
                 started = True
             refs = coordinator.step(t)
             for f, ref in refs.items():
-                if ref.pressure is not None:
-                    controllers[f].set_pressure_hold(ref.pressure, t)
-                elif ref.point is not None:
-                    p = ref.point
-                    controllers[f].set_reference(p.position, p.velocity, p.acceleration, t)
+                controllers[f].follow(ref, t)
             if coordinator.state == GripperState.HOLDING:
                 estimate = tuple(coordinator.contact_force(f) for f in plant.names)
                 error = max(abs(e - f) for e, f in zip(estimate, plant.contact_forces))

@@ -29,7 +29,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from scipy.linalg import expm
 from spa_gripper.core.errors import ModelParameterError
-from spa_gripper.core.model.finger import ActuatorDesign
+from spa_gripper.core.model.finger import ActuatorDesign, bending_rows
 from spa_gripper.core.model.pump import SyringePump
 from spa_gripper.core.model.units import PSI, STANDARD_GRAVITY
 from spa_gripper.core.sim.objects import (
@@ -108,7 +108,7 @@ class FingerTruth:
     @classmethod
     def nominal(cls, design: ActuatorDesign) -> 'FingerTruth':
         """Return the truth equal to the design's true wn and nominal zeta and gain."""
-        wn = design.true_natural_frequency or design.estimated_natural_frequency
+        wn = design.identified_natural_frequency
         return cls(wn, design.damping_ratio, design.static_gain, design.chamber_volume)
 
     @classmethod
@@ -180,8 +180,7 @@ class FingerPlant:
         # linearly over the sub-step (first-order hold): the augmented state
         # [theta, theta_dot, P, dP/dt] has a constant pressure rate over one sub-step.
         big = np.zeros((4, 4))
-        big[0, 1] = 1.0
-        big[1, 0], big[1, 1], big[1, 2] = -wn ** 2, -2.0 * z * wn, b
+        big[:2, :3] = bending_rows(wn, z, b)
         big[2, 3] = 1.0
         phi = expm(big * substep)
         tau = truth.motor_time_constant

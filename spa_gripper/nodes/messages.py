@@ -1,0 +1,166 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The message layer: conversions between core values and ROS messages, written once.
+
+Every node converts through here, and nothing in the core imports it:
+
+* pressures: ``sensor_msgs/FluidPressure`` carries absolute Pa, the core works in
+  gauge Pa (:func:`pressure_message`, :func:`gauge_pressure`);
+* angles: one ``sensor_msgs/JointState`` with a ``<finger>_finger_joint`` per finger
+  (:func:`joint_name`, :func:`joint_state_message`, :func:`joint_angles`);
+* references: ``trajectory_msgs/JointTrajectoryPoint`` with positions[0] rad,
+  velocities[0] rad/s, accelerations[0] rad/s^2, or, for a pressure hold (force
+  control), no position and effort[0] = the gauge pressure to hold, Pa
+  (:func:`reference_message`, :func:`reference_from_message`);
+* states: ``std_msgs/String`` with the enum's value (:func:`state_message`,
+  :func:`state_from_message`);
+* diagnostics: :func:`status`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Type, TypeVar
+
+from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.control.trajectory import FingerReference, ReferencePoint
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.grasp.states import parse_state
+from spa_gripper.core.model.units import absolute_from_gauge, gauge_from_absolute
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+E = TypeVar('E', bound=enum.Enum)
+
+
+def joint_name(finger: str) -> str:
+    """Return the JointState name of ``finger``'s bending joint."""
+    return f'{finger}_finger_joint'
+
+
+def frame_id(finger: str) -> str:
+    """Return the frame of ``finger``'s sensors."""
+    return f'{finger}_finger_link'
+
+
+def pressure_message(finger: str, gauge: float, atmospheric: float,
+                     stamp: Optional[TimeMsg] = None, variance: float = 0.0) -> FluidPressure:
+    """Return a FluidPressure (absolute Pa) for a gauge pressure ``gauge`` (Pa)."""
+    msg = FluidPressure(fluid_pressure=absolute_from_gauge(gauge, atmospheric),
+                        variance=float(variance))
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = frame_id(finger)
+    return msg
+
+
+def gauge_pressure(msg: FluidPressure, atmospheric: float) -> float:
+    """
+    Return the gauge pressure (Pa) of a FluidPressure (absolute Pa).
+
+    Raises
+    ------
+    ValueError
+        For a non-finite reading.
+
+    """
+    value = gauge_from_absolute(msg.fluid_pressure, atmospheric)
+    if not math.isfinite(value):
+        raise ValueError(f'non-finite pressure {msg.fluid_pressure}')
+    return value
+
+
+def joint_state_message(fingers: Sequence[str], angles: Sequence[float],
+                        stamp: Optional[TimeMsg] = None) -> JointState:
+    """Return the JointState of the fingers' bending angles (rad)."""
+    msg = JointState()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.name = [joint_name(f) for f in fingers]
+    msg.position = [float(a) for a in angles]
+    return msg
+
+
+def joint_angles(msg: JointState, fingers: Iterable[str]) -> Dict[str, float]:
+    """
+    Return the angle (rad) of each of ``fingers`` that ``msg`` carries.
+
+    Fingers absent from the message are left out; a present but non-finite
+    angle is returned as it is, for the caller to reject (and count).
+    """
+    names = list(msg.name)
+    out: Dict[str, float] = {}
+    for f in fingers:
+        try:
+            out[f] = float(msg.position[names.index(joint_name(f))])
+        except (ValueError, IndexError):
+            continue
+    return out
+
+
+def reference_message(ref: FingerReference) -> JointTrajectoryPoint:
+    """Encode a finger reference: a position point, or a pressure hold in effort[0]."""
+    msg = JointTrajectoryPoint()
+    if ref.pressure is not None:
+        msg.effort = [float(ref.pressure)]
+    else:
+        p = ref.point
+        msg.positions = [float(p.position)]
+        msg.velocities = [float(p.velocity)]
+        msg.accelerations = [float(p.acceleration)]
+    return msg
+
+
+def reference_from_message(msg: JointTrajectoryPoint) -> FingerReference:
+    """
+    Decode a finger reference (velocity and acceleration default to 0).
+
+    Raises
+    ------
+    InvalidReferenceError
+        For a message that is neither one position nor a lone effort.
+
+    """
+    if not len(msg.positions) and len(msg.effort) == 1:
+        return FingerReference(pressure=float(msg.effort[0]))
+    if len(msg.positions) != 1:
+        raise InvalidReferenceError(
+            f'expected exactly one position (or none and one effort = hold pressure), got '
+            f'{len(msg.positions)} positions and {len(msg.effort)} efforts')
+    velocity = float(msg.velocities[0]) if len(msg.velocities) else 0.0
+    acceleration = float(msg.accelerations[0]) if len(msg.accelerations) else 0.0
+    return FingerReference(point=ReferencePoint(float(msg.positions[0]), velocity,
+                                                acceleration))
+
+
+def state_message(state: enum.Enum) -> String:
+    """Return a state as a String (its value)."""
+    return String(data=str(state.value))
+
+
+def state_from_message(enum_type: Type[E], msg: String) -> E:
+    """
+    Parse a state String.
+
+    Raises
+    ------
+    ValueError
+        For a text that is not one of the enum's values.
+
+    """
+    return parse_state(enum_type, msg.data)
+
+
+def status(name: str, level: Any, message: str, values: Mapping[str, Any],
+           hardware_id: str = 'spa_gripper') -> DiagnosticStatus:
+    """Build one DiagnosticStatus with string key/values (floats to 6 significant digits)."""
+    if isinstance(level, int):
+        level = bytes([level])
+    msg = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
+    msg.values = [KeyValue(key=k, value=(f'{v:.6g}' if isinstance(v, float) else str(v)))
+                  for k, v in values.items()]
+    return msg
