@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from spa_gripper.core.control.baselines import OpenLoopController, PaperLqrController
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.control.gains import ProductionWeights
 from spa_gripper.core.control.trajectory import (
-    feedforward_pressure, minimum_settling_time, plan_move, ReferencePoint, SmoothMove)
+    feedforward_pressure, FingerReference, minimum_settling_time, plan_move, ReferencePoint,
+    SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
 from spa_gripper.core.model.pump import PumpGain
 from spa_gripper.core.sim.closed_loop import simulate, step_metrics
@@ -174,3 +176,79 @@ def test_settling_time_definition():
     assert settling_time(t, [0.0, 0.5, 1.1, 0.99, 1.0], 1.0) == pytest.approx(0.3)
     assert settling_time(t, [1.0] * 5, 1.0) == 0.0
     assert settling_time(t, [0.0, 1.0, 1.0, 1.0, 0.5], 1.0) == math.inf
+
+
+def _drive_into(mode: str, design, pump) -> tuple:
+    """Return (plant, controller, t) with the controller running in ``mode``."""
+    plant = GripperPlant(design, pump, ('left',), seed=4)
+    ctrl = FingerController(ControllerConfig(design, pump))
+    if mode == 'pending_setpoint':
+        ctrl.set_setpoint(math.radians(50.0), 0.0)   # before any measurement
+        return plant, ctrl, 0.0
+    t = 0.0
+    for _ in range(50):
+        m = plant.measure()[0]
+        plant.set_command('left', ctrl.step(m.theta, m.pressure, t))
+        plant.advance(0.01)
+        t += 0.01
+    if mode == 'planned_move':
+        ctrl.set_setpoint(math.radians(60.0), t)
+    elif mode == 'streamed':
+        ctrl.set_reference(math.radians(30.0), 0.2, 0.0, t)
+    elif mode == 'pressure_hold':
+        ctrl.set_pressure_hold(30.0e3, t)
+    for _ in range(80):
+        m = plant.measure()[0]
+        plant.set_command('left', ctrl.step(m.theta, m.pressure, t))
+        plant.advance(0.01)
+        t += 0.01
+    return plant, ctrl, t
+
+
+@pytest.mark.parametrize('mode', ['idle', 'pending_setpoint', 'planned_move', 'streamed',
+                                  'pressure_hold'])
+def test_retuning_carries_every_state_over(designs, pump, mode):
+    design = designs['design1']
+    plant, ctrl, t = _drive_into(mode, design, pump)
+    assert ctrl.mode == mode
+    weights = ProductionWeights(angle=math.radians(0.8), pressure_rate=80.0e3)
+    new = ctrl.retuned(ControllerConfig(design, pump, weights=weights))
+    assert new.config.weights == weights and new.design.K.tolist() != ctrl.design.K.tolist()
+    assert new.mode == ctrl.mode
+    assert (new.move, new.streamed, new.hold_pressure) == (
+        ctrl.move, ctrl.streamed, ctrl.hold_pressure)
+    assert new.reference == ctrl.reference
+    assert (new.integral, new.plunger, new.last_rate, new.last_command) == (
+        ctrl.integral, ctrl.plunger, ctrl.last_rate, ctrl.last_command)
+    assert new.estimator.initialised == ctrl.estimator.initialised
+    np.testing.assert_array_equal(new.estimate, ctrl.estimate)
+    # And it goes on doing the same job: a hold keeps the pressure, a move reaches its goal.
+    for _ in range(300):
+        m = plant.measure()[0]
+        plant.set_command('left', new.step(m.theta, m.pressure, t))
+        plant.advance(0.01)
+        t += 0.01
+    m = plant.measure()[0]
+    if mode == 'pressure_hold':
+        assert abs(m.pressure - 30.0e3) < 1.5e3
+    elif mode == 'planned_move':
+        assert abs(math.degrees(m.theta) - 60.0) < 1.5
+    elif mode == 'pending_setpoint':
+        assert new.mode == 'planned_move' and abs(math.degrees(m.theta) - 50.0) < 1.5
+
+
+def test_retuning_refuses_another_design(designs, pump):
+    ctrl = FingerController(ControllerConfig(designs['design1'], pump))
+    with pytest.raises(ValueError, match='design'):
+        ctrl.retuned(ControllerConfig(designs['design2'], pump))
+
+
+def test_follow_dispatches_a_finger_reference(designs, pump):
+    ctrl = FingerController(ControllerConfig(designs['design1'], pump))
+    ctrl.follow(FingerReference(pressure=20.0e3), 0.0)
+    assert ctrl.mode == 'pressure_hold' and ctrl.hold_pressure == 20.0e3
+    ctrl.follow(FingerReference(point=ReferencePoint(0.3, 0.1, 0.0)), 0.0)
+    assert ctrl.mode == 'streamed' and ctrl.hold_pressure is None
+    with pytest.raises(InvalidReferenceError):
+        ctrl.follow(FingerReference(), 0.0)
+    assert ctrl.mode == 'streamed'

@@ -60,6 +60,8 @@ class ParameterSpec:
         May stay unset (no default and none given).
     preset : str
         Where a :data:`FROM_PRESET` default comes from.
+    hint : str
+        Added to an out-of-range message (the units slip it usually is).
 
     """
 
@@ -74,6 +76,7 @@ class ParameterSpec:
     read_only: bool = False
     optional: bool = False
     preset: str = ''
+    hint: str = ''
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -116,7 +119,7 @@ class ParameterSpec:
             if not isinstance(value, str):
                 raise ConfigError(f'{self.name}: expected a string, got {value!r}')
             if self.choices and value not in self.choices:
-                raise ConfigError(f'{self.name}: must be one of {list(self.choices)}, '
+                raise ConfigError(f'{self.name} must be one of {list(self.choices)}, '
                                   f'got {value!r}')
             return value
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)) and \
@@ -140,8 +143,9 @@ class ParameterSpec:
             raise ConfigError(f'{self.name}: must be finite, got {value}')
         if (self.low is not None and value < self.low) or \
                 (self.high is not None and value > self.high):
+            hint = f' ({self.hint})' if self.hint else ''
             raise ConfigError(f'{self.name} = {value:g} {self.unit}'.rstrip() +
-                              f' is outside {self.describe_range()}')
+                              f' is outside {self.describe_range()}{hint}')
         return value
 
     def describe_range(self) -> str:
@@ -170,15 +174,15 @@ class ParameterSpec:
 
     def help_line(self) -> str:
         """Return one ``--help`` line."""
-        unit = f' {self.unit}' if self.unit else ''
+        unit = f', {self.unit}' if self.unit else ''
         fixed = ', read-only' if self.read_only else ''
-        return (f'{self.name} ({self.kind}, {self.default_text()}{unit}{fixed}): '
+        return (f'{self.name} ({self.kind}{unit}, default {self.default_text()}{fixed}): '
                 f'{self.description} Allowed: {self.describe_range()}.')
 
 
 def param(description: str, unit: str = '', low: Optional[float] = None,
           high: Optional[float] = None, choices: Sequence[str] = (),
-          read_only: bool = False, kind: Optional[str] = None) -> Dict[str, Any]:
+          read_only: bool = False, kind: Optional[str] = None, hint: str = '') -> Dict[str, Any]:
     """
     Return dataclass field metadata that makes the field a node parameter.
 
@@ -186,7 +190,7 @@ def param(description: str, unit: str = '', low: Optional[float] = None,
     """
     return {'parameter': {'description': description, 'unit': unit, 'low': low,
                           'high': high, 'choices': tuple(choices), 'read_only': read_only,
-                          'kind': kind}}
+                          'kind': kind, 'hint': hint}}
 
 
 def _kind_of(value: Any) -> str:
@@ -218,7 +222,7 @@ def _field_specs(cls: type, prefix: str, from_preset: str,
             default=FROM_PRESET if from_preset else default, unit=meta['unit'],
             description=meta['description'], low=meta['low'], high=meta['high'],
             choices=meta['choices'], read_only=meta['read_only'] or bool(from_preset),
-            optional=has_default and default is None, preset=from_preset))
+            optional=has_default and default is None, preset=from_preset, hint=meta['hint']))
     return tuple(out)
 
 
@@ -332,8 +336,9 @@ class NodeParameters:
             if s.unit and allowed.endswith(' ' + s.unit):
                 allowed = allowed[:-len(s.unit) - 1]
             flag = ' Read-only.' if s.read_only else ''
-            rows.append(f'| `{s.name}` | {s.kind} | {s.default_text()} | {s.unit} | '
-                        f'{allowed} | {s.description}{flag} |')
+            cells = (f'`{s.name}`', s.kind, s.default_text(), s.unit, allowed,
+                     s.description + flag)
+            rows.append('| ' + ' | '.join(c.replace('|', '\\|') for c in cells) + ' |')
         return '\n'.join(rows)
 
 

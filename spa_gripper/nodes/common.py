@@ -1,28 +1,26 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
-"""Helpers shared by the thin nodes: presets as parameters, help text, the main idiom."""
+"""Helpers shared by the thin nodes: QoS profiles, help text, signals, the main idiom."""
 
 from __future__ import annotations
 
 import argparse
-from dataclasses import fields
 import signal
 import sys
+import textwrap
 import threading
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Callable, List, Optional, Sequence
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from spa_gripper.core.errors import SpaGripperError
-from spa_gripper.core.model.presets import (
-    design_from_parameters, load_design, load_pump, pump_from_parameters)
+from spa_gripper.core.parameters import NodeParameters
 
 DEFAULT_NAMESPACE = 'spa_gripper'
-FINGERS = ('left', 'right')
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 """Default publisher QoS (reliable, volatile, keep last 10)."""
@@ -32,69 +30,14 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 """State topics: late joiners get the last value."""
 
 
-def joint_name(finger: str) -> str:
-    """Return the JointState name of ``finger``'s bending joint."""
-    return f'{finger}_finger_joint'
-
-
-def _preset_values(preset: Any) -> Dict[str, Any]:
-    return {f.name: getattr(preset, f.name) for f in fields(preset)}
-
-
-def declare_design_and_pump(node: Node) -> tuple:
-    """
-    Declare ``design_preset``, ``design.*`` and ``pump.*`` and build the presets.
-
-    The preset named by ``design_preset`` gives the defaults; a params file
-    (``--params-file config/design2.yaml``) overrides any ``design.*`` value.
-
-    Returns
-    -------
-    tuple
-        (ActuatorDesign, SyringePump), validated.
-
-    Raises
-    ------
-    spa_gripper.core.errors.ConfigError
-        If the preset or an override is invalid.
-
-    """
-    preset_name = node.declare_parameter('design_preset', 'design1').value
-    design = load_design(preset_name)
-    pump = load_pump()
-    design_values = _preset_values(design)
-    design_values['estimated_natural_frequency'] = design.estimated_natural_frequency
-    if design_values['true_natural_frequency'] is None:
-        design_values.pop('true_natural_frequency')
-    declared = {}
-    for key, value in design_values.items():
-        declared[key] = node.declare_parameter(f'design.{key}', value).value
-    design = design_from_parameters(declared, 'design parameters')
-    pump_values = {}
-    for key, value in _preset_values(pump).items():
-        pump_values[key] = node.declare_parameter(f'pump.{key}', value).value
-    pump = pump_from_parameters(pump_values, 'pump parameters')
-    return design, pump
-
-
-def status(name: str, level: bytes, message: str, values: Dict[str, Any],
-           hardware_id: str = 'spa_gripper') -> DiagnosticStatus:
-    """Build one DiagnosticStatus with string key/values."""
-    if isinstance(level, int):
-        level = bytes([level])
-    msg = DiagnosticStatus(level=level, name=name, message=message,
-                           hardware_id=hardware_id)
-    msg.values = [KeyValue(key=k, value=(f'{v:.6g}' if isinstance(v, float) else str(v)))
-                  for k, v in values.items()]
-    return msg
-
-
-def handle_help(prog: str, description: str, parameters: Sequence[str],
+def handle_help(prog: str, description: str, parameters: NodeParameters,
                 topics: Sequence[str], argv: Optional[List[str]] = None) -> None:
-    """Print usage and exit when ``-h``/``--help`` comes before ``--ros-args``."""
+    """Print usage, every parameter of the spec and the topics; exit, on ``-h``/``--help``."""
     argv = list(sys.argv[1:] if argv is None else argv)
     own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
-    epilog = 'parameters:\n  ' + '\n  '.join(parameters) + '\n\ntopics and services:\n  ' + \
+    lines = [textwrap.fill(line, 96, subsequent_indent='      ')
+             for line in parameters.help_lines()]
+    epilog = 'parameters:\n  ' + '\n  '.join(lines) + '\n\ntopics and services:\n  ' + \
         '\n  '.join(topics)
     parser = argparse.ArgumentParser(
         prog=prog, description=description, epilog=epilog,
@@ -103,6 +46,10 @@ def handle_help(prog: str, description: str, parameters: Sequence[str],
     if '-h' in own or '--help' in own:
         parser.print_help()
         sys.exit(0)
+
+
+CONFIGURATION_ERRORS = (ValueError, SpaGripperError, ParameterException)
+"""What a node's constructor raises for a configuration it refuses."""
 
 
 class StopRequest:
@@ -191,9 +138,9 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         spin_until(executor, stop, None if until is None else (lambda: until(node)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, SpaGripperError) as err:
-        # Configuration errors (ConfigError, ControllerDesignError, ...) end the process
-        # with a clear message instead of a traceback.
+    except CONFIGURATION_ERRORS as err:
+        # Configuration errors (ConfigError, ControllerDesignError, a parameter outside its
+        # descriptor's range, ...) end the process with a clear message, not a traceback.
         print(f'[FATAL] {err}', file=sys.stderr)
         code = 1
     finally:

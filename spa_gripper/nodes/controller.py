@@ -32,42 +32,35 @@ from __future__ import annotations
 import copy
 import math
 import time
-from typing import List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.finger_controller import (
-    controller_config_from_values, CONTROLLER_PARAMETER_DEFAULTS, FingerController)
+    controller_config_from_values, CONTROLLER_NODE_PARAMETERS, CONTROLLER_PARAMETERS,
+    FingerController)
 from spa_gripper.core.control.robustness import (
-    ON_FAILURE, robust_check, RobustCheck, RobustnessWeight, weight_from_parameters)
-from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError, SpaGripperError
-from spa_gripper.core.grasp.states import ControllerState, GripperState, parse_state
-from spa_gripper.core.model.presets import load_robustness
-from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, LATCHED,
-    RELIABLE, run, status)
+    robust_check, RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
+from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
+from spa_gripper.core.grasp.states import ControllerState, GripperState
+from spa_gripper.core.parameters import NodeParameters
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
+from spa_gripper.nodes.messages import (
+    gauge_pressure, joint_angles, reference_from_message, state_from_message, state_message,
+    status)
+from spa_gripper.nodes.parameters import (
+    declare_node, design_and_pump_of, on_set_validator, preset_specs)
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-PARAMETERS = [
-    'finger (string, left): which finger, left or right (read-only)',
-    'design_preset (string, design1); design.* / pump.* overrides (--params-file)',
-    'control_rate (double, 100.0 Hz): design rate; should match the sensor rate',
-    'stale_periods (int, 5): measurements older than this many periods stop the pump',
-    'natural_frequency_source (string, identified): identified | estimated (eq. 6)',
-    'pressure_ceiling_fraction (double, 0.95): of the safe pressure',
-    'plan_rate_fraction (double, 0.9): of the pump pressure rate used by planned moves',
-    'weights.angle (rad), weights.angular_rate (rad/s), weights.pressure (Pa), '
-    'weights.integral (rad s), weights.pressure_rate (Pa/s): LQI tolerances',
-    'robustness.weight_numerator, robustness.weight_denominator (double arrays, descending '
-    "powers of s; default: the design preset's): W_T of the robust check (read-only)",
-    'robustness.on_failure (string, refuse): refuse | warn when ||W_T T||_inf >= 1 (read-only)',
-]
+SPEC = NodeParameters('controller', CONTROLLER_NODE_PARAMETERS[:1] + preset_specs() +
+                      CONTROLLER_PARAMETERS + CONTROLLER_NODE_PARAMETERS[1:] +
+                      ROBUSTNESS_PARAMETERS)
+"""Every parameter of the controller node."""
+
 TOPICS = [
     'sub joint_states (sensor_msgs/JointState), <finger>/pressure (sensor_msgs/FluidPressure)',
     'sub <finger>/setpoint (std_msgs/Float64, rad)',
@@ -86,21 +79,24 @@ class ControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__('controller', namespace=DEFAULT_NAMESPACE)
-        self.finger = self.declare_parameter('finger', 'left').value
-        if self.finger not in FINGERS:
-            raise ValueError(f'finger must be one of {list(FINGERS)}, got {self.finger!r}')
+        self.values: Dict[str, Any] = declare_node(self, SPEC.specs[:1])
+        self.finger = self.values['finger']
         # Say STARTING before the (slow) gain design, so nobody takes silence for readiness.
         self.control_state: Optional[ControllerState] = None
         self.state_pub = self.create_publisher(String, f'{self.finger}/controller_state',
                                                LATCHED)
         self._set_state(ControllerState.STARTING, 'designing the gains')
-        self.design, self.pump = declare_design_and_pump(self)
-        defaults = dict(CONTROLLER_PARAMETER_DEFAULTS, stale_periods=5)
-        self.values = {k: self.declare_parameter(k, v).value for k, v in defaults.items()}
-        self.weight, self.on_failure = self._declare_robustness()
+        self.values.update(declare_node(self, SPEC.specs[1:]))
+        self.design, self.pump = design_and_pump_of(self.values)
+        self.weight: Optional[RobustnessWeight] = weight_from_parameters(
+            self.values['robustness.weight_numerator'],
+            self.values['robustness.weight_denominator'])
+        if self.weight is None:
+            self.get_logger().warning('no robustness.weight_* (W_T): the robust check is '
+                                      'skipped; run identify to make one')
+        self.on_failure = self.values['robustness.on_failure']
         self.robust: Optional[RobustCheck] = None
-        self.controller = self._build(self.values)
-        self.joint = joint_name(self.finger)
+        self.controller = self._build(self.values, None)
         self.pressure: Optional[float] = None
         self.pressure_time = -math.inf
         self.measure_time = -math.inf
@@ -125,7 +121,8 @@ class ControllerNode(Node):
                                  self._on_reference, RELIABLE)
         self.pumps_stopped = False
         self.create_subscription(String, 'state', self._on_state, LATCHED)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(
+            on_set_validator(self, SPEC, self.values, self._apply_parameters))
         self._last_check = time.monotonic()
         self.own_stalls = 0
         self._skipped = False
@@ -138,13 +135,15 @@ class ControllerNode(Node):
             f'{d.stability_margin:.4f}')
 
     # -- configuration ---------------------------------------------------------------
-    def _build(self, values: dict) -> FingerController:
-        """Validate ``values`` into a frozen config and a checked design."""
-        periods = values['stale_periods']
-        if not isinstance(periods, int) or not 1 <= periods <= 100:
-            raise ValueError(f'stale_periods must be an integer in [1, 100], got {periods!r}')
+    def _build(self, values: Dict[str, Any],
+               current: Optional[FingerController]) -> FingerController:
+        """
+        Build a checked controller from validated ``values``.
+
+        With ``current`` the new one is ``current.retuned(...)``: every state carries over.
+        """
         config = controller_config_from_values(self.design, self.pump, values)
-        controller = FingerController(config)
+        controller = FingerController(config) if current is None else current.retuned(config)
         if self.weight is not None:
             result = robust_check(controller.design, self.weight)
             if not result.passed:
@@ -160,62 +159,15 @@ class ControllerNode(Node):
             self.robust = result
         return controller
 
-    def _declare_robustness(self) -> tuple:
-        """Declare the W_T parameters (preset defaults) and validate them."""
-        preset = load_robustness(self.get_parameter('design_preset').value)
-        arrays = {}
-        for key in ('weight_numerator', 'weight_denominator'):
-            default = preset.get(key)
-            name = f'robustness.{key}'
-            if default:
-                value = self.declare_parameter(
-                    name, [float(c) for c in default],
-                    ParameterDescriptor(read_only=True)).value
-            else:
-                value = self.declare_parameter(
-                    name, Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(read_only=True)).value
-            arrays[key] = value
-        on_failure = self.declare_parameter(
-            'robustness.on_failure', str(preset.get('on_failure', 'refuse')),
-            ParameterDescriptor(read_only=True)).value
-        if on_failure not in ON_FAILURE:
-            raise ValueError(f'robustness.on_failure must be one of {list(ON_FAILURE)}, got '
-                             f'{on_failure!r}')
-        weight: Optional[RobustnessWeight] = weight_from_parameters(
-            arrays['weight_numerator'], arrays['weight_denominator'])
-        if weight is None:
-            self.get_logger().warning('no robustness.weight_* (W_T): the robust check is '
-                                      'skipped; run identify to make one')
-        return weight, on_failure
-
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        candidate = dict(self.values)
-        for p in params:
-            if p.name == 'finger' or p.name.startswith(('design', 'pump.')):
-                return SetParametersResult(
-                    successful=False, reason=f'{p.name} is fixed at start; restart the node')
-            if p.name not in candidate:
-                continue
-            candidate[p.name] = p.value
-        try:
-            controller = self._build(candidate)
-        except (ValueError, SpaGripperError) as err:
-            self.get_logger().warning(f'parameter change rejected: {err}')
-            return SetParametersResult(successful=False, reason=str(err))
-        # Bumpless swap: keep the reference and the integrator.
-        controller.reference = self.controller.reference
-        controller.move = self.controller.move
-        controller.streamed = self.controller.streamed
-        controller.integral = self.controller.integral
+    def _apply_parameters(self, candidate: Dict[str, Any], names: Tuple[str, ...]) -> None:
+        """Retune on a validated change (bumpless: FingerController.retuned); raise to refuse."""
+        controller = self._build(candidate, self.controller)
         rate_changed = self._watchdog_period(candidate) != self._watchdog_period(self.values)
-        self.values = candidate
         self.controller = controller
         if rate_changed:
             self._watchdog.cancel()
             self._watchdog = self.create_timer(self._watchdog_period(candidate),
                                                self._check_stale)
-        self.get_logger().info('parameters updated: ' + ', '.join(p.name for p in params))
-        return SetParametersResult(successful=True)
 
     # -- inputs ------------------------------------------------------------------------
     def _now(self) -> float:
@@ -237,12 +189,12 @@ class ControllerNode(Node):
         if state == self.control_state:
             return
         self.control_state = state
-        self.state_pub.publish(String(data=state.value))
+        self.state_pub.publish(state_message(state))
         self.get_logger().info(f'controller state {state.value}: {why}')
 
     def _on_state(self, msg: String) -> None:
         try:
-            gripper = parse_state(GripperState, msg.data)
+            gripper = state_from_message(GripperState, msg)
         except ValueError as err:
             self._reject('state', err)
             return
@@ -257,30 +209,21 @@ class ControllerNode(Node):
 
     def _on_reference(self, msg: JointTrajectoryPoint) -> None:
         try:
-            if not msg.positions and len(msg.effort) == 1:
-                self.controller.set_pressure_hold(msg.effort[0], self._now())
-                return
-            if len(msg.positions) != 1:
-                raise InvalidReferenceError(
-                    f'expected exactly one position, got {len(msg.positions)}')
-            vel = msg.velocities[0] if len(msg.velocities) else 0.0
-            acc = msg.accelerations[0] if len(msg.accelerations) else 0.0
-            self.controller.set_reference(msg.positions[0], vel, acc, self._now())
+            self.controller.follow(reference_from_message(msg), self._now())
         except InvalidReferenceError as err:
             self._reject('reference', err)
 
     def _on_pressure(self, msg: FluidPressure) -> None:
-        value = msg.fluid_pressure - self.pump.atmospheric_pressure
-        if not math.isfinite(value):
-            self._reject('pressure', ValueError(f'non-finite pressure {msg.fluid_pressure}'))
+        try:
+            self.pressure = gauge_pressure(msg, self.pump.atmospheric_pressure)
+        except ValueError as err:
+            self._reject('pressure', err)
             return
-        self.pressure = value
         self.pressure_time = self._now()
 
     def _on_joints(self, msg: JointState) -> None:
-        try:
-            theta = msg.position[msg.name.index(self.joint)]
-        except (ValueError, IndexError):
+        theta = joint_angles(msg, (self.finger,)).get(self.finger)
+        if theta is None:
             return  # a joint_states message without this finger
         now = self._now()
         if not math.isfinite(theta):
@@ -380,7 +323,7 @@ class ControllerNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``controller`` node."""
-    handle_help('controller', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    handle_help('controller', __doc__.strip().splitlines()[0], SPEC, TOPICS)
     return run(ControllerNode, args)
 
 

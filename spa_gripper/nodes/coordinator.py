@@ -22,6 +22,7 @@ that stops running puts the gripper in FAULT.  The logic lives in
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import sys
 import threading
@@ -34,35 +35,29 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
-from spa_gripper.core.errors import InvalidReferenceError, SpaGripperError
-from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
-from spa_gripper.core.grasp.states import ControllerState, GripperState, parse_state
+from spa_gripper.core.control.trajectory import FingerReference
+from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.grasp.coordinator import (
+    Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
+from spa_gripper.core.grasp.states import ControllerState, GripperState
+from spa_gripper.core.model.finger import FINGERS
+from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, init, joint_name, LATCHED,
-    RELIABLE, spin_until, status)
+    CONFIGURATION_ERRORS, DEFAULT_NAMESPACE, handle_help, init, LATCHED, RELIABLE, spin_until)
+from spa_gripper.nodes.messages import (
+    gauge_pressure, joint_angles, reference_message, state_from_message, state_message, status)
+from spa_gripper.nodes.parameters import (
+    declare_node, design_and_pump_of, on_set_validator, preset_specs)
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-_ANGLES = ('close_angle', 'squeeze', 'contact_deficit', 'sync_lag_start',
-           'sync_lag_stop', 'goal_tolerance')
-_OTHER = ('approach_rate_fraction', 'move_rate_fraction', 'approach_speed', 'stall_speed',
-          'contact_confirm', 'contact_deficit_fraction', 'settle_timeout', 'hold_settle',
-          'stale_timeout', 'limit_confirm', 'ceiling_fraction', 'ceiling_confirm',
-          'response_timeout', 'tip_stiffness', 'min_hold_force', 'controller_timeout',
-          'controller_grace', 'stall_gap', 'stall_recovery')
+# The grasp rules are fixed at start (the core's detectors are built from them); the
+# service timeouts may change at run time.
+SPEC = NodeParameters('coordinator', preset_specs() + COORDINATOR_NODE_PARAMETERS + tuple(
+    replace(s, read_only=True) for s in field_specs(CoordinatorConfig)))
+"""Every parameter of the coordinator node."""
 
-PARAMETERS = [
-    'design_preset (string, design1); design.* / pump.* overrides',
-    'control_rate (double, 100.0 Hz): reference streaming rate',
-    'grasp_timeout (double, 15 s), release_timeout (double, 15 s)',
-    'close_angle, squeeze, contact_deficit, sync_lag_start, sync_lag_stop, '
-    'goal_tolerance (double, rad)',
-    'approach_speed, stall_speed (rad/s); contact_confirm, settle_timeout, hold_settle, '
-    'stale_timeout, limit_confirm, ceiling_confirm, response_timeout, controller_timeout, '
-    'controller_grace, stall_gap, stall_recovery (s); approach_rate_fraction, move_rate_fraction, '
-    'contact_deficit_fraction, ceiling_fraction; tip_stiffness (N/m), min_hold_force (N)',
-]
 REPEAT_PERIOD = 1.0
 """s: an unchanged reference is re-sent this often (a restarted controller gets it)."""
 
@@ -81,23 +76,19 @@ class CoordinatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__('coordinator', namespace=DEFAULT_NAMESPACE)
-        design, pump = declare_design_and_pump(self)
-        defaults = CoordinatorConfig(design, pump)
-        values = {k: self.declare_parameter(k, float(getattr(defaults, k))).value
-                  for k in _ANGLES + _OTHER}
-        rate = self.declare_parameter('control_rate', 100.0).value
-        self.grasp_timeout = self.declare_parameter('grasp_timeout', 15.0).value
-        self.release_timeout = self.declare_parameter('release_timeout', 15.0).value
-        for name, value in (('control_rate', rate), ('grasp_timeout', self.grasp_timeout),
-                            ('release_timeout', self.release_timeout)):
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f'{name} must be positive, got {value}')
-        config = CoordinatorConfig(design, pump, **values)
+        values = declare_node(self, SPEC)
+        design, pump = design_and_pump_of(values)
+        rate = values['control_rate']
+        self.grasp_timeout = values['grasp_timeout']
+        self.release_timeout = values['release_timeout']
+        config = CoordinatorConfig(design, pump, **values_for(CoordinatorConfig, values))
+        self.add_on_set_parameters_callback(
+            on_set_validator(self, SPEC, values, self._apply_parameters))
         self.core = Coordinator(config, 1.0 / rate)
         self.period = 1.0 / rate
         # The core is shared with the service node's thread: every access holds this.
         self.changed = threading.Condition()
-        self._last_refs: Dict[str, Tuple[tuple, float]] = {}
+        self._last_refs: Dict[str, Tuple[FingerReference, float]] = {}
         self.rejected = 0
         self.last_state = None
         self.last_message = ''
@@ -127,26 +118,30 @@ class CoordinatorNode(Node):
         self._publish_state()
         self.get_logger().info(f'coordinator up ({design.name}), state {self.core.state}')
 
+    def _apply_parameters(self, candidate: dict, names: tuple) -> None:
+        """Take new service timeouts (the only parameters that change at run time)."""
+        with self.changed:
+            self.grasp_timeout = candidate['grasp_timeout']
+            self.release_timeout = candidate['release_timeout']
+
     # -- inputs --------------------------------------------------------------------------
     def _on_pressure(self, finger: str, msg: FluidPressure) -> None:
-        value = msg.fluid_pressure - self.core.config.pump.atmospheric_pressure
-        if math.isfinite(value):
-            self.pressures[finger] = value
+        try:
+            self.pressures[finger] = gauge_pressure(msg,
+                                                    self.core.config.pump.atmospheric_pressure)
+        except ValueError:
+            pass  # an invalid reading is no measurement; the controllers count them
 
     def _on_joints(self, msg: JointState) -> None:
         now = time.monotonic()
-        for f in FINGERS:
-            try:
-                theta = msg.position[msg.name.index(joint_name(f))]
-            except (ValueError, IndexError):
-                continue
+        for f, theta in joint_angles(msg, FINGERS).items():
             if math.isfinite(theta) and self.pressures[f] is not None:
                 with self.changed:
                     self.core.measure(f, theta, self.pressures[f], now)
 
     def _on_controller_state(self, finger: str, msg: String) -> None:
         try:
-            state = parse_state(ControllerState, msg.data)
+            state = state_from_message(ControllerState, msg)
         except ValueError as err:
             self.get_logger().warning(f'{finger} controller_state ignored: {err}')
             return
@@ -190,23 +185,13 @@ class CoordinatorNode(Node):
     def _stream(self, refs: dict, now: float) -> None:
         """Publish each finger's reference (an unchanged one once a second)."""
         for f, ref in refs.items():
-            if ref.pressure is not None:
-                key = ('hold', float(ref.pressure))
-            else:
-                p = ref.point
-                key = ('point', float(p.position), float(p.velocity), float(p.acceleration))
             last = self._last_refs.get(f)
             # A reference that did not change is re-sent once a second, not every period
             # (at rest that halves the controllers' wake-ups); a changing one every period.
-            if last is not None and last[0] == key and now - last[1] < REPEAT_PERIOD:
+            if last is not None and last[0] == ref and now - last[1] < REPEAT_PERIOD:
                 continue
-            msg = JointTrajectoryPoint()
-            if key[0] == 'hold':
-                msg.effort = [key[1]]
-            else:
-                msg.positions, msg.velocities, msg.accelerations = [key[1]], [key[2]], [key[3]]
-            self.ref_pubs[f].publish(msg)
-            self._last_refs[f] = (key, now)
+            self.ref_pubs[f].publish(reference_message(ref))
+            self._last_refs[f] = (ref, now)
 
     def _publish_state(self) -> None:
         state = self.core.state
@@ -216,7 +201,7 @@ class CoordinatorNode(Node):
             self.get_logger().info(f'state STARTING: {self.core.message}')
         if state != self.last_state:
             self.last_state = state
-            self.state_pub.publish(String(data=state.value))
+            self.state_pub.publish(state_message(state))
             text = f'state {state.value}: {self.core.message}'
             # rclpy fixes a call site's severity: one call site per severity.
             if state == GripperState.FAULT:
@@ -311,7 +296,7 @@ class CoordinatorServices(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``coordinator`` (init, spin in try, destroy and try_shutdown in finally)."""
-    handle_help('coordinator', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    handle_help('coordinator', __doc__.strip().splitlines()[0], SPEC, TOPICS)
     stop = init(args)
     control = services = None
     code = 0
@@ -329,7 +314,7 @@ def main(args: Optional[List[str]] = None) -> int:
         spin_until(control_executor, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, SpaGripperError) as err:
+    except CONFIGURATION_ERRORS as err:
         print(f'[FATAL] {err}', file=sys.stderr)
         code = 1
     finally:

@@ -20,7 +20,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from spa_gripper.core.errors import SpaGripperError
 from spa_gripper.core.model.finger import ActuatorDesign
-from spa_gripper.core.model.presets import design_and_pump, PRESET_PARAMETERS, preset_values
+from spa_gripper.core.model.presets import (
+    design_and_pump, PRESET_PARAMETERS, preset_values, pump_values)
 from spa_gripper.core.model.pump import SyringePump
 from spa_gripper.core.parameters import FROM_PRESET, NodeParameters, ParameterSpec
 
@@ -60,8 +61,8 @@ def declare(node: Node, specs: Iterable[ParameterSpec],
     Raises
     ------
     spa_gripper.core.errors.ConfigError
-        For a value that fails its spec (rclpy's own range check raises first
-        for an out-of-range number, as ``InvalidParameterValueException``).
+        For a value that fails its spec (the message names the parameter, the
+        value and what is allowed).
 
     """
     defaults = defaults or {}
@@ -72,18 +73,28 @@ def declare(node: Node, specs: Iterable[ParameterSpec],
             default = None
         if isinstance(default, tuple):
             default = list(default)
-        desc = descriptor(spec)
+        full = descriptor(spec)
+        # Declared first without ranges and writable, checked by the spec (whose message
+        # says what is allowed, with the units hint), then given the full descriptor:
+        # rclpy's own range check would refuse an override with a bare "out of range".
+        plain = descriptor(spec)
+        plain.floating_point_range, plain.integer_range, plain.read_only = [], [], False
         if default is None:
-            value = node.declare_parameter(spec.name, _TYPES[spec.kind][1], desc).value
+            value = node.declare_parameter(spec.name, _TYPES[spec.kind][1], plain).value
         else:
-            value = node.declare_parameter(spec.name, default, desc).value
+            value = node.declare_parameter(spec.name, default, plain).value
         values[spec.name] = spec.check(value)
+        node.set_descriptor(spec.name, full)
     return values
 
 
-def declare_node(node: Node, spec: NodeParameters) -> Dict[str, Any]:
+def declare_node(node: Node, specs: Iterable[ParameterSpec]) -> Dict[str, Any]:
     """
-    Declare a whole node spec; the preset's values are the ``design.*``/``pump.*`` defaults.
+    Declare a node's specs in order; presets give the ``design.*``/``pump.*`` defaults.
+
+    ``design_preset`` (when declared) names the preset whose values are the
+    defaults of the ``design.*``, ``pump.*`` and ``robustness.*`` that follow it;
+    without it ``pump.*`` defaults to ``config/pump.yaml``.
 
     Returns
     -------
@@ -92,13 +103,15 @@ def declare_node(node: Node, spec: NodeParameters) -> Dict[str, Any]:
 
     """
     values: Dict[str, Any] = {}
-    preset_defaults: Dict[str, Any] = {}
-    for s in spec:
+    preset_defaults: Optional[Dict[str, Any]] = None
+    for s in specs:
         if s.name == 'design_preset':
             values.update(declare(node, [s]))
             preset_defaults = preset_values(values['design_preset'])
-        else:
-            values.update(declare(node, [s], preset_defaults))
+            continue
+        if preset_defaults is None and s.name.startswith('pump.'):
+            preset_defaults = pump_values()
+        values.update(declare(node, [s], preset_defaults))
     return values
 
 

@@ -14,7 +14,6 @@ Exits 0 when every run is recorded, 1 on a refusal or a safety abort.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 import shutil
 from typing import List, Optional
@@ -26,25 +25,18 @@ from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.identification.bags import align_streams, write_bag
 from spa_gripper.core.identification.records import save_csv
 from spa_gripper.core.identification.step_protocol import (
-    ABORTED, DONE, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
-from spa_gripper.core.identification.synthetic import default_step_duration, default_step_pressure
-from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE, run)
+    ABORTED, DONE, RECORD_PARAMETERS, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
+from spa_gripper.core.identification.synthetic import (
+    default_step_duration, default_step_pressure)
+from spa_gripper.core.parameters import NodeParameters
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
+from spa_gripper.nodes.messages import gauge_pressure, joint_angles
+from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, preset_specs
 from std_msgs.msg import Float64
 
-PARAMETERS = [
-    'finger (string, left): the finger to step',
-    'design_preset (string, design1); design.* / pump.* overrides (--params-file)',
-    'step_pressure (double, 0.0 = the pressure of 60 deg on the nominal gain, Pa gauge)',
-    'pre_time (double, 0.5 s), rest_time (double, 4.0 s)',
-    'step_duration (double, 0.0 = max(8 s, 10 / (zeta wn)) of the design, s)',
-    'repeats (int, 1): runs, with rest_time of venting between them',
-    'settle_time (double, 0.0 = 5 / (zeta wn) of the design, s): between runs the finger '
-    'stays vented this long first (its elastic return is over)',
-    "output_dir (string, 'experiments'), prefix (string, 'P'): files <prefix>N.csv",
-    'write_bag (bool, true): also write <prefix>N_bag (rosbag2, sqlite3)',
-    'wait_timeout (double, 5.0 s): give up when no measurements arrive',
-]
+SPEC = NodeParameters('record', RECORD_PARAMETERS[:1] + preset_specs() + RECORD_PARAMETERS[1:])
+"""Every parameter of the record node."""
+
 TOPICS = [
     'sub joint_states (sensor_msgs/JointState), <finger>/pressure (sensor_msgs/FluidPressure)',
     'pub <finger>/pump_command (std_msgs/Float64, rad/s): only when no one else publishes it',
@@ -62,30 +54,27 @@ class RecordNode(Node):
 
     def __init__(self) -> None:
         super().__init__('record', namespace=DEFAULT_NAMESPACE)
-        self.finger = self.declare_parameter('finger', 'left').value
-        if self.finger not in FINGERS:
-            raise ValueError(f'finger must be one of {list(FINGERS)}, got {self.finger!r}')
-        self.design, self.pump = declare_design_and_pump(self)
-        step = float(self.declare_parameter('step_pressure', 0.0).value)
-        settle = float(self.declare_parameter('settle_time', 0.0).value)
-        duration = float(self.declare_parameter('step_duration', 0.0).value)
+        values = declare_node(self, SPEC)
+        self.finger = values['finger']
+        self.design, self.pump = design_and_pump_of(values)
+        step, settle = values['step_pressure'], values['settle_time']
+        duration = values['step_duration']
         natural_frequency = self.design.identified_natural_frequency
         config = StepProtocolConfig(
             step_pressure=step if step > 0.0 else default_step_pressure(self.design),
-            pre_time=float(self.declare_parameter('pre_time', 0.5).value),
+            pre_time=values['pre_time'],
             step_duration=duration if duration > 0.0 else default_step_duration(self.design),
-            rest_time=float(self.declare_parameter('rest_time', 4.0).value),
+            rest_time=values['rest_time'],
             settle_time=settle if settle > 0.0 else 5.0 / (
                 self.design.damping_ratio * natural_frequency),
-            repeats=self.declare_parameter('repeats', 1).value)
-        self.output_dir = Path(self.declare_parameter('output_dir', 'experiments').value)
-        self.prefix = str(self.declare_parameter('prefix', 'P').value)
-        self.write_bag = bool(self.declare_parameter('write_bag', True).value)
-        self.wait_timeout = float(self.declare_parameter('wait_timeout', 5.0).value)
+            repeats=values['repeats'])
+        self.output_dir = Path(values['output_dir'])
+        self.prefix = values['prefix']
+        self.write_bag = values['write_bag']
+        self.wait_timeout = values['wait_timeout']
         self.protocol = StepProtocol(config, ControllerConfig(self.design, self.pump),
                                      self.pump.atmospheric_pressure, self.prefix)
         self.topic = f'{self.finger}/pump_command'
-        self.joint = joint_name(self.finger)
         self.pressure: Optional[float] = None
         self.first_measurement: Optional[float] = None
         self.started = self._now()
@@ -132,16 +121,16 @@ class RecordNode(Node):
             self.get_logger().info(f'taking {self.topic}: experiment starts')
 
     def _on_pressure(self, msg: FluidPressure) -> None:
-        value = msg.fluid_pressure - self.pump.atmospheric_pressure
-        if math.isfinite(value):
-            self.pressure = value
+        try:
+            self.pressure = gauge_pressure(msg, self.pump.atmospheric_pressure)
+        except ValueError:
+            pass  # an invalid reading is no measurement
 
     def _on_joints(self, msg: JointState) -> None:
         if self.done or self.pressure is None:
             return
-        try:
-            theta = float(msg.position[list(msg.name).index(self.joint)])
-        except (ValueError, IndexError):
+        theta = joint_angles(msg, (self.finger,)).get(self.finger)
+        if theta is None:
             return
         if self.first_measurement is None:
             self.first_measurement = self._now()
@@ -188,7 +177,7 @@ class RecordNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``record`` node until its runs are recorded."""
-    handle_help('record', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    handle_help('record', __doc__.strip().splitlines()[0], SPEC, TOPICS)
     return run(RecordNode, args, until=lambda node: node.done)
 
 

@@ -24,27 +24,19 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 import serial
 from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
-from spa_gripper.core.hardware.link import HostLink
-from spa_gripper.core.model.units import STANDARD_ATMOSPHERE
-from spa_gripper.nodes.common import (
-    DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE, run, status)
+from spa_gripper.core.hardware.link import DRIVER_PARAMETERS, HostLink
+from spa_gripper.core.model.presets import PUMP_PARAMETERS
+from spa_gripper.core.parameters import NodeParameters
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
+from spa_gripper.nodes.messages import joint_state_message, pressure_message, status
+from spa_gripper.nodes.parameters import declare_node
 from std_msgs.msg import Float64
 
-PARAMETERS = [
-    'port (string, /dev/ttyACM0): device path or pyserial URL',
-    'baudrate (int, 115200)',
-    'fingers (string array, [left, right]): wire order',
-    'command_rate (double, 100.0 Hz): PUMP frame rate',
-    'command_timeout (double, 0.2 s): older pump commands are sent as zero',
-    'link_timeout (double, 0.1 s): no SENSOR frame for this long = link stale: '
-    'stop publishing, send zero speeds',
-    'reconnect_interval (double, 0.5 s)',
-    'max_motor_speed (double, 100.0 rad/s): commands are clipped to it',
-    'atmospheric_pressure (double, 101325 Pa): added to the gauge reading',
-    '<finger>.flex_coefficients (double array): rad = sum c[k] counts^k',
-    '<finger>.pressure_full_scale (double, 551581 Pa), <finger>.pressure_low_fraction (0.1), '
-    '<finger>.pressure_high_fraction (0.9)',
-]
+# The driver's limits are the pump's (one value for the driver's clip and the controllers'
+# model); it needs no design.
+SPEC = NodeParameters('sensor_driver', DRIVER_PARAMETERS + PUMP_PARAMETERS)
+"""Every parameter of the sensor_driver node."""
+
 TOPICS = [
     'pub joint_states (sensor_msgs/JointState, rad)',
     'pub <finger>/pressure (sensor_msgs/FluidPressure, Pa absolute)',
@@ -58,37 +50,23 @@ class SensorDriver(Node):
 
     def __init__(self) -> None:
         super().__init__('sensor_driver', namespace=DEFAULT_NAMESPACE)
-        p = self.declare_parameter
-        self.port_url = p('port', '/dev/ttyACM0').value
-        self.baudrate = p('baudrate', 115200).value
-        self.fingers = list(p('fingers', list(FINGERS)).value)
-        command_rate = p('command_rate', 100.0).value
-        command_timeout = p('command_timeout', 0.2).value
-        self.link_timeout = p('link_timeout', 0.1).value
-        self.reconnect_interval = p('reconnect_interval', 0.5).value
-        max_speed = p('max_motor_speed', 100.0).value
-        self.atmospheric = p('atmospheric_pressure', STANDARD_ATMOSPHERE).value
-        if not self.fingers or any(f not in FINGERS for f in self.fingers) or \
-                len(set(self.fingers)) != len(self.fingers):
-            raise ValueError(f'fingers must be distinct names from {list(FINGERS)}')
-        for name, value, lo, hi in (('command_rate', command_rate, 1.0, 1000.0),
-                                    ('command_timeout', command_timeout, 0.01, 5.0),
-                                    ('link_timeout', self.link_timeout, 0.01, 5.0),
-                                    ('reconnect_interval', self.reconnect_interval, 0.05, 60.0),
-                                    ('max_motor_speed', max_speed, 0.1, 327.0)):
-            if not math.isfinite(value) or not lo <= value <= hi:
-                raise ValueError(f'{name} must lie in [{lo}, {hi}], got {value}')
-        if not isinstance(self.baudrate, int) or self.baudrate <= 0:
-            raise ValueError(f'baudrate must be a positive integer, got {self.baudrate!r}')
-        default = FlexCalibration()
-        flex, pressure = [], []
-        for f in self.fingers:
-            coefficients = list(p(f'{f}.flex_coefficients', list(default.coefficients)).value)
-            pressure.append(PressureCalibration(
-                full_scale=p(f'{f}.pressure_full_scale', PressureCalibration.full_scale).value,
-                low_fraction=p(f'{f}.pressure_low_fraction', 0.1).value,
-                high_fraction=p(f'{f}.pressure_high_fraction', 0.9).value))
-            flex.append(FlexCalibration(tuple(float(c) for c in coefficients)))
+        values = declare_node(self, SPEC)
+        self.port_url = values['port']
+        self.baudrate = values['baudrate']
+        self.fingers = values['fingers']
+        command_rate = values['command_rate']
+        command_timeout = values['command_timeout']
+        self.link_timeout = values['link_timeout']
+        self.reconnect_interval = values['reconnect_interval']
+        max_speed = values['pump.max_motor_speed']
+        self.atmospheric = values['pump.atmospheric_pressure']
+        if not self.fingers or len(set(self.fingers)) != len(self.fingers):
+            raise ValueError(f'fingers must be distinct and at least one, got {self.fingers}')
+        flex = [FlexCalibration(tuple(values[f'{f}.flex_coefficients'])) for f in self.fingers]
+        pressure = [PressureCalibration(
+            full_scale=values[f'{f}.pressure_full_scale'],
+            low_fraction=values[f'{f}.pressure_low_fraction'],
+            high_fraction=values[f'{f}.pressure_high_fraction']) for f in self.fingers]
         self.link = HostLink(flex, pressure, max_speed, command_timeout)
         self.port: Optional[serial.SerialBase] = None
         self.link_state = 'disconnected'
@@ -177,16 +155,9 @@ class SensorDriver(Node):
     def _publish(self, reading) -> None:
         stamp = self.get_clock().now().to_msg()
         for name, gauge in zip(self.fingers, reading.pressures):
-            msg = FluidPressure()
-            msg.header.stamp = stamp
-            msg.header.frame_id = f'{name}_finger_link'
-            msg.fluid_pressure = gauge + self.atmospheric
-            self.pressure_pubs[name].publish(msg)
-        js = JointState()
-        js.header.stamp = stamp
-        js.name = [joint_name(f) for f in self.fingers]
-        js.position = list(reading.angles)
-        self.joint_pub.publish(js)
+            self.pressure_pubs[name].publish(
+                pressure_message(name, gauge, self.atmospheric, stamp))
+        self.joint_pub.publish(joint_state_message(self.fingers, reading.angles, stamp))
 
     # -- downstream ----------------------------------------------------------------------
     def _on_command(self, index: int, msg: Float64) -> None:
@@ -238,7 +209,7 @@ class SensorDriver(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``sensor_driver`` node."""
-    handle_help('sensor_driver', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    handle_help('sensor_driver', __doc__.strip().splitlines()[0], SPEC, TOPICS)
     return run(SensorDriver, args)
 
 

@@ -11,7 +11,6 @@ upstream can tell simulation from hardware.  The truth model lives in
 
 from __future__ import annotations
 
-import math
 import time
 from typing import List, Optional
 
@@ -20,24 +19,18 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
-from spa_gripper.core.sim.plant import GripperPlant, SensorModel
-from spa_gripper.nodes.common import (
-    declare_design_and_pump, DEFAULT_NAMESPACE, FINGERS, handle_help, joint_name, RELIABLE, run,
-    status)
+from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARAMETERS
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
+from spa_gripper.nodes.messages import joint_state_message, pressure_message, status
+from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, preset_specs
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 
-PARAMETERS = [
-    'design_preset (string, design1): preset the truth is drawn from',
-    'design.* / pump.* (from the preset): overrides, e.g. via --params-file',
-    'seed (int, 0): seed of the truth draw and the sensor noise',
-    'sensor_rate (double, 100.0 Hz): publishing rate of the sensors',
-    'command_timeout (double, 0.2 s): a pump command older than this stops the motor',
-    'fingers (string array, [left, right])',
-    "object (string, ''): tomato | strawberry | egg | sponge placed between the fingers",
-    'object_offset (double, 0.0 m): toward the right finger',
-]
+SPEC = NodeParameters('sim_plant', preset_specs() + SIM_PLANT_PARAMETERS)
+"""Every parameter of the sim_plant node."""
+
 TOPICS = [
     'pub joint_states (sensor_msgs/JointState, rad)',
     'pub <finger>/pressure (sensor_msgs/FluidPressure, Pa absolute)',
@@ -53,22 +46,13 @@ class SimPlant(Node):
 
     def __init__(self) -> None:
         super().__init__('sim_plant', namespace=DEFAULT_NAMESPACE)
-        design, pump = declare_design_and_pump(self)
-        seed = self.declare_parameter('seed', 0).value
-        rate = self.declare_parameter('sensor_rate', 100.0).value
-        timeout = self.declare_parameter('command_timeout', 0.2).value
-        fingers = list(self.declare_parameter('fingers', list(FINGERS)).value)
-        object_name = self.declare_parameter('object', '').value
-        offset = self.declare_parameter('object_offset', 0.0).value
-        if object_name and object_name not in OBJECTS:
-            raise ValueError(f'object must be one of {sorted(OBJECTS)} or empty, '
-                             f'got {object_name!r}')
-        if not isinstance(seed, int) or seed < 0:
-            raise ValueError(f'seed must be a non-negative integer, got {seed!r}')
-        if not math.isfinite(rate) or not 1.0 <= rate <= 1000.0:
-            raise ValueError(f'sensor_rate must lie in [1, 1000] Hz, got {rate}')
-        if not fingers or any(f not in FINGERS for f in fingers):
-            raise ValueError(f'fingers must be a subset of {list(FINGERS)}, got {fingers}')
+        values = declare_node(self, SPEC)
+        design, pump = design_and_pump_of(values)
+        seed, rate = values['seed'], values['sensor_rate']
+        timeout, fingers = values['command_timeout'], values['fingers']
+        object_name, offset = values['object'], values['object_offset']
+        if not fingers or len(set(fingers)) != len(fingers):
+            raise ValueError(f'fingers must be distinct and at least one, got {fingers}')
         self.plant = GripperPlant(design, pump, fingers, seed=seed,
                                   sensor_model=SensorModel(sample_period=1.0 / rate),
                                   command_timeout=timeout)
@@ -145,18 +129,12 @@ class SimPlant(Node):
         # these stamps keeps the simulated dynamics intact.
         stamp = Time(nanoseconds=self._stamp_epoch + int(self.plant.time * 1e9)).to_msg()
         meas = self.plant.measure()
+        variance = self.plant.sensors.model.pressure_noise_std ** 2
         for name, m in zip(self.plant.names, meas):
-            p = FluidPressure()
-            p.header.stamp = stamp
-            p.header.frame_id = f'{name}_finger_link'
-            p.fluid_pressure = m.pressure + self.atmospheric
-            p.variance = self.plant.sensors.model.pressure_noise_std ** 2
-            self.pressure_pubs[name].publish(p)
-        js = JointState()
-        js.header.stamp = stamp
-        js.name = [joint_name(n) for n in self.plant.names]
-        js.position = [m.theta for m in meas]
-        self.joint_pub.publish(js)
+            self.pressure_pubs[name].publish(
+                pressure_message(name, m.pressure, self.atmospheric, stamp, variance))
+        self.joint_pub.publish(joint_state_message(self.plant.names, [m.theta for m in meas],
+                                                   stamp))
 
     def _diagnostics(self) -> None:
         arr = DiagnosticArray()
@@ -195,7 +173,7 @@ class SimPlant(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``sim_plant`` node."""
-    handle_help('sim_plant', __doc__.strip().splitlines()[0], PARAMETERS, TOPICS)
+    handle_help('sim_plant', __doc__.strip().splitlines()[0], SPEC, TOPICS)
     return run(SimPlant, args)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time
 from std_msgs.msg import Float64
@@ -18,7 +19,6 @@ from std_msgs.msg import Float64
 from .harness import next_domain_id, Probe, Stack
 
 NS = '/spa_gripper'
-FINGERS = ('left', 'right')
 DESIGN = load_design('design1')
 ATM = load_pump().atmospheric_pressure
 
@@ -193,7 +193,7 @@ def test_square_wave_is_tracked(gripper):
 
 def test_parameters_are_validated_on_set(gripper):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
+    from rcl_interfaces.srv import DescribeParameters, SetParameters
 
     client = gripper.probe.node.create_client(SetParameters,
                                               f'{NS}/controller_left/set_parameters')
@@ -207,10 +207,22 @@ def test_parameters_are_validated_on_set(gripper):
         gripper.probe.wait_for(future.done, 10.0, f'set {name}')
         return future.result().results[0]
 
+    # The spec's range is the descriptor's: rclpy refuses before the node sees it.
     bad = set_double('weights.angle', -1.0)
-    assert not bad.successful and 'weight' in bad.reason
+    assert not bad.successful and 'weights.angle' in bad.reason and 'range' in bad.reason
     fixed = set_double('design.length', 0.2)
-    assert not fixed.successful and 'restart' in fixed.reason
+    assert not fixed.successful and 'read-only' in fixed.reason
+    describe = gripper.probe.node.create_client(
+        DescribeParameters, f'{NS}/controller_left/describe_parameters')
+    assert describe.wait_for_service(timeout_sec=10.0)
+    future = describe.call_async(DescribeParameters.Request(
+        names=['weights.angle', 'finger', 'design.length']))
+    gripper.probe.wait_for(future.done, 10.0, 'describe_parameters')
+    angle, finger, length = future.result().descriptors
+    assert 'angle error' in angle.description and '[rad]' in angle.description
+    assert angle.floating_point_range[0].from_value == pytest.approx(1.0e-4)
+    assert not angle.read_only and finger.read_only and length.read_only
+    assert 'left, right' in finger.additional_constraints
     good = set_double('weights.angle', math.radians(0.8))
     assert good.successful, good.reason
     # The loop keeps running after a good change.

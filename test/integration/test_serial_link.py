@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.sim.closed_loop import settling_time
 from std_msgs.msg import Float64
 
 from .harness import next_domain_id, Probe, Stack
 
 NS = '/spa_gripper'
-FINGERS = ('left', 'right')
 
 
 class SerialGripper:

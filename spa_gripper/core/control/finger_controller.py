@@ -36,10 +36,11 @@ from spa_gripper.core.control.gains import design_production, NoiseModel, Produc
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.model.finger import ActuatorDesign
+from spa_gripper.core.model.finger import ActuatorDesign, FINGERS
 from spa_gripper.core.model.pump import PumpGain, SyringePump
 from spa_gripper.core.model.system import FullSystemModel
-from spa_gripper.core.parameters import check_fields, field_specs, param, values_for
+from spa_gripper.core.parameters import (
+    check_fields, field_specs, param, ParameterSpec, values_for)
 
 
 HOLD_TIME_CONSTANT = 0.1
@@ -467,3 +468,12 @@ class FingerController:
     def estimate(self) -> np.ndarray:
         """Return the state estimate [theta (rad), theta_dot (rad/s), P (Pa)]."""
         return np.array(self.estimator.x, dtype=float)
+
+
+CONTROLLER_NODE_PARAMETERS = (
+    ParameterSpec('finger', 'string', 'left', description='Which finger this controller runs.',
+                  choices=FINGERS, read_only=True),
+    ParameterSpec('stale_periods', 'int', 5, 'periods', 'Measurements older than this many '
+                  'control periods stop the pump (STALE).', 1, 100),
+)
+"""The controller node's own parameters (besides the config's and the robustness check's)."""

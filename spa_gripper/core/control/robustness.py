@@ -32,6 +32,7 @@ from scipy import optimize
 from spa_gripper.core.control.gains import ProductionDesign
 from spa_gripper.core.errors import RobustnessError
 from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.parameters import FROM_PRESET, ParameterSpec
 
 
 def frequency_grid(natural_frequency: float, low: float = 0.05, high: float = 10.0,
@@ -396,3 +397,18 @@ def weight_from_parameters(numerator, denominator) -> Optional[RobustnessWeight]
     except (TypeError, ValueError):
         raise RobustnessError(f'W_T coefficients must be numbers, got {num} / {den}') from None
     return RobustnessWeight(num_f, den_f)
+
+
+ROBUSTNESS_PARAMETERS = (
+    ParameterSpec('robustness.weight_numerator', 'double_array', FROM_PRESET, '',
+                  'W_T of the robust check, numerator, descending powers of s (identify '
+                  'writes it); unset with the denominator: the check is skipped.',
+                  read_only=True, optional=True, preset='design_preset'),
+    ParameterSpec('robustness.weight_denominator', 'double_array', FROM_PRESET, '',
+                  'W_T denominator, descending powers of s.', read_only=True, optional=True,
+                  preset='design_preset'),
+    ParameterSpec('robustness.on_failure', 'string', 'refuse', '',
+                  'What a loop that fails ||W_T T||_inf < 1 does: refuse to start, or warn.',
+                  choices=ON_FAILURE, read_only=True),
+)
+"""The controller's robust-check parameters (defaults: the preset's ``robustness`` group)."""

@@ -38,20 +38,24 @@ The references it returns per finger are either a position point
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 import math
 from typing import Dict, List, Optional
 
+from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.control.trajectory import (
     FingerReference, plan_move, ReferencePoint, SmoothMove)
-from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.errors import ConfigError, InvalidReferenceError
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
 from spa_gripper.core.model.pump import SyringePump
+from spa_gripper.core.parameters import check_fields, param, ParameterSpec
 
 
 S = GripperState
+
+_CONTROLLER_FIELDS = {f.name: f for f in fields(ControllerConfig)}
 
 
 @dataclass(frozen=True)
@@ -131,54 +135,84 @@ class CoordinatorConfig:
 
     design: ActuatorDesign
     pump: SyringePump
-    close_angle: float = math.radians(100.0)
-    approach_rate_fraction: float = 0.5
-    approach_speed: float = 0.6
-    move_rate_fraction: float = 0.8
-    squeeze: float = math.radians(46.0)
+    close_angle: float = field(default=math.radians(100.0), metadata=param(
+        'Where a grasp closes to when it meets nothing (at most design.max_angle).', 'rad',
+        0.01, math.pi))
+    approach_rate_fraction: float = field(default=0.5, metadata=param(
+        "Fraction of the pump's pressure rate a grasp's approach may use.", '', 0.05, 1.0))
+    approach_speed: float = field(default=0.6, metadata=param(
+        'Peak closing speed of a grasp (contact must come gently).', 'rad/s', 0.01, 10.0))
+    move_rate_fraction: float = field(default=0.8, metadata=param(
+        "Fraction of the pump's pressure rate commanded moves and release may use.", '',
+        0.05, 1.0))
+    squeeze: float = field(default=math.radians(46.0), metadata=param(
+        'Bending held beyond the contact angle in a grasp (sets the grip force).', 'rad',
+        1.0e-3, math.pi))
     # The contact rules' defaults are ContactConfig's: one source for each threshold.
-    contact_deficit: float = ContactConfig.deficit
-    contact_deficit_fraction: float = ContactConfig.deficit_fraction
-    contact_confirm: float = ContactConfig.confirm
-    stall_speed: float = ContactConfig.stall_speed
-    ceiling_fraction: float = 0.9
-    ceiling_confirm: float = ContactConfig.ceiling_confirm
-    response_timeout: float = ContactConfig.response_timeout
-    tip_stiffness: float = ContactConfig.tip_stiffness
-    min_hold_force: float = 0.2
-    sync_lag_start: float = math.radians(2.0)
-    sync_lag_stop: float = math.radians(6.0)
-    goal_tolerance: float = math.radians(2.0)
-    settle_timeout: float = 3.0
-    hold_settle: float = 0.4
-    stale_timeout: float = 0.5
-    limit_confirm: float = 0.1
-    controller_timeout: float = 0.4
-    controller_grace: float = 0.4
-    stall_gap: float = 0.1
-    stall_recovery: float = 0.1
+    contact_deficit: float = field(default=ContactConfig.deficit, metadata=param(
+        'Contact: a bending deficit above this (plus contact_deficit_fraction of the free '
+        'bending).', 'rad', 1.0e-3, 1.0))
+    contact_deficit_fraction: float = field(
+        default=ContactConfig.deficit_fraction, metadata=param(
+            'Share of the predicted free bending added to the contact threshold (the '
+            'static-gain error).', '', 0.0, 0.99))
+    contact_confirm: float = field(default=ContactConfig.confirm, metadata=param(
+        'A deficit must last this long to be contact.', 's', 1.0e-3, 5.0))
+    stall_speed: float = field(default=ContactConfig.stall_speed, metadata=param(
+        'Slower than this at the ceiling is stopped there.', 'rad/s', 1.0e-4, 10.0))
+    ceiling_fraction: float = field(default=0.9, metadata=param(
+        'Fraction of the safe pressure that holds are capped at and near which a free '
+        'finger is at the ceiling (at most pressure_ceiling_fraction).', '', 0.1, 1.0))
+    pressure_ceiling_fraction: float = field(
+        default=_CONTROLLER_FIELDS['pressure_ceiling_fraction'].default,
+        metadata=_CONTROLLER_FIELDS['pressure_ceiling_fraction'].metadata)
+    ceiling_confirm: float = field(default=ContactConfig.ceiling_confirm, metadata=param(
+        'At the ceiling and stopped this long: that finger cannot close.', 's', 0.01, 10.0))
+    response_timeout: float = field(default=ContactConfig.response_timeout, metadata=param(
+        'A lagging finger with no pressure or angle progress this long: its controller does '
+        'not respond (FAULT).', 's', 0.05, 30.0))
+    tip_stiffness: float = field(default=ContactConfig.tip_stiffness, metadata=param(
+        'Finger tip stiffness of the contact-force estimate (ASSUMPTION: calibrate with a '
+        'force gauge).', 'N/m', 0.1, 1.0e4))
+    min_hold_force: float = field(default=0.2, metadata=param(
+        'Estimated contact force each finger must show before HOLDING.', 'N', 1.0e-3, 100.0))
+    sync_lag_start: float = field(default=math.radians(2.0), metadata=param(
+        'The common reference slows from this lag between the fingers.', 'rad', 1.0e-3, 1.0))
+    sync_lag_stop: float = field(default=math.radians(6.0), metadata=param(
+        'The common reference stops at this lag (above sync_lag_start).', 'rad', 1.0e-3, 1.0))
+    goal_tolerance: float = field(default=math.radians(2.0), metadata=param(
+        'A move is done when both fingers are this close to its goal.', 'rad', 1.0e-4, 0.5))
+    settle_timeout: float = field(default=3.0, metadata=param(
+        'Longest wait for the fingers after the reference ended.', 's', 0.1, 60.0))
+    hold_settle: float = field(default=0.4, metadata=param(
+        'Time in pressure hold before HOLDING is reported.', 's', 0.01, 10.0))
+    stale_timeout: float = field(default=0.5, metadata=param(
+        'Measurements older than this give FAULT.', 's', 0.01, 10.0))
+    limit_confirm: float = field(default=0.1, metadata=param(
+        'A pressure above the safe pressure this long gives FAULT.', 's', 0.01, 10.0))
+    controller_timeout: float = field(default=0.4, metadata=param(
+        'No pump command from a controller this long: it is not running (FAULT).', 's',
+        0.05, 10.0))
+    controller_grace: float = field(default=0.4, metadata=param(
+        'A controller state other than RUNNING is tolerated this long.', 's', 0.01, 10.0))
+    stall_gap: float = field(default=0.1, metadata=param(
+        'A loop step this late means the coordinator itself was held up.', 's', 0.01, 10.0))
+    stall_recovery: float = field(default=0.1, metadata=param(
+        'After such a stall, age-based verdicts wait this long for the queued messages.', 's',
+        0.01, 10.0))
 
     def __post_init__(self) -> None:
-        for name in ('close_angle', 'approach_speed', 'squeeze', 'stall_speed',
-                     'contact_confirm', 'contact_deficit', 'ceiling_confirm', 'response_timeout',
-                     'tip_stiffness', 'min_hold_force', 'sync_lag_start', 'sync_lag_stop',
-                     'goal_tolerance', 'settle_timeout', 'hold_settle', 'stale_timeout',
-                     'limit_confirm', 'controller_timeout', 'controller_grace', 'stall_gap',
-                     'stall_recovery'):
-            value = getattr(self, name)
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f'{name} must be positive and finite, got {value}')
+        check_fields(self)
         if self.close_angle > self.design.max_angle:
-            raise ValueError('close_angle exceeds the design max_angle')
+            raise ConfigError(f'close_angle {self.close_angle:.4f} rad exceeds design.max_angle '
+                              f'{self.design.max_angle:.4f} rad')
         if not self.sync_lag_start < self.sync_lag_stop:
-            raise ValueError('sync_lag_start must be below sync_lag_stop')
-        for name in ('approach_rate_fraction', 'move_rate_fraction'):
-            if not 0.05 <= getattr(self, name) <= 1.0:
-                raise ValueError(f'{name} must lie in [0.05, 1]')
-        if not 0.0 <= self.contact_deficit_fraction < 1.0:
-            raise ValueError('contact_deficit_fraction must lie in [0, 1)')
-        if not 0.1 <= self.ceiling_fraction <= 1.0:
-            raise ValueError('ceiling_fraction must lie in [0.1, 1]')
+            raise ConfigError('sync_lag_start must be below sync_lag_stop')
+        if self.ceiling_fraction > self.pressure_ceiling_fraction:
+            raise ConfigError(
+                f"ceiling_fraction {self.ceiling_fraction:g} exceeds the controllers' "
+                f'pressure_ceiling_fraction {self.pressure_ceiling_fraction:g}: they would '
+                'reject the holds; lower ceiling_fraction or raise pressure_ceiling_fraction')
 
     @property
     def ceiling_pressure(self) -> float:
@@ -667,3 +701,14 @@ class Coordinator:
     def pumps_stopped(self) -> bool:
         """Whether the controllers must hold their pumps at zero (FAULT, STOPPED)."""
         return self.state.pumps_stopped
+
+
+COORDINATOR_NODE_PARAMETERS = (
+    ParameterSpec('control_rate', 'double', 100.0, 'Hz', 'Rate of the loop that streams the '
+                  'common reference.', 1.0, 1000.0, read_only=True),
+    ParameterSpec('grasp_timeout', 'double', 15.0, 's', 'A grasp service call answers by then '
+                  '(timed out) at the latest.', 0.1, 300.0),
+    ParameterSpec('release_timeout', 'double', 15.0, 's', 'A release service call answers by '
+                  'then at the latest.', 0.1, 300.0),
+)
+"""The coordinator node's own parameters (besides :class:`CoordinatorConfig`'s)."""

@@ -10,13 +10,14 @@ sensor is ratiometric: 0.5-4.5 V for 0-80 psi on a 0-5 V, 10-bit ADC.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import Sequence, Tuple
 
 import numpy as np
 from spa_gripper.core.errors import ConfigError
 from spa_gripper.core.model.units import PSI
+from spa_gripper.core.parameters import param
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,10 @@ class FlexCalibration:
 
     """
 
-    coefficients: Tuple[float, ...] = (-100.0 * math.radians(0.25), math.radians(0.25))
+    coefficients: Tuple[float, ...] = field(
+        default=(-100.0 * math.radians(0.25), math.radians(0.25)), metadata=param(
+            'Flex counts to angle, rad = sum c[k] counts^k, lowest order first (calibrate_flex '
+            'fits them).', 'rad', kind='double_array'))
     adc_max: int = 1023
 
     def __post_init__(self) -> None:
@@ -65,9 +69,12 @@ class PressureCalibration:
 
     """
 
-    full_scale: float = 80.0 * PSI
-    low_fraction: float = 0.1
-    high_fraction: float = 0.9
+    full_scale: float = field(default=80.0 * PSI, metadata=param(
+        "Gauge pressure at the sensor's high output.", 'Pa', 1.0e3, 1.0e7))
+    low_fraction: float = field(default=0.1, metadata=param(
+        'Sensor output at zero pressure, as a fraction of the supply.', '', 0.0, 1.0))
+    high_fraction: float = field(default=0.9, metadata=param(
+        'Sensor output at full scale, as a fraction of the supply.', '', 0.0, 1.0))
     adc_max: int = 1023
 
     def __post_init__(self) -> None:

@@ -19,6 +19,8 @@ from typing import List, Optional, Sequence, Tuple
 from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
 from spa_gripper.core.hardware.protocol import (
     decode_sensor, DecoderStats, encode_frame, encode_pump, FrameDecoder, FrameType, ProtocolError)
+from spa_gripper.core.model.finger import FINGERS
+from spa_gripper.core.parameters import field_specs, ParameterSpec
 
 
 @dataclass(frozen=True)
@@ -223,3 +225,30 @@ class HostLink:
     def hello_frame(self) -> bytes:
         """Return a HELLO frame."""
         return self._frame(FrameType.HELLO)
+
+
+def _calibration_specs() -> Tuple[ParameterSpec, ...]:
+    specs: List[ParameterSpec] = []
+    for finger in FINGERS:
+        specs += field_specs(FlexCalibration, f'{finger}.flex_', exclude=('adc_max',))
+        specs += field_specs(PressureCalibration, f'{finger}.pressure_', exclude=('adc_max',))
+    return tuple(specs)
+
+
+DRIVER_PARAMETERS = (
+    ParameterSpec('port', 'string', '/dev/ttyACM0', '', 'Device path or pyserial URL '
+                  '(a pty path, loop://, socket://host:port).', read_only=True),
+    ParameterSpec('baudrate', 'int', 115200, 'baud', 'Serial speed.', 300, 4000000,
+                  read_only=True),
+    ParameterSpec('fingers', 'string_array', FINGERS, '', 'Fingers in wire order.',
+                  choices=FINGERS, read_only=True),
+    ParameterSpec('command_rate', 'double', 100.0, 'Hz', 'PUMP frame rate.', 1.0, 1000.0,
+                  read_only=True),
+    ParameterSpec('command_timeout', 'double', 0.2, 's', 'Pump commands older than this are '
+                  'sent as zero.', 0.01, 5.0, read_only=True),
+    ParameterSpec('link_timeout', 'double', 0.1, 's', 'No SENSOR frame this long: link stale, '
+                  'stop publishing, send zero speeds.', 0.01, 5.0, read_only=True),
+    ParameterSpec('reconnect_interval', 'double', 0.5, 's', 'Time between attempts to reopen '
+                  'the port.', 0.05, 60.0, read_only=True),
+) + _calibration_specs()
+"""The sensor_driver node's own parameters; its limits are the ``pump.*`` parameters."""

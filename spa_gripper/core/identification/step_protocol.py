@@ -24,6 +24,8 @@ from typing import List, Optional, Tuple
 from spa_gripper.core.control.baselines import OpenLoopController
 from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.errors import IdentificationError
+from spa_gripper.core.model.finger import FINGERS
+from spa_gripper.core.parameters import ParameterSpec
 
 
 PRE, STEP, REST, DONE, ABORTED = 'PRE', 'STEP', 'REST', 'DONE', 'ABORTED'
@@ -190,3 +192,30 @@ class StepProtocol:
         self.phase = ABORTED
         self.message = f'aborted: {reason}'
         return self._vent(pressure)
+
+
+RECORD_PARAMETERS = (
+    ParameterSpec('finger', 'string', 'left', '', 'The finger to step.', choices=FINGERS,
+                  read_only=True),
+    ParameterSpec('step_pressure', 'double', 0.0, 'Pa', 'Gauge pressure of the step; 0: the '
+                  'pressure of 60 deg on the nominal gain.', 0.0, 2.0e6, read_only=True),
+    ParameterSpec('pre_time', 'double', 0.5, 's', 'Rest before each step.', 0.0, 60.0,
+                  read_only=True),
+    ParameterSpec('step_duration', 'double', 0.0, 's', 'Length of each step; 0: max(8 s, '
+                  '10 / (zeta wn)) of the design.', 0.0, 600.0, read_only=True),
+    ParameterSpec('rest_time', 'double', 4.0, 's', 'Venting between runs.', 0.0, 600.0,
+                  read_only=True),
+    ParameterSpec('repeats', 'int', 1, '', 'Number of runs.', 1, 100, read_only=True),
+    ParameterSpec('settle_time', 'double', 0.0, 's', 'Between runs the finger stays vented '
+                  'this long first; 0: 5 / (zeta wn) of the design.', 0.0, 600.0,
+                  read_only=True),
+    ParameterSpec('output_dir', 'string', 'experiments', '', 'Folder of the recorded runs.',
+                  read_only=True),
+    ParameterSpec('prefix', 'string', 'P', '', 'Runs are written as <prefix>N.csv.',
+                  read_only=True),
+    ParameterSpec('write_bag', 'bool', True, '', 'Also write <prefix>N_bag (rosbag2, sqlite3).',
+                  read_only=True),
+    ParameterSpec('wait_timeout', 'double', 5.0, 's', 'Give up when no measurements arrive '
+                  'this long.', 0.1, 600.0, read_only=True),
+)
+"""The record node's own parameters (besides ``design_preset``, ``design.*``, ``pump.*``)."""

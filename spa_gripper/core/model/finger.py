@@ -26,7 +26,7 @@ import numpy as np
 from spa_gripper.core.errors import ModelParameterError, UnitsError
 from spa_gripper.core.model.units import (
     _RANGES, check_damping_ratio, check_quantity, DAMPING_RATIO_RANGE, python_control,
-    STANDARD_GRAVITY)
+    STANDARD_GRAVITY, unit_hint)
 from spa_gripper.core.parameters import param
 
 if TYPE_CHECKING:  # python-control loads lazily (see python_control)
@@ -138,24 +138,31 @@ class ActuatorDesign:
 
     name: str = field(metadata=param('Design name (the preset).', kind='string'))
     youngs_modulus: float = field(metadata=param(
-        "Young's modulus E of the finger's silicone.", 'Pa', *_RANGES['youngs_modulus'][:2]))
+        "Young's modulus E of the finger's silicone.", 'Pa', *_RANGES['youngs_modulus'][:2],
+        hint=unit_hint('youngs_modulus')))
     weight: float = field(metadata=param(
-        'Weight M of the finger (Table II prints it in N).', 'N', *_RANGES['weight'][:2]))
-    length: float = field(metadata=param('Finger length L.', 'm', *_RANGES['length'][:2]))
+        'Weight M of the finger (Table II prints it in N).', 'N', *_RANGES['weight'][:2],
+        hint=unit_hint('weight')))
+    length: float = field(metadata=param(
+        'Finger length L.', 'm', *_RANGES['length'][:2], hint=unit_hint('length')))
     second_moment_of_area: float = field(metadata=param(
         'Second moment of area I of the equivalent beam.', 'm^4',
-        *_RANGES['second_moment_of_area'][:2]))
+        *_RANGES['second_moment_of_area'][:2],
+        hint=unit_hint('second_moment_of_area')))
     damping_ratio: float = field(default=0.6, metadata=param(
         'Nominal damping ratio zeta.', '', *DAMPING_RATIO_RANGE))
     damping_ratio_spread: float = field(default=0.1, metadata=param(
         'Perturbation of zeta between fingers (below damping_ratio).', '', 0.0,
         DAMPING_RATIO_RANGE[1]))
     static_gain: float = field(default=3.0e-5, metadata=param(
-        'Steady bending per gauge pressure, theta / P.', 'rad/Pa', *_RANGES['static_gain'][:2]))
+        'Steady bending per gauge pressure, theta / P.', 'rad/Pa', *_RANGES['static_gain'][:2],
+        hint=unit_hint('static_gain')))
     safe_pressure: float = field(default=100.0e3, metadata=param(
-        'Highest gauge pressure the finger may see.', 'Pa', *_RANGES['safe_pressure'][:2]))
+        'Highest gauge pressure the finger may see.', 'Pa', *_RANGES['safe_pressure'][:2],
+        hint=unit_hint('safe_pressure')))
     chamber_volume: float = field(default=15.0e-6, metadata=param(
-        'Air volume inside the finger at rest.', 'm^3', *_RANGES['chamber_volume'][:2]))
+        'Air volume inside the finger at rest.', 'm^3', *_RANGES['chamber_volume'][:2],
+        hint=unit_hint('chamber_volume')))
     max_angle: float = field(default=math.radians(120.0), metadata=param(
         'Largest bending angle a command may ask for.', 'rad', 1.0e-3, math.pi))
     true_natural_frequency: Optional[float] = field(default=None, metadata=param(

@@ -242,7 +242,8 @@ def preset_values(design_preset: str) -> Dict[str, Any]:
     Return the flat ``design.*`` and ``pump.*`` values of a preset (the declaration defaults).
 
     ``design.true_natural_frequency`` is left out when the preset has none;
-    ``design.estimated_natural_frequency`` is eq. (6) on the preset's numbers.
+    ``design.estimated_natural_frequency`` is eq. (6) on the preset's numbers;
+    the preset's ``robustness`` group comes as ``robustness.*``.
 
     Raises
     ------
@@ -258,7 +259,15 @@ def preset_values(design_preset: str) -> Dict[str, Any]:
     if values['design.true_natural_frequency'] is None:
         del values['design.true_natural_frequency']
     values.update({f'pump.{f.name}': getattr(pump, f.name) for f in fields(pump)})
+    for key, value in load_robustness(design_preset).items():
+        values[f'robustness.{key}'] = list(value) if isinstance(value, (list, tuple)) else value
     return values
+
+
+def pump_values() -> Dict[str, Any]:
+    """Return the flat ``pump.*`` values of ``config/pump.yaml`` (the declaration defaults)."""
+    pump = load_pump()
+    return {f'pump.{f.name}': getattr(pump, f.name) for f in fields(pump)}
 
 
 def design_and_pump(values: Mapping[str, Any]) -> Tuple[ActuatorDesign, SyringePump]:

@@ -7,7 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
-from spa_gripper.core.model.units import _RANGES, check_quantity, STANDARD_ATMOSPHERE
+from spa_gripper.core.model.units import (
+    _RANGES, check_quantity, STANDARD_ATMOSPHERE, unit_hint)
 from spa_gripper.core.parameters import param
 
 
@@ -35,20 +36,26 @@ class SyringePump:
 
     screw_lead: float = field(default=0.008, metadata=param(
         'Lead l of the pump screw: slider travel per motor revolution.', 'm',
-        *_RANGES['screw_lead'][:2]))
+        *_RANGES['screw_lead'][:2],
+        hint=unit_hint('screw_lead')))
     bore_diameter: float = field(default=0.0267, metadata=param(
-        'Inside diameter of the syringe.', 'm', *_RANGES['bore_diameter'][:2]))
+        'Inside diameter of the syringe.', 'm', *_RANGES['bore_diameter'][:2],
+        hint=unit_hint('bore_diameter')))
     stroke: float = field(default=0.105, metadata=param(
-        'Usable plunger travel.', 'm', *_RANGES['stroke'][:2]))
+        'Usable plunger travel.', 'm', *_RANGES['stroke'][:2],
+        hint=unit_hint('stroke')))
     max_motor_speed: float = field(default=100.0, metadata=param(
         'Motor speed limit, both directions (the driver clips commands to it).', 'rad/s',
-        *_RANGES['max_motor_speed'][:2]))
+        *_RANGES['max_motor_speed'][:2],
+        hint=unit_hint('max_motor_speed')))
     tube_volume: float = field(default=2.0e-6, metadata=param(
         'Air volume of the tubing between syringe and finger.', 'm^3',
-        *_RANGES['tube_volume'][:2]))
+        *_RANGES['tube_volume'][:2],
+        hint=unit_hint('tube_volume')))
     atmospheric_pressure: float = field(default=STANDARD_ATMOSPHERE, metadata=param(
         'Ambient pressure (absolute); gauge = absolute - this.', 'Pa',
-        *_RANGES['atmospheric_pressure'][:2]))
+        *_RANGES['atmospheric_pressure'][:2],
+        hint=unit_hint('atmospheric_pressure')))
 
     def __post_init__(self) -> None:
         for key in ('screw_lead', 'bore_diameter', 'stroke', 'max_motor_speed',

@@ -60,6 +60,12 @@ _RANGES = {
 }
 
 
+def unit_hint(key: str) -> str:
+    """Return the example of a sane-range entry (``94 mm is 0.094 m``), or ''."""
+    text = _RANGES[key][2]
+    return text[text.index('(') + 1:text.rindex(')')] if '(' in text else ''
+
+
 DAMPING_RATIO_RANGE = (0.05, 2.0)
 """Accepted damping ratios; outside it the second-order fit is meaningless."""
 

@@ -29,11 +29,12 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from scipy.linalg import expm
 from spa_gripper.core.errors import ModelParameterError
-from spa_gripper.core.model.finger import ActuatorDesign, bending_rows
+from spa_gripper.core.model.finger import ActuatorDesign, bending_rows, FINGERS
 from spa_gripper.core.model.pump import SyringePump
 from spa_gripper.core.model.units import PSI, STANDARD_GRAVITY
+from spa_gripper.core.parameters import ParameterSpec
 from spa_gripper.core.sim.objects import (
-    FINGER_SPACING, FINGER_TIP_STIFFNESS, GraspObject, SLIDE_DAMPING, TABLE_FRICTION,
+    FINGER_SPACING, FINGER_TIP_STIFFNESS, GraspObject, OBJECTS, SLIDE_DAMPING, TABLE_FRICTION,
     tip_travel)
 
 
@@ -538,3 +539,20 @@ class GripperPlant:
     def measure(self) -> List[Measurement]:
         """Sample every finger's sensors now."""
         return [self.sensors.sample(f) for f in self.fingers]
+
+
+SIM_PLANT_PARAMETERS = (
+    ParameterSpec('seed', 'int', 0, '', 'Seed of the truth draw and the sensor noise.', 0,
+                  2 ** 31 - 1, read_only=True),
+    ParameterSpec('sensor_rate', 'double', 100.0, 'Hz', 'Publishing rate of the sensors.', 1.0,
+                  1000.0, read_only=True),
+    ParameterSpec('command_timeout', 'double', 0.2, 's', 'A pump command older than this '
+                  'stops the motor (the firmware watchdog).', 0.01, 5.0, read_only=True),
+    ParameterSpec('fingers', 'string_array', FINGERS, '', 'The simulated fingers.',
+                  choices=FINGERS, read_only=True),
+    ParameterSpec('object', 'string', '', '', 'Object placed between the fingers (empty: none).',
+                  choices=('',) + tuple(sorted(OBJECTS)), read_only=True),
+    ParameterSpec('object_offset', 'double', 0.0, 'm', 'Where the object sits, toward the '
+                  'right finger.', -0.04, 0.04, read_only=True),
+)
+"""The sim_plant node's own parameters (besides ``design_preset``, ``design.*``, ``pump.*``)."""
