@@ -23,7 +23,7 @@ import sys
 import time
 
 from spa_gripper.core.model.presets import load_design, load_pump
-from spa_gripper.core.sim.grasp_trials import run_grasp, STRATEGIES, summarize
+from spa_gripper.core.sim.grasp_trials import run_grasp, STRATEGIES, summarize_grasps
 from spa_gripper.core.sim.objects import OBJECTS
 
 PAPER = {'open_loop': 0.675, 'coordinated': 0.925}
@@ -72,7 +72,7 @@ def main() -> int:
     print('-' * len(header))
     figures = {}
     for strategy in STRATEGIES:
-        s = summarize(results[strategy])
+        s = summarize_grasps(results[strategy])
         figures[strategy] = s
         outcomes = Counter(r.outcome for r in results[strategy])
         paper = PAPER.get(strategy)

@@ -33,8 +33,7 @@ from spa_gripper.core.control.trajectory import minimum_settling_time
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.model.pump import PumpGain
-from spa_gripper.core.sim.closed_loop import simulate, step_metrics
-from spa_gripper.core.sim.grasp_trials import summarize
+from spa_gripper.core.sim.closed_loop import mean_and_std, simulate, step_metrics
 from spa_gripper.core.sim.plant import GripperPlant
 
 PAPER_TABLE_III = {'design1': (91.1, 1.13), 'design2': (92.1, 4.09),
@@ -116,14 +115,14 @@ def run(trials: int, p: float, out: Path) -> int:
             errors = [abs(f - 90.0) for f in finals]
             settle = [m.settling_time for m in metrics]
             ratio = [s / bb for s, bb in zip(settle, b)]
-            fm, fs = summarize(finals)
-            em, es = summarize(errors)
-            rm, rs = summarize([m.rise_time for m in metrics])
-            sm, ss = summarize(settle)
+            fm, fs = mean_and_std(finals)
+            em, es = mean_and_std(errors)
+            rm, rs = mean_and_std([m.rise_time for m in metrics])
+            sm, ss = mean_and_std(settle)
             unsettled = sum(1 for s in settle if not math.isfinite(s))
             om = max(m.overshoot for m in metrics)
             pm = max(m.peak_pressure for m in metrics) / 1e3
-            qm = summarize(ratio)[0]
+            qm = mean_and_std(ratio)[0]
             settle_txt = f'{sm:5.2f}+-{ss:4.2f}' if unsettled == 0 else \
                 f'{unsettled}/{len(settle)} never'
             print(f'{name:<8} {label:<20} {fm:7.2f}+-{fs:4.2f} {em:5.2f}+-{es:4.2f} '

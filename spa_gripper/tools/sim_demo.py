@@ -13,6 +13,7 @@ hold rule, and writes a PNG of both fingers' angle and pressure.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
@@ -20,11 +21,10 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 
-def main(argv: Optional[List[str]] = None) -> int:
-    """Entry point of ``sim_demo``."""
+def _parse(argv: Optional[List[str]]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='sim_demo', description=__doc__.strip().splitlines()[0])
     parser.add_argument('--design', default='design1', help='design preset (design1..design4)')
     parser.add_argument('--object', default='tomato',
@@ -35,65 +35,94 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--lift', type=float, default=2.0, help='seconds the arm lifts')
     parser.add_argument('--png', type=Path, default=Path('sim_demo.png'), help='figure path')
     args = parser.parse_args(argv)
-
-    from diagnostic_msgs.msg import DiagnosticArray
-    import rclpy
-    from rclpy.node import Node
-    from rclpy.qos import qos_profile_sensor_data
-    from sensor_msgs.msg import FluidPressure, JointState
-    from spa_gripper.core.model.presets import load_pump
     from spa_gripper.core.sim.objects import OBJECTS
-    from spa_gripper.nodes.common import LATCHED
-    from spa_gripper.tools.bringup import commands, stop_processes
-    from std_msgs.msg import String
-    from std_srvs.srv import SetBool, Trigger
-
     if args.object not in OBJECTS:
         parser.error(f'--object must be one of {sorted(OBJECTS)}')
-    atm = load_pump().atmospheric_pressure
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    procs = {label: subprocess.Popen(cmd, env=env) for label, cmd in commands(
-        True, args.design, '', '/spa_gripper', args.seed, args.object, args.offset).items()}
-    rclpy.init()
-    node = Node('sim_demo', namespace='spa_gripper')
-    lock = threading.Lock()
-    t0 = time.monotonic()
-    joints: List = []
-    pressures: Dict[str, List] = {'left': [], 'right': []}
-    diag: Dict[str, dict] = {}
-    states: List[str] = []
+    return args
 
-    def on_joints(msg) -> None:
-        with lock:
-            joints.append((time.monotonic() - t0, dict(zip(msg.name, msg.position))))
 
-    def on_diag(msg) -> None:
-        with lock:
+class DemoProbe:
+    """
+    What an arm program sees: the public topics recorded, the services called.
+
+    A node of its own, spun on a thread, recording joint angles (rad), gauge
+    pressures (Pa), the gripper state and the latest diagnostics.
+    """
+
+    def __init__(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        import rclpy
+        from rclpy.node import Node
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import FluidPressure, JointState
+        from spa_gripper.core.model.finger import FINGERS
+        from spa_gripper.core.model.presets import load_pump
+        from spa_gripper.nodes.common import LATCHED
+        from std_msgs.msg import String
+        from std_srvs.srv import SetBool, Trigger
+
+        self.rclpy = rclpy
+        rclpy.init()
+        self.node = Node('sim_demo', namespace='spa_gripper')
+        self.lock = threading.Lock()
+        self.t0 = time.monotonic()
+        self.atmospheric = load_pump().atmospheric_pressure
+        self.joints: List[Tuple[float, Dict[str, float]]] = []
+        self.pressures: Dict[str, List[Tuple[float, float]]] = {f: [] for f in FINGERS}
+        self.diag: Dict[str, dict] = {}
+        self.states: List[str] = []
+        node = self.node
+        node.create_subscription(JointState, 'joint_states', self._on_joints,
+                                 qos_profile_sensor_data)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
+        node.create_subscription(String, 'state', lambda m: self.states.append(m.data), LATCHED)
+        for f in FINGERS:
+            node.create_subscription(FluidPressure, f'{f}/pressure',
+                                     lambda m, f=f: self._on_pressure(f, m),
+                                     qos_profile_sensor_data)
+        self.trigger = {name: node.create_client(Trigger, name) for name in ('grasp', 'release')}
+        self.lift = node.create_client(SetBool, 'sim/lift')
+        self.Trigger, self.SetBool = Trigger, SetBool
+        self.running = threading.Event()
+        self.running.set()
+        self.spinner = threading.Thread(target=self._spin, daemon=True)
+        self.spinner.start()
+
+    def now(self) -> float:
+        """Return seconds since the probe started."""
+        return time.monotonic() - self.t0
+
+    def _spin(self) -> None:
+        while self.running.is_set():
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    def _on_joints(self, msg) -> None:
+        from spa_gripper.nodes.messages import joint_angles
+        with self.lock:
+            self.joints.append((self.now(), joint_angles(msg, self.pressures)))
+
+    def _on_pressure(self, finger: str, msg) -> None:
+        from spa_gripper.nodes.messages import gauge_pressure
+        try:
+            value = gauge_pressure(msg, self.atmospheric)
+        except ValueError:
+            return
+        with self.lock:
+            self.pressures[finger].append((self.now(), value))
+
+    def _on_diag(self, msg) -> None:
+        with self.lock:
             for s in msg.status:
-                diag[s.name] = {kv.key: kv.value for kv in s.values}
-                diag[s.name]['_message'] = s.message
+                self.diag[s.name] = {kv.key: kv.value for kv in s.values}
+                self.diag[s.name]['_message'] = s.message
 
-    node.create_subscription(JointState, 'joint_states', on_joints, qos_profile_sensor_data)
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
-    node.create_subscription(String, 'state', lambda m: states.append(m.data), LATCHED)
-    for f in pressures:
-        node.create_subscription(
-            FluidPressure, f'{f}/pressure',
-            lambda m, f=f: pressures[f].append((time.monotonic() - t0, m.fluid_pressure - atm)),
-            qos_profile_sensor_data)
-    clients = {name: node.create_client(Trigger, name) for name in ('grasp', 'release')}
-    lift = node.create_client(SetBool, 'sim/lift')
-    running = threading.Event()
-    running.set()
+    def diagnostics(self, name: str) -> dict:
+        """Return a copy of the latest key/values of one diagnostic status."""
+        with self.lock:
+            return dict(self.diag.get(name, {}))
 
-    def spin() -> None:
-        while running.is_set():
-            rclpy.spin_once(node, timeout_sec=0.05)
-
-    spinner = threading.Thread(target=spin, daemon=True)
-    spinner.start()
-
-    def call(client, request, timeout: float = 30.0):
+    def call(self, client, request, timeout: float = 30.0):
+        """Call a service and wait for its answer (TimeoutError after ``timeout`` s)."""
         future = client.call_async(request)
         deadline = time.monotonic() + timeout
         while not future.done():
@@ -102,77 +131,111 @@ def main(argv: Optional[List[str]] = None) -> int:
             time.sleep(0.02)
         return future.result()
 
-    code = 0
-    try:
-        # Ready is what the arm can see: the coordinator's public state reads IDLE.
-        deadline = time.monotonic() + 60.0
+    def wait_ready(self, procs: dict, timeout: float = 60.0) -> bool:
+        """Wait until the public state reads IDLE and the services are there."""
+        deadline = time.monotonic() + timeout
         ready = False
         while not ready and time.monotonic() < deadline and \
                 all(p.poll() is None for p in procs.values()):
-            ready = bool(states) and states[-1] == 'IDLE'
+            ready = bool(self.states) and self.states[-1] == 'IDLE'
             time.sleep(0.05)
-        ready = ready and all(c.wait_for_service(timeout_sec=10.0)
-                              for c in [*clients.values(), lift])
-        if not ready:
+        return ready and all(c.wait_for_service(timeout_sec=10.0)
+                             for c in [*self.trigger.values(), self.lift])
+
+    def close(self) -> None:
+        """Stop spinning and destroy the node (rclpy is shut down by the caller)."""
+        self.running.clear()
+        self.spinner.join(timeout=5)
+        self.node.destroy_node()
+
+
+@dataclass
+class DemoRun:
+    """The times (s since start) and replies of one grasp, lift and release."""
+
+    t_grasp: float
+    t_holding: float
+    t_release: float
+    grasped: bool
+    outcome: str
+    released: bool
+
+
+def _grasp_lift_release(probe: DemoProbe, args: argparse.Namespace) -> DemoRun:
+    t_grasp = probe.now()
+    reply = probe.call(probe.trigger['grasp'], probe.Trigger.Request())
+    t_holding = probe.now()
+    print(f'grasp: success={reply.success}: {reply.message}')
+    outcome = 'not grasped'
+    if reply.success:
+        probe.call(probe.lift, probe.SetBool.Request(data=True))
+        time.sleep(args.lift)
+        outcome = probe.diagnostics(f'sim_plant: object {args.object}').get('outcome', '?')
+        probe.call(probe.lift, probe.SetBool.Request(data=False))
+    time.sleep(0.5)
+    t_release = probe.now()
+    released = probe.call(probe.trigger['release'], probe.Trigger.Request())
+    print(f'release: success={released.success}: {released.message}')
+    time.sleep(0.5)
+    return DemoRun(t_grasp, t_holding, t_release, reply.success, outcome, released.success)
+
+
+def _report(probe: DemoProbe, run: DemoRun, args: argparse.Namespace) -> None:
+    obj = probe.diagnostics(f'sim_plant: object {args.object}')
+    coord = probe.diagnostics('coordinator')
+    with probe.lock:
+        rows = list(probe.joints)
+        pressures = {f: list(v) for f, v in probe.pressures.items()}
+    contact = [float(obj.get(f'{f}_contact_time', -1.0)) for f in ('left', 'right')]
+    touched = [c - probe.t0 for c in contact if c > 0]
+    first_contact = min(touched) if touched else run.t_holding
+    closing = [j for t, j in rows if run.t_grasp <= t < first_contact]
+    sync = max((abs(j['left'] - j['right']) for j in closing), default=float('nan'))
+    peak = max(p for f in pressures for t, p in pressures[f] if t >= run.t_grasp) / 1e3
+    print('\nreport')
+    for f, c in zip(('left', 'right'), contact):
+        print(f'  {f} contact: ' + (f'{c - probe.t0 - run.t_grasp:.3f} s after the grasp call'
+                                    if c > 0 else 'none'))
+    if all(c > 0 for c in contact):
+        print(f'  contact-time difference: {abs(contact[0] - contact[1]) * 1e3:.0f} ms')
+    print(f'  peak |left - right| while closing: {math.degrees(sync):.2f} deg '
+          f'(coordinator: {math.degrees(float(coord.get("peak_sync_error_rad", "nan"))):.2f}'
+          f' deg)')
+    print(f'  time to HOLDING: {run.t_holding - run.t_grasp:.2f} s; peak pressure {peak:.1f} kPa')
+    print(f'  peak contact force {float(obj.get("peak_force_n", "nan")):.2f} N, object slide '
+          f'{float(obj.get("slide_m", "nan")) * 1e3:.1f} mm')
+    print(f'  outcome of the hold rule while lifted: {run.outcome}')
+    _plot(rows, pressures, run.t_grasp, (run.t_holding, run.t_release), args.png)
+    print(f'figure: {args.png.resolve()}')
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of ``sim_demo``."""
+    args = _parse(argv)
+    from spa_gripper.tools.bringup import commands, stop_processes
+
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    procs = {label: subprocess.Popen(cmd, env=env) for label, cmd in commands(
+        True, args.design, '', '/spa_gripper', args.seed, args.object, args.offset).items()}
+    probe = DemoProbe()
+    try:
+        # Ready is what the arm can see: the coordinator's public state reads IDLE.
+        if not probe.wait_ready(procs):
             print(f'sim_demo: the gripper did not become ready (state '
-                  f'{states[-1] if states else "never published"})', file=sys.stderr)
+                  f'{probe.states[-1] if probe.states else "never published"})',
+                  file=sys.stderr)
             return 1
-        print(f'gripper ready ({args.design}, state IDLE after {time.monotonic() - t0:.1f} s); '
+        print(f'gripper ready ({args.design}, state IDLE after {probe.now():.1f} s); '
               f'grasping a {args.object} placed {args.offset * 1e3:+.1f} mm off centre')
-        t_grasp = time.monotonic() - t0
-        reply = call(clients['grasp'], Trigger.Request())
-        t_holding = time.monotonic() - t0
-        print(f'grasp: success={reply.success}: {reply.message}')
-        if reply.success:
-            call(lift, SetBool.Request(data=True))
-            time.sleep(args.lift)
-            with lock:
-                outcome = diag.get(f'sim_plant: object {args.object}', {}).get('outcome', '?')
-            call(lift, SetBool.Request(data=False))
-        else:
-            outcome = 'not grasped'
-        time.sleep(0.5)
-        with lock:
-            obj = dict(diag.get(f'sim_plant: object {args.object}', {}))
-            coord = dict(diag.get('coordinator', {}))
-        t_release = time.monotonic() - t0
-        reply_release = call(clients['release'], Trigger.Request())
-        print(f'release: success={reply_release.success}: {reply_release.message}')
-        time.sleep(0.5)
-        with lock:
-            rows = list(joints)
-        contact = [float(obj.get(f'{f}_contact_time', -1.0)) for f in ('left', 'right')]
-        touched = [c - t0 for c in contact if c > 0]
-        first_contact = min(touched) if touched else t_holding
-        closing = [j for t, j in rows if t_grasp <= t < first_contact]
-        sync = max((abs(j['left_finger_joint'] - j['right_finger_joint']) for j in closing),
-                   default=float('nan'))
-        peak = max(p for f in pressures for t, p in pressures[f] if t >= t_grasp) / 1e3
-        print('\nreport')
-        for f, c in zip(('left', 'right'), contact):
-            print(f'  {f} contact: ' + (f'{c - t0 - t_grasp:.3f} s after the grasp call'
-                                        if c > 0 else 'none'))
-        if all(c > 0 for c in contact):
-            print(f'  contact-time difference: {abs(contact[0] - contact[1]) * 1e3:.0f} ms')
-        print(f'  peak |left - right| while closing: {math.degrees(sync):.2f} deg '
-              f'(coordinator: {math.degrees(float(coord.get("peak_sync_error_rad", "nan"))):.2f}'
-              f' deg)')
-        print(f'  time to HOLDING: {t_holding - t_grasp:.2f} s; peak pressure {peak:.1f} kPa')
-        print(f'  peak contact force {float(obj.get("peak_force_n", "nan")):.2f} N, object slide '
-              f'{float(obj.get("slide_m", "nan")) * 1e3:.1f} mm')
-        print(f'  outcome of the hold rule while lifted: {outcome}')
-        _plot(rows, pressures, t_grasp, (t_holding, t_release), args.png)
-        print(f'figure: {args.png.resolve()}')
-        if outcome != 'held' or not reply_release.success:
-            code = 1
+        run = _grasp_lift_release(probe, args)
+        _report(probe, run, args)
+        code = 0 if run.outcome == 'held' and run.released else 1
         print('outcome:', 'OK' if code == 0 else 'FAILED')
+        return code
     finally:
-        running.clear()
-        spinner.join(timeout=5)
-        node.destroy_node()
+        probe.close()
         stop_processes(procs)
-        rclpy.try_shutdown()
-    return code
+        probe.rclpy.try_shutdown()
 
 
 def _plot(rows, pressures, t_grasp: float, marks, path: Path) -> None:
@@ -182,8 +245,8 @@ def _plot(rows, pressures, t_grasp: float, marks, path: Path) -> None:
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for f in ('left', 'right'):
-        ax1.plot([t - t_grasp for t, _ in rows],
-                 [math.degrees(j[f'{f}_finger_joint']) for _, j in rows], label=f)
+        ax1.plot([t - t_grasp for t, _ in rows], [math.degrees(j[f]) for _, j in rows],
+                 label=f)
         ax2.plot([t - t_grasp for t, _ in pressures[f]], [p / 1e3 for _, p in pressures[f]],
                  label=f)
     for ax in (ax1, ax2):

@@ -572,80 +572,91 @@ class Coordinator:
 
     def _closing(self, t: float, point: ReferencePoint,
                  direction: float) -> Dict[str, FingerReference]:
-        cfg = self.config
+        """One closing period: contact per finger, then the squeeze, or a verdict."""
         out = {}
         for f, w in self.watch.items():
-            det = self.detectors[f]
-            if not w.contact:
-                verdict = det.assess(t, w.speed, direction * (point.position - w.theta))
-                if verdict == Verdict.CONTACT:
-                    w.contact = True
-                    w.contact_time = det.contact_time
-                    w.contact_angle = det.contact_angle
-                    # Hold the static pressure of the contact angle: the finger rests
-                    # against the object without pushing (the pressure that moved it
-                    # there was mostly accelerating it, and would become force).
-                    w.contact_pressure = min(det.static_pressure(w.theta), cfg.ceiling_pressure)
-                elif verdict == Verdict.NOT_RESPONDING:
-                    self._fault(f'{f} controller not responding: it lags the reference by '
-                                f'{math.degrees(direction * (point.position - w.theta)):.1f} '
-                                f'deg with no progress for {cfg.response_timeout:g} s '
-                                f'({det.describe()})')
-                    return {}
-                elif verdict == Verdict.AT_CEILING:
-                    other = [g for g, v in self.watch.items() if g != f and v.contact]
-                    touched = f'; {other[0]} touched at ' \
-                        f'{math.degrees(self.watch[other[0]].contact_angle):.1f} deg' \
-                        if other else ''
-                    self._finish(S.NO_OBJECT, False,
-                                 f'{f} could not close beyond {math.degrees(w.theta):.1f} deg: '
-                                 f'at the pressure ceiling ({w.pressure / 1e3:.1f} kPa) with no '
-                                 f'contact (deficit {math.degrees(det.deficit):.1f} deg)'
-                                 + touched)
-                    return {}
-            if w.contact:
-                out[f] = FingerReference(pressure=w.contact_pressure)
-            else:
-                out[f] = FingerReference(point=point)
-        if all(w.contact for w in self.watch.values()):
-            if self.hold_since is None:
-                self.hold_since = t
-                for f, w in self.watch.items():
-                    det = self.detectors[f]
-                    squeeze = det.static_pressure(cfg.squeeze)
-                    self._held[f] = min(w.contact_pressure + squeeze, cfg.ceiling_pressure)
-            if t - self.hold_since >= cfg.hold_settle:
-                weak = self._weak_fingers()
-                if weak:
-                    self._finish(S.NO_OBJECT, False, 'no hold: ' + '; '.join(weak))
-                    return {}
-                left, right = self.watch['left'], self.watch['right']
-                difference = abs(left.contact_time - right.contact_time) * 1e3
-                self._finish(S.HOLDING, True,
-                             f'holding: contact at {math.degrees(left.contact_angle):.1f} / '
-                             f'{math.degrees(right.contact_angle):.1f} deg, contact-time '
-                             f'difference {difference:.0f} ms, squeeze '
-                             f'{math.degrees(cfg.squeeze):.0f} deg, estimated force '
-                             f'{self.contact_force("left"):.2f} / '
-                             f'{self.contact_force("right"):.2f} N')
-            return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
-        if self.clock >= self.move.duration:
-            if self.done_time is None:
-                self.done_time = t
-            free = [w for w in self.watch.values() if not w.contact]
-            closed = all(abs(w.theta - cfg.close_angle) <= cfg.goal_tolerance for w in free)
-            if closed or t - self.done_time > cfg.settle_timeout:
-                touched = [f for f, w in self.watch.items() if w.contact]
-                msg = f'closed fully to {math.degrees(cfg.close_angle):.0f} deg without contact' \
-                    if not touched else \
-                    f'only {touched[0]} touched something; the other closed fully'
-                if not closed:
-                    msg = f'the fingers did not reach {math.degrees(cfg.close_angle):.0f} deg ' \
-                          f'within {cfg.settle_timeout:g} s and showed no contact ' \
-                          f'({self._angles()})'
-                self._finish(S.NO_OBJECT, False, msg)
+            if not w.contact and not self._assess_contact(f, w, t, point, direction):
                 return {}
+            out[f] = FingerReference(pressure=w.contact_pressure) if w.contact else \
+                FingerReference(point=point)
+        if all(w.contact for w in self.watch.values()):
+            return self._squeeze(t)
+        if self.clock >= self.move.duration and self._closed_without_contact(t):
+            return {}
         return out
+
+    def _assess_contact(self, f: str, w: FingerWatch, t: float, point: ReferencePoint,
+                        direction: float) -> bool:
+        """Judge one free finger; False when that ended the grasp (FAULT or NO_OBJECT)."""
+        cfg = self.config
+        det = self.detectors[f]
+        verdict = det.assess(t, w.speed, direction * (point.position - w.theta))
+        if verdict == Verdict.CONTACT:
+            w.contact = True
+            w.contact_time = det.contact_time
+            w.contact_angle = det.contact_angle
+            # Hold the static pressure of the contact angle: the finger rests against the
+            # object without pushing (the pressure that moved it there was mostly
+            # accelerating it, and would become force).
+            w.contact_pressure = min(det.static_pressure(w.theta), cfg.ceiling_pressure)
+        elif verdict == Verdict.NOT_RESPONDING:
+            self._fault(f'{f} controller not responding: it lags the reference by '
+                        f'{math.degrees(direction * (point.position - w.theta)):.1f} '
+                        f'deg with no progress for {cfg.response_timeout:g} s '
+                        f'({det.describe()})')
+            return False
+        elif verdict == Verdict.AT_CEILING:
+            other = [g for g, v in self.watch.items() if g != f and v.contact]
+            touched = f'; {other[0]} touched at ' \
+                f'{math.degrees(self.watch[other[0]].contact_angle):.1f} deg' if other else ''
+            self._finish(S.NO_OBJECT, False,
+                         f'{f} could not close beyond {math.degrees(w.theta):.1f} deg: '
+                         f'at the pressure ceiling ({w.pressure / 1e3:.1f} kPa) with no '
+                         f'contact (deficit {math.degrees(det.deficit):.1f} deg)' + touched)
+            return False
+        return True
+
+    def _squeeze(self, t: float) -> Dict[str, FingerReference]:
+        """Both fingers touch: hold contact plus squeeze pressures, then judge the hold."""
+        cfg = self.config
+        if self.hold_since is None:
+            self.hold_since = t
+            for f, w in self.watch.items():
+                squeeze = self.detectors[f].static_pressure(cfg.squeeze)
+                self._held[f] = min(w.contact_pressure + squeeze, cfg.ceiling_pressure)
+        if t - self.hold_since >= cfg.hold_settle:
+            weak = self._weak_fingers()
+            if weak:
+                self._finish(S.NO_OBJECT, False, 'no hold: ' + '; '.join(weak))
+                return {}
+            left, right = self.watch['left'], self.watch['right']
+            difference = abs(left.contact_time - right.contact_time) * 1e3
+            self._finish(S.HOLDING, True,
+                         f'holding: contact at {math.degrees(left.contact_angle):.1f} / '
+                         f'{math.degrees(right.contact_angle):.1f} deg, contact-time '
+                         f'difference {difference:.0f} ms, squeeze '
+                         f'{math.degrees(cfg.squeeze):.0f} deg, estimated force '
+                         f'{self.contact_force("left"):.2f} / '
+                         f'{self.contact_force("right"):.2f} N')
+        return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
+
+    def _closed_without_contact(self, t: float) -> bool:
+        """After the closing move: True (NO_OBJECT) once the free fingers closed or timed out."""
+        cfg = self.config
+        if self.done_time is None:
+            self.done_time = t
+        free = [w for w in self.watch.values() if not w.contact]
+        closed = all(abs(w.theta - cfg.close_angle) <= cfg.goal_tolerance for w in free)
+        if not closed and t - self.done_time <= cfg.settle_timeout:
+            return False
+        touched = [f for f, w in self.watch.items() if w.contact]
+        msg = f'closed fully to {math.degrees(cfg.close_angle):.0f} deg without contact' \
+            if not touched else f'only {touched[0]} touched something; the other closed fully'
+        if not closed:
+            msg = f'the fingers did not reach {math.degrees(cfg.close_angle):.0f} deg ' \
+                  f'within {cfg.settle_timeout:g} s and showed no contact ({self._angles()})'
+        self._finish(S.NO_OBJECT, False, msg)
+        return True
 
     def _weak_fingers(self) -> List[str]:
         """Describe the fingers whose estimated contact force is below ``min_hold_force``."""

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from scipy import optimize, signal, stats
@@ -206,91 +206,127 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
     """
     run = experiment.uniform()
     t, y = run.time, run.angle
-    y0, p0 = rest_baseline(run)
-    p_raw = run.pressure
-    n_tail = max(5, t.size // 10)
-    dp = float(np.mean(p_raw[-n_tail:]) - p0)
-    dy = float(np.mean(y[-n_tail:]) - y0)
-    if abs(dp) < 1.0e3 or abs(dy) < math.radians(2.0):
-        raise IdentificationError(
-            f'{experiment.name}: no step in the record (pressure change {dp:.0f} Pa, angle '
-            f'change {math.degrees(dy):.2f} deg); need >= 1 kPa and >= 2 deg')
+    y0, p0, dp, dy = _step_size(run, experiment.name)
     k0 = static_gain if static_gain is not None else dy / dp
     if natural_frequency is None:
-        natural_frequency = _frequency_guess(t, p_raw, y, k0)
+        natural_frequency = _frequency_guess(t, run.pressure, y, k0)
     # Prefilter above the finger's band: 5 Hz, or five times wn for a fast finger.
     cutoff = max(PRESSURE_FILTER_CUTOFF, 5.0 * natural_frequency / (2.0 * math.pi))
-    p = smooth_pressure(p_raw, float(t[1] - t[0]), cutoff)
-    guess = {'damping_ratio': 0.5, 'natural_frequency': natural_frequency,
-             'static_gain': k0, 'dead_time': 0.0}
-    free = ['damping_ratio']
-    if fit_natural_frequency:
-        free.append('natural_frequency')
-    if fit_static_gain:
-        free.append('static_gain')
-    if fit_dead_time:
-        free.append('dead_time')
-    # Scale every parameter to order one around its guess.
-    scale = {'damping_ratio': 1.0, 'natural_frequency': natural_frequency,
-             'static_gain': abs(k0), 'dead_time': 0.1}
-    lower = {'damping_ratio': 0.02, 'natural_frequency': 0.05 * natural_frequency,
-             'static_gain': -math.inf, 'dead_time': 0.0}
-    upper = {'damping_ratio': 3.0, 'natural_frequency': 20.0 * natural_frequency,
-             'static_gain': math.inf, 'dead_time': max_dead_time}
-
-    def unpack(v: np.ndarray) -> Dict[str, float]:
-        values = dict(guess)
-        for name, x in zip(free, v):
-            values[name] = x * scale[name]
-        return values
+    p = smooth_pressure(run.pressure, float(t[1] - t[0]), cutoff)
+    space = _ParameterSpace.around(natural_frequency, k0, max_dead_time, fit_natural_frequency,
+                                   fit_static_gain, fit_dead_time)
 
     def residual(v: np.ndarray) -> np.ndarray:
-        q = unpack(v)
+        q = space.unpack(v)
         return simulate_bending(t, p, q['natural_frequency'], q['damping_ratio'],
                                 q['static_gain'], q['dead_time'], y0, p0) - y
 
-    lb = np.array([lower[n] / scale[n] for n in free])
-    ub = np.array([upper[n] / scale[n] for n in free])
-    result = None
-    # A few starting dampings: the cost has local minima trading zeta against wn; and
-    # the dead time trades against wn too, so the best delay-free fit is a start as well.
-    starts = [np.array([(z0 if n == 'damping_ratio' else
-                         w0 * guess[n] if n == 'natural_frequency' else guess[n]) / scale[n]
-                        for n in free])
-              for z0 in (0.3, 0.6, 1.0) for w0 in (0.85, 1.0, 1.2)]
+    starts = space.starts()
     if fit_dead_time:
         # The best delay-free fit is one more start: the dead time trades against wn, and
         # from a delay-free start the search only improves on it.
         base = fit_second_order(experiment, natural_frequency, static_gain,
                                 fit_natural_frequency, fit_static_gain, False, max_dead_time)
-        starts.append(np.array([getattr(base, n) / scale[n] for n in free]))
+        starts.append(space.scaled({n: getattr(base, n) for n in space.free}))
+    result = _best_fit(residual, starts, space, experiment.name)
+    values = space.unpack(result.x)
+    res = result.fun
+    return SecondOrderFit(experiment.name, values['damping_ratio'],
+                          values['natural_frequency'], values['static_gain'],
+                          values['dead_time'], space.standard_errors(result),
+                          nrmse_fit(y, y + res), float(np.std(res)), tuple(space.free))
+
+
+def _step_size(run: StepExperiment, name: str) -> Tuple[float, float, float, float]:
+    """Return the rest baseline and the step (y0 rad, p0 Pa, dp Pa, dy rad), or raise."""
+    y0, p0 = rest_baseline(run)
+    n_tail = max(5, run.time.size // 10)
+    dp = float(np.mean(run.pressure[-n_tail:]) - p0)
+    dy = float(np.mean(run.angle[-n_tail:]) - y0)
+    if abs(dp) < 1.0e3 or abs(dy) < math.radians(2.0):
+        raise IdentificationError(
+            f'{name}: no step in the record (pressure change {dp:.0f} Pa, angle '
+            f'change {math.degrees(dy):.2f} deg); need >= 1 kPa and >= 2 deg')
+    return y0, p0, dp, dy
+
+
+@dataclass(frozen=True)
+class _ParameterSpace:
+    """The fitted parameters, scaled to order one around their guesses, with bounds."""
+
+    free: Tuple[str, ...]
+    guess: Dict[str, float]
+    scale: Dict[str, float]
+    lower: Dict[str, float]
+    upper: Dict[str, float]
+
+    @classmethod
+    def around(cls, natural_frequency: float, gain: float, max_dead_time: float,
+               fit_natural_frequency: bool, fit_static_gain: bool,
+               fit_dead_time: bool) -> '_ParameterSpace':
+        free = ('damping_ratio',) + ('natural_frequency',) * fit_natural_frequency + \
+            ('static_gain',) * fit_static_gain + ('dead_time',) * fit_dead_time
+        return cls(
+            free,
+            {'damping_ratio': 0.5, 'natural_frequency': natural_frequency,
+             'static_gain': gain, 'dead_time': 0.0},
+            {'damping_ratio': 1.0, 'natural_frequency': natural_frequency,
+             'static_gain': abs(gain), 'dead_time': 0.1},
+            {'damping_ratio': 0.02, 'natural_frequency': 0.05 * natural_frequency,
+             'static_gain': -math.inf, 'dead_time': 0.0},
+            {'damping_ratio': 3.0, 'natural_frequency': 20.0 * natural_frequency,
+             'static_gain': math.inf, 'dead_time': max_dead_time})
+
+    def unpack(self, v: np.ndarray) -> Dict[str, float]:
+        values = dict(self.guess)
+        for name, x in zip(self.free, v):
+            values[name] = x * self.scale[name]
+        return values
+
+    def scaled(self, values: Dict[str, float]) -> np.ndarray:
+        return np.array([values[n] / self.scale[n] for n in self.free])
+
+    def bounds(self) -> Tuple[np.ndarray, np.ndarray]:
+        return (np.array([self.lower[n] / self.scale[n] for n in self.free]),
+                np.array([self.upper[n] / self.scale[n] for n in self.free]))
+
+    def starts(self) -> List[np.ndarray]:
+        # A few starting dampings and frequencies: the cost has local minima trading zeta
+        # against wn.
+        return [self.scaled({n: (z0 if n == 'damping_ratio' else
+                                 w0 * self.guess[n] if n == 'natural_frequency' else
+                                 self.guess[n]) for n in self.free})
+                for z0 in (0.3, 0.6, 1.0) for w0 in (0.85, 1.0, 1.2)]
+
+    def standard_errors(self, result) -> Dict[str, float]:
+        """Return each parameter's standard error from the fit's Jacobian (0 when fixed)."""
+        res = result.fun
+        sigma2 = float(res @ res) / max(1, res.size - len(self.free))
+        try:
+            cov = np.linalg.pinv(result.jac.T @ result.jac) * sigma2
+        except np.linalg.LinAlgError:
+            cov = np.full((len(self.free), len(self.free)), math.nan)
+        errors = dict.fromkeys(_PARAMETERS, 0.0)
+        for i, n in enumerate(self.free):
+            errors[n] = float(math.sqrt(max(cov[i, i], 0.0)) * self.scale[n])
+        return errors
+
+
+def _best_fit(residual, starts: List[np.ndarray], space: _ParameterSpace, name: str):
+    """Run least squares from every start; return the lowest-cost converged result."""
+    lb, ub = space.bounds()
+    result = None
     for x0 in starts:
         x0 = np.clip(x0, lb + 1e-9, ub - 1e-9)
         try:
             trial = optimize.least_squares(residual, x0, bounds=(lb, ub), x_scale='jac')
         except (ValueError, np.linalg.LinAlgError) as err:
-            raise IdentificationError(f'{experiment.name}: the fit failed: {err}') from err
+            raise IdentificationError(f'{name}: the fit failed: {err}') from err
         if trial.success and (result is None or trial.cost < result.cost):
             result = trial
     if result is None:
-        raise IdentificationError(f'{experiment.name}: the fit did not converge')
-    values = unpack(result.x)
-    res = result.fun
-    dof = max(1, res.size - len(free))
-    sigma2 = float(res @ res) / dof
-    jac = result.jac
-    try:
-        cov = np.linalg.pinv(jac.T @ jac) * sigma2
-    except np.linalg.LinAlgError:
-        cov = np.full((len(free), len(free)), math.nan)
-    errors = dict.fromkeys(_PARAMETERS, 0.0)
-    for i, n in enumerate(free):
-        errors[n] = float(math.sqrt(max(cov[i, i], 0.0)) * scale[n])
-    model = y + res
-    return SecondOrderFit(experiment.name, values['damping_ratio'],
-                          values['natural_frequency'], values['static_gain'],
-                          values['dead_time'], errors, nrmse_fit(y, model),
-                          float(np.std(res)), tuple(free))
+        raise IdentificationError(f'{name}: the fit did not converge')
+    return result
 
 
 def _frequency_guess(t: np.ndarray, p: np.ndarray, y: np.ndarray, gain: float) -> float:

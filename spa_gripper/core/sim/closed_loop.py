@@ -155,7 +155,7 @@ def step_metrics(trace: Trace, target: float, t_step: float = 0.0,
     return StepMetrics(final, rise, settling, overshoot, float(np.max(trace.pressure[sel])))
 
 
-def summarize(values: Sequence[float]) -> List[float]:
+def mean_and_std(values: Sequence[float]) -> List[float]:
     """Return [mean, std] of finite values (nan when none)."""
     arr = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
     if arr.size == 0:

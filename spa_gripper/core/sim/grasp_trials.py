@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Dict, Optional
+from typing import Dict, List, Optional
 
 import numpy as np
 from spa_gripper.core.control.baselines import OpenLoopController
@@ -100,61 +100,27 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     plant = GripperPlant(design, pump, ('left', 'right'), seed=seed)
     plant.place_object(obj, offset)
     dt = plant.sensors.model.sample_period
-    config = ControllerConfig(design, pump)
     cfg = coordinator_config or CoordinatorConfig(design, pump)
     if obj is None:
         nominal = [cfg.close_angle - cfg.squeeze] * 2
     else:
         nominal = [contact_angle(obj, design.length, 0.0, side) for side in (-1, 1)]
-    if strategy == 'open_loop':
-        controllers = {f: OpenLoopController(config) for f in plant.names}
-        for f, theta_c in zip(plant.names, nominal):
-            controllers[f].target_pressure = min(
-                (theta_c + cfg.squeeze) / design.static_gain, config.pressure_ceiling)
-    else:
-        controllers = {f: FingerController(config) for f in plant.names}
+    controllers = _controllers(strategy, plant, ControllerConfig(design, pump), cfg, nominal)
     coordinator = Coordinator(cfg, dt) if strategy == 'coordinated' else None
     judge = GraspJudge(obj, start_offset=offset) if obj is not None else None
-    t_hold = math.inf
-    lift_start = lift_time
+    hold = _HoldRecord(lift_start=lift_time)
+    started = False
     peak_sync = 0.0
     peak_pressure = 0.0
-    started = False
-    holding_forces: tuple = ()
-    estimated_forces: tuple = ()
-    force_error = math.nan
-    settled_forces: tuple = ()
-    settled_estimates: tuple = ()
     n = int(round((max(lift_time, timeout) + lift_duration) / dt))
     for k in range(n):
         t = k * dt
         meas = dict(zip(plant.names, plant.measure()))
         if coordinator is not None:
-            for f, m in meas.items():
-                coordinator.measure(f, m.theta, m.pressure, t)
-                # The controllers run in this loop: they report RUNNING and command.
-                coordinator.controller_report(f, ControllerState.HELD_AT_ZERO if
-                                              coordinator.pumps_stopped else
-                                              ControllerState.RUNNING, t)
-                coordinator.controller_output(f, t)
-            if not started and coordinator.state == GripperState.IDLE:
-                coordinator.grasp(t)
-                started = True
-            refs = coordinator.step(t)
-            for f, ref in refs.items():
-                controllers[f].follow(ref, t)
-            if coordinator.state == GripperState.HOLDING:
-                estimate = tuple(coordinator.contact_force(f) for f in plant.names)
-                error = max(abs(e - f) for e, f in zip(estimate, plant.contact_forces))
-                force_error = error if math.isnan(force_error) else max(force_error, error)
-                settled_forces, settled_estimates = tuple(plant.contact_forces), estimate
-                if t_hold == math.inf:
-                    t_hold = t
-                    lift_start = t + 0.3
-                    holding_forces = tuple(plant.contact_forces)
-                    estimated_forces = estimate
+            started = _coordinate(coordinator, controllers, meas, t, started)
+            hold.update(coordinator, plant, t)
             if coordinator.state in (GripperState.NO_OBJECT, GripperState.FAULT) or \
-                    (t > timeout and t_hold == math.inf):
+                    (t > timeout and hold.t_hold == math.inf):
                 break
         elif strategy == 'independent' and k == 1:
             for f, theta_c in zip(plant.names, nominal):
@@ -163,7 +129,7 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
             cmd = 0.0 if (coordinator is not None and coordinator.pumps_stopped) else \
                 controllers[f].step(m.theta, m.pressure, t)
             plant.set_command(f, cmd)
-        lifting = lift_start <= t < lift_start + lift_duration
+        lifting = hold.lift_start <= t < hold.lift_start + lift_duration
         plant.lifting = lifting
         thetas = [fg.state.theta for fg in plant.fingers]
         if None in plant.contact_times:
@@ -172,8 +138,74 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         if judge is not None:
             judge.update(tuple(plant.contact_forces), plant.object_offset, lifting)
         plant.advance(dt)
-        if t >= lift_start + lift_duration:
+        if t >= hold.lift_start + lift_duration:
             break
+    return _result(strategy, obj, plant, coordinator, judge, hold, peak_sync, peak_pressure)
+
+
+def _controllers(strategy: str, plant: GripperPlant, config: ControllerConfig,
+                 cfg: CoordinatorConfig, nominal: List[float]) -> Dict[str, object]:
+    """Return each finger's control law for ``strategy``."""
+    if strategy != 'open_loop':
+        return {f: FingerController(config) for f in plant.names}
+    controllers = {f: OpenLoopController(config) for f in plant.names}
+    for f, theta_c in zip(plant.names, nominal):
+        controllers[f].target_pressure = min(
+            (theta_c + cfg.squeeze) / config.design.static_gain, config.pressure_ceiling)
+    return controllers
+
+
+def _coordinate(coordinator: Coordinator, controllers: Dict[str, FingerController],
+                meas: dict, t: float, started: bool) -> bool:
+    """
+    Run one coordinator period: measurements in, references out.
+
+    The grasp is started at the first IDLE; returns whether it has been started.
+    """
+    for f, m in meas.items():
+        coordinator.measure(f, m.theta, m.pressure, t)
+        # The controllers run in this loop: they report RUNNING and command.
+        coordinator.controller_report(f, ControllerState.HELD_AT_ZERO if
+                                      coordinator.pumps_stopped else ControllerState.RUNNING, t)
+        coordinator.controller_output(f, t)
+    if not started and coordinator.state == GripperState.IDLE:
+        coordinator.grasp(t)
+        started = True
+    for f, ref in coordinator.step(t).items():
+        controllers[f].follow(ref, t)
+    return started
+
+
+@dataclass
+class _HoldRecord:
+    """When HOLDING came and the true and estimated forces then and at the end."""
+
+    lift_start: float
+    t_hold: float = math.inf
+    holding_forces: tuple = ()
+    estimated_forces: tuple = ()
+    force_error: float = math.nan
+    settled_forces: tuple = ()
+    settled_estimates: tuple = ()
+
+    def update(self, coordinator: Coordinator, plant: GripperPlant, t: float) -> None:
+        if coordinator.state != GripperState.HOLDING:
+            return
+        estimate = tuple(coordinator.contact_force(f) for f in plant.names)
+        error = max(abs(e - f) for e, f in zip(estimate, plant.contact_forces))
+        self.force_error = error if math.isnan(self.force_error) else max(self.force_error,
+                                                                          error)
+        self.settled_forces, self.settled_estimates = tuple(plant.contact_forces), estimate
+        if self.t_hold == math.inf:
+            self.t_hold = t
+            self.lift_start = t + 0.3
+            self.holding_forces = tuple(plant.contact_forces)
+            self.estimated_forces = estimate
+
+
+def _result(strategy: str, obj: Optional[GraspObject], plant: GripperPlant,
+            coordinator: Optional[Coordinator], judge: Optional[GraspJudge],
+            hold: _HoldRecord, peak_sync: float, peak_pressure: float) -> GraspResult:
     times = tuple(plant.contact_times)
     diff = abs(times[0] - times[1]) if None not in times else math.inf
     outcome = judge.outcome() if judge is not None else 'no_object_placed'
@@ -183,10 +215,10 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     message = coordinator.outcome.text() if coordinator is not None and \
         coordinator.outcome is not None else ''
     return GraspResult(strategy, obj.name if obj else 'none', outcome, outcome == 'held', times,
-                       diff, peak_sync, t_hold, peak_pressure,
+                       diff, peak_sync, hold.t_hold, peak_pressure,
                        judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0,
-                       message, holding_forces, estimated_forces, force_error,
-                       settled_forces, settled_estimates)
+                       message, hold.holding_forces, hold.estimated_forces, hold.force_error,
+                       hold.settled_forces, hold.settled_estimates)
 
 
 def percentile(values, q: float) -> float:
@@ -195,7 +227,7 @@ def percentile(values, q: float) -> float:
     return float(np.percentile(arr, q)) if arr.size else math.nan
 
 
-def summarize(results) -> Dict[str, float]:
+def summarize_grasps(results) -> Dict[str, float]:
     """Success rate and timing figures of a list of :class:`GraspResult`."""
     results = list(results)
     return {
