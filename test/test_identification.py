@@ -23,6 +23,7 @@ from spa_gripper.core.identification.subspace import identify_subspace
 from spa_gripper.core.identification.synthetic import simulate_step_experiments
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.presets import load_robustness
+from spa_gripper.core.model.units import STANDARD_ATMOSPHERE
 from spa_gripper.core.sim.plant import GripperPlant
 
 
@@ -201,7 +202,7 @@ def test_bag_and_csv_of_the_same_run_give_the_same_fit(tmp_path, family):
     run = runs[2]
     t0 = 1.8e9 + 0.125   # absolute ROS time stamps, as a live recording has them
     joints = [(t0 + t, a) for t, a in zip(run.time, run.angle)]
-    pressures = [(t0 + t, p + bags.ATMOSPHERIC_PRESSURE) for t, p in zip(run.time, run.pressure)]
+    pressures = [(t0 + t, p + STANDARD_ATMOSPHERE) for t, p in zip(run.time, run.pressure)]
     commands = [(t0 + t, c) for t, c in zip(run.time, run.command)]
     csv_run = load_csv(save_csv(bags.align_streams('P3', joints, pressures, commands),
                                 tmp_path / 'P3.csv'))

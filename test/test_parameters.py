@@ -118,3 +118,29 @@ def test_sensor_driver_takes_its_limits_from_the_pump_parameters():
 def test_readme_parameter_tables_match_the_specs(capsys):
     code = parameter_tables.main(['--check', str(REPO / 'README.md')])
     assert code == 0, capsys.readouterr().out + capsys.readouterr().err
+
+
+def _flatten(section: dict, prefix: str = '') -> dict:
+    out = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f'{prefix}{key}.'))
+        else:
+            out[f'{prefix}{key}'] = value
+    return out
+
+
+@pytest.mark.parametrize('path', sorted((REPO / 'config').glob('*.yaml')), ids=lambda p: p.name)
+def test_every_shipped_config_key_is_a_declared_parameter(path):
+    # rclpy ignores an override nobody declares: a key no node declares is a setting
+    # that silently does nothing (sensor_driver's own max_motor_speed once was).
+    import yaml
+    specs = parameter_tables.node_specs()
+    for section, body in yaml.safe_load(path.read_text()).items():
+        node = section.split('/')[-1]
+        targets = [specs[node]] if node in specs else list(specs.values())
+        for key, value in _flatten(body['ros__parameters']).items():
+            owners = [s for s in targets if key in s]
+            assert owners, f'{path.name}: {section} {key} is declared by no node'
+            for spec in owners:
+                spec[key].check(value)

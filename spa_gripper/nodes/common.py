@@ -112,12 +112,15 @@ def spin_until(executor: Executor, stop: StopRequest,
 
 
 def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
-        until: Optional[Callable[[Node], bool]] = None) -> int:
+        until: Optional[Callable[[Node], bool]] = None,
+        helpers: Optional[Callable[[Node], Sequence[Node]]] = None) -> int:
     """
     Jazzy main idiom: init, spin in try, destroy and try_shutdown in finally.
 
     With ``until`` the node is spun only until ``until(node)`` is true (a tool
-    that finishes, like ``record``).  SIGINT and SIGTERM end the spin (see
+    that finishes, like ``record``).  ``helpers(node)`` returns nodes that spin on
+    executors of their own, one thread each (the coordinator's blocking services),
+    destroyed before the main node.  SIGINT and SIGTERM end the spin (see
     :class:`StopRequest`); the node's ``destroy_node`` then runs with the
     context still up, so it can leave its pump at zero.
 
@@ -130,9 +133,18 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
     """
     stop = init(args)
     node = None
+    extra: Sequence[Node] = ()
+    threads: List[threading.Thread] = []
     code = 0
     try:
         node = node_factory()
+        extra = helpers(node) if helpers is not None else ()
+        for helper in extra:
+            helper_executor = SingleThreadedExecutor()
+            helper_executor.add_node(helper)
+            threads.append(threading.Thread(target=spin_until, args=(helper_executor, stop),
+                                            daemon=True))
+            threads[-1].start()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         spin_until(executor, stop, None if until is None else (lambda: until(node)))
@@ -144,6 +156,11 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         print(f'[FATAL] {err}', file=sys.stderr)
         code = 1
     finally:
+        stop.event.set()
+        for thread in threads:
+            thread.join(timeout=2.0)
+        for helper in extra:
+            helper.destroy_node()
         if node is not None:
             code = getattr(node, 'exit_code', code)
             node.destroy_node()

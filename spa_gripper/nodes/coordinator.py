@@ -24,14 +24,11 @@ from __future__ import annotations
 
 from dataclasses import replace
 import math
-import sys
 import threading
 import time
 from typing import Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
@@ -43,7 +40,7 @@ from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import (
-    CONFIGURATION_ERRORS, DEFAULT_NAMESPACE, handle_help, init, LATCHED, RELIABLE, spin_until)
+    DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run)
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, reference_message, state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import (
@@ -297,36 +294,7 @@ class CoordinatorServices(Node):
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``coordinator`` (init, spin in try, destroy and try_shutdown in finally)."""
     handle_help('coordinator', __doc__.strip().splitlines()[0], SPEC, TOPICS)
-    stop = init(args)
-    control = services = None
-    code = 0
-    thread = None
-    try:
-        control = CoordinatorNode()
-        services = CoordinatorServices(control)
-        service_executor = SingleThreadedExecutor()
-        service_executor.add_node(services)
-        thread = threading.Thread(target=spin_until, args=(service_executor, stop),
-                                  daemon=True)
-        thread.start()
-        control_executor = SingleThreadedExecutor()
-        control_executor.add_node(control)
-        spin_until(control_executor, stop)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except CONFIGURATION_ERRORS as err:
-        print(f'[FATAL] {err}', file=sys.stderr)
-        code = 1
-    finally:
-        stop.event.set()
-        if thread is not None:
-            thread.join(timeout=2.0)
-        for node in (services, control):
-            if node is not None:
-                node.destroy_node()
-        rclpy.try_shutdown()
-        stop.ignore_from_now()
-    return code
+    return run(CoordinatorNode, args, helpers=lambda control: [CoordinatorServices(control)])
 
 
 if __name__ == '__main__':

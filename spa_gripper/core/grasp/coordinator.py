@@ -49,7 +49,7 @@ from spa_gripper.core.errors import ConfigError, InvalidReferenceError
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
-from spa_gripper.core.model.pump import SyringePump
+from spa_gripper.core.model.pump import PumpGain, SyringePump
 from spa_gripper.core.parameters import check_fields, param, ParameterSpec
 
 
@@ -252,6 +252,7 @@ class Coordinator:
 
     def __init__(self, config: CoordinatorConfig, dt: float = 0.01) -> None:
         self.config = config
+        self._pump_gain = PumpGain(config.pump, config.design.chamber_volume)
         self.dt = dt
         d = config.design
         self.model = BendingModel(d.identified_natural_frequency,
@@ -292,12 +293,11 @@ class Coordinator:
         if self.move is not None and self.state in (S.MOVING, S.CLOSING, S.OPENING) and \
                 not from_lowest:
             start = self.move.sample(self.clock)
-        rate0 = cfg.pump.gain(cfg.design.chamber_volume) * cfg.pump.max_motor_speed
+        full_speed = rate_fraction * cfg.pump.max_motor_speed
 
         def rate(gauge: float) -> float:
-            # The isothermal pump gain grows as (p / p_atm)^2.
-            p = (gauge + cfg.pump.atmospheric_pressure) / cfg.pump.atmospheric_pressure
-            return rate_fraction * rate0 * p * p
+            # The controllers' isothermal pump gain: it grows as (p / p_atm)^2.
+            return full_speed * self._pump_gain.gain(gauge)
 
         self.clock = 0.0
         # A 7th-order rest-to-rest move peaks at 2.1875 x its mean speed.

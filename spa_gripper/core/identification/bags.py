@@ -19,10 +19,9 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 from spa_gripper.core.errors import IdentificationError
 from spa_gripper.core.identification.records import StepExperiment
+from spa_gripper.core.model.units import gauge_from_absolute, STANDARD_ATMOSPHERE
 
-
-ATMOSPHERIC_PRESSURE = 101325.0
-"""Pa: FluidPressure carries absolute pressure; the experiments hold gauge pressure."""
+# FluidPressure carries absolute pressure (Pa); the experiments hold gauge pressure.
 
 
 def _typestore():
@@ -33,7 +32,7 @@ def _typestore():
 def align_streams(name: str, joints: Sequence[Tuple[float, float]],
                   pressures: Sequence[Tuple[float, float]],
                   commands: Sequence[Tuple[float, float]],
-                  atmospheric_pressure: float = ATMOSPHERIC_PRESSURE) -> StepExperiment:
+                  atmospheric_pressure: float = STANDARD_ATMOSPHERE) -> StepExperiment:
     """
     Build a step experiment from time-stamped streams (the record tool and bags share this).
 
@@ -72,7 +71,7 @@ def align_streams(name: str, joints: Sequence[Tuple[float, float]],
     j = j[unique]
     if j.shape[0] == 0:
         raise IdentificationError(f'{name}: joint_states and pressure do not overlap in time')
-    pressure = np.interp(j[:, 0], p[:, 0], p[:, 1]) - atmospheric_pressure
+    pressure = gauge_from_absolute(np.interp(j[:, 0], p[:, 0], p[:, 1]), atmospheric_pressure)
     if commands:
         c = np.array(sorted(commands), dtype=float)
         idx = np.searchsorted(c[:, 0], j[:, 0], side='right') - 1
@@ -89,7 +88,7 @@ def _topic_for(topics: Sequence[str], suffix: str) -> Optional[str]:
 
 
 def load_bag(path: Union[str, Path], finger: str = 'left', name: Optional[str] = None,
-             atmospheric_pressure: float = ATMOSPHERIC_PRESSURE) -> StepExperiment:
+             atmospheric_pressure: float = STANDARD_ATMOSPHERE) -> StepExperiment:
     """
     Read one finger's step experiment from a rosbag2 directory (sqlite3 or mcap).
 

@@ -186,6 +186,15 @@ def pump_from_parameters(section: Mapping[str, Any], where: str = 'pump') -> Syr
         raise ConfigError(f'{where}: {err}') from err
 
 
+def _group(name_or_path: Union[str, Path], name: str) -> Tuple[Path, Dict[str, Any]]:
+    """Return the file and its parameter group ``name``; ConfigError when there is none."""
+    path = _resolve(name_or_path)
+    params = read_parameters(path)
+    if name not in params or not isinstance(params[name], dict):
+        raise ConfigError(f'{path}: no "{name}" parameter group')
+    return path, params[name]
+
+
 def load_design(name_or_path: Union[str, Path]) -> ActuatorDesign:
     """
     Load an actuator design preset by name (``design1``) or path.
@@ -196,11 +205,8 @@ def load_design(name_or_path: Union[str, Path]) -> ActuatorDesign:
         If the file is missing or invalid.
 
     """
-    path = _resolve(name_or_path)
-    params = read_parameters(path)
-    if 'design' not in params or not isinstance(params['design'], dict):
-        raise ConfigError(f'{path}: no "design" parameter group')
-    return design_from_parameters(params['design'], f'{path.name}: design')
+    path, group = _group(name_or_path, 'design')
+    return design_from_parameters(group, f'{path.name}: design')
 
 
 def load_robustness(name_or_path: Union[str, Path]) -> Dict[str, Any]:
@@ -230,11 +236,8 @@ def load_pump(name_or_path: Union[str, Path] = 'pump') -> SyringePump:
         If the file is missing or invalid.
 
     """
-    path = _resolve(name_or_path)
-    params = read_parameters(path)
-    if 'pump' not in params or not isinstance(params['pump'], dict):
-        raise ConfigError(f'{path}: no "pump" parameter group')
-    return pump_from_parameters(params['pump'], f'{path.name}: pump')
+    path, group = _group(name_or_path, 'pump')
+    return pump_from_parameters(group, f'{path.name}: pump')
 
 
 def preset_values(design_preset: str) -> Dict[str, Any]:
