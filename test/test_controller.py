@@ -213,7 +213,7 @@ def test_retuning_carries_every_state_over(designs, pump, mode):
     assert ctrl.mode == mode
     weights = ProductionWeights(angle=math.radians(0.8), pressure_rate=80.0e3)
     new = ctrl.retuned(ControllerConfig(design, pump, weights=weights))
-    assert new.config.weights == weights and new.design.K.tolist() != ctrl.design.K.tolist()
+    assert new.config.weights == weights and new.gains.K.tolist() != ctrl.gains.K.tolist()
     assert new.mode == ctrl.mode
     assert (new.move, new.streamed, new.hold_pressure) == (
         ctrl.move, ctrl.streamed, ctrl.hold_pressure)

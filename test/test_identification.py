@@ -132,7 +132,7 @@ def test_closed_loop_model_is_the_implemented_controller(designs, pump):
     # disturbance on the measured angle, to machine precision, at an operating point.
     cfg = ControllerConfig(designs['design2'], pump)
     ctrl = FingerController(cfg)
-    design = ctrl.design
+    design = ctrl.gains
     theta0 = math.radians(45.0)
     p0 = theta0 / cfg.model.bending.static_gain
     x = np.array([theta0, 0.0, p0])
@@ -154,7 +154,7 @@ def test_closed_loop_model_is_the_implemented_controller(designs, pump):
 
 def test_robust_check_analytic_constant_weight(designs, pump):
     # With W_T = c the test is c ||T||_inf, and T(1) = 1 (integral action: no static error).
-    design = FingerController(ControllerConfig(designs['design1'], pump)).design
+    design = FingerController(ControllerConfig(designs['design1'], pump)).gains
     one = robust_check(design, RobustnessWeight((1.0,), (1.0,)))
     half = robust_check(design, RobustnessWeight((0.5,), (1.0,)))
     assert half.peak == pytest.approx(0.5 * one.peak, rel=1e-6)
@@ -166,7 +166,7 @@ def test_robust_check_analytic_constant_weight(designs, pump):
 def test_default_designs_pass_with_their_preset_weight(designs, pump, name):
     group = load_robustness(name)
     weight = weight_from_parameters(group['weight_numerator'], group['weight_denominator'])
-    result = robust_check(FingerController(ControllerConfig(designs[name], pump)).design, weight)
+    result = robust_check(FingerController(ControllerConfig(designs[name], pump)).gains, weight)
     assert result.passed, result.summary()
     assert result.margin > 0.1
 
@@ -176,7 +176,7 @@ def test_an_aggressive_design_fails(designs, pump):
     weight = weight_from_parameters(group['weight_numerator'], group['weight_denominator'])
     aggressive = ControllerConfig(designs['design1'], pump, weights=ProductionWeights(
         angle=math.radians(0.2), pressure_rate=1.0e6))
-    result = robust_check(FingerController(aggressive).design, weight)
+    result = robust_check(FingerController(aggressive).gains, weight)
     assert not result.passed
     assert result.peak > 1.5
     assert 'FAIL' in result.summary()

@@ -7,7 +7,7 @@ import math
 import control
 import numpy as np
 import pytest
-from spa_gripper.core.control.gains import design_paper_lqr, design_production, ProductionWeights
+from spa_gripper.core.control.gains import paper_lqr_gains, production_gains, ProductionWeights
 from spa_gripper.core.errors import ControllerDesignError
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.system import FullSystemModel
@@ -28,7 +28,7 @@ def test_scalar_integrator_riccati_matches_the_analytic_solution():
 
 
 def test_paper_lqr_reproduces_the_authors_step_response():
-    lqr = design_paper_lqr(_authors_model(), p=2000.0)
+    lqr = paper_lqr_gains(_authors_model(), p=2000.0)
     info = control.step_info(lqr.closed_loop(), SettlingTimeThreshold=0.02,
                              RiseTimeLimits=(0.1, 0.9))
     assert info['RiseTime'] == pytest.approx(0.80, abs=0.02)
@@ -38,7 +38,7 @@ def test_paper_lqr_reproduces_the_authors_step_response():
 
 
 def test_paper_lqr_lyapunov_check():
-    lqr = design_paper_lqr(_authors_model(), p=2000.0)
+    lqr = paper_lqr_gains(_authors_model(), p=2000.0)
     assert np.all(np.linalg.eigvalsh(lqr.Y) > 0.0)
     assert np.all(np.linalg.eigvalsh((lqr.lyapunov_derivative + lqr.lyapunov_derivative.T) / 2)
                   < 0.0)
@@ -48,22 +48,22 @@ def test_paper_lqr_lyapunov_check():
 
 
 def test_paper_lqr_gain_does_not_depend_on_the_output_gain():
-    a = design_paper_lqr(_authors_model())
+    a = paper_lqr_gains(_authors_model())
     bending = BendingModel(1.812, 0.7, 3.0e-5)
-    b = design_paper_lqr(FullSystemModel(bending, 2.0 * 0.455 / bending.pressure_gain))
+    b = paper_lqr_gains(FullSystemModel(bending, 2.0 * 0.455 / bending.pressure_gain))
     np.testing.assert_allclose(a.K, b.K)
     assert b.Nbar == pytest.approx(a.Nbar / 2.0)
 
 
 def test_paper_lqr_rejects_a_bad_weight():
     with pytest.raises(ControllerDesignError):
-        design_paper_lqr(_authors_model(), p=-1.0)
+        paper_lqr_gains(_authors_model(), p=-1.0)
 
 
 @pytest.mark.parametrize('rate', [100.0, 500.0, 1000.0])
 def test_production_design_is_stable_with_margin(designs, pump, rate):
     for d in designs.values():
-        design = design_production(FullSystemModel.from_design(d, pump), 1.0 / rate)
+        design = production_gains(FullSystemModel.from_design(d, pump), 1.0 / rate)
         assert np.all(np.abs(design.closed_loop_eigenvalues) < 1.0)
         assert np.all(np.abs(design.estimator_eigenvalues) < 1.0)
         assert design.stability_margin > 1e-3
@@ -72,18 +72,18 @@ def test_production_design_is_stable_with_margin(designs, pump, rate):
 def test_production_design_refuses_an_insufficient_margin(designs, pump):
     model = FullSystemModel.from_design(designs['design1'], pump)
     with pytest.raises(ControllerDesignError, match='margin'):
-        design_production(model, 0.01, min_margin=0.5)
+        production_gains(model, 0.01, min_margin=0.5)
     with pytest.raises(ControllerDesignError, match='period'):
-        design_production(model, 0.0)
+        production_gains(model, 0.0)
     with pytest.raises(ControllerDesignError, match='weight'):
-        design_production(model, 0.01, ProductionWeights(angle=-1.0))
+        production_gains(model, 0.01, ProductionWeights(angle=-1.0))
 
 
 def test_production_integral_removes_a_constant_gain_error(designs, pump):
     # Linear check: the augmented loop has an integrator, so a constant input
     # disturbance (a model-gain error) leaves no steady-state angle error.
     model = FullSystemModel.from_design(designs['design1'], pump)
-    d = design_production(model, 0.01)
+    d = production_gains(model, 0.01)
     n = 4
     a = np.zeros((n, n))
     a[:3, :3] = d.Ad

@@ -128,7 +128,7 @@ class ControllerNode(Node):
         self._skipped = False
         self._watchdog = self.create_timer(self._watchdog_period(self.values), self._check_stale)
         self.create_timer(1.0, self._diagnostics)
-        d = self.controller.design
+        d = self.controller.gains
         self.get_logger().info(
             f'{self.finger} finger: {self.design.name}, {self.values["control_rate"]:g} Hz, '
             f'K={d.K.round(6).tolist()}, Ki={d.Ki:.4g}, stability margin '
@@ -145,7 +145,7 @@ class ControllerNode(Node):
         config = controller_config_from_values(self.design, self.pump, values)
         controller = FingerController(config) if current is None else current.retuned(config)
         if self.weight is not None:
-            result = robust_check(controller.design, self.weight)
+            result = robust_check(controller.gains, self.weight)
             if not result.passed:
                 text = f'robust check {result.summary()}'
                 if self.on_failure == 'refuse':

@@ -124,7 +124,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                   'or the params files', file=sys.stderr)
             return 2
         controller = FingerController(config)
-        result = robust_check(controller.design, weight)
+        result = robust_check(controller.gains, weight)
     except (SpaGripperError, ValueError) as err:
         print(f'robust_check: {err}', file=sys.stderr)
         return 2

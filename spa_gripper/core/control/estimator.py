@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import List
 
 import numpy as np
-from spa_gripper.core.control.gains import ProductionDesign
+from spa_gripper.core.control.gains import ProductionGains
 
 
 class KalmanEstimator:
@@ -18,7 +18,7 @@ class KalmanEstimator:
     per-call overhead and temporary arrays cost more than the arithmetic.
     """
 
-    def __init__(self, design: ProductionDesign) -> None:
+    def __init__(self, design: ProductionGains) -> None:
         self._a = tuple(float(v) for v in np.asarray(design.Ad).ravel())
         self._b = tuple(float(v) for v in np.asarray(design.Bd).ravel())
         self._m = tuple(float(v) for v in np.asarray(design.kalman_gain).ravel())

@@ -32,7 +32,7 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 from spa_gripper.core.control.estimator import KalmanEstimator
-from spa_gripper.core.control.gains import design_production, NoiseModel, ProductionWeights
+from spa_gripper.core.control.gains import NoiseModel, production_gains, ProductionWeights
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
@@ -209,13 +209,13 @@ class FingerController:
     def __init__(self, config: ControllerConfig) -> None:
         self.config = config
         model = config.model
-        self.design = design_production(model, config.dt, config.weights,
-                                        config.noise, config.min_stability_margin)
+        self.gains = production_gains(model, config.dt, config.weights, config.noise,
+                                      config.min_stability_margin)
         self.bending = model.bending
         self.pump_gain = PumpGain(config.pump, config.design.chamber_volume)
-        self.estimator = KalmanEstimator(self.design)
-        self._k = tuple(float(v) for v in self.design.K)
-        self._ki = self.design.Ki
+        self.estimator = KalmanEstimator(self.gains)
+        self._k = tuple(float(v) for v in self.gains.K)
+        self._ki = self.gains.Ki
         self.integral = 0.0
         self.plunger = 0.0
         self.last_rate = 0.0        # applied pressure rate, Pa/s

@@ -5,11 +5,11 @@ Gain design with python-control: the paper's LQR and the production LQI.
 
 Two designs live here:
 
-* :func:`design_paper_lqr` -- the paper's formulation (section IV-B): canonical
+* :func:`paper_lqr_gains` -- the paper's formulation (section IV-B): canonical
   state, ``Q = p diag(1, 0.1, 0)``, ``R = 1``, ``K`` from the continuous
   algebraic Riccati equation, the reference pre-gain
   ``Nbar = -1 / (C (A - B K)^-1 B)`` and the Lyapunov check ``V = x^T Y x``.
-* :func:`design_production` -- what runs on the hardware: physical state
+* :func:`production_gains` -- what runs on the hardware: physical state
   ``[theta, theta_dot, P]`` plus the integral of the angle error, discrete
   time at the control rate, input the pressure rate ``dP/dt`` (the node turns
   it into a motor speed with the isothermal pump gain at the current
@@ -68,7 +68,7 @@ class PaperLqr:
         return python_control().ss(ss.A - ss.B @ self.K, ss.B * self.Nbar, ss.C, 0.0)
 
 
-def design_paper_lqr(model: FullSystemModel, p: float = 2000.0) -> PaperLqr:
+def paper_lqr_gains(model: FullSystemModel, p: float = 2000.0) -> PaperLqr:
     """
     Design the paper's LQR (eqs. 13-20).
 
@@ -166,7 +166,7 @@ class NoiseModel:
 
 
 @dataclass(frozen=True)
-class ProductionDesign:
+class ProductionGains:
     """
     Discrete LQI gains and Kalman filter of one finger.
 
@@ -209,10 +209,10 @@ class ProductionDesign:
         return 1.0 - float(radius)
 
 
-def design_production(model: FullSystemModel, dt: float,
-                      weights: ProductionWeights = ProductionWeights(),
-                      noise: NoiseModel = NoiseModel(),
-                      min_margin: float = 1.0e-3) -> ProductionDesign:
+def production_gains(model: FullSystemModel, dt: float,
+                     weights: ProductionWeights = ProductionWeights(),
+                     noise: NoiseModel = NoiseModel(),
+                     min_margin: float = 1.0e-3) -> ProductionGains:
     """
     Design the production discrete LQI and its steady-state Kalman filter.
 
@@ -231,7 +231,7 @@ def design_production(model: FullSystemModel, dt: float,
 
     Returns
     -------
-    ProductionDesign
+    ProductionGains
         Gains, filter and the eigenvalues they give.
 
     Raises
@@ -280,8 +280,8 @@ def design_production(model: FullSystemModel, dt: float,
     p_prior = np.asarray(p_prior, dtype=float)
     m = p_prior @ c.T @ np.linalg.inv(c @ p_prior @ c.T + rn)
     est_eig = np.linalg.eigvals(ad - ad @ m @ c)
-    design = ProductionDesign(dt, ad, bd, k_aug[:3], float(k_aug[3]), m,
-                              np.asarray(cl_eig), est_eig, model)
+    design = ProductionGains(dt, ad, bd, k_aug[:3], float(k_aug[3]), m,
+                             np.asarray(cl_eig), est_eig, model)
     if design.stability_margin < min_margin:
         raise ControllerDesignError(
             f'discrete design refused: max |eigenvalue| = {1.0 - design.stability_margin:.6f} '

@@ -29,7 +29,7 @@ from typing import Optional, Sequence, Tuple
 import control
 import numpy as np
 from scipy import optimize
-from spa_gripper.core.control.gains import ProductionDesign
+from spa_gripper.core.control.gains import ProductionGains
 from spa_gripper.core.errors import RobustnessError
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.parameters import FROM_PRESET, ParameterSpec
@@ -234,7 +234,7 @@ def fit_weight(omega: np.ndarray, deviations: np.ndarray, order: int = 2,
 
 
 # -- the closed loop as implemented ----------------------------------------------------------
-def closed_loop(design: ProductionDesign) -> control.StateSpace:
+def closed_loop(design: ProductionGains) -> control.StateSpace:
     """
     Build the discrete closed loop of the production finger controller.
 
@@ -320,14 +320,14 @@ class RobustCheck:
                 f' margin {self.margin:+.4f}; ||T||_inf = {self.complementary_peak:.3f}{extra}')
 
 
-def robust_check(design: ProductionDesign, weight: RobustnessWeight,
+def robust_check(design: ProductionGains, weight: RobustnessWeight,
                  omega: Optional[np.ndarray] = None) -> RobustCheck:
     """
     Run the robust-stability test for the implemented discrete loop.
 
     Parameters
     ----------
-    design : ProductionDesign
+    design : ProductionGains
         The controller's gains, filter and discrete plant.
     weight : RobustnessWeight
         W_T (continuous; evaluated at the same physical frequency).
