@@ -296,7 +296,12 @@ def test_a_double_sigint_ends_every_node_cleanly_with_the_pumps_at_zero(tmp_path
 
 def test_grasp_holds_the_object_and_release_opens(gripper):
     stack, arm = gripper
-    assert 'gripper ready: state IDLE' in stack.log('bringup')
+    # What the operator reads: bringup says ready once it has seen IDLE on the public state
+    # (the fixture does not wait; bringup's line may follow the arm's view by a spin).
+    arm.probe.wait_for(lambda: 'gripper ready: state IDLE' in stack.log('bringup'), 60.0,
+                       'bringup to report the gripper ready')
+    arm.probe.wait_for(lambda: bool(arm.states) and arm.state() == 'IDLE', 10.0,
+                       'the arm to read IDLE')
     arm.probe.wait_running(arm.controller_states, 5.0)
     reply = arm.call('grasp')
     assert reply.success and 'holding' in reply.message, reply.message
