@@ -11,6 +11,7 @@
   <maintainer email="maintainers@spa-gripper.org">spa_gripper maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <depend>control_msgs</depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

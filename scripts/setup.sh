@@ -58,6 +58,65 @@ else
 fi
 
 # Rebuild only when a file that goes into the install changed.
+# control_msgs (GripperCommand, ParallelGripperCommand) for the coordinator's action servers.
+# A full ROS 2 install brings the real package; a PyPI-only venv has none, so the project's
+# wire-compatible stand-in in interfaces/control_msgs is built into the venv (merge install:
+# no second setup file to source). Rebuilt only when its sources change.
+iface_hash=$(find interfaces/control_msgs -type f | LC_ALL=C sort | xargs sha256sum | sha256sum |
+             cut -d' ' -f1)
+iface_stamp=.venv/share/control_msgs/.spa_gripper_stand_in.sha256
+has_control_msgs() { ( set +u; source .venv/bin/activate; AMENT_PREFIX_PATH="$ROOT/.venv" \
+  python -c 'import control_msgs.action, control_msgs.msg' ) >/dev/null 2>&1; }
+if [ -f "$iface_stamp" ] && [ "$(cat "$iface_stamp")" = "$iface_hash" ] && has_control_msgs; then
+  say 'control_msgs stand-in up to date'
+elif [ ! -f "$iface_stamp" ] && has_control_msgs; then
+  say 'control_msgs found (a ROS 2 install): using it'
+else
+  missing=()
+  for tool in cmake gcc g++ make; do command -v "$tool" >/dev/null 2>&1 || missing+=("$tool"); done
+  if [ "${#missing[@]}" -gt 0 ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+      say "installing ${missing[*]} with apt-get (to build the control_msgs interfaces)"
+      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+        cmake gcc g++ make >/dev/null
+    else
+      echo "setup: building the control_msgs interfaces needs ${missing[*]}:" \
+           'apt-get install cmake gcc g++ make (or source a ROS 2 install that has control_msgs)' >&2
+      exit 1
+    fi
+  fi
+  say 'building the control_msgs stand-in (interfaces/control_msgs) into .venv'
+  # The generator wheels export the include paths of the container they were built in
+  # (/opt/python/cp3XX-cp3XX/...): point them at this venv's Python and numpy.
+  .venv/bin/python - <<'PY'
+import re, sysconfig
+from pathlib import Path
+import numpy
+include, numpy_include = sysconfig.get_paths()['include'], numpy.get_include()
+if not Path(include, 'Python.h').exists():
+    raise SystemExit(f'setup: no Python.h under {include}: install the Python development '
+                     'headers (apt-get install python3-dev)')
+for path in Path('.venv/share').glob('*/cmake/*__rosidl_generator_pyExport.cmake'):
+    text = path.read_text()
+    new = re.sub(r'/opt/python/cp\d+-cp\d+/include/python3\.\d+', include, text)
+    new = re.sub(r'/opt/python/cp\d+-cp\d+/lib/python3\.\d+/site-packages/numpy/_core/include',
+                 numpy_include, new)
+    if new != text:
+        path.write_text(new)
+PY
+  mkdir -p log
+  ( set +u; source .venv/bin/activate
+    export AMENT_PREFIX_PATH="$ROOT/.venv"; unset COLCON_PREFIX_PATH
+    colcon --log-base log build --base-paths interfaces/control_msgs \
+      --build-base build/interfaces --install-base .venv --merge-install \
+      --event-handlers console_cohesion- summary- \
+      --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$ROOT/.venv/bin/python" \
+      >log/control_msgs_build.out 2>&1 ) ||
+    { cat log/control_msgs_build.out >&2; echo 'setup: the control_msgs build failed' >&2; exit 1; }
+  has_control_msgs || { echo 'setup: control_msgs built but does not import' >&2; exit 1; }
+  echo "$iface_hash" > "$iface_stamp"
+fi
+
 inputs=()
 for path in package.xml setup.py setup.cfg resource spa_gripper config launch; do
   if [ -e "$path" ]; then inputs+=("$path"); fi
