@@ -140,7 +140,8 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         node = node_factory()
         extra = helpers(node) if helpers is not None else ()
         for helper in extra:
-            helper_executor = SingleThreadedExecutor()
+            # A helper that must run callbacks concurrently names its executor class.
+            helper_executor = getattr(helper, 'EXECUTOR', SingleThreadedExecutor)()
             helper_executor.add_node(helper)
             threads.append(threading.Thread(target=spin_until, args=(helper_executor, stop),
                                             daemon=True))

@@ -28,21 +28,26 @@ import threading
 import time
 from typing import Dict, List, Optional, Tuple
 
+from control_msgs.action import GripperCommand, ParallelGripperCommand
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.trajectory import FingerReference
 from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.grasp.actions import GoalReport, GoalStatus, GoalTracker, GripperGoal
 from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
-from spa_gripper.nodes.common import (
-    DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run)
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
-    gauge_pressure, joint_angles, reference_message, state_from_message, state_message, status)
+    gauge_pressure, joint_angles, joint_name, joint_state_message, reference_message,
+    state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import (
     declare_node, design_and_pump_of, on_set_validator, preset_specs)
 from std_msgs.msg import Float64, String
@@ -78,6 +83,9 @@ class CoordinatorNode(Node):
         rate = values['control_rate']
         self.grasp_timeout = values['grasp_timeout']
         self.release_timeout = values['release_timeout']
+        self.allow_stalling = values['allow_stalling']
+        self.action_timeout = values['action_timeout']
+        self.parallel_sum = values['gripper_cmd_parallel']
         config = CoordinatorConfig(design, pump, **values_for(CoordinatorConfig, values))
         self.add_on_set_parameters_callback(
             on_set_validator(self, SPEC, values, self._apply_parameters))
@@ -120,6 +128,8 @@ class CoordinatorNode(Node):
         with self.changed:
             self.grasp_timeout = candidate['grasp_timeout']
             self.release_timeout = candidate['release_timeout']
+            self.allow_stalling = candidate['allow_stalling']
+            self.action_timeout = candidate['action_timeout']
 
     # -- inputs --------------------------------------------------------------------------
     def _on_pressure(self, finger: str, msg: FluidPressure) -> None:
@@ -291,10 +301,138 @@ class CoordinatorServices(Node):
         return response
 
 
+class CoordinatorActions(Node):
+    """
+    The standard gripper actions: ``gripper_cmd`` and ``parallel_gripper_cmd``.
+
+    control_msgs/action/GripperCommand and ParallelGripperCommand with the semantics of
+    :mod:`spa_gripper.core.grasp.actions`.  An execute callback waits for its goal's
+    verdict while the control node's loop runs the coordinator, and a newer goal or a
+    cancel must get through meanwhile: this node alone spins on a MultiThreadedExecutor
+    (idle, it only waits on its action entities; the 100 Hz loop stays single-threaded).
+    """
+
+    EXECUTOR = MultiThreadedExecutor
+    FEEDBACK_PERIOD = 0.05
+    """s: feedback at 20 Hz."""
+
+    def __init__(self, control: CoordinatorNode) -> None:
+        super().__init__('coordinator_actions', namespace=control.get_namespace())
+        self.control = control
+        self.joints = [joint_name(f) for f in FINGERS]
+        self.active: Optional[GoalTracker] = None
+        group = ReentrantCallbackGroup()
+        self.servers = [
+            ActionServer(self, GripperCommand, 'gripper_cmd',
+                         execute_callback=lambda g: self._execute(g, 'gripper'),
+                         goal_callback=lambda r: self._on_goal(r, 'gripper'),
+                         cancel_callback=lambda g: CancelResponse.ACCEPT,
+                         callback_group=group),
+            ActionServer(self, ParallelGripperCommand, 'parallel_gripper_cmd',
+                         execute_callback=lambda g: self._execute(g, 'parallel'),
+                         goal_callback=lambda r: self._on_goal(r, 'parallel'),
+                         cancel_callback=lambda g: CancelResponse.ACCEPT,
+                         callback_group=group)]
+
+    def _goal(self, request, kind: str) -> GripperGoal:
+        c = self.control
+        max_angle = c.core.config.design.max_angle
+        if kind == 'gripper':
+            return GripperGoal.from_gripper_command(
+                request.command.position, request.command.max_effort, max_angle,
+                c.parallel_sum)
+        command = request.command
+        return GripperGoal.from_joint_command(
+            command.name, command.position, command.effort, self.joints, max_angle,
+            c.core.config.goal_tolerance)
+
+    def _on_goal(self, request, kind: str) -> GoalResponse:
+        """Refuse invalid goals and any goal while the gripper is not ready."""
+        try:
+            goal = self._goal(request, kind)
+        except InvalidReferenceError as err:
+            self.get_logger().warning(f'{kind} goal rejected: {err}')
+            return GoalResponse.REJECT
+        state = self.control.core.state
+        if state in (GripperState.STARTING, GripperState.FAULT):
+            self.get_logger().warning(f'{kind} goal rejected: the gripper is {state.value} '
+                                      f'({self.control.core.message})')
+            return GoalResponse.REJECT
+        self.get_logger().info(f'{kind} goal accepted: {math.degrees(goal.position):.1f} deg, '
+                               f'max effort {goal.max_effort:g} N')
+        return GoalResponse.ACCEPT
+
+    def _execute(self, goal_handle, kind: str):
+        c = self.control
+        goal = self._goal(goal_handle.request, kind)
+        with c.changed:
+            if self.active is not None:
+                self.active.preempt()
+            try:
+                tracker = GoalTracker(goal, c.core, time.monotonic(), c.action_timeout,
+                                      c.allow_stalling)
+            except InvalidReferenceError as err:
+                goal_handle.abort()
+                return self._result(kind, None, str(err))
+            self.active = tracker
+            c.changed.notify_all()
+            next_feedback = 0.0
+            while True:
+                now = time.monotonic()
+                if goal_handle.is_cancel_requested:
+                    report = tracker.cancel(now)
+                else:
+                    report = tracker.poll(now)
+                if report is not None:
+                    break
+                if now >= next_feedback:
+                    goal_handle.publish_feedback(
+                        self._feedback(kind, tracker.report(GoalStatus.ACTIVE)))
+                    next_feedback = now + self.FEEDBACK_PERIOD
+                c.changed.wait(timeout=self.FEEDBACK_PERIOD)
+            if self.active is tracker:
+                self.active = None
+        {GoalStatus.SUCCEEDED: goal_handle.succeed, GoalStatus.CANCELED: goal_handle.canceled}.get(
+            report.status, goal_handle.abort)()
+        self.get_logger().info(f'{kind} goal {report.status.value}: {report.message}')
+        return self._result(kind, report)
+
+    def _state(self, report: GoalReport) -> JointState:
+        return joint_state_message(FINGERS, report.angles) if report is not None else \
+            JointState()
+
+    def _feedback(self, kind: str, report: GoalReport):
+        if kind == 'gripper':
+            return GripperCommand.Feedback(position=self._position(report), effort=report.effort,
+                                           stalled=report.stalled,
+                                           reached_goal=report.reached_goal)
+        state = self._state(report)
+        state.effort = [float(f) for f in report.forces]
+        return ParallelGripperCommand.Feedback(state=state)
+
+    def _position(self, report: GoalReport) -> float:
+        return report.position * (2.0 if self.control.parallel_sum else 1.0)
+
+    def _result(self, kind: str, report: Optional[GoalReport], message: str = ''):
+        if kind == 'gripper':
+            if report is None:
+                return GripperCommand.Result()
+            return GripperCommand.Result(position=self._position(report), effort=report.effort,
+                                         stalled=report.stalled,
+                                         reached_goal=report.reached_goal)
+        state = self._state(report)
+        if report is None:
+            return ParallelGripperCommand.Result(state=state)
+        state.effort = [float(f) for f in report.forces]
+        return ParallelGripperCommand.Result(state=state, stalled=report.stalled,
+                                             reached_goal=report.reached_goal)
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``coordinator`` (init, spin in try, destroy and try_shutdown in finally)."""
     handle_help('coordinator', __doc__.strip().splitlines()[0], SPEC, TOPICS)
-    return run(CoordinatorNode, args, helpers=lambda control: [CoordinatorServices(control)])
+    return run(CoordinatorNode, args, helpers=lambda control: [
+        CoordinatorServices(control), CoordinatorActions(control)])
 
 
 if __name__ == '__main__':

@@ -55,6 +55,9 @@ from spa_gripper.core.parameters import check_fields, param, ParameterSpec
 
 S = GripperState
 
+MAX_GRASP_FORCE = 50.0
+"""Largest contact force a grasp may ask for, N (far above what a soft finger gives)."""
+
 _CONTROLLER_FIELDS = {f.name: f for f in fields(ControllerConfig)}
 
 
@@ -176,6 +179,10 @@ class CoordinatorConfig:
         'force gauge).', 'N/m', 0.1, 1.0e4))
     min_hold_force: float = field(default=0.2, metadata=param(
         'Estimated contact force each finger must show before HOLDING.', 'N', 1.0e-3, 100.0))
+    grasp_force: float = field(default=0.0, metadata=param(
+        'Contact force per finger a grasp regulates to (from the deficit-based estimate); 0: '
+        'the squeeze rule (hold contact pressure plus the pressure of squeeze).', 'N', 0.0,
+        MAX_GRASP_FORCE))
     sync_lag_start: float = field(default=math.radians(2.0), metadata=param(
         'The common reference slows from this lag between the fingers.', 'rad', 1.0e-3, 1.0))
     sync_lag_stop: float = field(default=math.radians(6.0), metadata=param(
@@ -247,6 +254,17 @@ class FingerWatch:
     output_stamp: float = -math.inf        # last pump command seen
 
 
+def _angle(value: float, design: ActuatorDesign, what: str) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InvalidReferenceError(f'{what} must be a number, got {value!r}') from None
+    if not math.isfinite(value) or not 0.0 <= value <= design.max_angle:
+        raise InvalidReferenceError(
+            f'{what} {value} rad is outside [0, {design.max_angle:.4f}] rad')
+    return value
+
+
 class Coordinator:
     """The synchronized two-finger state machine (see the module docstring)."""
 
@@ -268,6 +286,10 @@ class Coordinator:
         self.goal = 0.0
         self.done_time: Optional[float] = None
         self.hold_since: Optional[float] = None
+        self.force_target: Optional[float] = None
+        self.close_target = config.close_angle
+        self.reached_goal = False
+        """Whether the last grasp closed to its target without contact (a goal reached)."""
         self.weak_since: Optional[float] = None
         self.peak_sync_error = 0.0
         self.sync_error = 0.0
@@ -322,35 +344,62 @@ class Coordinator:
             ready (STARTING, FAULT, a controller not running); nothing changes.
 
         """
-        try:
-            angle = float(angle)
-        except (TypeError, ValueError):
-            raise InvalidReferenceError(f'command must be a number, got {angle!r}') from None
-        if not math.isfinite(angle) or not 0.0 <= angle <= self.config.design.max_angle:
-            raise InvalidReferenceError(
-                f'command {angle} rad is outside [0, {self.config.design.max_angle:.4f}] rad')
+        angle = _angle(angle, self.config.design, 'command')
         self._require_ready(t, allow_fault=False)
+        self.force_target, self.reached_goal = None, False
         self._plan(angle, self.config.move_rate_fraction)
         self._enter(S.MOVING, f'moving to {math.degrees(angle):.1f} deg')
 
-    def grasp(self, t: float) -> None:
+    def grasp(self, t: float, force: Optional[float] = None,
+              close_angle: Optional[float] = None) -> None:
         """
         Close both fingers in sync until contact, then squeeze and hold.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        force : float, optional
+            Contact force per finger to regulate to once both touch, N (from the
+            deficit-based estimate); None or 0: ``grasp_force``, and with that 0
+            the squeeze rule.
+        close_angle : float, optional
+            Where the fingers close to when they meet nothing, rad (default
+            ``close_angle``); reaching it without contact sets :attr:`reached_goal`.
 
         Raises
         ------
         InvalidReferenceError
-            When the gripper is not ready (see :meth:`command`); nothing changes.
+            For a non-finite or out-of-range force or angle, a force below
+            ``min_hold_force``, or when the gripper is not ready (see
+            :meth:`command`); nothing changes.
 
         """
+        cfg = self.config
+        target = cfg.close_angle if close_angle is None else \
+            _angle(close_angle, cfg.design, 'close angle')
+        force = cfg.grasp_force if force is None or force == 0.0 else force
+        try:
+            force = float(force)
+        except (TypeError, ValueError):
+            raise InvalidReferenceError(f'grasp force must be a number, got {force!r}') from None
+        if not math.isfinite(force) or not 0.0 <= force <= MAX_GRASP_FORCE:
+            raise InvalidReferenceError(f'grasp force {force} N is outside [0, '
+                                        f'{MAX_GRASP_FORCE:g}] N')
+        if 0.0 < force < cfg.min_hold_force:
+            raise InvalidReferenceError(
+                f'grasp force {force:g} N is below min_hold_force {cfg.min_hold_force:g} N: '
+                'such a hold could not be told from no contact')
         self._require_ready(t, allow_fault=False)
+        self.force_target = force if force > 0.0 else None
+        self.close_target = target
+        self.reached_goal = False
         for f, w in self.watch.items():
             w.contact = False
             w.contact_time = w.contact_angle = w.contact_pressure = None
             self.detectors[f].reset_rules()
         self.peak_sync_error = 0.0
-        self._plan(self.config.close_angle, self.config.approach_rate_fraction,
-                   self.config.approach_speed)
+        self._plan(target, self.config.approach_rate_fraction, self.config.approach_speed)
         self.hold_since = None
         self.weak_since = None
         self._enter(S.CLOSING, 'closing')
@@ -373,6 +422,19 @@ class Coordinator:
         self._plan(0.0, self.config.move_rate_fraction, min_pressure=-math.inf,
                    from_lowest=True)
         self._enter(S.OPENING, 'opening')
+
+    def hold_here(self, t: float) -> None:
+        """
+        End the current operation and hold each finger where it is (a canceled goal).
+
+        The gripper goes IDLE with each controller holding its finger's present angle.
+        """
+        if not self.state.active:
+            return
+        self.move = None
+        self._rest = {f: self._hold_here(f) for f in FINGERS}
+        self.outcome = Outcome(False, 'canceled: holding where the fingers are', self.evidence())
+        self._enter(S.IDLE, 'canceled: holding where the fingers are')
 
     def stop(self, t: float) -> None:
         """Stop now: the pumps stop and the syringes hold the air they have."""
@@ -525,6 +587,7 @@ class Coordinator:
             # At rest: hold where the last operation left the fingers (nothing before any).
             return dict(self._rest)
         if self.state == S.HOLDING:
+            self._regulate_force()
             self._check_hold(t)
             if self.state != S.HOLDING:
                 return dict(self._rest)
@@ -624,6 +687,7 @@ class Coordinator:
             for f, w in self.watch.items():
                 squeeze = self.detectors[f].static_pressure(cfg.squeeze)
                 self._held[f] = min(w.contact_pressure + squeeze, cfg.ceiling_pressure)
+        self._regulate_force()
         if t - self.hold_since >= cfg.hold_settle:
             weak = self._weak_fingers()
             if weak:
@@ -634,11 +698,40 @@ class Coordinator:
             self._finish(S.HOLDING, True,
                          f'holding: contact at {math.degrees(left.contact_angle):.1f} / '
                          f'{math.degrees(right.contact_angle):.1f} deg, contact-time '
-                         f'difference {difference:.0f} ms, squeeze '
-                         f'{math.degrees(cfg.squeeze):.0f} deg, estimated force '
+                         f'difference {difference:.0f} ms, '
+                         + (f'squeeze {math.degrees(cfg.squeeze):.0f} deg'
+                            if self.force_target is None else 'force-limited') +
+                         ', estimated force '
                          f'{self.contact_force("left"):.2f} / '
-                         f'{self.contact_force("right"):.2f} N')
+                         f'{self.contact_force("right"):.2f} N' + self._force_note())
         return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
+
+    def _regulate_force(self) -> None:
+        """
+        With a force target, hold the pressure whose estimated contact force is the target.
+
+        The estimate is ``F = k_tip L (k_s P - theta)``, so the pressure for force F at
+        the finger's present angle is ``(F / (k_tip L) + theta) / k_s``; recomputed every
+        period, it follows the object as it yields.  Capped at the ceiling (the force
+        then falls short, and the reply says so) and never below the contact pressure.
+        """
+        if self.force_target is None:
+            return
+        cfg = self.config
+        for f, w in self.watch.items():
+            det = self.detectors[f]
+            pressure = det.static_pressure(
+                self.force_target / (cfg.tip_stiffness * cfg.design.length) + w.theta)
+            self._held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
+
+    def _force_note(self) -> str:
+        if self.force_target is None:
+            return ''
+        short = [f for f in FINGERS if self._held[f] >= self.config.ceiling_pressure]
+        note = f', requested {self.force_target:.2f} N'
+        if short:
+            note += f' (limited by the pressure ceiling on {" and ".join(short)})'
+        return note
 
     def _closed_without_contact(self, t: float) -> bool:
         """After the closing move: True (NO_OBJECT) once the free fingers closed or timed out."""
@@ -646,15 +739,17 @@ class Coordinator:
         if self.done_time is None:
             self.done_time = t
         free = [w for w in self.watch.values() if not w.contact]
-        closed = all(abs(w.theta - cfg.close_angle) <= cfg.goal_tolerance for w in free)
+        closed = all(abs(w.theta - self.close_target) <= cfg.goal_tolerance for w in free)
         if not closed and t - self.done_time <= cfg.settle_timeout:
             return False
         touched = [f for f, w in self.watch.items() if w.contact]
-        msg = f'closed fully to {math.degrees(cfg.close_angle):.0f} deg without contact' \
+        target = self.close_target
+        msg = f'closed fully to {math.degrees(target):.0f} deg without contact' \
             if not touched else f'only {touched[0]} touched something; the other closed fully'
         if not closed:
-            msg = f'the fingers did not reach {math.degrees(cfg.close_angle):.0f} deg ' \
+            msg = f'the fingers did not reach {math.degrees(target):.0f} deg ' \
                   f'within {cfg.settle_timeout:g} s and showed no contact ({self._angles()})'
+        self.reached_goal = closed and not touched
         self._finish(S.NO_OBJECT, False, msg)
         return True
 
@@ -721,5 +816,12 @@ COORDINATOR_NODE_PARAMETERS = (
                   '(timed out) at the latest.', 0.1, 300.0),
     ParameterSpec('release_timeout', 'double', 15.0, 's', 'A release service call answers by '
                   'then at the latest.', 0.1, 300.0),
+    ParameterSpec('allow_stalling', 'bool', True, '', 'A gripper action goal stopped by an '
+                  'object (a grasp) succeeds; false: it aborts (ros2_controllers semantics).'),
+    ParameterSpec('action_timeout', 'double', 20.0, 's', 'A gripper action goal without a '
+                  'verdict by then aborts (the fingers hold where they are).', 0.5, 300.0),
+    ParameterSpec('gripper_cmd_parallel', 'bool', False, '', "GripperCommand's position is the "
+                  "sum of both finger joints (MoveIt's parallel: true): each finger goes to "
+                  'half of it.', read_only=True),
 )
 """The coordinator node's own parameters (besides :class:`CoordinatorConfig`'s)."""

@@ -29,11 +29,11 @@ from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import ActuatorDesign
 from spa_gripper.core.model.pump import SyringePump
-from spa_gripper.core.sim.objects import contact_angle, GraspJudge, GraspObject
+from spa_gripper.core.sim.objects import contact_angle, GraspJudge, GraspObject, SAFETY_FACTOR
 from spa_gripper.core.sim.plant import GripperPlant
 
 
-STRATEGIES = ('open_loop', 'independent', 'coordinated')
+STRATEGIES = ('open_loop', 'independent', 'coordinated', 'force_limited')
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,8 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
               strategy: str,
               seed: int, offset: float = 0.0, lift_time: float = 5.0,
               lift_duration: float = 1.5, timeout: float = 9.0,
-              coordinator_config: Optional[CoordinatorConfig] = None) -> GraspResult:
+              coordinator_config: Optional[CoordinatorConfig] = None,
+              force: Optional[float] = None) -> GraspResult:
     """
     Simulate one grasp of ``obj`` with ``strategy`` on fingers drawn with ``seed``.
 
@@ -88,6 +89,9 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         Latest time the coordinated grasp may report HOLDING, s.
     coordinator_config : CoordinatorConfig, optional
         Coordinator settings (defaults otherwise).
+    force : float, optional
+        ``force_limited``: the contact force per finger to grasp with, N (default: the
+        object's :func:`safe_grasp_force`).
 
     Returns
     -------
@@ -106,7 +110,10 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     else:
         nominal = [contact_angle(obj, design.length, 0.0, side) for side in (-1, 1)]
     controllers = _controllers(strategy, plant, ControllerConfig(design, pump), cfg, nominal)
-    coordinator = Coordinator(cfg, dt) if strategy == 'coordinated' else None
+    coordinator = Coordinator(cfg, dt) if strategy in ('coordinated', 'force_limited') else None
+    if strategy == 'force_limited' and force is None:
+        force = safe_grasp_force(obj) if obj is not None else 1.0
+    grasp_force = force if strategy == 'force_limited' else None
     judge = GraspJudge(obj, start_offset=offset) if obj is not None else None
     hold = _HoldRecord(lift_start=lift_time)
     started = False
@@ -117,7 +124,7 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         t = k * dt
         meas = dict(zip(plant.names, plant.measure()))
         if coordinator is not None:
-            started = _coordinate(coordinator, controllers, meas, t, started)
+            started = _coordinate(coordinator, controllers, meas, t, started, grasp_force)
             hold.update(coordinator, plant, t)
             if coordinator.state in (GripperState.NO_OBJECT, GripperState.FAULT) or \
                     (t > timeout and hold.t_hold == math.inf):
@@ -156,7 +163,7 @@ def _controllers(strategy: str, plant: GripperPlant, config: ControllerConfig,
 
 
 def _coordinate(coordinator: Coordinator, controllers: Dict[str, FingerController],
-                meas: dict, t: float, started: bool) -> bool:
+                meas: dict, t: float, started: bool, force: Optional[float] = None) -> bool:
     """
     Run one coordinator period: measurements in, references out.
 
@@ -169,7 +176,7 @@ def _coordinate(coordinator: Coordinator, controllers: Dict[str, FingerControlle
                                       coordinator.pumps_stopped else ControllerState.RUNNING, t)
         coordinator.controller_output(f, t)
     if not started and coordinator.state == GripperState.IDLE:
-        coordinator.grasp(t)
+        coordinator.grasp(t, force=force)
         started = True
     for f, ref in coordinator.step(t).items():
         controllers[f].follow(ref, t)
@@ -219,6 +226,20 @@ def _result(strategy: str, obj: Optional[GraspObject], plant: GripperPlant,
                        judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0,
                        message, hold.holding_forces, hold.estimated_forces, hold.force_error,
                        hold.settled_forces, hold.settled_estimates)
+
+
+def safe_grasp_force(obj: GraspObject) -> float:
+    """
+    Return a contact force per finger that holds ``obj`` without crushing it, N.
+
+    The geometric mean of what friction needs to carry the weight (with the hold
+    rule's safety factor) and the crush force, capped at 3 N (a soft finger's
+    comfortable range): the margin is the same ratio on both sides.
+    """
+    needed = SAFETY_FACTOR * obj.weight / (2.0 * obj.friction)
+    if not math.isfinite(obj.crush_force):
+        return min(3.0, 4.0 * needed)
+    return min(3.0, math.sqrt(needed * obj.crush_force))
 
 
 def percentile(values, q: float) -> float:
