@@ -1,0 +1,224 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A small client for arm programs, in the style of nav2_simple_commander's BasicNavigator.
+
+::
+
+    import rclpy
+    from spa_gripper.client import GripperClient
+
+    rclpy.init()
+    gripper = GripperClient()
+    if gripper.wait_until_ready(timeout=30.0):
+        result = gripper.grasp(force=2.0)      # N per finger
+        if result.succeeded and result.stalled:
+            ...                                 # holding an object: lift it
+        gripper.release()
+    gripper.destroy_node()
+    rclpy.shutdown()
+
+Every call blocks until it has its answer or its timeout (it spins the client's own
+node meanwhile) and returns a typed result; none raises for a refusal.  Motions go
+through the ``gripper_cmd`` action (control_msgs/action/GripperCommand), ``stop``
+through the ``stop`` service, readiness through the public ``state`` topic: only
+what an arm program sees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import time
+from typing import Callable, List, Optional
+
+from action_msgs.msg import GoalStatus
+from control_msgs.action import GripperCommand
+from rclpy.action import ActionClient
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+DEFAULT_CLOSE_ANGLE = math.radians(100.0)
+"""rad: where :meth:`GripperClient.grasp` closes to when it meets nothing (the coordinator's)."""
+
+_STATUS = {GoalStatus.STATUS_SUCCEEDED: 'succeeded', GoalStatus.STATUS_ABORTED: 'aborted',
+           GoalStatus.STATUS_CANCELED: 'canceled'}
+
+
+@dataclass(frozen=True)
+class GripperResult:
+    """
+    What one call achieved.
+
+    Attributes
+    ----------
+    status : str
+        ``succeeded``, ``aborted``, ``canceled``, ``rejected`` (refused: not ready or
+        an invalid goal) or ``timeout`` (no answer in time; the goal is canceled).
+    position : float
+        Mean finger angle at the end, rad (nan when there was no result).
+    effort : float
+        Mean estimated contact force per finger at the end, N.
+    stalled : bool
+        Stopped by an object (a grasp).
+    reached_goal : bool
+        Both fingers within the goal tolerance of the goal.
+    state : str
+        The gripper's public state when the call returned.
+    message : str
+        Why, in words.
+
+    """
+
+    status: str
+    position: float = math.nan
+    effort: float = 0.0
+    stalled: bool = False
+    reached_goal: bool = False
+    state: str = ''
+    message: str = ''
+
+    @property
+    def succeeded(self) -> bool:
+        """Whether the goal succeeded."""
+        return self.status == 'succeeded'
+
+
+class GripperClient(Node):
+    """
+    The gripper as an arm program drives it.
+
+    Parameters
+    ----------
+    namespace : str
+        The gripper's namespace.
+    node_name : str
+        Name of the client's node.
+    context : rclpy.context.Context, optional
+        The rclpy context (default: the global one, after ``rclpy.init()``).
+
+    """
+
+    def __init__(self, namespace: str = '/spa_gripper', node_name: str = 'gripper_client',
+                 context: Optional[Context] = None) -> None:
+        super().__init__(node_name, context=context)
+        # Its own executor: the client spins only itself, whatever else the program spins.
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self)
+        ns = namespace.rstrip('/')
+        self._states: List[str] = []
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(String, f'{ns}/state', lambda m: self._states.append(m.data),
+                                 latched)
+        self._action = ActionClient(self, GripperCommand, f'{ns}/gripper_cmd')
+        self._stop = self.create_client(Trigger, f'{ns}/stop')
+        self.feedback: Optional[GripperCommand.Feedback] = None
+        """The latest feedback of the running goal."""
+
+    # -- state ---------------------------------------------------------------------------
+    @property
+    def state(self) -> str:
+        """Return the gripper's latest public state, empty before the first message."""
+        # Take what has queued up since the last call (the client spins only in its calls;
+        # the action client's status and feedback messages queue up beside the state).
+        for _ in range(50):
+            self._executor.spin_once(timeout_sec=0.0)
+        return self._states[-1] if self._states else ''
+
+    def _spin_for(self, seconds: float, until: Optional[Callable[[], bool]] = None) -> bool:
+        deadline = time.monotonic() + seconds
+        while True:
+            if until is not None and until():
+                return True
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                self._executor.spin_once(timeout_sec=0.0)
+                return until() if until is not None else True
+            self._executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def wait_until_ready(self, timeout: float = 30.0) -> bool:
+        """
+        Wait until the gripper reports IDLE and its action server is there.
+
+        Returns
+        -------
+        bool
+            Whether it became ready within ``timeout`` (s).
+
+        """
+        deadline = time.monotonic() + timeout
+        ready = self._spin_for(timeout, lambda: bool(self._states) and self._states[-1] == 'IDLE')
+        left = max(0.0, deadline - time.monotonic())
+        return ready and self._action.wait_for_server(timeout_sec=left)
+
+    # -- motions -------------------------------------------------------------------------
+    def move_to(self, angle: float, timeout: float = 20.0) -> GripperResult:
+        """Move both fingers in sync to ``angle`` (rad); a closing move grasps what it meets."""
+        return self._goal(angle, 0.0, timeout)
+
+    def grasp(self, force: Optional[float] = None, position: float = DEFAULT_CLOSE_ANGLE,
+              timeout: float = 20.0) -> GripperResult:
+        """
+        Close in sync until contact and hold with ``force`` N per finger.
+
+        ``force`` None uses the gripper's ``grasp_force``.  Success with ``stalled`` means
+        an object is held; success with ``reached_goal`` means the fingers closed to
+        ``position`` (rad) without meeting anything.
+        """
+        return self._goal(position, 0.0 if force is None else force, timeout)
+
+    def release(self, timeout: float = 20.0) -> GripperResult:
+        """Open both fingers."""
+        return self._goal(0.0, 0.0, timeout)
+
+    def stop(self, timeout: float = 5.0) -> GripperResult:
+        """Stop the pumps now (the syringes hold their air)."""
+        if not self._stop.wait_for_service(timeout_sec=timeout):
+            return GripperResult('timeout', state=self.state, message='no stop service')
+        future = self._stop.call_async(Trigger.Request())
+        if not self._spin_for(timeout, future.done):
+            return GripperResult('timeout', state=self.state, message='stop did not answer')
+        reply = future.result()
+        return GripperResult('succeeded' if reply.success else 'aborted', state=self.state,
+                             message=reply.message)
+
+    def _goal(self, position: float, max_effort: float, timeout: float) -> GripperResult:
+        deadline = time.monotonic() + timeout
+        if not self._action.wait_for_server(timeout_sec=timeout):
+            return GripperResult('timeout', state=self.state, message='no gripper_cmd server')
+        goal = GripperCommand.Goal()
+        goal.command.position = float(position)
+        goal.command.max_effort = float(max_effort)
+        self.feedback = None
+        sent = self._action.send_goal_async(
+            goal, feedback_callback=lambda m: setattr(self, 'feedback', m.feedback))
+        if not self._spin_for(max(0.0, deadline - time.monotonic()), sent.done):
+            return GripperResult('timeout', state=self.state, message='goal not answered')
+        handle = sent.result()
+        if not handle.accepted:
+            return GripperResult('rejected', state=self.state,
+                                 message=f'goal refused in state {self.state or "unknown"}')
+        result = handle.get_result_async()
+        if not self._spin_for(max(0.0, deadline - time.monotonic()), result.done):
+            cancel = handle.cancel_goal_async()
+            self._spin_for(2.0, cancel.done)
+            return GripperResult('timeout', state=self.state,
+                                 message=f'no result within {timeout:g} s: canceled')
+        answer = result.result()
+        r = answer.result
+        status = _STATUS.get(answer.status, f'status {answer.status}')
+        self._spin_for(0.05)  # let the state that came with the result arrive
+        return GripperResult(status, r.position, r.effort, r.stalled, r.reached_goal,
+                             self.state, f'{status}: stalled={r.stalled}, '
+                             f'reached_goal={r.reached_goal}')
+
+    def destroy_node(self) -> None:
+        """Destroy the node and its executor."""
+        self._executor.remove_node(self)
+        self._executor.shutdown(timeout_sec=1.0)
+        super().destroy_node()
