@@ -23,7 +23,8 @@ import sys
 import time
 
 from spa_gripper.core.model.presets import load_design, load_pump
-from spa_gripper.core.sim.grasp_trials import run_grasp, STRATEGIES, summarize_grasps
+from spa_gripper.core.sim.grasp_trials import (
+    percentile, run_grasp, safe_grasp_force, STRATEGIES, summarize_grasps)
 from spa_gripper.core.sim.objects import OBJECTS
 
 PAPER = {'open_loop': 0.675, 'coordinated': 0.925}
@@ -89,6 +90,19 @@ def main() -> int:
             rs = [r for r in results[strategy] if r.object_name == obj.name]
             row.append(f'{strategy} {100 * sum(r.success for r in rs) / len(rs):5.1f}')
         print(f'  {obj.name:<11} ' + '   '.join(row))
+    print("\nforce_limited (the object's safe force, safe_grasp_force): true settled force per "
+          'finger against the request, peak force against the crush force:')
+    for obj in objects:
+        rs = [r for r in results['force_limited'] if r.object_name == obj.name]
+        request = safe_grasp_force(obj)
+        settled = [f for r in rs for f in r.settled_forces]
+        errors = [abs(f - request) / request for f in settled]
+        peak = max(r.peak_force for r in rs)
+        crushed = sum(r.outcome == 'crushed' for r in rs)
+        print(f'  {obj.name:<11} request {request:4.2f} N: settled {min(settled):.2f}-'
+              f'{max(settled):.2f} N, |error| p50 {100 * percentile(errors, 50):4.1f} % max '
+              f'{100 * max(errors):4.1f} %; peak {peak:.2f} N (crush {obj.crush_force:g} N), '
+              f'crushed {crushed}/{len(rs)}')
     c, b = figures['coordinated'], figures['independent']
     print('\nTargets (coordinator): success >= 97 %: '
           f'{100 * c["success"]:.1f} % {"met" if c["success"] >= 0.97 else "MISSED"}; '

@@ -246,7 +246,7 @@ def test_force_limited_grasps_give_the_requested_force(tmp_path_factory, name):
             time.sleep(1.2)
             status = arm.object_status(name, time.monotonic() - 0.2)
             true = [float(status['left_force_n']), float(status['right_force_n'])]
-            print(f"{name}: requested {force:.2f} N, estimated {result.effort:.2f} N, true "
+            print(f'{name}: requested {force:.2f} N, estimated {result.effort:.2f} N, true '
                   f"{true[0]:.2f} / {true[1]:.2f} N, peak {float(status['peak_force_n']):.2f} N")
             assert all(abs(f - force) <= 0.3 * force + 0.1 for f in true), (force, true)
             assert float(status['peak_force_n']) < obj.crush_force, (force, status)
