@@ -59,7 +59,7 @@ class DemoProbe:
         from spa_gripper.core.model.presets import load_pump
         from spa_gripper.nodes.common import LATCHED
         from std_msgs.msg import String
-        from std_srvs.srv import SetBool, Trigger
+        from std_srvs.srv import SetBool
 
         self.rclpy = rclpy
         rclpy.init()
@@ -80,9 +80,11 @@ class DemoProbe:
             node.create_subscription(FluidPressure, f'{f}/pressure',
                                      lambda m, f=f: self._on_pressure(f, m),
                                      qos_profile_sensor_data)
-        self.trigger = {name: node.create_client(Trigger, name) for name in ('grasp', 'release')}
         self.lift = node.create_client(SetBool, 'sim/lift')
-        self.Trigger, self.SetBool = Trigger, SetBool
+        self.SetBool = SetBool
+        # The arm program's side: the gripper through its action, as GripperClient drives it.
+        from spa_gripper.client import GripperClient
+        self.gripper = GripperClient('/spa_gripper', 'sim_demo_arm')
         self.running = threading.Event()
         self.running.set()
         self.spinner = threading.Thread(target=self._spin, daemon=True)
@@ -132,20 +134,19 @@ class DemoProbe:
         return future.result()
 
     def wait_ready(self, procs: dict, timeout: float = 60.0) -> bool:
-        """Wait until the public state reads IDLE and the services are there."""
+        """Wait until the gripper is ready (public state IDLE, its action server up)."""
         deadline = time.monotonic() + timeout
         ready = False
         while not ready and time.monotonic() < deadline and \
                 all(p.poll() is None for p in procs.values()):
-            ready = bool(self.states) and self.states[-1] == 'IDLE'
-            time.sleep(0.05)
-        return ready and all(c.wait_for_service(timeout_sec=10.0)
-                             for c in [*self.trigger.values(), self.lift])
+            ready = self.gripper.wait_until_ready(timeout=0.5)
+        return ready and self.lift.wait_for_service(timeout_sec=10.0)
 
     def close(self) -> None:
         """Stop spinning and destroy the node (rclpy is shut down by the caller)."""
         self.running.clear()
         self.spinner.join(timeout=5)
+        self.gripper.destroy_node()
         self.node.destroy_node()
 
 
@@ -163,21 +164,23 @@ class DemoRun:
 
 def _grasp_lift_release(probe: DemoProbe, args: argparse.Namespace) -> DemoRun:
     t_grasp = probe.now()
-    reply = probe.call(probe.trigger['grasp'], probe.Trigger.Request())
+    reply = probe.gripper.grasp(timeout=30.0)
     t_holding = probe.now()
-    print(f'grasp: success={reply.success}: {reply.message}')
+    grasped = reply.succeeded and reply.stalled
+    print(f'grasp: {reply.status}, stalled={reply.stalled}, estimated force '
+          f'{reply.effort:.2f} N per finger, state {reply.state}')
     outcome = 'not grasped'
-    if reply.success:
+    if grasped:
         probe.call(probe.lift, probe.SetBool.Request(data=True))
         time.sleep(args.lift)
         outcome = probe.diagnostics(f'sim_plant: object {args.object}').get('outcome', '?')
         probe.call(probe.lift, probe.SetBool.Request(data=False))
     time.sleep(0.5)
     t_release = probe.now()
-    released = probe.call(probe.trigger['release'], probe.Trigger.Request())
-    print(f'release: success={released.success}: {released.message}')
+    released = probe.gripper.release(timeout=30.0)
+    print(f'release: {released.status}, reached_goal={released.reached_goal}')
     time.sleep(0.5)
-    return DemoRun(t_grasp, t_holding, t_release, reply.success, outcome, released.success)
+    return DemoRun(t_grasp, t_holding, t_release, grasped, outcome, released.succeeded)
 
 
 def _report(probe: DemoProbe, run: DemoRun, args: argparse.Namespace) -> None:
