@@ -68,6 +68,8 @@ class Arm:
                         for n in ('grasp', 'release')}
         self.lift = self.node.create_client(SetBool, '/spa_gripper/sim/lift')
         self.Trigger, self.SetBool = Trigger, SetBool
+        from spa_gripper.client import GripperClient
+        self.gripper = GripperClient('/spa_gripper', 'live_grasp_client', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.running = True
@@ -121,13 +123,19 @@ class Arm:
     def close(self) -> None:
         self.running = False
         self.thread.join(timeout=5)
+        self.gripper.destroy_node()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
 
 
 def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
-              log_dir: Path, nice: Optional[int] = None) -> Dict:
-    """One live grasp through the public contract; returns its figures."""
+              log_dir: Path, nice: Optional[int] = None, force: Optional[float] = None) -> Dict:
+    """
+    One live grasp through the public contract; returns its figures.
+
+    ``force`` None: the grasp service (the squeeze rule); a force: the gripper_cmd action
+    through GripperClient with that max_effort (N per finger).
+    """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
     log = open(log_dir / f'trial_{seed}.log', 'w')
@@ -145,10 +153,16 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
             out['outcome'] = f'not ready (state {arm.state() or "none"})'
             return out
         out['ready_s'] = time.monotonic() - started
-        reply = arm.call(arm.clients['grasp'], arm.Trigger.Request())
-        out['reply'] = reply.message
-        if not reply.success:
-            out['outcome'] = 'grasp refused or failed: ' + reply.message.split(';')[0]
+        if force is None:
+            reply = arm.call(arm.clients['grasp'], arm.Trigger.Request())
+            grasped, out['reply'] = reply.success, reply.message
+        else:
+            result = arm.gripper.grasp(force=force, timeout=30.0)
+            grasped = result.succeeded and result.stalled
+            out['reply'] = result.message
+            out['estimated_force'] = result.effort
+        if not grasped:
+            out['outcome'] = 'grasp refused or failed: ' + out['reply'].split(';')[0]
         else:
             t_hold = time.monotonic()
             report = arm.object_report(t_hold)
@@ -164,6 +178,7 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
             arm.call(arm.lift, arm.SetBool.Request(data=False))
             outcome = report['outcome'] if report else 'no report'
             out['outcome'] = outcome
+            out['peak_force'] = float(report['peak_force_n']) if report else math.nan
             out['success'] = outcome == 'held'
         arm.call(arm.clients['release'], arm.Trigger.Request())
     except TimeoutError as err:
@@ -195,13 +210,16 @@ def main() -> int:
     parser.add_argument('--offset-mm', type=float, default=1.0)
     parser.add_argument('--lift', type=float, default=1.5, help='lift duration, s')
     parser.add_argument('--first-seed', type=int, default=30_000)
+    parser.add_argument('--strategy', choices=('coordinated', 'force_limited'),
+                        default='coordinated', help='the grasp service (squeeze rule), or the '
+                        "gripper_cmd action with each object's safe force")
     parser.add_argument('--nice', type=int, default=None,
                         help="bringup's --nice for the gripper processes (default: bringup's)")
     args = parser.parse_args()
     if args.trials < 1:
         parser.error('--trials must be >= 1')
     from spa_gripper.core.model.presets import load_design, load_pump
-    from spa_gripper.core.sim.grasp_trials import run_grasp
+    from spa_gripper.core.sim.grasp_trials import run_grasp, safe_grasp_force
     from spa_gripper.core.sim.objects import OBJECTS
 
     names = sorted(OBJECTS)
@@ -212,8 +230,10 @@ def main() -> int:
         trials.append((names[k % len(names)], seed,
                        rng.uniform(-args.offset_mm, args.offset_mm) * 1e-3))
     design, pump = load_design('design1'), load_pump()
-    fast = [run_grasp(design, pump, OBJECTS[o], 'coordinated', s, x, lift_duration=args.lift)
+    fast = [run_grasp(design, pump, OBJECTS[o], args.strategy, s, x, lift_duration=args.lift)
             for o, s, x in trials]
+    forces = {o: (safe_grasp_force(OBJECTS[o]) if args.strategy == 'force_limited' else None)
+              for o in names}
     base = int(os.environ.get('ROS_DOMAIN_ID', '120'))
     hogs = start_hogs(args.hogs)
     results = []
@@ -222,7 +242,7 @@ def main() -> int:
     try:
         for k, (obj, seed, offset) in enumerate(trials):
             r = run_trial(obj, seed, offset, 1 + (base + k) % 100, args.lift, log_dir,
-                          args.nice)
+                          args.nice, forces[obj])
             results.append(r)
             ok = sum(x['success'] for x in results)
             sys.stderr.write(f'\r[{k + 1}/{len(trials)}] {ok} held, '
@@ -240,7 +260,8 @@ def main() -> int:
     false = sum(r['false_success'] for r in results)
     ready = np.array([r['ready_s'] for r in results if math.isfinite(r['ready_s'])])
     nice = "bringup's default" if args.nice is None else args.nice
-    print(f'live grasps over DDS, {n} trials ({args.hogs} CPU hogs beside the stack, '
+    print(f'live grasps over DDS ({args.strategy}), {n} trials ({args.hogs} CPU hogs beside '
+          'the stack, '
           f'gripper at nice {nice}), '
           f'objects {", ".join(names)}, offsets up to +-{args.offset_mm:g} mm; '
           f'{time.monotonic() - began:.0f} s; logs in {log_dir}')
@@ -253,6 +274,17 @@ def main() -> int:
         print(f'  bringup -> ready    p50 {np.percentile(ready, 50):.2f} s, p95 '
               f'{np.percentile(ready, 95):.2f} s, max {ready.max():.2f} s')
     print(f'  bringup exit codes  {dict(Counter(r["exit_code"] for r in results))}')
+    if args.strategy == 'force_limited':
+        for o in names:
+            rs = [r for r in results if r['object'] == o and 'holding_forces' in r]
+            if not rs:
+                continue
+            true = [f for r in rs for f in r['holding_forces']]
+            errors = [abs(f - forces[o]) / forces[o] for f in true]
+            peak = max(r.get('peak_force', math.nan) for r in rs)
+            print(f'  force {o:<11} request {forces[o]:.2f} N: true {min(true):.2f}-'
+                  f'{max(true):.2f} N, |error| max {100 * max(errors):.0f} %; peak {peak:.2f} N '
+                  f'(crush {OBJECTS[o].crush_force:g} N)')
     by = Counter((r['object'], r['success']) for r in results)
     print('  per object          ' + ', '.join(
         f'{o} {by[(o, True)]}/{by[(o, True)] + by[(o, False)]}' for o in names))

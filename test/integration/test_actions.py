@@ -23,6 +23,8 @@ from spa_gripper.core.sim.objects import OBJECTS
 from .harness import next_domain_id, Probe, Stack
 
 NS = '/spa_gripper'
+FORCE_TOLERANCE = 0.5
+"""N: true contact force against the requested one (see the force-limited test)."""
 
 
 class Handle:
@@ -248,7 +250,10 @@ def test_force_limited_grasps_give_the_requested_force(tmp_path_factory, name):
             true = [float(status['left_force_n']), float(status['right_force_n'])]
             print(f'{name}: requested {force:.2f} N, estimated {result.effort:.2f} N, true '
                   f"{true[0]:.2f} / {true[1]:.2f} N, peak {float(status['peak_force_n']):.2f} N")
-            assert all(abs(f - force) <= 0.3 * force + 0.1 for f in true), (force, true)
+            # Measured bound: the estimate uses the nominal static gain, the finger's true one
+            # is off by up to 15 %, so the true force is off by k_tip L dk_s P, up to 0.48 N
+            # over benchmarks/grasp_success.py's 200 force-limited grasps.
+            assert all(abs(f - force) <= FORCE_TOLERANCE for f in true), (force, true)
             assert float(status['peak_force_n']) < obj.crush_force, (force, status)
             assert status['outcome'] != 'crushed'
             assert arm.client.release().succeeded

@@ -690,6 +690,11 @@ class Coordinator:
         self._regulate_force()
         if t - self.hold_since >= cfg.hold_settle:
             weak = self._weak_fingers()
+            if weak and self.force_target is not None and not self._pressures_settled() and \
+                    t - self.hold_since < cfg.hold_settle + cfg.settle_timeout:
+                # Force control still bringing the pressures to the force target (a soft
+                # object yields while they move): judge the hold once they are there.
+                return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
             if weak:
                 self._finish(S.NO_OBJECT, False, 'no hold: ' + '; '.join(weak))
                 return {}
@@ -705,6 +710,11 @@ class Coordinator:
                          f'{self.contact_force("left"):.2f} / '
                          f'{self.contact_force("right"):.2f} N' + self._force_note())
         return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
+
+    def _pressures_settled(self) -> bool:
+        """Whether each finger's measured pressure is within 5 % (or 1 kPa) of its hold."""
+        return all(abs(self.watch[f].pressure - self._held[f]) <=
+                   max(1.0e3, 0.05 * self._held[f]) for f in FINGERS)
 
     def _regulate_force(self) -> None:
         """
