@@ -2,11 +2,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: repository paths and the loaded presets."""
 
+import os
 from pathlib import Path
+import tempfile
 
 import pytest
 
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
+
+# The gain cache of this run lives in a folder of its own (the processes the integration tests
+# start inherit it): tests never read or write the user's cache.
+os.environ['SPA_GRIPPER_CACHE_DIR'] = tempfile.mkdtemp(prefix='spa_gripper_cache_')
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -97,3 +97,35 @@ def test_production_integral_removes_a_constant_gain_error(designs, pump):
         x = a_cl @ x + disturbance
     assert abs(x[0, 0]) < 1e-6
     assert math.isfinite(x[3, 0])
+
+
+def test_the_gain_cache_returns_the_same_design_and_keys_on_every_input(
+        designs, pump, tmp_path, monkeypatch):
+    from spa_gripper.core.control import gain_cache
+    from spa_gripper.core.control.gains import NoiseModel
+    from spa_gripper.core.control.robustness import RobustnessWeight
+    monkeypatch.setenv('SPA_GRIPPER_CACHE_DIR', str(tmp_path))
+    model = FullSystemModel.from_design(designs['design1'], pump)
+    fresh = production_gains(model, 0.01)
+    first = gain_cache.production_gains_cached(model, 0.01)
+    again = gain_cache.production_gains_cached(model, 0.01)
+    assert len(list(tmp_path.glob('gains-*.npz'))) == 1
+    for name in ('Ad', 'Bd', 'K', 'kalman_gain', 'closed_loop_eigenvalues'):
+        np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))
+    assert again.Ki == first.Ki == fresh.Ki and again.model is model
+    # Any input change designs anew.
+    gain_cache.production_gains_cached(model, 0.01, ProductionWeights(angle=0.02))
+    gain_cache.production_gains_cached(model, 0.005)
+    gain_cache.production_gains_cached(model, 0.01, noise=NoiseModel(pressure_std=500.0))
+    assert len(list(tmp_path.glob('gains-*.npz'))) == 4
+    # A damaged entry is ignored and rewritten.
+    for path in tmp_path.glob('gains-*.npz'):
+        path.write_bytes(b'not a zip')
+    broken = gain_cache.production_gains_cached(model, 0.01)
+    np.testing.assert_array_equal(broken.K, fresh.K)
+    weight = RobustnessWeight((0.05, 0.4, 0.16), (0.012, 1.1, 1.0))
+    check = gain_cache.robust_check_cached(fresh, weight)
+    cached = gain_cache.robust_check_cached(fresh, weight)
+    assert cached.peak == check.peak and cached.summary() == check.summary()
+    monkeypatch.setenv('SPA_GRIPPER_CACHE_DIR', 'off')
+    assert gain_cache.cache_dir() is None

@@ -42,8 +42,9 @@ from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, CONTROLLER_NODE_PARAMETERS, CONTROLLER_PARAMETERS,
     FingerController)
+from spa_gripper.core.control.gain_cache import robust_check_cached
 from spa_gripper.core.control.robustness import (
-    robust_check, RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
+    RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
 from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.parameters import NodeParameters
@@ -145,7 +146,7 @@ class ControllerNode(Node):
         config = controller_config_from_values(self.design, self.pump, values)
         controller = FingerController(config) if current is None else current.retuned(config)
         if self.weight is not None:
-            result = robust_check(controller.gains, self.weight)
+            result = robust_check_cached(controller.gains, self.weight)
             if not result.passed:
                 text = f'robust check {result.summary()}'
                 if self.on_failure == 'refuse':

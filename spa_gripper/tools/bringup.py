@@ -127,6 +127,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     nice = usable_niceness(args.nice)
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    # Fast DDS announces new participants for 2 s instead of 0.5 s (then every 1 s, not 3 s):
+    # a process that starts a moment after another is found at once (config/fastdds_discovery.xml).
+    profile = config_dir() / 'fastdds_discovery.xml'
+    if profile.is_file():
+        env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
+        os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))  # the watcher
     procs: Dict[str, subprocess.Popen] = {}
     stopping = {'flag': False}
 

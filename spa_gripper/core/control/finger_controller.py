@@ -32,7 +32,8 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 from spa_gripper.core.control.estimator import KalmanEstimator
-from spa_gripper.core.control.gains import NoiseModel, production_gains, ProductionWeights
+from spa_gripper.core.control.gain_cache import production_gains_cached
+from spa_gripper.core.control.gains import NoiseModel, ProductionWeights
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
@@ -209,8 +210,8 @@ class FingerController:
     def __init__(self, config: ControllerConfig) -> None:
         self.config = config
         model = config.model
-        self.gains = production_gains(model, config.dt, config.weights, config.noise,
-                                      config.min_stability_margin)
+        self.gains = production_gains_cached(model, config.dt, config.weights, config.noise,
+                                             config.min_stability_margin)
         self.bending = model.bending
         self.pump_gain = PumpGain(config.pump, config.design.chamber_volume)
         self.estimator = KalmanEstimator(self.gains)

@@ -24,15 +24,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
-import control
 import numpy as np
 from scipy import optimize
 from spa_gripper.core.control.gains import ProductionGains
 from spa_gripper.core.errors import RobustnessError
 from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.model.units import python_control
 from spa_gripper.core.parameters import FROM_PRESET, ParameterSpec
+
+if TYPE_CHECKING:  # python-control loads lazily (see python_control)
+    import control
 
 
 def frequency_grid(natural_frequency: float, low: float = 0.05, high: float = 10.0,
@@ -116,7 +119,7 @@ class RobustnessWeight:
     @property
     def transfer_function(self) -> control.TransferFunction:
         """Return W_T as a python-control transfer function."""
-        return control.tf(list(self.numerator), list(self.denominator))
+        return python_control().tf(list(self.numerator), list(self.denominator))
 
     @property
     def dc_gain(self) -> float:
@@ -253,6 +256,12 @@ def closed_loop(design: ProductionGains) -> control.StateSpace:
         input [d], outputs [theta, P].
 
     """
+    a, b, out = closed_loop_matrices(design)
+    return python_control().ss(a, b, out, np.zeros((2, 1)), design.dt)
+
+
+def closed_loop_matrices(design: ProductionGains) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return (A, B, C) of :func:`closed_loop` as arrays (no python-control needed)."""
     ad, bd = design.Ad, design.Bd.reshape(3, 1)
     m, k, ki, dt = design.kalman_gain, design.K.reshape(1, 3), design.Ki, design.dt
     c = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -291,7 +300,7 @@ def closed_loop(design: ProductionGains) -> control.StateSpace:
     out = np.zeros((2, n))
     out[0, 0] = 1.0
     out[1, 2] = 1.0
-    return control.ss(a, b, out, np.zeros((2, 1)), dt)
+    return a, b, out
 
 
 @dataclass(frozen=True)
@@ -341,12 +350,12 @@ def robust_check(design: ProductionGains, weight: RobustnessWeight,
         The peak, its frequency and the margin.
 
     """
-    loop = closed_loop(design)
-    radius = float(np.max(np.abs(np.linalg.eigvals(loop.A))))
+    a, b, c = closed_loop_matrices(design)
+    c = c[[0]]
+    radius = float(np.max(np.abs(np.linalg.eigvals(a))))
     nyquist = math.pi / design.dt
     if omega is None:
         omega = np.logspace(-3, math.log10(nyquist * 0.999), 3000)
-    a, b, c = np.asarray(loop.A), np.asarray(loop.B), np.asarray(loop.C)[[0]]
     eye = np.eye(a.shape[0])
 
     def complementary(w: float) -> float:
