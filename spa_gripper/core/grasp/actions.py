@@ -208,7 +208,12 @@ class GoalTracker:
         stalled = core.state == S.HOLDING or (
             status != GoalStatus.ACTIVE and any(core.watch[f].contact for f in FINGERS))
         tolerance = core.config.goal_tolerance
-        reached = all(abs(a - self.goal.position) <= tolerance for a in angles)
+        if self.goal.position <= tolerance:
+            # Fully open: a finger reads at or a little below zero when it is open (its
+            # elastic return overshoots; the flex sensor's zero): that is the goal reached.
+            reached = all(a <= self.goal.position + tolerance for a in angles)
+        else:
+            reached = all(abs(a - self.goal.position) <= tolerance for a in angles)
         return GoalReport(status, sum(angles) / len(angles), angles, forces, stalled,
                           reached, message or core.message)
 

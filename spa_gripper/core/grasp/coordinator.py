@@ -444,7 +444,9 @@ class Coordinator:
 
     def _require_ready(self, t: float, allow_fault: bool) -> None:
         if self.state == S.STARTING:
-            raise InvalidReferenceError(f'not ready (STARTING: {self.message}): refused')
+            # What it waits for now (a call may come before the loop's first step).
+            waiting = ', '.join(self._waiting_for(t)) or 'its first loop step'
+            raise InvalidReferenceError(f'not ready (STARTING: waiting for {waiting}): refused')
         if self.state == S.FAULT and not allow_fault:
             raise InvalidReferenceError(f'in FAULT ({self.message}); release first')
         if not self._fresh(t):
