@@ -59,9 +59,12 @@ def test_record_identify_and_check_a_simulated_finger(tmp_path):
                      '--figure', str(tmp_path / 'fig' / 'robust.png'))
         assert check.returncode == 0, check.stdout + check.stderr
         assert 'PASS' in check.stdout
-        aggressive = _run(stack, 'robust_check', '--params-file', str(tmp_path / 'id.yaml'),
-                          '--set', 'weights.angle=0.0035', '--set',
-                          'weights.pressure_rate=1e6')
+        # An aggressive loop fails against a family's W_T: the preset's, from seven simulated
+        # fingers of the family. (Not against the W_T just identified: two runs of one finger
+        # fit it to run-to-run noise, and its high-frequency gain varied 0.0028-0.0076 between
+        # live runs, so the same aggressive loop scored 0.27 once and 3.5-4.4 otherwise.)
+        aggressive = _run(stack, 'robust_check', '--design', 'design1', '--set',
+                          'weights.angle=0.0035', '--set', 'weights.pressure_rate=1e6')
         assert aggressive.returncode == 1
         assert 'FAIL' in aggressive.stdout
     finally:
