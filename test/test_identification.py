@@ -285,3 +285,15 @@ def test_step_protocol_aborts_on_overpressure_and_gaps(designs, pump):
         StepProtocol(StepProtocolConfig(d.safe_pressure), cfg, pump.atmospheric_pressure)
     with pytest.raises(IdentificationError, match='repeats'):
         StepProtocol(StepProtocolConfig(30e3, repeats=0), cfg, pump.atmospheric_pressure)
+
+
+def test_identify_warns_when_the_runs_are_one_finger(family, identified):
+    from spa_gripper.tools import identify
+    fits, models = identified
+    weight = RobustnessWeight((0.05, 0.4, 0.16), (0.012, 1.1, 1.0))
+    nominal = BendingModel(1.9, 0.6, 3.0e-5)
+    text = identify.report(fits, models, summarize_fits(fits), weight, nominal)
+    assert 'almost no spread' not in text   # seven fingers of the family
+    one = [fits[0]] * 3
+    text = identify.report(one, models[:3], summarize_fits(one), weight, nominal)
+    assert 'WARNING: the runs show almost no spread' in text

@@ -57,6 +57,10 @@ def nominal_model(summary: FitSummary, design, source: str) -> BendingModel:
     return BendingModel(wn, design.damping_ratio, design.static_gain)
 
 
+NO_SPREAD = 0.01
+"""A family whose wn and zeta spreads are below 1 % of their values is one finger."""
+
+
 def report(fits: Sequence[SecondOrderFit], models: Sequence[SubspaceModel],
            summary: FitSummary, weight: RobustnessWeight, nominal: BendingModel) -> str:
     """Return the printed report."""
@@ -89,6 +93,15 @@ def report(fits: Sequence[SecondOrderFit], models: Sequence[SubspaceModel],
         f'W_T(s) = ({_poly(weight.numerator)}) / ({_poly(weight.denominator)}); '
         f'|W_T(0)| = {weight.dc_gain:.3f}, |W_T(j inf)| = {weight.high_frequency_gain:.3f}',
     ]
+    if w.perturbation < NO_SPREAD * w.nominal and z.perturbation < NO_SPREAD * z.nominal:
+        # Runs of one finger: W_T then fits run-to-run noise (between live runs of one
+        # simulated finger its high-frequency gain varied by a factor of 2.7).
+        lines.append(
+            'WARNING: the runs show almost no spread (wn +- '
+            f'{100 * w.perturbation / w.nominal:.2f} %, zeta +- {z.perturbation:.4f}): they look '
+            'like one finger, so W_T fits '
+            'run-to-run noise and says little about other fingers of the design; record '
+            'several fingers for a W_T to rely on')
     return '\n'.join(lines)
 
 
