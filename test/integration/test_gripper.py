@@ -252,7 +252,15 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         _start_controller(stack, 'left')
         arm.probe.wait_for(lambda: arm.controller_states['left'][-1][1] == 'HELD_AT_ZERO',
                            30.0, 'the new left controller to report')
+        # Its state (latched) can arrive before the coordinator has matched its pump
+        # commands, which readiness also needs: until then the coordinator refuses and says
+        # so (the left controller); it accepts within 3 s of the report.
+        deadline = time.monotonic() + 3.0
         reply = arm.call('release')
+        while not reply.success and time.monotonic() < deadline:
+            assert 'left controller' in reply.message, reply.message
+            time.sleep(0.1)
+            reply = arm.call('release')
         assert reply.success, reply.message
         arm.probe.wait_for(lambda: arm.state() == 'IDLE', 5.0, 'state IDLE')
         arm.probe.wait_running(arm.controller_states, 5.0)
