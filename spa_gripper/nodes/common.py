@@ -135,6 +135,7 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
     node = None
     extra: Sequence[Node] = ()
     threads: List[threading.Thread] = []
+    executors: List[Executor] = []
     code = 0
     try:
         node = node_factory()
@@ -142,11 +143,13 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         for helper in extra:
             # A helper that must run callbacks concurrently names its executor class.
             helper_executor = getattr(helper, 'EXECUTOR', SingleThreadedExecutor)()
+            executors.append(helper_executor)
             helper_executor.add_node(helper)
             threads.append(threading.Thread(target=spin_until, args=(helper_executor, stop),
                                             daemon=True))
             threads[-1].start()
         executor = SingleThreadedExecutor()
+        executors.append(executor)
         executor.add_node(node)
         spin_until(executor, stop, None if until is None else (lambda: until(node)))
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -165,6 +168,11 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         if node is not None:
             code = getattr(node, 'exit_code', code)
             node.destroy_node()
+        # Shut the executors down while the context lives: left to the garbage collector
+        # after rclpy's shutdown, an executor's __del__ destroys its guard condition on a
+        # dead context and prints a traceback (seen once on the coordinator's exit).
+        for spun in executors:
+            spun.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
         stop.ignore_from_now()
     return code
