@@ -16,7 +16,7 @@ code generator.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, is_dataclass, MISSING
+from dataclasses import dataclass, Field, fields, is_dataclass, MISSING
 import functools
 import math
 from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple
@@ -201,6 +201,13 @@ def _kind_of(value: Any) -> str:
     return _PY_KINDS[type(value)]
 
 
+def _field_default(f: Field) -> Any:
+    """Return a dataclass field's default (its factory's product), None when it has none."""
+    if f.default is not MISSING:
+        return f.default
+    return f.default_factory() if f.default_factory is not MISSING else None
+
+
 @functools.lru_cache(maxsize=None)
 def _field_specs(cls: type, prefix: str, from_preset: str,
                  exclude: Tuple[str, ...]) -> Tuple[ParameterSpec, ...]:
@@ -209,8 +216,7 @@ def _field_specs(cls: type, prefix: str, from_preset: str,
         if f.name in exclude:
             continue
         has_default = f.default is not MISSING or f.default_factory is not MISSING
-        default = f.default if f.default is not MISSING else (
-            f.default_factory() if f.default_factory is not MISSING else None)
+        default = _field_default(f)
         meta = f.metadata.get('parameter')
         if meta is None:
             if default is not None and is_dataclass(default):
@@ -355,8 +361,7 @@ def values_for(cls: type, values: Mapping[str, Any], prefix: str = '') -> Dict[s
     """
     out: Dict[str, Any] = {}
     for f in fields(cls):
-        default = f.default if f.default is not MISSING else (
-            f.default_factory() if f.default_factory is not MISSING else None)
+        default = _field_default(f)
         if 'parameter' in f.metadata:
             if prefix + f.name in values:
                 out[f.name] = values[prefix + f.name]

@@ -47,17 +47,17 @@ from spa_gripper.core.control.robustness import (
     RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
 from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
 from spa_gripper.core.grasp.states import ControllerState, GripperState
+from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, reference_from_message, state_from_message, state_message,
     status)
-from spa_gripper.nodes.parameters import (
-    declare_node, design_and_pump_of, on_set_validator, preset_specs)
+from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-SPEC = NodeParameters('controller', CONTROLLER_NODE_PARAMETERS[:1] + preset_specs() +
+SPEC = NodeParameters('controller', CONTROLLER_NODE_PARAMETERS[:1] + PRESET_PARAMETERS +
                       CONTROLLER_PARAMETERS + CONTROLLER_NODE_PARAMETERS[1:] +
                       ROBUSTNESS_PARAMETERS)
 """Every parameter of the controller node."""

@@ -43,20 +43,20 @@ from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
+from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, joint_name, joint_state_message, reference_message,
     state_from_message, state_message, status)
-from spa_gripper.nodes.parameters import (
-    declare_node, design_and_pump_of, on_set_validator, preset_specs)
+from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 # The grasp rules are fixed at start (the core's detectors are built from them); the
 # service timeouts may change at run time.
-SPEC = NodeParameters('coordinator', preset_specs() + COORDINATOR_NODE_PARAMETERS + tuple(
+SPEC = NodeParameters('coordinator', PRESET_PARAMETERS + COORDINATOR_NODE_PARAMETERS + tuple(
     replace(s, read_only=True) for s in field_specs(CoordinatorConfig)))
 """Every parameter of the coordinator node."""
 

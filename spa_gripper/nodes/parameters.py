@@ -20,8 +20,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from spa_gripper.core.errors import SpaGripperError
 from spa_gripper.core.model.finger import ActuatorDesign
-from spa_gripper.core.model.presets import (
-    design_and_pump, PRESET_PARAMETERS, preset_values, pump_values)
+from spa_gripper.core.model.presets import design_and_pump, preset_values, pump_values
 from spa_gripper.core.model.pump import SyringePump
 from spa_gripper.core.parameters import FROM_PRESET, NodeParameters, ParameterSpec
 
@@ -119,12 +118,6 @@ def design_and_pump_of(values: Mapping[str, Any]) -> Tuple[ActuatorDesign, Syrin
     """Build the design and pump from a node's declared values."""
     return design_and_pump({k: v for k, v in values.items()
                             if k.startswith(('design.', 'pump.'))})
-
-
-def preset_specs(exclude: Iterable[str] = ()) -> Tuple[ParameterSpec, ...]:
-    """Return ``design_preset``, ``design.*`` and ``pump.*`` (all nodes but the driver)."""
-    skip = set(exclude)
-    return tuple(s for s in PRESET_PARAMETERS if s.name not in skip)
 
 
 def on_set_validator(node: Node, spec: NodeParameters, values: Dict[str, Any],

@@ -26,15 +26,15 @@ from spa_gripper.core.identification.bags import align_streams, write_bag
 from spa_gripper.core.identification.records import save_csv
 from spa_gripper.core.identification.step_protocol import (
     ABORTED, DONE, RECORD_PARAMETERS, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
-from spa_gripper.core.identification.synthetic import (
-    default_step_duration, default_step_pressure)
+from spa_gripper.core.identification.synthetic import default_step_duration, default_step_pressure
+from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
 from spa_gripper.nodes.messages import gauge_pressure, joint_angles
-from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, preset_specs
+from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
 from std_msgs.msg import Float64
 
-SPEC = NodeParameters('record', RECORD_PARAMETERS[:1] + preset_specs() + RECORD_PARAMETERS[1:])
+SPEC = NodeParameters('record', RECORD_PARAMETERS[:1] + PRESET_PARAMETERS + RECORD_PARAMETERS[1:])
 """Every parameter of the record node."""
 
 TOPICS = [

@@ -19,16 +19,17 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARAMETERS
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
 from spa_gripper.nodes.messages import joint_state_message, pressure_message, status
-from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, preset_specs
+from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 
-SPEC = NodeParameters('sim_plant', preset_specs() + SIM_PLANT_PARAMETERS)
+SPEC = NodeParameters('sim_plant', PRESET_PARAMETERS + SIM_PLANT_PARAMETERS)
 """Every parameter of the sim_plant node."""
 
 TOPICS = [

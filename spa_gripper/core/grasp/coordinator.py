@@ -42,7 +42,7 @@ from dataclasses import dataclass, field, fields
 import math
 from typing import Dict, List, Optional
 
-from spa_gripper.core.control.finger_controller import ControllerConfig
+from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
 from spa_gripper.core.control.trajectory import (
     FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError
@@ -254,17 +254,6 @@ class FingerWatch:
     output_stamp: float = -math.inf        # last pump command seen
 
 
-def _angle(value: float, design: ActuatorDesign, what: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise InvalidReferenceError(f'{what} must be a number, got {value!r}') from None
-    if not math.isfinite(value) or not 0.0 <= value <= design.max_angle:
-        raise InvalidReferenceError(
-            f'{what} {value} rad is outside [0, {design.max_angle:.4f}] rad')
-    return value
-
-
 class Coordinator:
     """The synchronized two-finger state machine (see the module docstring)."""
 
@@ -344,7 +333,7 @@ class Coordinator:
             ready (STARTING, FAULT, a controller not running); nothing changes.
 
         """
-        angle = _angle(angle, self.config.design, 'command')
+        angle = check_angle(self.config.design, angle, 'command')
         self._require_ready(t, allow_fault=False)
         self.force_target, self.reached_goal = None, False
         self._plan(angle, self.config.move_rate_fraction)
@@ -377,7 +366,7 @@ class Coordinator:
         """
         cfg = self.config
         target = cfg.close_angle if close_angle is None else \
-            _angle(close_angle, cfg.design, 'close angle')
+            check_angle(cfg.design, close_angle, 'close angle')
         force = cfg.grasp_force if force is None or force == 0.0 else force
         try:
             force = float(force)

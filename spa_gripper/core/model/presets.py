@@ -255,13 +255,12 @@ def preset_values(design_preset: str) -> Dict[str, Any]:
 
     """
     design = load_design(design_preset)
-    pump = load_pump()
     values: Dict[str, Any] = {f'design.{f.name}': getattr(design, f.name)
                               for f in fields(design)}
     values['design.estimated_natural_frequency'] = design.estimated_natural_frequency
     if values['design.true_natural_frequency'] is None:
         del values['design.true_natural_frequency']
-    values.update({f'pump.{f.name}': getattr(pump, f.name) for f in fields(pump)})
+    values.update(pump_values())
     for key, value in load_robustness(design_preset).items():
         values[f'robustness.{key}'] = list(value) if isinstance(value, (list, tuple)) else value
     return values
