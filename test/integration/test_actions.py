@@ -113,6 +113,65 @@ def test_a_goal_while_not_ready_is_rejected(tmp_path):
         stack.stop()
 
 
+def test_closing_on_an_object_stalls_and_allow_stalling_decides(tmp_path_factory):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    stack, arm = _stack(tmp_path_factory, '--object', 'tomato', '--object-offset', '0.0005',
+                        '--seed', '3')
+    try:
+        assert arm.moveit(math.radians(100.0)) == GoalStatus.STATUS_SUCCEEDED
+        assert arm.client.state == 'HOLDING'
+        assert arm.client.release().succeeded
+        client = arm.probe.node.create_client(SetParameters,
+                                              f'{NS}/coordinator/set_parameters')
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(SetParameters.Request(parameters=[Parameter(
+            name='allow_stalling', value=ParameterValue(type=ParameterType.PARAMETER_BOOL,
+                                                        bool_value=False))]))
+        arm.probe.wait_for(future.done, 10.0, 'set allow_stalling')
+        assert future.result().results[0].successful
+        assert arm.moveit(math.radians(100.0)) == GoalStatus.STATUS_ABORTED
+        assert arm.client.release().succeeded
+    finally:
+        arm.close()
+        stack.stop()
+
+
+@pytest.mark.parametrize('name', sorted(OBJECTS))
+def test_force_limited_grasps_give_the_requested_force(tmp_path_factory, name):
+    obj = OBJECTS[name]
+    stack, arm = _stack(tmp_path_factory, '--object', name, '--object-offset', '0.0005',
+                        '--seed', '5')
+    try:
+        safe = safe_grasp_force(obj)
+        for force in (0.6 * safe, safe):
+            result = arm.client.grasp(force=force)
+            assert result.succeeded and result.stalled, (force, result)
+            # The estimate is regulated to the request; the true force differs by the
+            # finger's static-gain error (up to 15 %) and the tip-stiffness assumption.
+            assert abs(result.effort - force) < 0.1 * force + 0.05, (force, result)
+            time.sleep(1.2)
+            status = arm.object_status(name, time.monotonic() - 0.2)
+            true = [float(status['left_force_n']), float(status['right_force_n'])]
+            print(f'{name}: requested {force:.2f} N, estimated {result.effort:.2f} N, true '
+                  f"{true[0]:.2f} / {true[1]:.2f} N, peak {float(status['peak_force_n']):.2f} N")
+            # Measured bound: the estimate uses the nominal static gain, the finger's true one
+            # is off by up to 15 %, so the true force is off by k_tip L dk_s P, up to 0.48 N
+            # over benchmarks/grasp_success.py's 200 force-limited grasps.
+            assert all(abs(f - force) <= FORCE_TOLERANCE for f in true), (force, true)
+            assert float(status['peak_force_n']) < obj.crush_force, (force, status)
+            assert status['outcome'] != 'crushed'
+            assert arm.client.release().succeeded
+    finally:
+        arm.close()
+        stack.stop()
+
+
+# The tests that start their own stacks come before those on the module's `empty` stack:
+# that one lives until the module ends, and its four processes beside another stack stalled
+# the sensors 0.3 s on a 2-core machine (a goal sent then was aborted: controllers STALE).
+
+
 def test_open_move_and_close_on_nothing_reach_the_goal(empty):
     _, arm = empty
     moved = arm.client.move_to(math.radians(40.0))
@@ -206,57 +265,3 @@ def test_parallel_gripper_command_with_one_and_two_joints(empty):
     assert arm.send(arm.parallel, goal(['thumb_joint'], [0.3])) is None
     assert arm.send(arm.parallel, goal(['left_finger_joint'] * 2, [0.3, 0.3])) is None
     assert arm.client.release().succeeded
-
-
-def test_closing_on_an_object_stalls_and_allow_stalling_decides(tmp_path_factory):
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-    stack, arm = _stack(tmp_path_factory, '--object', 'tomato', '--object-offset', '0.0005',
-                        '--seed', '3')
-    try:
-        assert arm.moveit(math.radians(100.0)) == GoalStatus.STATUS_SUCCEEDED
-        assert arm.client.state == 'HOLDING'
-        assert arm.client.release().succeeded
-        client = arm.probe.node.create_client(SetParameters,
-                                              f'{NS}/coordinator/set_parameters')
-        assert client.wait_for_service(timeout_sec=10.0)
-        future = client.call_async(SetParameters.Request(parameters=[Parameter(
-            name='allow_stalling', value=ParameterValue(type=ParameterType.PARAMETER_BOOL,
-                                                        bool_value=False))]))
-        arm.probe.wait_for(future.done, 10.0, 'set allow_stalling')
-        assert future.result().results[0].successful
-        assert arm.moveit(math.radians(100.0)) == GoalStatus.STATUS_ABORTED
-        assert arm.client.release().succeeded
-    finally:
-        arm.close()
-        stack.stop()
-
-
-@pytest.mark.parametrize('name', sorted(OBJECTS))
-def test_force_limited_grasps_give_the_requested_force(tmp_path_factory, name):
-    obj = OBJECTS[name]
-    stack, arm = _stack(tmp_path_factory, '--object', name, '--object-offset', '0.0005',
-                        '--seed', '5')
-    try:
-        safe = safe_grasp_force(obj)
-        for force in (0.6 * safe, safe):
-            result = arm.client.grasp(force=force)
-            assert result.succeeded and result.stalled, (force, result)
-            # The estimate is regulated to the request; the true force differs by the
-            # finger's static-gain error (up to 15 %) and the tip-stiffness assumption.
-            assert abs(result.effort - force) < 0.1 * force + 0.05, (force, result)
-            time.sleep(1.2)
-            status = arm.object_status(name, time.monotonic() - 0.2)
-            true = [float(status['left_force_n']), float(status['right_force_n'])]
-            print(f'{name}: requested {force:.2f} N, estimated {result.effort:.2f} N, true '
-                  f"{true[0]:.2f} / {true[1]:.2f} N, peak {float(status['peak_force_n']):.2f} N")
-            # Measured bound: the estimate uses the nominal static gain, the finger's true one
-            # is off by up to 15 %, so the true force is off by k_tip L dk_s P, up to 0.48 N
-            # over benchmarks/grasp_success.py's 200 force-limited grasps.
-            assert all(abs(f - force) <= FORCE_TOLERANCE for f in true), (force, true)
-            assert float(status['peak_force_n']) < obj.crush_force, (force, status)
-            assert status['outcome'] != 'crushed'
-            assert arm.client.release().succeeded
-    finally:
-        arm.close()
-        stack.stop()
