@@ -37,6 +37,7 @@ setup(
             'calibrate_flex = spa_gripper.tools.calibrate_flex:main',
             'coordinator = spa_gripper.nodes.coordinator:main',
             'bringup = spa_gripper.tools.bringup:main',
+            'gripper_container = spa_gripper.tools.gripper_container:main',
             'identify = spa_gripper.tools.identify:main',
             'robust_check = spa_gripper.tools.robust_check:main',
             'record = spa_gripper.nodes.record:main',

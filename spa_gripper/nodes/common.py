@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 import signal
 import sys
 import textwrap
@@ -111,47 +112,74 @@ def spin_until(executor: Executor, stop: StopRequest,
         executor.spin_once(timeout_sec=period)
 
 
+@dataclass(frozen=True)
+class NodeRecipe:
+    """
+    How to build one node of a process, and the helper nodes that go with it.
+
+    ``helpers(node)`` returns nodes that spin on executors of their own, one thread
+    each (the coordinator's blocking services and its actions); a helper that must run
+    callbacks concurrently names its executor class in ``EXECUTOR``.
+    """
+
+    factory: Callable[[], Node]
+    helpers: Optional[Callable[[Node], Sequence[Node]]] = None
+
+
 def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         until: Optional[Callable[[Node], bool]] = None,
         helpers: Optional[Callable[[Node], Sequence[Node]]] = None) -> int:
     """
-    Jazzy main idiom: init, spin in try, destroy and try_shutdown in finally.
+    Jazzy main idiom for one node: init, spin in try, destroy and try_shutdown in finally.
 
     With ``until`` the node is spun only until ``until(node)`` is true (a tool
-    that finishes, like ``record``).  ``helpers(node)`` returns nodes that spin on
-    executors of their own, one thread each (the coordinator's blocking services),
-    destroyed before the main node.  SIGINT and SIGTERM end the spin (see
-    :class:`StopRequest`); the node's ``destroy_node`` then runs with the
-    context still up, so it can leave its pump at zero.
+    that finishes, like ``record``).  See :func:`run_nodes`.
+    """
+    return run_nodes([NodeRecipe(node_factory, helpers)], args,
+                     None if until is None else (lambda nodes: until(nodes[0])))
+
+
+def run_nodes(recipes: Sequence[NodeRecipe], args: Optional[List[str]] = None,
+              until: Optional[Callable[[Sequence[Node]], bool]] = None) -> int:
+    """
+    Build the nodes of ``recipes`` in one process and spin them on one executor.
+
+    The main nodes share one SingleThreadedExecutor (one thread: the control path of a
+    composed gripper runs in the order its messages and timers come, with no locks);
+    each helper gets an executor and a thread of its own and is destroyed before the
+    main nodes.  SIGINT and SIGTERM end the spin (see :class:`StopRequest`); the nodes'
+    ``destroy_node`` then run, in reverse order of construction, with the context still
+    up, so a controller can leave its pump at zero while the plant still listens.
 
     Returns
     -------
     int
-        Process exit code: the node's ``exit_code`` if it has one, else 0 after a
-        clean shutdown; 1 when the node refused its configuration.
+        Process exit code: the first nonzero ``exit_code`` of a node, else 0 after a
+        clean shutdown; 1 when a node refused its configuration.
 
     """
     stop = init(args)
-    node = None
-    extra: Sequence[Node] = ()
+    nodes: List[Node] = []
+    extra: List[Node] = []
     threads: List[threading.Thread] = []
     executors: List[Executor] = []
     code = 0
     try:
-        node = node_factory()
-        extra = helpers(node) if helpers is not None else ()
-        for helper in extra:
-            # A helper that must run callbacks concurrently names its executor class.
-            helper_executor = getattr(helper, 'EXECUTOR', SingleThreadedExecutor)()
-            executors.append(helper_executor)
-            helper_executor.add_node(helper)
-            threads.append(threading.Thread(target=spin_until, args=(helper_executor, stop),
-                                            daemon=True))
-            threads[-1].start()
         executor = SingleThreadedExecutor()
         executors.append(executor)
-        executor.add_node(node)
-        spin_until(executor, stop, None if until is None else (lambda: until(node)))
+        for recipe in recipes:
+            node = recipe.factory()
+            nodes.append(node)
+            executor.add_node(node)
+            for helper in (recipe.helpers(node) if recipe.helpers is not None else ()):
+                extra.append(helper)
+                helper_executor = getattr(helper, 'EXECUTOR', SingleThreadedExecutor)()
+                executors.append(helper_executor)
+                helper_executor.add_node(helper)
+                threads.append(threading.Thread(target=spin_until,
+                                                args=(helper_executor, stop), daemon=True))
+                threads[-1].start()
+        spin_until(executor, stop, None if until is None else (lambda: until(nodes)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except CONFIGURATION_ERRORS as err:
@@ -163,10 +191,10 @@ def run(node_factory: Callable[[], Node], args: Optional[List[str]] = None,
         stop.event.set()
         for thread in threads:
             thread.join(timeout=2.0)
-        for helper in extra:
+        for helper in reversed(extra):
             helper.destroy_node()
-        if node is not None:
-            code = getattr(node, 'exit_code', code)
+        for node in reversed(nodes):
+            code = code or getattr(node, 'exit_code', 0)
             node.destroy_node()
         # Shut the executors down while the context lives: left to the garbage collector
         # after rclpy's shutdown, an executor's __del__ destroys its guard condition on a

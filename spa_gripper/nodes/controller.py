@@ -78,8 +78,9 @@ TOPICS = [
 class ControllerNode(Node):
     """Thin node around :class:`spa_gripper.core.control.finger_controller.FingerController`."""
 
-    def __init__(self) -> None:
-        super().__init__('controller', namespace=DEFAULT_NAMESPACE)
+    def __init__(self, **node_options: Any) -> None:
+        # node_options (cli_args, use_global_arguments): one node of a composed process.
+        super().__init__('controller', namespace=DEFAULT_NAMESPACE, **node_options)
         self.values: Dict[str, Any] = declare_node(self, SPEC.specs[:1])
         self.finger = self.values['finger']
         # Say STARTING before the (slow) gain design, so nobody takes silence for readiness.

@@ -26,7 +26,7 @@ from dataclasses import replace
 import math
 import threading
 import time
-from typing import Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 from control_msgs.action import GripperCommand, ParallelGripperCommand
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -76,8 +76,9 @@ TOPICS = [
 class CoordinatorNode(Node):
     """Thin node around :class:`spa_gripper.core.grasp.coordinator.Coordinator`."""
 
-    def __init__(self) -> None:
-        super().__init__('coordinator', namespace=DEFAULT_NAMESPACE)
+    def __init__(self, **node_options: Any) -> None:
+        # node_options (cli_args, use_global_arguments): one node of a composed process.
+        super().__init__('coordinator', namespace=DEFAULT_NAMESPACE, **node_options)
         values = declare_node(self, SPEC)
         design, pump = design_and_pump_of(values)
         rate = values['control_rate']
@@ -431,8 +432,12 @@ class CoordinatorActions(Node):
 def main(args: Optional[List[str]] = None) -> int:
     """Run the ``coordinator`` (init, spin in try, destroy and try_shutdown in finally)."""
     handle_help('coordinator', __doc__.strip().splitlines()[0], SPEC, TOPICS)
-    return run(CoordinatorNode, args, helpers=lambda control: [
-        CoordinatorServices(control), CoordinatorActions(control)])
+    return run(CoordinatorNode, args, helpers=helper_nodes)
+
+
+def helper_nodes(control: CoordinatorNode) -> List[Node]:
+    """The coordinator's service and action nodes, each spun on an executor of its own."""
+    return [CoordinatorServices(control), CoordinatorActions(control)]
 
 
 if __name__ == '__main__':

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 import shutil
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -52,8 +52,9 @@ DISCOVERY_TIME = 1.0
 class RecordNode(Node):
     """Moves messages between the topics and the core's step protocol (``StepProtocol``)."""
 
-    def __init__(self) -> None:
-        super().__init__('record', namespace=DEFAULT_NAMESPACE)
+    def __init__(self, **node_options: Any) -> None:
+        # node_options (cli_args, use_global_arguments): one node of a composed process.
+        super().__init__('record', namespace=DEFAULT_NAMESPACE, **node_options)
         values = declare_node(self, SPEC)
         self.finger = values['finger']
         self.design, self.pump = design_and_pump_of(values)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -48,8 +48,9 @@ TOPICS = [
 class SensorDriver(Node):
     """Thin node around :class:`spa_gripper.core.hardware.link.HostLink` and a pyserial port."""
 
-    def __init__(self) -> None:
-        super().__init__('sensor_driver', namespace=DEFAULT_NAMESPACE)
+    def __init__(self, **node_options: Any) -> None:
+        # node_options (cli_args, use_global_arguments): one node of a composed process.
+        super().__init__('sensor_driver', namespace=DEFAULT_NAMESPACE, **node_options)
         values = declare_node(self, SPEC)
         self.port_url = values['port']
         self.baudrate = values['baudrate']

@@ -12,7 +12,7 @@ upstream can tell simulation from hardware.  The truth model lives in
 from __future__ import annotations
 
 import time
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -45,8 +45,9 @@ TOPICS = [
 class SimPlant(Node):
     """Real-time wrapper around the core GripperPlant."""
 
-    def __init__(self) -> None:
-        super().__init__('sim_plant', namespace=DEFAULT_NAMESPACE)
+    def __init__(self, **node_options: Any) -> None:
+        # node_options (cli_args, use_global_arguments): one node of a composed process.
+        super().__init__('sim_plant', namespace=DEFAULT_NAMESPACE, **node_options)
         values = declare_node(self, SPEC)
         design, pump = design_and_pump_of(values)
         seed, rate = values['seed'], values['sensor_rate']

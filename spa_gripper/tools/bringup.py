@@ -1,11 +1,13 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-``bringup``: start the whole gripper as separate processes under one namespace.
+``bringup``: start the whole gripper under one namespace.
 
 ``sim_plant`` (``--sim``, the default) or ``sensor_driver`` (``--hardware``,
 with ``config/hardware.yaml`` and ``--port``), one ``controller`` per finger
-and the ``coordinator``, all from the chosen design preset.  Ctrl-C (or
+and the ``coordinator``, all from the chosen design preset: as separate
+processes, or with ``--composed`` as the nodes of one ``gripper_container``
+process (same node names, topics and parameters).  Ctrl-C (or
 SIGTERM) shuts them all down cleanly; if one dies, the others are stopped and
 bringup exits non-zero.  It watches the coordinator's public ``state`` (as an
 arm program would) and prints ``gripper ready`` when it first reads IDLE; if
@@ -86,9 +88,8 @@ def stop_processes(procs: Dict[str, subprocess.Popen], timeout: float = 10.0,
             proc.wait()
 
 
-def main(argv: Optional[List[str]] = None) -> int:
-    """Entry point of ``bringup``."""
-    parser = argparse.ArgumentParser(prog='bringup', description=__doc__.strip().splitlines()[0])
+def add_stack_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments that say which gripper to run (shared by bringup and gripper_container)."""
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument('--sim', dest='sim', action='store_true', default=True,
                       help='simulated gripper (default)')
@@ -107,6 +108,43 @@ def main(argv: Optional[List[str]] = None) -> int:
                         '(repeatable), e.g. the output of identify')
     parser.add_argument('--no-control', dest='control', action='store_false',
                         help='start only sim_plant or sensor_driver (to run record)')
+
+
+def check_stack_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse (``parser.error``) what :func:`add_stack_arguments` parsed but cannot run."""
+    for path in args.params_file:
+        if not Path(path).is_file():
+            parser.error(f'--params-file {path}: no such file')
+    if not args.namespace.startswith('/'):
+        parser.error('--namespace must be absolute, e.g. /spa_gripper')
+
+
+def stack_commands(args: argparse.Namespace) -> Dict[str, List[str]]:
+    """:func:`commands` for what :func:`add_stack_arguments` parsed."""
+    return commands(args.sim, args.design, args.port, args.namespace, args.seed, args.object,
+                    args.object_offset, args.params_file, args.control)
+
+
+def stack_argv(args: argparse.Namespace) -> List[str]:
+    """The command-line form of what :func:`add_stack_arguments` parsed (for the container)."""
+    argv = ['--sim' if args.sim else '--hardware', '--design', args.design, '--port', args.port,
+            '--namespace', args.namespace, '--seed', str(args.seed)]
+    if args.object:
+        argv += ['--object', args.object, '--object-offset', repr(args.object_offset)]
+    for path in args.params_file:
+        argv += ['--params-file', str(Path(path).resolve())]
+    if not args.control:
+        argv.append('--no-control')
+    return argv
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of ``bringup``."""
+    parser = argparse.ArgumentParser(prog='bringup', description=__doc__.strip().splitlines()[0])
+    add_stack_arguments(parser)
+    parser.add_argument('--composed', action='store_true',
+                        help='every node in one gripper_container process, on one executor '
+                        '(same names, topics and parameters; cheaper, and one DDS participant)')
     parser.add_argument('--nice', type=int, default=-10,
                         help='niceness of the gripper processes (default -10: the control path '
                         'before the rest of the machine; needs root or CAP_SYS_NICE, else 0 '
@@ -115,11 +153,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='s to wait for the public ready state (IDLE) before giving up '
                         '(0: do not watch)')
     args = parser.parse_args(argv)
-    for path in args.params_file:
-        if not Path(path).is_file():
-            parser.error(f'--params-file {path}: no such file')
-    if not args.namespace.startswith('/'):
-        parser.error('--namespace must be absolute, e.g. /spa_gripper')
+    check_stack_arguments(parser, args)
     if not args.ready_timeout >= 0.0:
         parser.error('--ready-timeout must be >= 0')
     if not -20 <= args.nice <= 19:
@@ -145,9 +179,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     watcher = None
     try:
         started = time.monotonic()
-        for label, cmd in commands(args.sim, args.design, args.port, args.namespace,
-                                   args.seed, args.object, args.object_offset,
-                                   args.params_file, args.control).items():
+        plan = ({'gripper_container': [_executable('gripper_container'), *stack_argv(args)]}
+                if args.composed else stack_commands(args))
+        for label, cmd in plan.items():
             procs[label] = subprocess.Popen(
                 cmd, env=env, start_new_session=True,
                 preexec_fn=(lambda: os.setpriority(os.PRIO_PROCESS, 0, nice)) if nice else None)
