@@ -15,7 +15,12 @@ in-order pairing after a loss is an upper bound (the table says which pairing it
 CPU is the node process's user + system time over the measured window (from /proc), as %
 of one core.
 
+Both run on each executor of ``--executors`` (SPA_GRIPPER_EXECUTOR: rclpy's
+SingleThreadedExecutor, then EventsExecutor, the nodes' default); the targets apply to the
+last, against the relay on the same executor.
+
 Usage: python benchmarks/loop_latency.py [--seconds 5] [--rates 100 500 1000]
+       [--executors single events]
 """
 
 from __future__ import annotations
@@ -156,10 +161,10 @@ def start(command: List[str], env: dict) -> subprocess.Popen:
 
 
 def run_target(label: str, command, rates, seconds: float,
-               domain_id: int) -> Dict[float, Dict[str, object]]:
-    """Measure one node under test at every rate."""
+               domain_id: int, executor: str) -> Dict[float, Dict[str, object]]:
+    """Measure one node under test, spinning ``executor``, at every rate."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', SPA_GRIPPER_EXECUTOR=executor)
     os.environ.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     out = {}
     for rate in rates:
@@ -168,7 +173,7 @@ def run_target(label: str, command, rates, seconds: float,
         try:
             probe.wait_for_peer()
             time.sleep(0.5)
-            sys.stderr.write(f'  {label} at {rate:g} Hz ...\n')
+            sys.stderr.write(f'  {label} ({executor}) at {rate:g} Hz ...\n')
             out[rate] = probe.measure(rate, seconds, proc.pid)
         finally:
             probe.close()
@@ -181,6 +186,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=5.0)
     parser.add_argument('--rates', type=float, nargs='+', default=[100.0, 500.0, 1000.0])
+    parser.add_argument('--executors', nargs='+', default=['single', 'events'],
+                        choices=['single', 'events'],
+                        help='executors to measure, the baseline first; targets apply to the '
+                        'last')
     parser.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 0))
                         % 100 + 120)
     args = parser.parse_args()
@@ -189,34 +198,47 @@ def main() -> int:
         print('controller is not installed: run scripts/setup.sh first', file=sys.stderr)
         return 2
     relay = [sys.executable, str(REPO / 'benchmarks' / 'relay_node.py')]
-    relay_results = run_target('relay', lambda rate: relay, args.rates, args.seconds,
-                               args.domain)
-    ctrl_results = run_target(
-        'controller',
-        lambda rate: [str(controller), '--ros-args', '-p', 'finger:=left', '-p',
-                      f'control_rate:={rate:.1f}', '-p', f'stale_periods:={STALE_PERIODS}'],
-        args.rates, args.seconds, args.domain)
+
+    def controller_command(rate: float) -> List[str]:
+        return [str(controller), '--ros-args', '-p', 'finger:=left', '-p',
+                f'control_rate:={rate:.1f}', '-p', f'stale_periods:={STALE_PERIODS}']
+
+    results: Dict[Tuple[str, str], Dict[float, Dict[str, object]]] = {}
+    for executor in args.executors:
+        results['relay', executor] = run_target('relay', lambda rate: relay, args.rates,
+                                                args.seconds, args.domain, executor)
+        results['controller', executor] = run_target('controller', controller_command,
+                                                     args.rates, args.seconds, args.domain,
+                                                     executor)
+    baseline = args.executors[0]
     print(f'loop latency, sample out -> pump_command back, {args.seconds:g} s per rate '
-          '(us; CPU in % of one core over the window)')
-    header = (f'{"rate":>6} {"node":<13} {"p50":>8} {"p99":>8} {"max":>9} {"lost":>9} '
-              f'{"CPU %":>6} {"p50/relay":>10} {"p99/relay":>10}')
-    print(header)
-    print('-' * len(header))
+          f'(us; CPU in % of one core over the window; ratios against the relay on the same '
+          f'executor, and in brackets against the {baseline} relay)')
+    print()
+    print('| rate [Hz] | node | executor | p50 | p99 | max | lost | CPU % | p50 / relay '
+          '| p99 / relay | pairing |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
     verdicts: List[Tuple[str, bool]] = []
     for rate in args.rates:
-        r, c = relay_results[rate], ctrl_results[rate]
-        for name, m in (('relay', r), ('controller', c)):
-            ratio50 = m['p50'] / r['p50']
-            ratio99 = m['p99'] / r['p99']
-            lost = f'{m["lost"]}/{m["sent"]}'
-            print(f'{rate:6.0f} {name:<13} {m["p50"]:8.0f} {m["p99"]:8.0f} {m["max"]:9.0f} '
-                  f'{lost:>9} {m["cpu"]:6.1f} {ratio50:10.2f} {ratio99:10.2f}  {m["paired"]}')
-        verdicts += [(f'{rate:g} Hz p50 <= 1.2 x relay', c['p50'] <= 1.2 * r['p50']),
-                     (f'{rate:g} Hz p99 <= 1.5 x relay', c['p99'] <= 1.5 * r['p99'])]
+        for executor in args.executors:
+            r = results['relay', executor][rate]
+            b = results['relay', baseline][rate]
+            for name in ('relay', 'controller'):
+                m = results[name, executor][rate]
+                print(f'| {rate:.0f} | {name} | {executor} | {m["p50"]:.0f} | {m["p99"]:.0f} | '
+                      f'{m["max"]:.0f} | {m["lost"]}/{m["sent"]} | {m["cpu"]:.1f} | '
+                      f'{m["p50"] / r["p50"]:.2f} ({m["p50"] / b["p50"]:.2f}) | '
+                      f'{m["p99"] / r["p99"]:.2f} ({m["p99"] / b["p99"]:.2f}) | {m["paired"]} |')
+        executor = args.executors[-1]
+        r, c = results['relay', executor][rate], results['controller', executor][rate]
+        verdicts += [(f'{rate:g} Hz p50 <= 1.2 x relay ({executor})', c['p50'] <= 1.2 * r['p50']),
+                     (f'{rate:g} Hz p99 <= 1.5 x relay ({executor})', c['p99'] <= 1.5 * r['p99'])]
         if rate == 1000.0:
-            verdicts.append(('nothing lost at 1000 Hz', c['lost'] == 0))
+            verdicts.append((f'nothing lost at 1000 Hz ({executor})', c['lost'] == 0))
         if rate == 100.0:
-            verdicts.append(('controller CPU at 100 Hz <= 5 % of a core', c['cpu'] <= 5.0))
+            verdicts.append((f'controller CPU at 100 Hz <= 5 % of a core ({executor})',
+                             c['cpu'] <= 5.0))
+    print()
     print('targets: ' + '; '.join(f'{what}: {"met" if ok else "MISSED"}'
                                   for what, ok in verdicts))
     return 0

@@ -7,12 +7,17 @@ The latency floor: a bare rclpy relay with the controller's topics, QoS and mess
 Subscribes ``joint_states`` and ``left/pressure`` (``qos_profile_sensor_data``, as the
 controller does) and publishes one std_msgs/Float64 on ``left/pump_command`` (reliable,
 depth 10) per ``joint_states`` once a pressure has arrived.  No control, no timers.
-Spins rclpy's default SingleThreadedExecutor (rclpy.experimental.EventsExecutor of this
-rclpy 7.1.6 wheel busy-loops at 100 % of a core and ignores SIGINT, so it is not used).
+Spins the executor ``SPA_GRIPPER_EXECUTOR`` names (``single``: rclpy's SingleThreadedExecutor,
+the default here; ``events``: rclpy.experimental.EventsExecutor), always with a timeout:
+EventsExecutor's ``spin()`` polls at 100 % of a core and never returns to the interpreter,
+so SIGINT would be ignored (see spa_gripper.nodes.common.make_executor).
 """
 
+import os
+
+
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure, JointState
@@ -47,7 +52,14 @@ def main() -> None:
     node = None
     try:
         node = Relay()
-        rclpy.spin(node)
+        if os.environ.get('SPA_GRIPPER_EXECUTOR', 'single') == 'events':
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

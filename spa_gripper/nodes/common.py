@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+import os
 import signal
 import sys
 import textwrap
@@ -100,6 +101,30 @@ def init(args: Optional[List[str]] = None) -> StopRequest:
     return stop
 
 
+EXECUTORS = ('events', 'single')
+"""What ``SPA_GRIPPER_EXECUTOR`` may name; the first is the default."""
+
+
+def make_executor(kind: Optional[str] = None) -> Executor:
+    """
+    The executor of a process's main nodes: ``kind``, else ``$SPA_GRIPPER_EXECUTOR``.
+
+    ``events`` (the default) is rclpy's EventsExecutor: its wait and dispatch run in
+    C++, a quarter of the CPU of the SingleThreadedExecutor, which rebuilds its wait
+    set in Python at every wake-up (benchmarks/README.md, loop_latency and stack_load).
+    Only ever spun with a timeout (:func:`spin_until`): without one its ``spin`` and
+    ``spin_once`` poll at 100 % of a core and never return to the interpreter, so a
+    Python signal handler never runs.  ``single`` is rclpy's SingleThreadedExecutor.
+    """
+    kind = kind if kind is not None else os.environ.get('SPA_GRIPPER_EXECUTOR', EXECUTORS[0])
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    if kind == 'single':
+        return SingleThreadedExecutor()
+    raise ValueError(f'SPA_GRIPPER_EXECUTOR={kind!r}: must be one of {", ".join(EXECUTORS)}')
+
+
 def spin_until(executor: Executor, stop: StopRequest,
                until: Optional[Callable[[], bool]] = None, period: float = 0.1) -> None:
     """
@@ -165,7 +190,7 @@ def run_nodes(recipes: Sequence[NodeRecipe], args: Optional[List[str]] = None,
     executors: List[Executor] = []
     code = 0
     try:
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executors.append(executor)
         for recipe in recipes:
             node = recipe.factory()

@@ -29,12 +29,14 @@ At start (and on every accepted parameter change) the robust-stability test
 
 from __future__ import annotations
 
+import collections
 import copy
 import math
 import time
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Deque, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -108,6 +110,12 @@ class ControllerNode(Node):
         self.last_reject = ''
         self._rate_window = (time.monotonic(), 0)
         self.measured_rate = 0.0
+        # Step-to-step intervals over the last second (the control period as executed,
+        # reported in /diagnostics) and the number of times the measurements went stale.
+        self._step_intervals: Deque[float] = collections.deque(
+            maxlen=max(10, int(self.values['control_rate'])))
+        self._last_step = -math.inf
+        self.stale_events = 0
         self.pub = self.create_publisher(Float64, f'{self.finger}/pump_command', RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         # The sensor-data profile (best effort, volatile), with a queue of 20 ms of samples
@@ -237,6 +245,7 @@ class ControllerNode(Node):
             return
         if self.stale:
             self.get_logger().info('measurements fresh: control running')
+            self._last_step = -math.inf  # the gap while stale is not a control period
             self.controller.reset()
             self.stale = False
         self.measure_time = now
@@ -248,6 +257,9 @@ class ControllerNode(Node):
         self.pub.publish(Float64(data=float(command)))
         self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
         self.steps += 1
+        if math.isfinite(self._last_step):
+            self._step_intervals.append(now - self._last_step)
+        self._last_step = now
         start, count = self._rate_window
         if now - start >= 1.0:
             self.measured_rate = (self.steps - count) / (now - start)
@@ -280,6 +292,7 @@ class ControllerNode(Node):
             if not self.stale:
                 self.get_logger().warning('measurements stale: pump command zero')
                 self.stale = True
+                self.stale_events += 1
             self.pub.publish(Float64(data=0.0))
             if self.control_state != ControllerState.STARTING:
                 self._set_state(ControllerState.STALE, 'measurements stale: pump command zero')
@@ -306,6 +319,8 @@ class ControllerNode(Node):
             level, message = DiagnosticStatus.OK, 'tracking'
         ref = c.reference
         x = c.estimate
+        periods = tuple(float(v) for v in np.percentile(self._step_intervals, [50, 99, 100])) \
+            if self._step_intervals else (-1.0, -1.0, -1.0)
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status(f'controller: {self.finger} finger', level, message, {
@@ -317,7 +332,9 @@ class ControllerNode(Node):
             'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
-            'own_stalls': self.own_stalls,
+            'own_stalls': self.own_stalls, 'stale_events': self.stale_events,
+            'step_period_p50_s': periods[0], 'step_period_p99_s': periods[1],
+            'step_period_max_s': periods[2],
             'robust_check': self.robust.summary() if self.robust else 'skipped (no W_T)',
             'robust_peak': self.robust.peak if self.robust else -1.0})]
         self.diag_pub.publish(arr)
