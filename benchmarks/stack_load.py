@@ -117,10 +117,11 @@ def measure(pids: Dict[str, int], seconds: float) -> Dict[str, Tuple[float, floa
     return {k: (100.0 * (cpu_seconds(p) - start[k]) / wall, rss_mb(p)) for k, p in pids.items()}
 
 
-def run(mode: str, hogs: int, seconds: float, domain: int, log: Path) -> dict:
+def run(mode: str, hogs: int, seconds: float, domain: int, log: Path, realtime: int = 0) -> dict:
     """One stack in ``mode`` beside ``hogs`` CPU hogs: the figures of one table row."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    command = ['bringup', *(['--composed'] if mode == 'composed' else [])]
+    command = ['bringup', *(['--composed'] if mode == 'composed' else []),
+               *(['--realtime', str(realtime)] if realtime else [])]
     with open(log, 'w') as out:
         bringup = subprocess.Popen(command, env=env, stdout=out, stderr=subprocess.STDOUT,
                                    start_new_session=True)
@@ -176,7 +177,7 @@ def run(mode: str, hogs: int, seconds: float, domain: int, log: Path) -> dict:
         watch.close()
         stop_processes({'bringup': bringup})
     return {
-        'mode': mode, 'hogs': hogs, 'bringup': bringup_cpu,
+        'mode': mode, 'hogs': hogs, 'realtime': realtime, 'bringup': bringup_cpu,
         'cpu_idle': sum(v[0] for v in idle.values()),
         'cpu_moving': sum(v[0] for v in moving.values()),
         'rss': sum(v[1] for v in moving.values()),
@@ -193,6 +194,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seconds', type=float, default=10.0, help='s per phase')
     parser.add_argument('--hogs', type=int, default=2, help='busy processes of the loaded runs')
+    parser.add_argument('--realtime', type=int, default=0, metavar='PRIORITY',
+                        help='also run the loaded cases with bringup --realtime PRIORITY')
     parser.add_argument('--modes', nargs='+', default=['separate', 'composed'],
                         choices=['separate', 'composed'])
     parser.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 0))
@@ -201,21 +204,26 @@ def main() -> int:
     logs = REPO / 'benchmarks' / 'out'
     logs.mkdir(exist_ok=True)
     rows = []
-    loads = [0, args.hogs] if args.hogs > 0 else [0]
-    for i, (mode, hogs) in enumerate((m, h) for h in loads for m in args.modes):
-        sys.stderr.write(f'[{i + 1}/{len(loads) * len(args.modes)}] {mode} with {hogs} hogs\n')
+    loads = [(0, 0)] + ([(args.hogs, 0)] if args.hogs > 0 else []) + \
+        ([(args.hogs, args.realtime)] if args.hogs > 0 and args.realtime > 0 else [])
+    cases = [(m, h, r) for h, r in loads for m in args.modes]
+    for i, (mode, hogs, realtime) in enumerate(cases):
+        sys.stderr.write(f'[{i + 1}/{len(cases)}] {mode} with {hogs} hogs'
+                         f'{f", SCHED_FIFO {realtime}" if realtime else ""}\n')
         rows.append(run(mode, hogs, args.seconds, args.domain + i,
-                        logs / f'stack_load_{mode}_{hogs}.log'))
+                        logs / f'stack_load_{mode}_{hogs}_{realtime}.log', realtime))
     print(f'simulated gripper at default rates (design1, 100 Hz), {args.seconds:g} s per phase; '
-          'CPU in % of one core, the gripper\'s processes only')
+          "CPU in % of one core, the gripper's processes only")
     print()
-    print('| mode | hogs | CPU idle | CPU moving | RSS [MB] | step period p50 / p99 / max [ms] '
-          '| stale events | STALE reports | FAULT |')
-    print('|---|---|---|---|---|---|---|---|---|')
+    print('| mode | hogs | scheduler | CPU idle | CPU moving | RSS [MB] '
+          '| step period p50 / p99 / max [ms] | stale events | STALE reports | FAULT |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
     for r in rows:
-        print(f'| {r["mode"]} | {r["hogs"]} | {r["cpu_idle"]:.1f} % | {r["cpu_moving"]:.1f} % | '
-              f'{r["rss"]:.0f} | {1e3 * r["p50"]:.1f} / {1e3 * r["p99"]:.1f} / '
-              f'{1e3 * r["max"]:.1f} | {r["stale"]} | {r["stale_reports"]} | {r["faults"]} |')
+        sched = f'SCHED_FIFO {r["realtime"]}' if r['realtime'] else 'nice -10'
+        print(f'| {r["mode"]} | {r["hogs"]} | {sched} | {r["cpu_idle"]:.1f} % | '
+              f'{r["cpu_moving"]:.1f} % | {r["rss"]:.0f} | {1e3 * r["p50"]:.1f} / '
+              f'{1e3 * r["p99"]:.1f} / {1e3 * r["max"]:.1f} | {r["stale"]} | '
+              f'{r["stale_reports"]} | {r["faults"]} |')
     print()
     print('per process (idle machine): CPU idle / moving [%], RSS [MB]')
     for r in rows:
@@ -234,10 +242,11 @@ def main() -> int:
                   f'RSS <= {rss:g} MB: {"met" if r["rss"] <= rss else "MISSED"} '
                   f'({r["rss"]:.0f} MB)')
         else:
+            sched = f'SCHED_FIFO {r["realtime"]}' if r['realtime'] else 'nice -10'
             ok = r['stale'] == 0 and r['stale_reports'] == 0 and r['faults'] == 0 and \
                 r['p99'] <= 2.0 * NOMINAL_PERIOD
-            print(f'target {r["mode"]} under {r["hogs"]} hogs: no STALE, no FAULT, step p99 <= '
-                  f'{2e3 * NOMINAL_PERIOD:g} ms: {"met" if ok else "MISSED"} (stale '
+            print(f'target {r["mode"]} under {r["hogs"]} hogs ({sched}): no STALE, no FAULT, '
+                  f'step p99 <= {2e3 * NOMINAL_PERIOD:g} ms: {"met" if ok else "MISSED"} (stale '
                   f'{r["stale"]}/{r["stale_reports"]}, FAULT {r["faults"]}, p99 '
                   f'{1e3 * r["p99"]:.1f} ms)')
     return 0

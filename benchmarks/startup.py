@@ -9,7 +9,8 @@ takes the time from the process start to bringup's ``gripper ready: state IDLE``
 would); then SIGINT and the next start.  Side by side in one run: the baseline with the
 gain cache off (``SPA_GRIPPER_CACHE_DIR=off``: every controller designs its gains and runs
 the robust check, importing python-control) and starts with the cache on (the first of
-those fills it).  Target (issue 16): p95 <= 2 s on an idle machine over 20 starts.
+those fills it), then as many composed starts (``bringup --composed``, one process, one
+DDS participant; cache on).  Target (issue 16): p95 <= 2 s on an idle machine over 20 starts.
 
 Usage: python benchmarks/startup.py [--starts 20] [--baseline 5]
 """
@@ -46,7 +47,7 @@ FAST_DDS_DEFAULTS = """<?xml version="1.0" encoding="UTF-8" ?>
 
 
 def one_start(domain: int, cache: str, log: Path, profile: Optional[Path] = None,
-              timeout: float = 60.0) -> Optional[float]:
+              timeout: float = 60.0, composed: bool = False) -> Optional[float]:
     """Start bringup once; return seconds from the process start to its ready line."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1', SPA_GRIPPER_CACHE_DIR=cache)
@@ -55,7 +56,8 @@ def one_start(domain: int, cache: str, log: Path, profile: Optional[Path] = None
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
     with open(log, 'w') as out:
         started = time.monotonic()
-        proc = subprocess.Popen(['bringup'], env=env, stdout=out, stderr=subprocess.STDOUT,
+        proc = subprocess.Popen(['bringup', *(['--composed'] if composed else [])], env=env,
+                                stdout=out, stderr=subprocess.STDOUT,
                                 start_new_session=True)
         ready = None
         while time.monotonic() - started < timeout and proc.poll() is None:
@@ -73,10 +75,11 @@ def one_start(domain: int, cache: str, log: Path, profile: Optional[Path] = None
 
 
 def run(label: str, count: int, cache: str, first_domain: int, logs: Path,
-        profile: Optional[Path] = None) -> List[float]:
+        profile: Optional[Path] = None, composed: bool = False) -> List[float]:
     times = []
     for k in range(count):
-        t = one_start(first_domain + k, cache, logs / f'{label}_{k}.log', profile)
+        t = one_start(first_domain + k, cache, logs / f'{label.replace(" ", "_")}_{k}.log',
+                      profile, composed=composed)
         times.append(float('nan') if t is None else t)
         sys.stderr.write(f'\r{label}: {k + 1}/{count}, last {times[-1]:.2f} s   ')
         sys.stderr.flush()
@@ -108,17 +111,27 @@ def main() -> int:
     before = run('before', args.baseline, 'off', 1 + base % 30, logs, defaults)
     baseline = run('cache off', args.baseline, 'off', 31 + base % 30, logs)
     cached = run('cache on', args.starts, cache, 61 + base % 30, logs)
+    composed = run('composed, cache on', args.starts, cache, 91 + base % 30, logs,
+                   composed=True)
     print(f'bringup -> "gripper ready" (public state IDLE), design1, simulated; logs in {logs}')
     print(describe('before (no cache, DDS defaults)', before))
     print(describe('cache off (baseline)', baseline))
     print(describe('cache on, first (fills it)', cached[:1]))
     print(describe('cache on, the rest', cached[1:]))
+    print(describe('composed, cache on', composed))
     warm = np.array([t for t in cached[1:] if np.isfinite(t)])
     if warm.size:
         p95 = float(np.percentile(warm, 95))
-        print(f'target p95 <= 2 s: {p95:.2f} s {"met" if p95 <= 2.0 else "MISSED"}; '
+        print(f'target p95 <= 2 s, separate processes: {p95:.2f} s '
+              f'{"met" if p95 <= 2.0 else "MISSED"}; '
               f'p50 before / cached = {np.nanmedian(before) / np.median(warm):.2f}, '
               f'cache off / cached = {np.nanmedian(baseline) / np.median(warm):.2f}')
+    one = np.array([t for t in composed if np.isfinite(t)])
+    if one.size:
+        p95 = float(np.percentile(one, 95))
+        print(f'target p95 <= 2 s, composed: {p95:.2f} s {"met" if p95 <= 2.0 else "MISSED"}'
+              f' ({len(composed) - one.size} never ready); p50 separate / composed = '
+              f'{np.median(warm) / np.median(one):.2f}')
     return 0
 
 

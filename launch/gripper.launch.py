@@ -4,7 +4,9 @@
 Bring up the gripper with a full ROS 2 install: ``ros2 launch spa_gripper gripper.launch.py``.
 
 A thin mirror of the tested ``bringup`` executable (spa_gripper/tools/bringup.py):
-arguments sim (true|false), design (design1..design4), port, namespace, seed.
+arguments sim (true|false), design (design1..design4), port, namespace, seed, and
+composed (true|false): every node in one ``gripper_container`` process, as
+``bringup --composed`` (the container builds the nodes bringup would start).
 """
 
 import os
@@ -13,7 +15,7 @@ from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition, UnlessCondition
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
 
@@ -24,26 +26,40 @@ def generate_launch_description():
     port = LaunchConfiguration('port')
     namespace = LaunchConfiguration('namespace')
     seed = LaunchConfiguration('seed')
+    composed = LaunchConfiguration('composed')
+    separate = PythonExpression(["'", sim, "' == 'true' and '", composed, "' != 'true'"])
+    hardware_separate = PythonExpression(["'", sim, "' != 'true' and '", composed,
+                                          "' != 'true'"])
     hardware_yaml = os.path.join(get_package_share_directory('spa_gripper'), 'config',
                                  'hardware.yaml')
     common = {'design_preset': design}
     nodes = [
         Node(package='spa_gripper', executable='sim_plant', namespace=namespace,
-             parameters=[common, {'seed': seed}], condition=IfCondition(sim)),
+             parameters=[common, {'seed': seed}], condition=IfCondition(separate)),
         Node(package='spa_gripper', executable='sensor_driver', namespace=namespace,
-             parameters=[hardware_yaml, {'port': port}], condition=UnlessCondition(sim)),
+             parameters=[hardware_yaml, {'port': port}],
+             condition=IfCondition(hardware_separate)),
         Node(package='spa_gripper', executable='coordinator', namespace=namespace,
-             parameters=[common]),
+             parameters=[common], condition=UnlessCondition(composed)),
+        # No name, namespace or parameters here: the container gives each node its own.
+        Node(package='spa_gripper', executable='gripper_container', output='screen',
+             arguments=[PythonExpression(["'--sim' if '", sim, "' == 'true' else '--hardware'"]),
+                        '--design', design, '--port', port, '--namespace',
+                        PythonExpression(["'/' + '", namespace, "'.lstrip('/')"]),
+                        '--seed', seed],
+             condition=IfCondition(composed)),
     ]
     for finger in ('left', 'right'):
         nodes.append(Node(package='spa_gripper', executable='controller',
                           name=f'controller_{finger}', namespace=namespace,
-                          parameters=[common, {'finger': finger}]))
+                          parameters=[common, {'finger': finger}],
+                          condition=UnlessCondition(composed)))
     return LaunchDescription([
         DeclareLaunchArgument('sim', default_value='true'),
         DeclareLaunchArgument('design', default_value='design1'),
         DeclareLaunchArgument('port', default_value='/dev/ttyACM0'),
         DeclareLaunchArgument('namespace', default_value='spa_gripper'),
         DeclareLaunchArgument('seed', default_value='0'),
+        DeclareLaunchArgument('composed', default_value='false'),
         *nodes,
     ])

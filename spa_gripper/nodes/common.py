@@ -107,7 +107,7 @@ EXECUTORS = ('events', 'single')
 
 def make_executor(kind: Optional[str] = None) -> Executor:
     """
-    The executor of a process's main nodes: ``kind``, else ``$SPA_GRIPPER_EXECUTOR``.
+    Return the executor of a process's main nodes: ``kind``, else ``$SPA_GRIPPER_EXECUTOR``.
 
     ``events`` (the default) is rclpy's EventsExecutor: its wait and dispatch run in
     C++, a quarter of the CPU of the SingleThreadedExecutor, which rebuilds its wait

@@ -436,7 +436,7 @@ def main(args: Optional[List[str]] = None) -> int:
 
 
 def helper_nodes(control: CoordinatorNode) -> List[Node]:
-    """The coordinator's service and action nodes, each spun on an executor of its own."""
+    """Return the coordinator's service and action nodes (each spun on an executor of its own)."""
     return [CoordinatorServices(control), CoordinatorActions(control)]
 
 

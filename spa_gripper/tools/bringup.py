@@ -89,7 +89,7 @@ def stop_processes(procs: Dict[str, subprocess.Popen], timeout: float = 10.0,
 
 
 def add_stack_arguments(parser: argparse.ArgumentParser) -> None:
-    """The arguments that say which gripper to run (shared by bringup and gripper_container)."""
+    """Add the arguments that say which gripper to run (bringup and gripper_container)."""
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument('--sim', dest='sim', action='store_true', default=True,
                       help='simulated gripper (default)')
@@ -126,7 +126,7 @@ def stack_commands(args: argparse.Namespace) -> Dict[str, List[str]]:
 
 
 def stack_argv(args: argparse.Namespace) -> List[str]:
-    """The command-line form of what :func:`add_stack_arguments` parsed (for the container)."""
+    """Return the command-line form of what :func:`add_stack_arguments` parsed."""
     argv = ['--sim' if args.sim else '--hardware', '--design', args.design, '--port', args.port,
             '--namespace', args.namespace, '--seed', str(args.seed)]
     if args.object:
@@ -149,6 +149,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='niceness of the gripper processes (default -10: the control path '
                         'before the rest of the machine; needs root or CAP_SYS_NICE, else 0 '
                         'with a note; 0 leaves them as they are)')
+    parser.add_argument('--realtime', type=int, default=0, metavar='PRIORITY',
+                        help='run the gripper processes under SCHED_FIFO at this priority '
+                        '(1-99; needs root or CAP_SYS_NICE and an RLIMIT_RTPRIO that allows it, '
+                        'else a note and the default scheduler; default 0: off)')
     parser.add_argument('--ready-timeout', type=float, default=60.0,
                         help='s to wait for the public ready state (IDLE) before giving up '
                         '(0: do not watch)')
@@ -158,7 +162,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         parser.error('--ready-timeout must be >= 0')
     if not -20 <= args.nice <= 19:
         parser.error('--nice must lie in [-20, 19]')
+    if not 0 <= args.realtime <= 99:
+        parser.error('--realtime must lie in [0, 99] (0: off)')
     nice = usable_niceness(args.nice)
+    realtime = usable_realtime(args.realtime)
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     # Fast DDS announces new participants for 2 s instead of 0.5 s (then every 1 s, not 3 s):
@@ -184,9 +191,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         for label, cmd in plan.items():
             procs[label] = subprocess.Popen(
                 cmd, env=env, start_new_session=True,
-                preexec_fn=(lambda: os.setpriority(os.PRIO_PROCESS, 0, nice)) if nice else None)
-            print(f'[bringup] started {label} (pid {procs[label].pid}, nice {nice:+d})',
-                  flush=True)
+                preexec_fn=(lambda: _schedule(nice, realtime)) if nice or realtime else None)
+            print(f'[bringup] started {label} (pid {procs[label].pid}, nice {nice:+d}'
+                  f'{f", SCHED_FIFO {realtime}" if realtime else ""})', flush=True)
         if args.control and args.ready_timeout > 0.0:
             watcher = StateWatcher(args.namespace)
         ready = False
@@ -246,6 +253,36 @@ def usable_niceness(wanted: int) -> int:
         return 0
     os.setpriority(os.PRIO_PROCESS, 0, current)
     return wanted
+
+
+def usable_realtime(priority: int) -> int:
+    """
+    Return ``priority`` if this process may run its children under SCHED_FIFO at it, else 0.
+
+    Real-time scheduling puts the control path before every normal process (a busy
+    arm PC cannot delay a control step); it needs root or CAP_SYS_NICE and an
+    RLIMIT_RTPRIO that allows the priority (containers often forbid it).  The nodes
+    never busy-wait (every wait has a timeout), so they cannot starve the machine.
+    """
+    if priority <= 0:
+        return 0
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError) as err:
+        print(f'[bringup] may not use SCHED_FIFO {priority} ({err}; needs root or '
+              'CAP_SYS_NICE and RLIMIT_RTPRIO): the gripper runs under the default scheduler',
+              file=sys.stderr, flush=True)
+        return 0
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return priority
+
+
+def _schedule(nice: int, realtime: int) -> None:
+    """In a child before exec: its niceness and, if asked, SCHED_FIFO."""
+    if nice:
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+    if realtime:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(realtime))
 
 
 class StateWatcher:

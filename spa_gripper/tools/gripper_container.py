@@ -67,7 +67,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='gripper_container',
                                      description=__doc__.strip().splitlines()[0])
     add_stack_arguments(parser)
-    args = parser.parse_args(argv)
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own = remove_ros_args(['gripper_container', *argv])[1:]
+    if own != argv:
+        # A launcher may append --ros-args (a log level, say): the nodes take theirs from
+        # their own command lines, so these apply to none of them.
+        print('[gripper_container] ignoring global ROS arguments '
+              f'{" ".join(a for a in argv if a not in own)!r}: each node has its own',
+              file=sys.stderr)
+    args = parser.parse_args(own)
     check_stack_arguments(parser, args)
     from spa_gripper.nodes.common import run_nodes
 
