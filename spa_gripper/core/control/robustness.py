@@ -27,7 +27,6 @@ import math
 from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
-from scipy import optimize
 from spa_gripper.core.control.gains import ProductionGains
 from spa_gripper.core.errors import RobustnessError
 from spa_gripper.core.model.finger import BendingModel
@@ -229,6 +228,8 @@ def fit_weight(omega: np.ndarray, deviations: np.ndarray, order: int = 2,
     upper = np.concatenate([[10.0], np.full(order, w1 + math.log(10.0)),
                             np.full(order, math.log(1e3))])
     x0 = np.clip(x0, lower + 1e-6, upper - 1e-6)
+    from scipy import optimize  # lazily: ~25 MB a controller with cached gains never needs
+
     result = optimize.least_squares(residual, x0, bounds=(lower, upper))
     gain, zeros, poles = weight_of(result.x)
     shortfall = float(np.max(log_env - log_magnitude(result.x)))
@@ -368,6 +369,8 @@ def robust_check(design: ProductionGains, weight: RobustnessWeight,
     lo, hi = omega[max(i - 1, 0)], omega[min(i + 1, omega.size - 1)]
     peak, peak_w = float(weighted[i]), float(omega[i])
     if hi > lo:
+        from scipy import optimize  # lazily, as above
+
         res = optimize.minimize_scalar(
             lambda w: -complementary(w) * float(weight.magnitude(np.array([w]))[0]),
             bounds=(lo, hi), method='bounded')

@@ -19,7 +19,6 @@ import math
 from typing import Callable, Optional, Tuple, Union
 
 import numpy as np
-from scipy.linalg import expm
 from spa_gripper.core.model.finger import BendingModel
 
 
@@ -248,6 +247,8 @@ def _theta_response_matrix(model: BendingModel, dt: float, n: int) -> np.ndarray
     """Matrix G with theta[1..n] = G @ P[0..n-1] from rest, P held over each step."""
     big = np.zeros((3, 3))
     big[:2, :] = model.state_rows() * dt
+    from scipy.linalg import expm  # lazily: only the bound needs it, not the nodes
+
     phi_full = expm(big)
     phi, gamma = phi_full[:2, :2], phi_full[:2, 2]
     # Markov parameters h[k] = [1 0] phi^k gamma.
