@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from spa_gripper.core.errors import ConfigError
 from spa_gripper.core.hardware.calibration import fit_flex, FlexCalibration, PressureCalibration
-from spa_gripper.core.hardware.link import HostLink
-from spa_gripper.core.hardware.protocol import decode_sensor, FrameDecoder, FrameType
+from spa_gripper.core.hardware.link import DeviceClock, HostLink
+from spa_gripper.core.hardware.protocol import (
+    decode_pump, decode_sensor, encode_frame, encode_pump, encode_sensor, ErrorCode, FrameDecoder,
+    FrameType, SensorSample, StatusFlag)
 from spa_gripper.core.sim.firmware import DeviceModel, STATUS_WATCHDOG
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, Sensors
 from spa_gripper.tools.calibrate_flex import main as calibrate_main
@@ -19,6 +21,21 @@ import yaml
 
 def _link(**kw) -> HostLink:
     return HostLink([FlexCalibration()] * 2, [PressureCalibration()] * 2, 100.0, **kw)
+
+
+def _device(designs, pump, seed: int = 0, **kw) -> DeviceModel:
+    """A device that sends STATUS only in reply to HELLO (the frames below stay SENSOR only)."""
+    return DeviceModel(GripperPlant(designs['design1'], pump, seed=seed), status_period=math.inf,
+                       **kw)
+
+
+def _session(link: HostLink, device: DeviceModel, now: float = 0.0) -> None:
+    """HELLO, and the device's VERSION and STATUS back: the host may stream."""
+    link.receive(b''.join(device.receive(link.hello_frame(now), now)), now)
+
+
+def _sensor(device: DeviceModel, now: float, dt: float = 0.01) -> bytes:
+    return b''.join(device.sample(now, dt))
 
 
 def test_default_calibrations_invert_the_simulated_sensors():
@@ -73,8 +90,10 @@ def test_host_and_device_talk(designs, pump):
     link.set_command(0, 30.0, 0.0)
     device.receive(link.pump_frame(0.0), 0.0)
     assert device.applied_speeds(0.05) == [30.0, 0.0]
-    readings = link.receive(device.sample(0.05, 0.01), 0.05)
+    readings = link.receive(b''.join(device.sample(0.05, 0.01)), 0.05)
     assert len(readings) == 1 and len(readings[0].angles) == 2
+    assert readings[0].healthy() == (0, 1) and readings[0].stamp == 0.05
+    assert link.device_status is not None and link.counters.status_frames == 1
 
 
 def test_device_watchdog_stops_the_pumps_unless_broken(designs, pump):
@@ -86,8 +105,9 @@ def test_device_watchdog_stops_the_pumps_unless_broken(designs, pump):
     assert device.applied_speeds(0.19) == [20.0, 0.0]
     assert device.applied_speeds(0.21) == [0.0, 0.0]
     assert device.counters.watchdog_trips == 1
-    frame = FrameDecoder().feed(device.sample(0.21, 0.01))[0]
-    assert decode_sensor(frame.payload).status & STATUS_WATCHDOG
+    frames = FrameDecoder().feed(b''.join(device.sample(0.21, 0.01)))
+    sensor = [f for f in frames if f.frame_type == FrameType.SENSOR][0]
+    assert decode_sensor(sensor.payload).status & STATUS_WATCHDOG
     broken = DeviceModel(GripperPlant(designs['design1'], pump), ignore_watchdog=True)
     broken.receive(link.pump_frame(0.0), 0.0)
     assert broken.applied_speeds(5.0)[0] == 20.0
@@ -107,9 +127,9 @@ def test_host_zeroes_stale_commands_and_a_stale_link():
 
 
 def test_sequence_gaps_count_lost_frames(designs, pump):
-    device = DeviceModel(GripperPlant(designs['design1'], pump))
+    device = _device(designs, pump)
     link = _link()
-    frames = [device.sample(0.01 * k, 0.01) for k in range(10)]
+    frames = [_sensor(device, 0.01 * k) for k in range(10)]
     link.receive(b''.join(f for k, f in enumerate(frames) if k not in (3, 4, 7)), 1.0)
     assert link.counters.lost_frames == 3
     assert link.counters.sensor_frames == 7
@@ -118,20 +138,136 @@ def test_sequence_gaps_count_lost_frames(designs, pump):
 def test_frames_cross_a_pyserial_url_port(designs, pump):
     import serial
     port = serial.serial_for_url('loop://', timeout=0.5)
-    device = DeviceModel(GripperPlant(designs['design1'], pump, seed=1))
-    port.write(b'\x00garbage' + device.sample(0.0, 0.01) + device.sample(0.01, 0.01))
+    device = _device(designs, pump, seed=1)
     link = _link()
-    readings = link.receive(port.read(200), 1.0)
+    _session(link, device)
+    port.write(b'\x00garbage' + _sensor(device, 0.0) + _sensor(device, 0.01))
+    readings = link.receive(port.read(200), 0.02)
     assert len(readings) == 2
     assert link.counters.discarded_bytes + link.decoder.stats.discarded_bytes == 8
     port.close()
 
 
 def test_duplicate_frames_are_dropped_and_counted(designs, pump):
-    device = DeviceModel(GripperPlant(designs['design1'], pump))
+    device = _device(designs, pump)
     link = _link()
-    a, b = device.sample(0.0, 0.01), device.sample(0.01, 0.01)
-    readings = link.receive(a * 10 + b * 3, 1.0)
+    _session(link, device)
+    a, b = _sensor(device, 0.0), _sensor(device, 0.01)
+    readings = link.receive(a * 10 + b * 3, 0.02)
     assert len(readings) == 2
     assert link.counters.duplicate_frames == 11
     assert link.counters.lost_frames == 0
+
+
+def test_nothing_is_published_before_a_compatible_version(designs, pump):
+    device = _device(designs, pump)
+    link = _link()
+    assert link.receive(_sensor(device, 0.0), 0.0) == []      # streaming before HELLO
+    assert link.last_reading is not None and not link.compatible
+    for claim, problem in (((1, 2), 'device speaks protocol 1, this host 2'),
+                           ((2, 3), 'device has 3 fingers, 2 configured')):
+        device.claimed_version = claim
+        _session(link, device)
+        assert link.version_problem == problem and not link.compatible
+        assert link.receive(_sensor(device, 0.01), 0.01) == []
+    device.claimed_version = None
+    _session(link, device)
+    assert link.compatible and len(link.receive(_sensor(device, 0.02), 0.02)) == 1
+    link.disconnect()
+    assert link.version is None and link.device_status is None and not link.compatible
+
+
+def test_hello_is_repeated_until_version_arrives(designs, pump):
+    device = _device(designs, pump)
+    device.deaf_hellos = 2          # the bootloader after the port opened
+    link = _link(hello_interval=0.5)
+    assert link.hello_due(0.0)
+    sent = 0
+    for k in range(40):
+        now = 0.05 * k
+        if link.hello_due(now):
+            sent += 1
+            link.receive(b''.join(device.receive(link.hello_frame(now), now)), now)
+    assert link.compatible and sent == 3 and link.counters.hellos_sent == 3
+    assert not link.hello_due(10.0)
+
+
+def test_a_pressure_reading_below_the_sensor_floor_is_a_fault_not_atmospheric(designs, pump):
+    calibration = PressureCalibration()
+    assert calibration.fault(102) == '' and calibration.gauge(102) == 0.0   # 0.5 V: zero
+    assert calibration.fault(85) == '' and calibration.gauge(85) == 0.0     # within 2 %
+    assert 'floor: open wire' in calibration.fault(80)                      # 0.39 V
+    assert 'ceiling' in calibration.fault(945) and calibration.fault(940) == ''
+    device = _device(designs, pump)
+    link = _link()
+    _session(link, device)
+    device.stuck_pressure[0] = 0    # the left sensor's wire is open
+    replies = device.sample(0.0, 0.01)
+    readings = link.receive(b''.join(replies), 0.0)
+    assert len(readings) == 1 and readings[0].healthy() == (1,)
+    assert 'open wire' in readings[0].faults[0] and link.counters.sensor_faults == 1
+    assert readings[0].status & StatusFlag.PRESSURE_RANGE
+    assert link.last_device_error.code == ErrorCode.PRESSURE_SENSOR
+    assert link.last_device_error.detail == 0
+    assert 'flex reading 1023 at a rail' in FlexCalibration().fault(1023)
+
+
+def test_status_frames_carry_the_device_counters(designs, pump):
+    device = _device(designs, pump)
+    good = encode_frame(FrameType.HEARTBEAT, 1)
+    bad_crc = good[:-1] + bytes([good[-1] ^ 0xFF])
+    oversize = b'\xa5\x5a\x02\x20\x02\x00\x50' + b'\x00' * 10
+    wrong_length = encode_frame(FrameType.PUMP, 3, b'\x00' * 6)
+    unknown = encode_frame(0x42, 4)
+    errors = device.receive(bad_crc + oversize + wrong_length + unknown, 0.0)
+    link = _link()
+    _session(link, device, 0.5)
+    status = link.device_status
+    assert (status.bad_crc, status.bad_length, status.bad_payload, status.unknown_type) == \
+        (1, 1, 1, 1)
+    codes = [FrameDecoder().feed(e)[0].payload[0] for e in errors]
+    assert codes == [ErrorCode.BAD_PAYLOAD, ErrorCode.UNKNOWN_TYPE]
+
+
+def test_samples_buffered_during_a_host_stall_are_dropped_not_restamped(designs, pump):
+    device = _device(designs, pump)
+    link = _link()
+    _session(link, device)
+    assert len(link.receive(_sensor(device, 0.0), 0.0, max_age=0.1)) == 1
+    backlog = b''.join(_sensor(device, 0.01 * k) for k in range(1, 41))  # 0.01 .. 0.40 s
+    kept = link.receive(backlog, 0.45, max_age=0.1)
+    assert link.counters.stale_dropped + len(kept) == 40 and 5 <= len(kept) <= 7
+    assert all(0.45 - r.stamp <= 0.1 + 1e-9 for r in kept)
+    assert kept[-1].stamp == pytest.approx(0.40, abs=1e-4)   # 100 ppm drift allowance
+
+
+def test_the_device_clock_is_unwrapped_and_aligned_to_the_least_delayed_sample():
+    clock = DeviceClock(drift=0.0)
+    assert clock.stamp(0xFFFF0000, 100.0) == 100.0
+    late = clock.stamp(0xFFFF0000 + 10000, 100.05)     # 10 ms later, read 40 ms late
+    assert late == pytest.approx(100.01)
+    after_wrap = clock.stamp(5000, 100.08)              # past 2^32 us
+    assert after_wrap == pytest.approx(100.0 + (0x10000 + 5000) * 1e-6)
+
+
+def test_a_stale_command_is_zeroed_and_counted_once():
+    link = _link(command_timeout=0.2)
+    link.set_command(0, 10.0, 0.0)
+    for now in (0.3, 0.4, 0.5, 5.0):
+        assert link.commands(now) == [0.0, 0.0]
+    assert link.counters.stale_command_zeroed == 1
+
+
+def test_rejected_frames_say_why(designs, pump):
+    link = _link()
+    device = _device(designs, pump)
+    _session(link, device)
+    three = SensorSample(0, 0, (100, 100, 100), (102, 102, 102))
+    assert link.receive(encode_frame(FrameType.SENSOR, 50, encode_sensor(three)), 0.0) == []
+    assert link.last_rejection == 'SENSOR payload of 17 bytes, 13 expected for 2 fingers'
+    assert link.counters.bad_payloads == 1
+
+
+def test_pump_speeds_round_half_away_from_zero():
+    assert decode_pump(encode_pump([0.005, -0.005, 0.015, -0.0149])) == \
+        pytest.approx((0.01, -0.01, 0.02, -0.01))

@@ -70,7 +70,7 @@ def test_errors_are_counted():
     corrupt[-1] ^= 0xFF
     wrong_version = bytearray(good)
     wrong_version[2] = 9
-    oversize = b'\xa5\x5a\x01\x20\x00\x00\xff'
+    oversize = b'\xa5\x5a\x02\x20\x00\x00\xff'
     decoder = FrameDecoder()
     out = decoder.feed(b'junk' + bytes(corrupt) + bytes(wrong_version) + oversize + good)
     assert out == [Frame(FrameType.HEARTBEAT, 7, b'')]

@@ -5,26 +5,34 @@
 
 Opens ``port`` with ``serial.serial_for_url`` (``/dev/ttyACM0``, a pty path,
 ``loop://``, ``socket://host:port``), converts each SENSOR frame with the
-per-finger calibration and publishes ``joint_states`` and ``<finger>/pressure``;
-sends the ``<finger>/pump_command`` speeds in PUMP frames at ``command_rate``,
-zero for a finger whose command is older than ``command_timeout``.  A serial
-error never ends the node: the link is marked down, nothing stale is
-published, and the port is reopened every ``reconnect_interval``.
+per-finger calibration and publishes ``joint_states`` and ``<finger>/pressure``
+stamped from the device clock; sends the ``<finger>/pump_command`` speeds in PUMP
+frames at ``command_rate``, zero for a finger whose command is older than
+``command_timeout``.  It says HELLO until the device answers VERSION and publishes
+nothing from a device of another protocol version or finger count.  A finger whose
+reading is a sensor fault (a pressure outside the sensor's output band, a flex at a
+rail) is left out of what is published, so its controller goes stale.  The device's
+STATUS and ERROR frames and status flags reach /diagnostics and the log.  A serial
+error never ends the node: the link is marked down, nothing stale is published, and
+the port is reopened every ``reconnect_interval``.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 import time
-from typing import Any, List, Optional
+from typing import Any, Deque, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 import serial
 from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
-from spa_gripper.core.hardware.link import DRIVER_PARAMETERS, HostLink
+from spa_gripper.core.hardware.link import DRIVER_PARAMETERS, HostLink, Reading
+from spa_gripper.core.hardware.protocol import describe_flags, StatusFlag
 from spa_gripper.core.model.presets import PUMP_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
@@ -41,7 +49,8 @@ TOPICS = [
     'pub joint_states (sensor_msgs/JointState, rad)',
     'pub <finger>/pressure (sensor_msgs/FluidPressure, Pa absolute)',
     'sub <finger>/pump_command (std_msgs/Float64, rad/s)',
-    'pub /diagnostics (link state, frame rate, ages, error counters, device version)',
+    'pub /diagnostics (link state, frame rate, ages, error counters, device version, the '
+    "device's STATUS flags and counters, its last ERROR, sensor faults)",
 ]
 
 
@@ -68,14 +77,19 @@ class SensorDriver(Node):
             full_scale=values[f'{f}.pressure_full_scale'],
             low_fraction=values[f'{f}.pressure_low_fraction'],
             high_fraction=values[f'{f}.pressure_high_fraction']) for f in self.fingers]
-        self.link = HostLink(flex, pressure, max_speed, command_timeout)
+        self.link = HostLink(flex, pressure, max_speed, command_timeout,
+                             values['hello_interval'])
         self.port: Optional[serial.SerialBase] = None
         self.link_state = 'disconnected'
         self.reconnects = 0
         self.last_error = ''
         self.next_attempt = 0.0
         self.rejected = 0
-        self._rate = (time.monotonic(), 0, 0.0)
+        self._frame_times: Deque[float] = collections.deque(maxlen=4096)
+        self._faults: List[str] = [''] * len(self.fingers)
+        self._device_error_count = 0
+        self._device_flags = 0
+        self._hellos_unanswered = 0
         self.joint_pub = self.create_publisher(JointState, 'joint_states', RELIABLE)
         self.pressure_pubs = {f: self.create_publisher(FluidPressure, f'{f}/pressure', RELIABLE)
                               for f in self.fingers}
@@ -103,8 +117,9 @@ class SensorDriver(Node):
             return
         self.link.restart()
         self.link_state = 'connected'
+        self._hellos_unanswered = 1
         self.get_logger().info(f'opened {self.port_url}; saying HELLO')
-        self._write(self.link.hello_frame())
+        self._write(self.link.hello_frame(now))
 
     def _fail(self, message: str) -> None:
         if message != self.last_error:
@@ -118,6 +133,7 @@ class SensorDriver(Node):
             self.port = None
             self.reconnects += 1
         self.link_state = 'disconnected'
+        self.link.disconnect()
 
     def _write(self, data: bytes) -> None:
         if self.port is None:
@@ -141,24 +157,80 @@ class SensorDriver(Node):
             self._fail(f'read from {self.port_url} failed: {err}')
             return
         if data:
-            for reading in self.link.receive(data, now):
+            for reading in self.link.receive(data, now, self.link_timeout):
+                self._frame_times.append(now)
                 self._publish(reading)
-        if self.link.age(now) > self.link_timeout:
-            if self.link_state == 'streaming':
+            self._device_news()
+        if self.link.hello_due(now):
+            unanswered = self._hellos_unanswered
+            if unanswered <= 5 or unanswered % 10 == 0:   # the first few, then every 10th
                 self.get_logger().warning(
-                    f'no SENSOR frame for {self.link_timeout:g} s: link stale, not publishing')
-            self.link_state = 'stale' if self.link.last_reading is not None else 'connected'
-        elif self.link_state != 'streaming':
-            self.get_logger().info('SENSOR frames flowing: publishing')
-            self.link_state = 'streaming'
-            self.last_error = ''
+                    f'no VERSION after {unanswered} HELLO(s): saying HELLO again (a Mega '
+                    'resets when the port opens and its bootloader takes the first bytes)')
+            self._hellos_unanswered += 1
+            self._write(self.link.hello_frame(now))
+        self._update_state(now)
 
-    def _publish(self, reading) -> None:
-        stamp = self.get_clock().now().to_msg()
-        for name, gauge in zip(self.fingers, reading.pressures):
-            self.pressure_pubs[name].publish(
-                pressure_message(name, gauge, self.atmospheric, stamp))
-        self.joint_pub.publish(joint_state_message(self.fingers, reading.angles, stamp))
+    def _update_state(self, now: float) -> None:
+        """Set the link state from what arrived; log each change once."""
+        if self.link.version_problem:
+            state = 'incompatible'
+        elif self.link.age(now) <= self.link_timeout:
+            state = 'streaming' if self.link.compatible else 'connected'
+        elif now - self.link.last_rejected_time <= self.link_timeout:
+            state = 'rejecting'
+        else:
+            state = 'stale' if self.link.last_reading is not None else 'connected'
+        if state == self.link_state:
+            return
+        if state == 'streaming':
+            self.get_logger().info(f'SENSOR frames flowing from {self.link.version}: publishing')
+            self.last_error = ''
+        elif state == 'incompatible':
+            self.get_logger().error(f'refusing to stream: {self.link.version_problem} '
+                                    f'({self.link.version})')
+        elif state == 'rejecting':
+            self.get_logger().error(f'frames arrive but are rejected: {self.link.last_rejection}'
+                                    '; not publishing')
+        elif state == 'stale' and self.link_state == 'streaming':
+            self.get_logger().warning(
+                f'no SENSOR frame for {self.link_timeout:g} s: link stale, not publishing')
+        self.link_state = state
+
+    def _device_news(self) -> None:
+        """Log what the device said (STATUS flag changes, ERROR frames) once each."""
+        link = self.link
+        if link.counters.device_errors != self._device_error_count:
+            self._device_error_count = link.counters.device_errors
+            self.get_logger().error(f'device ERROR {link.last_device_error}',
+                                    throttle_duration_sec=1.0)
+        flags = link.last_reading.status if link.last_reading is not None else 0
+        if flags != self._device_flags:
+            if flags & ~self._device_flags:
+                self.get_logger().warning(
+                    f'device status: {describe_flags(flags) or "clear"}')
+            self._device_flags = flags
+
+    def _publish(self, reading: Reading) -> None:
+        # Stamped when the device sampled it (its clock, aligned to ours), not when read.
+        age = time.monotonic() - reading.stamp
+        stamp = (self.get_clock().now() - Duration(seconds=max(age, 0.0))).to_msg()
+        for i, fault in enumerate(reading.faults):
+            if fault != self._faults[i]:
+                if fault:
+                    self.get_logger().error(f'{self.fingers[i]} finger: {fault}; not '
+                                            'publishing its data')
+                else:
+                    self.get_logger().info(f'{self.fingers[i]} finger: sensor readings valid '
+                                           'again')
+                self._faults[i] = fault
+        healthy = reading.healthy()
+        for i in healthy:
+            self.pressure_pubs[self.fingers[i]].publish(pressure_message(
+                self.fingers[i], reading.pressures[i], self.atmospheric, stamp))
+        if healthy:
+            self.joint_pub.publish(joint_state_message(
+                [self.fingers[i] for i in healthy], [reading.angles[i] for i in healthy], stamp))
 
     # -- downstream ----------------------------------------------------------------------
     def _on_command(self, index: int, msg: Float64) -> None:
@@ -175,24 +247,55 @@ class SensorDriver(Node):
 
     def _diagnostics(self) -> None:
         now = time.monotonic()
-        counters = self.link.decoder_counters()
-        start, frames, rate = self._rate
-        if now - start >= 1.0:
-            rate = (counters.sensor_frames - frames) / (now - start)
-            self._rate = (now, counters.sensor_frames, rate)
-        level = {'streaming': DiagnosticStatus.OK, 'connected': DiagnosticStatus.WARN}.get(
-            self.link_state, DiagnosticStatus.ERROR)
-        age = self.link.age(now)
+        link = self.link
+        counters = link.decoder_counters()
+        # Published SENSOR frames over the last second (a sliding window: no lag).
+        while self._frame_times and now - self._frame_times[0] > 1.0:
+            self._frame_times.popleft()
+        rate = float(len(self._frame_times))
+        level, message = self._verdict()
+        age = link.age(now)
+        device = link.device_status
         values = {'link': self.link_state, 'port': self.port_url, 'frame_rate_hz': rate,
                   'last_frame_age_s': age if math.isfinite(age) else -1.0,
-                  'device_version': str(self.link.version or 'unknown'),
+                  'device_version': str(link.version) if link.version else 'unknown',
+                  'version_problem': link.version_problem,
+                  'device_flags': describe_flags(self._device_flags),
+                  'device_last_error': str(link.last_device_error or ''),
+                  'last_rejection': link.last_rejection,
                   'reconnects': self.reconnects, 'last_error': self.last_error,
                   'rejected_commands': self.rejected}
+        for i, name in enumerate(self.fingers):
+            values[f'{name}_sensor_fault'] = self._faults[i]
+        if device is not None:
+            values.update({f'device_{k}': v for k, v in vars(device).items() if k != 'flags'})
         values.update(vars(counters))
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [status('sensor_driver: serial link', level, self.link_state, values)]
+        arr.status = [status('sensor_driver: serial link', level, message, values)]
         self.diag_pub.publish(arr)
+
+    def _verdict(self):
+        """Return the diagnostics level and message: the worst of link, sensors and device."""
+        link = self.link
+        if self.link_state == 'incompatible':
+            return DiagnosticStatus.ERROR, f'incompatible device: {link.version_problem}'
+        if self.link_state == 'rejecting':
+            return DiagnosticStatus.ERROR, f'frames rejected: {link.last_rejection}'
+        if self.link_state != 'streaming':
+            level = DiagnosticStatus.WARN if self.link_state == 'connected' else \
+                DiagnosticStatus.ERROR
+            waiting = ' (no VERSION yet)' if link.version is None and \
+                self.link_state == 'connected' else ''
+            return level, self.link_state + waiting
+        faults = [f'{self.fingers[i]}: {f}' for i, f in enumerate(self._faults) if f]
+        if faults:
+            return DiagnosticStatus.ERROR, 'sensor fault, not publishing ' + '; '.join(faults)
+        flags = self._device_flags
+        if flags & (StatusFlag.WATCHDOG | StatusFlag.INTERLOCK | StatusFlag.STROKE_END |
+                    StatusFlag.COMMAND_REJECTED):
+            return DiagnosticStatus.WARN, f'device reports {describe_flags(flags)}'
+        return DiagnosticStatus.OK, 'streaming'
 
     def destroy_node(self) -> None:
         """Send zero speeds and close the port on the way out."""

@@ -4,7 +4,7 @@
 ``device_emulator``: a fake Arduino Mega on a pseudo-terminal, backed by the simulated plant.
 
 It opens a pty pair, links ``--link`` (default ``/tmp/spa_gripper_tty``) to the
-device side and prints that path, then speaks protocol v1 (docs/protocol.md)
+device side and prints that path, then speaks protocol v2 (docs/protocol.md)
 at ``--rate`` Hz with the same core plant as ``sim_plant``.  Faults are
 switched by lines on standard input:
 
@@ -16,6 +16,9 @@ switched by lines on standard input:
     silent S          send nothing for S seconds
     close S           close the port, reopen a new pty (same link path) after S s
     ignore_watchdog 0|1   a broken firmware that never stops the pumps
+    pressure_stuck I C    finger index I's pressure ADC reads C counts (0: open wire; -1 clears)
+    deaf_hellos N     ignore the next N HELLO frames (a Mega's bootloader after the port opens)
+    claim_version P F     answer HELLO with protocol P and F fingers (an incompatible device)
     status            print the counters as one JSON line
 
 Every PUMP frame received is logged to ``--events`` (if given) as a JSON line
@@ -37,7 +40,7 @@ import tty
 from typing import List, Optional, TextIO
 
 from spa_gripper.core.errors import SpaGripperError
-from spa_gripper.core.hardware.protocol import HEADER_SIZE
+from spa_gripper.core.hardware.protocol import FrameType, HEADER_SIZE
 from spa_gripper.core.model.presets import load_design, load_pump
 from spa_gripper.core.sim.firmware import DeviceModel
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel
@@ -114,7 +117,7 @@ class Emulator:
                 self.write(bytes(self.rng.randrange(256) for _ in range(n)))
                 self.injected['garbage_bytes'] += n
             elif verb == 'partial':
-                frame = self.device.sample(now, 0.0)
+                frame = self.device.sample(now, 0.0)[-1]
                 self.write(frame[:len(frame) // 2])
                 self.injected['partial'] += 1
             elif verb == 'flood':
@@ -128,8 +131,21 @@ class Emulator:
                 self.reopen_at = now + float(args[0])
             elif verb == 'ignore_watchdog':
                 self.device.ignore_watchdog = bool(int(args[0]))
+            elif verb == 'pressure_stuck':
+                finger, counts = int(args[0]), int(args[1])
+                if not 0 <= finger < self.device.fingers or not -1 <= counts <= 1023:
+                    raise ValueError('finger index or counts out of range')
+                if counts < 0:
+                    self.device.stuck_pressure.pop(finger, None)
+                else:
+                    self.device.stuck_pressure[finger] = counts
+            elif verb == 'deaf_hellos':
+                self.device.deaf_hellos = int(args[0])
+            elif verb == 'claim_version':
+                self.device.claimed_version = (int(args[0]), int(args[1]))
             elif verb == 'status':
                 return json.dumps({'device': vars(self.device.counters),
+                                   'status': vars(self.device.status()),
                                    'injected': self.injected,
                                    'speeds': self.device.applied_speeds(now),
                                    'link': str(self.link)})
@@ -142,9 +158,17 @@ class Emulator:
     # -- the loop ------------------------------------------------------------------------
     def step(self, now: float) -> None:
         """Emit one sample period's worth of output."""
-        frame = self.device.sample(now, self.period)
+        frames = self.device.sample(now, self.period)
         if self.master is None or now < self.silent_until:
             return
+        for frame in frames:
+            if frame[3] == FrameType.SENSOR:
+                self._send_sensor(frame, now)
+            else:
+                self.write(frame)
+
+    def _send_sensor(self, frame: bytes, now: float) -> None:
+        """Write one SENSOR frame through the line faults that are switched on."""
         if self.drop and self.rng.random() < self.drop:
             self.injected['dropped'] += 1
             return

@@ -7,7 +7,7 @@ import math
 import subprocess
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
@@ -124,7 +124,7 @@ def test_step_to_90_degrees_over_the_serial_link(rig):
         assert abs(math.degrees(final - target)) < 1.0, f
     counters = rig.driver_counters(time.monotonic())
     assert counters['link'] == 'streaming'
-    assert 'firmware 1.0.0' in counters['device_version']
+    assert counters['device_version'] == 'protocol 2, firmware 2.0.0, 2 fingers at 100 Hz'
 
 
 def _counter(c: dict, key: str) -> int:
@@ -218,6 +218,97 @@ def test_closing_and_reopening_the_port_stops_the_pumps_and_recovers(rig):
     _assert_stops_then_resumes(rig, 'close 1.0', 1.0)
     after = rig.driver_counters(time.monotonic() + 0.1)
     assert _counter(after, 'reconnects') == _counter(before, 'reconnects') + 1
+
+
+def _driver_status(rig, since: float, timeout: float = 5.0, until=None):
+    """The driver's latest diagnostic status published after ``since`` (one satisfying until)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        with rig.probe.lock:
+            found = [s for t, a in rig.diagnostics if t >= since for s in a.status
+                     if s.name == 'sensor_driver: serial link']
+        if found and (until is None or until(found[-1])):
+            return found[-1]
+        assert time.monotonic() < deadline, [(s.level, s.message) for s in found[-3:]]
+        time.sleep(0.05)
+
+
+def _values(status) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_an_open_pressure_wire_is_a_sensor_fault_and_its_finger_goes_quiet(rig):
+    rig.fault('pressure_stuck 0 0')     # left: 0 V, below the sensor's 0.5 V floor
+    t0 = time.monotonic()
+    status = _driver_status(rig, t0, until=lambda s: 'open wire' in s.message)
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'open wire' in _values(status)['left_sensor_fault']
+    assert 'pressure_sensor' in _values(status)['device_last_error'].lower()
+    rig.probe.wait_for(lambda: rig.controller_states['left'][-1][1] == 'STALE', 3.0,
+                       'the left controller to go stale')
+    t1 = time.monotonic()
+    time.sleep(0.5)
+    with rig.probe.lock:
+        recent = [j for t, j in rig.joints if t >= t1]
+    assert recent and all('left_finger_joint' not in j and 'right_finger_joint' in j
+                          for j in recent)
+    assert rig.controller_states['right'][-1][1] == 'RUNNING'
+    rig.fault('pressure_stuck 0 -1')
+    t2 = time.monotonic()
+    rig.probe.wait_for(lambda: rig.controller_states['left'][-1][1] == 'RUNNING', 5.0,
+                       'the left controller to run again')
+    status = _driver_status(rig, t2 + 1.0, until=lambda s: s.level == DiagnosticStatus.OK)
+    assert _values(status)['left_sensor_fault'] == ''
+    assert 'not publishing its data' in rig.stack.log('driver')
+
+
+def test_hello_is_repeated_until_the_device_answers(rig):
+    rig.fault('deaf_hellos 2')          # a Mega's bootloader after the port opens
+    rig.fault('close 0.3')
+    t0 = time.monotonic()
+    status = _driver_status(
+        rig, t0 + 0.5, timeout=10.0, until=lambda s: _values(s)['link'] == 'streaming' and
+        _values(s)['device_version'] != 'unknown')
+    assert int(_values(status)['hellos_sent']) >= 3
+    assert 'no VERSION after 2 HELLO(s)' in rig.stack.log('driver')
+    rig.probe.wait_running(rig.controller_states)
+
+
+def test_an_incompatible_device_is_refused_with_a_reason(rig):
+    rig.fault('claim_version 2 3')      # a three-finger device
+    rig.fault('close 0.3')
+    t0 = time.monotonic()
+    status = _driver_status(rig, t0 + 0.4, timeout=10.0,
+                            until=lambda s: _values(s)['link'] == 'incompatible')
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'device has 3 fingers, 2 configured' in status.message
+    t1 = time.monotonic()
+    time.sleep(0.5)
+    assert rig.joint_times(t1) == []
+    rig.fault('claim_version 2 2')
+    rig.fault('close 0.3')
+    _driver_status(rig, time.monotonic() + 0.4, timeout=10.0,
+                   until=lambda s: _values(s)['link'] == 'streaming')
+    rig.probe.wait_running(rig.controller_states)
+    assert 'refusing to stream: device has 3 fingers' in rig.stack.log('driver')
+
+
+def test_samples_buffered_while_the_driver_stalled_are_dropped(rig):
+    import signal
+    before = _values(_driver_status(rig, time.monotonic()))
+    driver = rig.stack.procs['driver']
+    driver.send_signal(signal.SIGSTOP)
+    time.sleep(0.5)
+    driver.send_signal(signal.SIGCONT)
+    t_resume = time.monotonic()
+    time.sleep(1.5)
+    after = _values(_driver_status(rig, time.monotonic()))
+    # 0.5 s of samples were buffered: all but the last link timeout's (0.1 s) are dropped.
+    dropped = int(after['stale_dropped']) - int(before['stale_dropped'])
+    assert 30 <= dropped <= 50, (before['stale_dropped'], after['stale_dropped'])
+    burst = [t for t in rig.joint_times(t_resume) if t < t_resume + 0.05]
+    assert len(burst) <= 15, len(burst)
+    rig.probe.wait_running(rig.controller_states)
 
 
 def test_stopped_controllers_zero_the_pumps_even_if_the_device_ignores_its_watchdog(rig):

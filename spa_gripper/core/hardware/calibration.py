@@ -20,6 +20,11 @@ from spa_gripper.core.model.units import PSI
 from spa_gripper.core.parameters import param
 
 
+SENSOR_RANGE_TOLERANCE = 0.02
+"""Fraction of the supply (20 counts, 0.1 V) a pressure reading may lie outside the sensor's
+output band and still be clipped, not a fault (offset and noise)."""
+
+
 @dataclass(frozen=True)
 class FlexCalibration:
     """
@@ -52,6 +57,12 @@ class FlexCalibration:
             raise ValueError(f'flex reading {counts} outside 0..{self.adc_max}')
         return float(np.polynomial.polynomial.polyval(counts, self.coefficients))
 
+    def fault(self, counts: int) -> str:
+        """Return why a reading cannot be a bend ('' if it can): a rail means an open or short."""
+        if not 0 < counts < self.adc_max:
+            return f'flex reading {counts} at a rail (open or shorted sensor)'
+        return ''
+
 
 @dataclass(frozen=True)
 class PressureCalibration:
@@ -82,6 +93,23 @@ class PressureCalibration:
             raise ConfigError(f'pressure full scale must be positive, got {self.full_scale}')
         if not 0.0 <= self.low_fraction < self.high_fraction <= 1.0:
             raise ConfigError('pressure output fractions must satisfy 0 <= low < high <= 1')
+
+    def fault(self, counts: int) -> str:
+        """
+        Return why a reading cannot come from a working sensor (an empty string if it can).
+
+        A reading more than ``SENSOR_RANGE_TOLERANCE`` of the supply outside the sensor's
+        output band (0.5-4.5 V) cannot come from a working sensor: near 0 V an open wire
+        or a dead sensor, near 5 V a short (docs/protocol.md, Calibration).
+        """
+        fraction = counts / self.adc_max
+        if fraction < self.low_fraction - SENSOR_RANGE_TOLERANCE:
+            return (f"pressure reading {counts} ({5.0 * fraction:.2f} V) below the sensor's "
+                    f'{5.0 * self.low_fraction:.2f} V floor: open wire or dead sensor')
+        if fraction > self.high_fraction + SENSOR_RANGE_TOLERANCE:
+            return (f"pressure reading {counts} ({5.0 * fraction:.2f} V) above the sensor's "
+                    f'{5.0 * self.high_fraction:.2f} V ceiling: shorted or overranged sensor')
+        return ''
 
     def gauge(self, counts: int) -> float:
         """Return the gauge pressure (Pa) of a reading, clipped to the sensor's range."""

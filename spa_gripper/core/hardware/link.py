@@ -18,7 +18,9 @@ from typing import List, Optional, Sequence, Tuple
 
 from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
 from spa_gripper.core.hardware.protocol import (
-    decode_sensor, DecoderStats, encode_frame, encode_pump, FrameDecoder, FrameType, ProtocolError)
+    check_payload_length, decode_error, decode_sensor, decode_status, decode_version,
+    DecoderStats, DeviceError, DeviceStatus, DeviceVersion, encode_frame, encode_pump,
+    FrameDecoder, FrameType, ProtocolError, VERSION)
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.parameters import field_specs, ParameterSpec
 
@@ -31,7 +33,14 @@ class Reading:
     status: int
     angles: Tuple[float, ...]       # rad
     pressures: Tuple[float, ...]    # Pa gauge
-    received: float                 # host time, s
+    received: float                 # host time it was read, s
+    stamp: float = math.nan         # host time it was sampled (from the device clock), s
+    faults: Tuple[str, ...] = ()    # per finger: why its data cannot be used ('' if it can)
+
+    def healthy(self) -> Tuple[int, ...]:
+        """Return the indices of the fingers whose data can be published."""
+        return tuple(i for i, fault in enumerate(self.faults or ('',) * len(self.angles))
+                     if not fault)
 
 
 @dataclass
@@ -48,6 +57,11 @@ class LinkCounters:
     duplicate_frames: int = 0
     sequence_resets: int = 0
     sensor_frames: int = 0
+    stale_dropped: int = 0
+    sensor_faults: int = 0
+    status_frames: int = 0
+    device_errors: int = 0
+    hellos_sent: int = 0
     pump_frames_sent: int = 0
     stale_command_zeroed: int = 0
 
@@ -60,19 +74,37 @@ class LinkCounters:
         self.discarded_bytes += stats.discarded_bytes
 
 
-@dataclass(frozen=True)
-class DeviceVersion:
-    """What the device said in its VERSION frame."""
+class DeviceClock:
+    """
+    Device time (u32 us, wrapping) to host time, aligned once per link.
 
-    protocol: int
-    firmware: Tuple[int, int, int]
-    fingers: int
-    sample_rate: int
+    The offset is the smallest ``received - device time`` seen (the least-delayed
+    sample), allowed to grow by ``drift`` (fraction of elapsed time, 100 ppm) so a
+    device clock slower than the host's is followed too.
+    """
 
-    def __str__(self) -> str:
-        major, minor, patch = self.firmware
-        return (f'protocol {self.protocol}, firmware {major}.{minor}.{patch}, '
-                f'{self.fingers} fingers at {self.sample_rate} Hz')
+    def __init__(self, drift: float = 1e-4) -> None:
+        self.drift = drift
+        self.offset: Optional[float] = None
+        self._last_raw: Optional[int] = None
+        self._wraps = 0
+        self._last_received = math.nan
+
+    def stamp(self, device_time_us: int, received: float) -> float:
+        """Return the host time (s) at which the device took a sample."""
+        if self._last_raw is not None and device_time_us < self._last_raw and \
+                self._last_raw - device_time_us > 0x80000000:
+            self._wraps += 1
+        self._last_raw = device_time_us
+        device = (device_time_us + (self._wraps << 32)) * 1e-6
+        candidate = received - device
+        if self.offset is None:
+            self.offset = candidate
+        else:
+            self.offset = min(self.offset + self.drift * (received - self._last_received),
+                              candidate)
+        self._last_received = received
+        return device + self.offset
 
 
 class HostLink:
@@ -90,11 +122,14 @@ class HostLink:
         layer on the host.
     command_timeout : float
         A finger whose last command is older than this is sent zero, s.
+    hello_interval : float
+        HELLO is repeated this often until a VERSION arrives, s.
 
     """
 
     def __init__(self, flex: Sequence[FlexCalibration], pressure: Sequence[PressureCalibration],
-                 max_speed: float, command_timeout: float = 0.2) -> None:
+                 max_speed: float, command_timeout: float = 0.2,
+                 hello_interval: float = 0.5) -> None:
         if len(flex) != len(pressure) or not flex:
             raise ValueError('one flex and one pressure calibration per finger')
         if not math.isfinite(max_speed) or max_speed <= 0.0:
@@ -103,10 +138,18 @@ class HostLink:
         self.pressure = tuple(pressure)
         self.max_speed = max_speed
         self.command_timeout = command_timeout
+        self.hello_interval = hello_interval
         self.counters = LinkCounters()
         self.decoder = FrameDecoder()
         self.version: Optional[DeviceVersion] = None
+        self.version_problem = ''
+        self.device_status: Optional[DeviceStatus] = None
+        self.last_device_error: Optional[DeviceError] = None
+        self.last_rejection = ''
         self.last_reading: Optional[Reading] = None
+        self.last_rejected_time = -math.inf
+        self.clock = DeviceClock()
+        self.last_hello = -math.inf
         self._last_sequence: Optional[int] = None
         self._sequence = 0
         self._commands = [0.0] * len(flex)
@@ -117,12 +160,26 @@ class HostLink:
         """Return the number of fingers on the wire."""
         return len(self.flex)
 
+    @property
+    def compatible(self) -> bool:
+        """Whether the device said a VERSION this host can stream from."""
+        return self.version is not None and not self.version_problem
+
     def restart(self) -> None:
-        """Start a new connection: fresh decoder, counters kept."""
+        """Start a new connection: fresh decoder, clock and session; counters kept."""
         self.counters.add_decoder(self.decoder.stats)
         self.decoder = FrameDecoder()
         self._last_sequence = None
+        self.disconnect()
+        self.clock = DeviceClock()
+        self.last_hello = -math.inf
+
+    def disconnect(self) -> None:
+        """Forget what the device said: a closed port has no version and no status."""
         self.version = None
+        self.version_problem = ''
+        self.device_status = None
+        self.last_reading = None
 
     def decoder_counters(self) -> LinkCounters:
         """Return the counters including the live decoder's."""
@@ -131,8 +188,14 @@ class HostLink:
         return total
 
     # -- upstream ------------------------------------------------------------------------
-    def receive(self, data: bytes, now: float) -> List[Reading]:
-        """Feed bytes from the device; return the converted SENSOR readings."""
+    def receive(self, data: bytes, now: float, max_age: float = math.inf) -> List[Reading]:
+        """
+        Feed bytes from the device; return the converted SENSOR readings to publish.
+
+        Nothing is returned before a compatible VERSION arrived. A reading sampled more
+        than ``max_age`` s before ``now`` (by the device clock: the host stalled and the
+        port buffered it) is dropped and counted, not returned with a fresh stamp.
+        """
         readings = []
         for frame in self.decoder.feed(data):
             if self._last_sequence is not None:
@@ -148,31 +211,75 @@ class HostLink:
                     self.counters.sequence_resets += 1  # the device restarted its count
             self._last_sequence = frame.sequence
             try:
-                if frame.frame_type == FrameType.SENSOR:
-                    readings.append(self._convert(frame.payload, now))
-                    self.counters.sensor_frames += 1
-                elif frame.frame_type == FrameType.VERSION:
-                    proto, major, minor, patch, fingers, rate = struct.unpack(
-                        '<BBBBBH', frame.payload)
-                    self.version = DeviceVersion(proto, (major, minor, patch), fingers, rate)
-            except (ProtocolError, ValueError, struct.error):
+                reading = self._take(frame, now)
+            except (ProtocolError, ValueError, struct.error) as err:
                 self.counters.bad_payloads += 1
-        if readings:
-            self.last_reading = readings[-1]
+                self.last_rejection = str(err)
+                self.last_rejected_time = now
+                continue
+            if reading is None:
+                continue
+            self.last_reading = reading
+            if now - reading.stamp > max_age:
+                self.counters.stale_dropped += 1
+                continue
+            if self.compatible:
+                readings.append(reading)
         return readings
+
+    def _take(self, frame, now: float) -> Optional[Reading]:
+        kind = frame.frame_type
+        if kind not in (FrameType.SENSOR, FrameType.VERSION, FrameType.STATUS,
+                        FrameType.ERROR):
+            raise ProtocolError(f'frame type 0x{kind:02x} is not sent by a device')
+        check_payload_length(kind, frame.payload, self.fingers)
+        if kind == FrameType.SENSOR:
+            reading = self._convert(frame.payload, now)
+            self.counters.sensor_frames += 1
+            return reading
+        if kind == FrameType.VERSION:
+            self.version = decode_version(frame.payload)
+            self.version_problem = ''
+            if self.version.protocol != VERSION:
+                self.version_problem = (f'device speaks protocol {self.version.protocol}, '
+                                        f'this host {VERSION}')
+            elif self.version.fingers != self.fingers:
+                self.version_problem = (f'device has {self.version.fingers} fingers, '
+                                        f'{self.fingers} configured')
+        elif kind == FrameType.STATUS:
+            self.device_status = decode_status(frame.payload)
+            self.counters.status_frames += 1
+        else:
+            self.last_device_error = decode_error(frame.payload)
+            self.counters.device_errors += 1
+        return None
 
     def _convert(self, payload: bytes, now: float) -> Reading:
         sample = decode_sensor(payload)
         if len(sample.flex_raw) != self.fingers:
-            raise ProtocolError(f'{len(sample.flex_raw)} fingers on the wire, '
+            raise ProtocolError(f'SENSOR frame with {len(sample.flex_raw)} fingers, '
                                 f'{self.fingers} configured')
+        faults = []
+        for flex, pressure, flex_raw, pressure_raw in zip(
+                self.flex, self.pressure, sample.flex_raw, sample.pressure_raw):
+            if not 0 <= flex_raw <= flex.adc_max or not 0 <= pressure_raw <= pressure.adc_max:
+                raise ProtocolError(f'SENSOR reading outside 0..1023 (flex {flex_raw}, '
+                                    f'pressure {pressure_raw})')
+            faults.append(pressure.fault(pressure_raw) or flex.fault(flex_raw))
+        if any(faults):
+            self.counters.sensor_faults += 1
         angles = tuple(c.angle(r) for c, r in zip(self.flex, sample.flex_raw))
         pressures = tuple(c.gauge(r) for c, r in zip(self.pressure, sample.pressure_raw))
-        return Reading(sample.device_time_us, sample.status, angles, pressures, now)
+        return Reading(sample.device_time_us, sample.status, angles, pressures, now,
+                       self.clock.stamp(sample.device_time_us, now), tuple(faults))
 
     def age(self, now: float) -> float:
         """Seconds since the last SENSOR reading (inf before the first)."""
         return math.inf if self.last_reading is None else now - self.last_reading.received
+
+    def hello_due(self, now: float) -> bool:
+        """Whether to (re)send HELLO now: no VERSION yet and the interval passed."""
+        return self.version is None and now - self.last_hello >= self.hello_interval
 
     # -- downstream ----------------------------------------------------------------------
     def set_command(self, finger: int, speed: float, now: float) -> float:
@@ -198,11 +305,12 @@ class HostLink:
     def commands(self, now: float) -> List[float]:
         """Return the speeds to send now: zero for a finger whose command went stale."""
         out = []
-        for speed, stamp in zip(self._commands, self._command_times):
-            stale = now - stamp > self.command_timeout
-            if stale and speed != 0.0:
+        for i, stamp in enumerate(self._command_times):
+            if now - stamp > self.command_timeout and self._commands[i] != 0.0:
+                # Counted once per stale command: the command is forgotten, not re-zeroed.
                 self.counters.stale_command_zeroed += 1
-            out.append(0.0 if stale else speed)
+                self._commands[i] = 0.0
+            out.append(self._commands[i] if now - stamp <= self.command_timeout else 0.0)
         return out
 
     def _frame(self, frame_type: int, payload: bytes = b'') -> bytes:
@@ -222,8 +330,10 @@ class HostLink:
             speeds = [0.0] * len(speeds)
         return self._frame(FrameType.PUMP, encode_pump(speeds))
 
-    def hello_frame(self) -> bytes:
-        """Return a HELLO frame."""
+    def hello_frame(self, now: float = 0.0) -> bytes:
+        """Return a HELLO frame (and note when it was sent, for :meth:`hello_due`)."""
+        self.last_hello = now
+        self.counters.hellos_sent += 1
         return self._frame(FrameType.HELLO)
 
 
@@ -250,5 +360,8 @@ DRIVER_PARAMETERS = (
                   'stop publishing, send zero speeds.', 0.01, 5.0, read_only=True),
     ParameterSpec('reconnect_interval', 'double', 0.5, 's', 'Time between attempts to reopen '
                   'the port.', 0.05, 60.0, read_only=True),
+    ParameterSpec('hello_interval', 'double', 0.5, 's', 'HELLO is repeated this often until '
+                  'the device answers VERSION (a Mega resets on port open and its bootloader '
+                  'swallows the first bytes).', 0.05, 10.0, read_only=True),
 ) + _calibration_specs()
 """The sensor_driver node's own parameters; its limits are the ``pump.*`` parameters."""

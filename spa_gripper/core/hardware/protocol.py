@@ -7,11 +7,12 @@ Frame layout (little endian)::
 
     0xA5 0x5A | version u8 | type u8 | sequence u16 | length u8 | payload | crc u16
 
-The CRC is CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF; ``binascii.crc_hqx``)
-over version..payload.  :class:`FrameDecoder` resynchronises after garbage:
-on a bad CRC, a wrong version or an oversize length it drops one byte and
-scans for the next start marker, so a valid frame hidden behind a false
-marker is never lost; every error is counted.
+The CRC is CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, xorout 0;
+``binascii.crc_hqx``) over version..payload.  :class:`FrameDecoder` checks the
+version, then the length, then the CRC, and on the first failure drops one byte
+and scans for the next start marker, so a valid frame hidden behind a false
+marker is never lost; the failing check alone is counted.  The payload codecs
+check each type's length (:func:`check_payload_length`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ from typing import List, Sequence, Tuple
 START = b'\xa5\x5a'
 
 
-VERSION = 1
+VERSION = 2
+"""Protocol version (header byte and VERSION payload); 2 since STATUS carries every counter."""
 
 
 MAX_PAYLOAD = 64
@@ -63,6 +65,63 @@ class FrameType(enum.IntEnum):
 
 class ProtocolError(ValueError):
     """A frame or payload that cannot be encoded or decoded."""
+
+
+class StatusFlag(enum.IntFlag):
+    """Bits of the status byte of SENSOR and STATUS frames."""
+
+    WATCHDOG = 0x01          # the command watchdog stopped the pumps
+    STROKE_END = 0x02        # a plunger is at a stroke end
+    PRESSURE_RANGE = 0x04    # a pressure reading is outside the sensor's output range
+    COMMAND_REJECTED = 0x08  # a command was rejected since the last SENSOR frame
+    INTERLOCK = 0x10         # the pressure interlock is cutting a pump
+
+
+def describe_flags(flags: int) -> str:
+    """Return the names of the set status bits, comma separated ('' for none)."""
+    return ', '.join(f.name.lower() for f in StatusFlag if flags & f)
+
+
+class ErrorCode(enum.IntEnum):
+    """Codes of ERROR frames (detail byte in brackets)."""
+
+    BAD_PAYLOAD = 1       # (frame type) wrong payload length for the type
+    UNKNOWN_TYPE = 2      # (frame type) a type the device does not take
+    RX_OVERRUN = 3        # (bytes lost, saturating) the receive buffer overflowed
+    PRESSURE_SENSOR = 4   # (finger index) a pressure reading outside the sensor's range
+    INTERLOCK = 5         # (finger index) the interlock started cutting that pump
+    WATCHDOG = 6          # (0) the command watchdog stopped the pumps
+
+
+_FIXED_LENGTHS = {FrameType.HELLO: 0, FrameType.VERSION: 7, FrameType.HEARTBEAT: 0,
+                  FrameType.STATUS: 17, FrameType.ERROR: 2}
+
+
+def payload_length(frame_type: int, fingers: int) -> int:
+    """
+    Return the payload length (bytes) a frame of ``frame_type`` must have.
+
+    Raises
+    ------
+    ProtocolError
+        For an unknown frame type.
+
+    """
+    if frame_type == FrameType.SENSOR:
+        return 5 + 4 * fingers
+    if frame_type == FrameType.PUMP:
+        return 2 * fingers
+    if frame_type in _FIXED_LENGTHS:
+        return _FIXED_LENGTHS[FrameType(frame_type)]
+    raise ProtocolError(f'unknown frame type 0x{frame_type:02x}')
+
+
+def check_payload_length(frame_type: int, payload: bytes, fingers: int) -> None:
+    """Raise ProtocolError unless ``payload`` has the length its type requires."""
+    wanted = payload_length(frame_type, fingers)
+    if len(payload) != wanted:
+        raise ProtocolError(f'{FrameType(frame_type).name} payload of {len(payload)} bytes, '
+                            f'{wanted} expected for {fingers} fingers')
 
 
 @dataclass(frozen=True)
@@ -215,7 +274,7 @@ def decode_sensor(payload: bytes) -> SensorSample:
 
 def encode_pump(speeds: Sequence[float]) -> bytes:
     """
-    Encode a PUMP payload: int16 per finger in units of 0.01 rad/s.
+    Encode a PUMP payload: int16 per finger in units of 0.01 rad/s, rounded half away from 0.
 
     Raises
     ------
@@ -227,7 +286,8 @@ def encode_pump(speeds: Sequence[float]) -> bytes:
     for speed in speeds:
         if not math.isfinite(speed) or abs(speed) > 32767 * PUMP_SPEED_SCALE:
             raise ProtocolError(f'pump speed {speed} rad/s cannot be encoded')
-        out += struct.pack('<h', int(round(speed / PUMP_SPEED_SCALE)))
+        units = math.floor(abs(speed) / PUMP_SPEED_SCALE + 0.5)
+        out += struct.pack('<h', int(math.copysign(min(units, 32767), speed)))
     return out
 
 
@@ -236,3 +296,95 @@ def decode_pump(payload: bytes) -> Tuple[float, ...]:
     if len(payload) % 2:
         raise ProtocolError(f'PUMP payload of {len(payload)} bytes is malformed')
     return tuple(v * PUMP_SPEED_SCALE for (v,) in struct.iter_unpack('<h', payload))
+
+
+@dataclass(frozen=True)
+class DeviceVersion:
+    """Payload of a VERSION frame."""
+
+    protocol: int
+    firmware: Tuple[int, int, int]
+    fingers: int
+    sample_rate: int
+
+    def __str__(self) -> str:
+        major, minor, patch = self.firmware
+        return (f'protocol {self.protocol}, firmware {major}.{minor}.{patch}, '
+                f'{self.fingers} fingers at {self.sample_rate} Hz')
+
+
+_VERSION_PAYLOAD = struct.Struct('<BBBBBH')
+
+
+def encode_version(version: DeviceVersion) -> bytes:
+    """Encode a VERSION payload."""
+    return _VERSION_PAYLOAD.pack(version.protocol, *version.firmware, version.fingers,
+                                 version.sample_rate)
+
+
+def decode_version(payload: bytes) -> DeviceVersion:
+    """Decode a VERSION payload; raise ProtocolError on a malformed one."""
+    if len(payload) != _VERSION_PAYLOAD.size:
+        raise ProtocolError(f'VERSION payload of {len(payload)} bytes, 7 expected')
+    proto, major, minor, patch, fingers, rate = _VERSION_PAYLOAD.unpack(payload)
+    return DeviceVersion(proto, (major, minor, patch), fingers, rate)
+
+
+@dataclass(frozen=True)
+class DeviceStatus:
+    """Payload of a STATUS frame: the flags and every device counter (since its reset)."""
+
+    flags: int = 0
+    watchdog_trips: int = 0
+    bad_crc: int = 0
+    bad_length: int = 0
+    bad_version: int = 0
+    bad_payload: int = 0
+    unknown_type: int = 0
+    rx_overruns: int = 0
+    interlock_trips: int = 0
+
+
+_STATUS_PAYLOAD = struct.Struct('<B8H')
+
+
+def encode_status(status: DeviceStatus) -> bytes:
+    """Encode a STATUS payload; counters saturate at 65535."""
+    counters = [min(max(int(v), 0), 0xFFFF) for v in (
+        status.watchdog_trips, status.bad_crc, status.bad_length, status.bad_version,
+        status.bad_payload, status.unknown_type, status.rx_overruns, status.interlock_trips)]
+    return _STATUS_PAYLOAD.pack(status.flags & 0xFF, *counters)
+
+
+def decode_status(payload: bytes) -> DeviceStatus:
+    """Decode a STATUS payload; raise ProtocolError on a malformed one."""
+    if len(payload) != _STATUS_PAYLOAD.size:
+        raise ProtocolError(f'STATUS payload of {len(payload)} bytes, 17 expected')
+    return DeviceStatus(*_STATUS_PAYLOAD.unpack(payload))
+
+
+@dataclass(frozen=True)
+class DeviceError:
+    """Payload of an ERROR frame."""
+
+    code: int
+    detail: int
+
+    def __str__(self) -> str:
+        try:
+            name = ErrorCode(self.code).name
+        except ValueError:
+            name = f'code {self.code}'
+        return f'{name} ({self.detail})'
+
+
+def encode_error(error: DeviceError) -> bytes:
+    """Encode an ERROR payload."""
+    return struct.pack('<BB', error.code & 0xFF, error.detail & 0xFF)
+
+
+def decode_error(payload: bytes) -> DeviceError:
+    """Decode an ERROR payload; raise ProtocolError on a malformed one."""
+    if len(payload) != 2:
+        raise ProtocolError(f'ERROR payload of {len(payload)} bytes, 2 expected')
+    return DeviceError(*struct.unpack('<BB', payload))
