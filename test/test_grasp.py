@@ -117,6 +117,19 @@ def _fed(designs, pump, thetas=(0.0, 0.0), t=0.0):
     return c
 
 
+def test_not_ready_until_each_controller_receives_its_reference(designs, pump):
+    c = Coordinator(CoordinatorConfig(designs['design1'], pump))
+    c.reference_listeners('left', 0)
+    _feed(c, 0.0)
+    c.step(0.0)
+    assert c.state == GripperState.STARTING
+    assert 'left controller to receive left/reference' in c.message, c.message
+    c.reference_listeners('left', 1)
+    _feed(c, 0.01)
+    c.step(0.01)
+    assert c.state == IDLE, c.message
+
+
 def test_requests_are_validated(designs, pump):
     c = _fed(designs, pump)
     for bad in (math.nan, math.inf, -0.1, 5.0, 'x'):

@@ -91,6 +91,8 @@ class CoordinatorNode(Node):
         self.add_on_set_parameters_callback(
             on_set_validator(self, SPEC, values, self._apply_parameters))
         self.core = Coordinator(config, 1.0 / rate)
+        for f in FINGERS:
+            self.core.reference_listeners(f, 0)   # until the transport says otherwise
         self.period = 1.0 / rate
         # The core is shared with the service node's thread: every access holds this.
         self.changed = threading.Condition()
@@ -174,6 +176,11 @@ class CoordinatorNode(Node):
         """Run one control period: step the core, stream the references, wake the services."""
         with self.changed:
             now = time.monotonic()
+            if self.core.state == GripperState.STARTING:
+                # Ready needs each controller matched to its reference (a graph query: only
+                # while starting).
+                for f in FINGERS:
+                    self.core.reference_listeners(f, self.ref_pubs[f].get_subscription_count())
             refs = self.core.step(now)
             self._stream(refs, now)
             self._publish_forces(now)

@@ -252,6 +252,7 @@ class FingerWatch:
     controller: Optional[ControllerState] = None
     controller_since: float = -math.inf    # since when its state is unacceptable
     output_stamp: float = -math.inf        # last pump command seen
+    listening: bool = True                 # the controller receives our references
 
 
 class Coordinator:
@@ -482,6 +483,16 @@ class Coordinator:
         """Note that ``finger``'s controller commanded its pump at time ``t``."""
         self.watch[finger].output_stamp = t
 
+    def reference_listeners(self, finger: str, count: int) -> None:
+        """
+        Note how many subscribers ``finger``'s reference has (the transport's match count).
+
+        Until it has one the gripper is not ready: a controller that runs and commands its
+        pump but has not been matched to our references yet would miss the first move (seen
+        live: a goal right after IDLE left one finger at 0 deg).
+        """
+        self.watch[finger].listening = count > 0
+
     def measurements_fresh(self, t: float) -> bool:
         """Whether both fingers were measured within ``stale_timeout`` of ``t``."""
         return self._fresh(t)
@@ -525,6 +536,8 @@ class Coordinator:
                 out.append(f'{f} controller ({name})')
             elif t - w.output_stamp > cfg.controller_timeout:
                 out.append(f'{f} controller pump commands')
+            elif not w.listening:
+                out.append(f'{f} controller to receive {f}/reference')
             if t - w.stamp > cfg.stale_timeout:
                 out.append(f'{f} measurements')
         return out
