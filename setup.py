@@ -34,6 +34,7 @@ setup(
             'sim_demo = spa_gripper.tools.sim_demo:main',
             'sensor_driver = spa_gripper.nodes.sensor_driver:main',
             'device_emulator = spa_gripper.tools.device_emulator:main',
+            'firmware_bench = spa_gripper.tools.firmware_bench:main',
             'calibrate_flex = spa_gripper.tools.calibrate_flex:main',
             'coordinator = spa_gripper.nodes.coordinator:main',
             'bringup = spa_gripper.tools.bringup:main',

@@ -39,10 +39,10 @@ constexpr float kHighFraction = 0.9f;
 constexpr float kRangeTolerance = 0.02f;         // fraction of the supply
 constexpr uint16_t counts_of_pressure(float gauge_pa) {
   return static_cast<uint16_t>(
-      1023.0f * (kLowFraction + (kHighFraction - kLowFraction) * gauge_pa / kFullScalePa) +
-      0.999f);
+      1023.0f * (kLowFraction + (kHighFraction - kLowFraction) * gauge_pa / kFullScalePa));
 }
-// At or above this reading a pump may only retract (rounded up: never above the safe pressure).
+// At or above this reading a pump may only retract (rounded down: the reading that trips it
+// is at or below the safe pressure, never above).
 constexpr uint16_t kInterlockCounts = counts_of_pressure(SPA_SAFE_PRESSURE_PA);
 // Outside [kSensorLowCounts, kSensorHighCounts] a reading is a sensor fault.
 constexpr uint16_t kSensorLowCounts =
