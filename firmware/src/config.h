@@ -44,6 +44,12 @@ constexpr uint16_t counts_of_pressure(float gauge_pa) {
 // At or above this reading a pump may only retract (rounded down: the reading that trips it
 // is at or below the safe pressure, never above).
 constexpr uint16_t kInterlockCounts = counts_of_pressure(SPA_SAFE_PRESSURE_PA);
+// The motor keeps turning for its lag (~10 ms) after the interlock cuts it, so at speed the
+// trip point is lowered ahead of it: by kLagMargin of the safe pressure at full speed,
+// proportionally less below (measured in simavr against the core plant: without it, full
+// speed overshot the safe pressure by 4.6 %).
+constexpr float kLagMargin = 0.05f;
+constexpr uint16_t kZeroCounts = counts_of_pressure(0.0f);
 // Outside [kSensorLowCounts, kSensorHighCounts] a reading is a sensor fault.
 constexpr uint16_t kSensorLowCounts =
     static_cast<uint16_t>(1023.0f * (kLowFraction - kRangeTolerance) + 0.999f);

@@ -168,7 +168,11 @@ void Device::sample_pressures() {
     if (fault && !pressure_fault_[i]) send_error(protocol::kErrPressureSensor, i);
     pressure_fault_[i] = fault;
     // A dead sensor cannot show the pressure: treat it as at the limit (retract only).
-    const bool over = counts >= config::kInterlockCounts || fault;
+    const int16_t speed = speed_centi_[i] > 0 ? speed_centi_[i] : 0;
+    const uint16_t lead = static_cast<uint16_t>(
+        config::kLagMargin * (config::kInterlockCounts - config::kZeroCounts) * speed /
+        config::kMaxSpeedCenti);
+    const bool over = counts >= config::kInterlockCounts - lead || fault;
     if (over && !interlocking_[i] && speed_centi_[i] > 0) {
       bump(counters_.interlock_trips);
       send_error(protocol::kErrInterlock, i);

@@ -69,7 +69,7 @@ def symbol_address(elf: Path, name: str) -> int:
 
 
 def millivolts(counts: int) -> int:
-    """The input voltage (mV) the AVR's ADC reads as ``counts``, rounded up (it truncates)."""
+    """Return the input (mV) the AVR's ADC reads as ``counts`` (rounded up: it truncates)."""
     return min(int(math.ceil(counts * SUPPLY_MV / ADC_MAX)), int(SUPPLY_MV))
 
 
@@ -112,7 +112,7 @@ class Bench:
         return True
 
     def status(self) -> dict:
-        """What ``status`` prints."""
+        """Return what ``status`` prints."""
         t_us, duty_l, duty_r, fwd_l, fwd_r, worst, free_ram, to_host, from_host = self.report
         wall = time.monotonic() - self.started
         return {'sim_time_s': t_us * 1e-6, 'real_time_factor': t_us * 1e-6 / wall if wall else 0,
@@ -120,7 +120,7 @@ class Bench:
                 'worst_loop_us': worst, 'free_ram_bytes': free_ram,
                 'bytes_to_host': to_host, 'bytes_from_host': from_host,
                 'pressures_pa': [m.pressure for m in self.plant.measure()],
-                'object': self.judge.outcome if self.judge is not None else '',
+                'object': self.judge.outcome() if self.judge is not None else '',
                 'lifting': bool(self.plant.lifting)}
 
     def command(self, line: str) -> Optional[str]:

@@ -1,0 +1,133 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The real firmware in simavr under the whole host stack: a step, and a grasp with a lift."""
+
+import json
+import math
+from pathlib import Path
+import subprocess
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from spa_gripper.core.model.finger import FINGERS
+from spa_gripper.core.sim.closed_loop import settling_time
+from std_msgs.msg import Float64, String
+from std_srvs.srv import Trigger
+
+from .harness import next_domain_id, Probe, Stack
+from .test_firmware import Device, needs_firmware
+from .test_gripper import _latched
+
+NS = '/spa_gripper'
+
+
+class Rig:
+    """firmware_bench + sensor_driver + two controllers, and a probe (test_serial_link's)."""
+
+    def __init__(self, tmp_path: Path) -> None:
+        self.device = Device('firmware', tmp_path, '--seed', '5')
+        self.device.port.close()    # the driver owns the port
+        stack = self.device.stack
+        stack.start('driver', 'sensor_driver', '-p', f'port:={self.device.link}')
+        for f in FINGERS:
+            stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}',
+                        '-r', f'__node:=controller_{f}')
+        self.probe = Probe(stack.domain_id)
+        self.joints = self.probe.record(JointState, f'{NS}/joint_states',
+                                        qos_profile_sensor_data,
+                                        lambda m: dict(zip(m.name, m.position)))
+        self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
+        self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
+                          for f in FINGERS}
+        self.states = self.probe.controller_states()
+        self.probe.wait_running(self.states, 60.0)
+
+    def close(self) -> None:
+        self.probe.close()
+        self.device.stack.stop()
+
+
+@needs_firmware
+def test_a_90_degree_step_through_the_firmware_settles_like_the_simulation(tmp_path):
+    rig = Rig(tmp_path)
+    try:
+        target = math.pi / 2
+        t0 = time.monotonic()
+        for pub in rig.setpoints.values():
+            pub.publish(Float64(data=target))
+        time.sleep(5.0)
+        for f in FINGERS:
+            with rig.probe.lock:
+                rows = np.array([(t, j[f'{f}_finger_joint']) for t, j in rig.joints
+                                 if t >= t0])
+            # The tolerance of the step against sim_plant and device_emulator
+            # (test_serial_link): settled within 4 s, final within 1 deg.
+            assert settling_time(rows[:, 0] - t0, rows[:, 1], target) < 4.0, f
+            final = rows[rows[:, 0] > rows[-1, 0] - 0.5, 1].mean()
+            assert abs(math.degrees(final - target)) < 1.0, f
+        with rig.probe.lock:
+            found = [s for _, a in rig.diagnostics for s in a.status
+                     if s.name == 'sensor_driver: serial link']
+        values = {kv.key: kv.value for kv in found[-1].values}
+        assert values['link'] == 'streaming'
+        assert values['device_version'] == 'protocol 2, firmware 2.0.0, 2 fingers at 100 Hz'
+        assert int(values['crc_errors']) == 0 and int(values['lost_frames']) == 0
+    finally:
+        rig.close()
+
+
+@needs_firmware
+def test_grasp_hold_lift_and_release_through_the_firmware(tmp_path):
+    stack = Stack(next_domain_id(), tmp_path)
+    link = tmp_path / 'tty'
+    bench = stack.start_plain('firmware', 'firmware_bench', '--link', str(link), '--object',
+                              'sponge', '--object-offset', '0.0005', '--seed', '2',
+                              stdin=subprocess.PIPE)
+    deadline = time.monotonic() + 30
+    while not link.is_symlink():
+        assert time.monotonic() < deadline, stack.log('firmware')
+        time.sleep(0.05)
+    stack.start_plain('bringup', 'bringup', '--hardware', '--port', str(link))
+    probe = Probe(stack.domain_id)
+    try:
+        states = probe.record(String, f'{NS}/state', _latched(), lambda m: m.data)
+        probe.wait_for(lambda: states and states[-1][1] == 'IDLE', 60.0, 'state IDLE')
+        client = probe.node.create_client(Trigger, f'{NS}/grasp')
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(Trigger.Request())
+        probe.wait_for(future.done, 30.0, 'the grasp to answer')
+        reply = future.result()
+        assert reply.success and 'holding' in reply.message, reply.message
+
+        def say(line: str) -> dict:
+            marker = len(stack.log('firmware').splitlines())
+            bench.stdin.write((line + '\n').encode())
+            bench.stdin.flush()
+            end = time.monotonic() + 5
+            while time.monotonic() < end:
+                new = stack.log('firmware').splitlines()[marker:]
+                found = [ln for ln in new if ln.startswith('{') or ln == 'ok']
+                if found:
+                    return json.loads(found[-1]) if found[-1].startswith('{') else {}
+                time.sleep(0.05)
+            raise AssertionError(f'no reply to {line}')
+
+        say('lift 1')
+        time.sleep(1.5)
+        assert states[-1][1] == 'HOLDING'
+        status = say('status')
+        assert status['lifting'] and status['object'] == 'held', status
+        say('lift 0')
+        release = probe.node.create_client(Trigger, f'{NS}/release')
+        assert release.wait_for_service(timeout_sec=10.0)
+        future = release.call_async(Trigger.Request())
+        probe.wait_for(future.done, 30.0, 'the release to answer')
+        assert future.result().success, future.result().message
+        probe.wait_for(lambda: states[-1][1] == 'IDLE', 5.0, 'IDLE after the release')
+        assert 'Traceback' not in stack.log('bringup')
+    finally:
+        probe.close()
+        stack.stop()
