@@ -10,7 +10,8 @@
 // Usage: firmware_bench_sim ELF LINK WORST_LOOP_ADDR FREE_RAM_ADDR REALTIME
 //   every simulated ms it writes one report (little endian):
 //     u32 simulated time (us), u8 duty[2] (0-255), u8 forward[2] (0/1),
-//     u16 worst loop (us), u16 free RAM (bytes), u32 bytes to the host, u32 bytes from it
+//     u16 worst loop (us), u16 free RAM (bytes), u32 bytes to the host, u32 bytes from it,
+//     u32 output changes, u16 latency (us) of the last change after the last host byte
 //   and then reads u16 millivolts[4] (A0, A1, A2, A3) for the next ms.
 // simavr 1.6 does not drive the PWM output IRQs of these timers (phase-correct mode), so the
 // duty is read from OCRnA and the COMnA1 bit, the direction and full-on levels from the ports.
@@ -169,6 +170,10 @@ int main(int argc, char** argv) {
   const avr_cycle_count_t per_ms = avr->frequency / 1000;
   const avr_cycle_count_t per_byte = avr->frequency / 11520;   // 10 bits at 115200 baud
   avr_cycle_count_t next_byte = 0;
+  avr_cycle_count_t last_rx_cycle = 0;
+  uint32_t changes = 0;
+  uint16_t latency_us = 0xFFFF;
+  uint8_t outputs[5] = {0};
   const double wall_start = wall_now();
   uint32_t sim_ms = 0;
   int code = 0;
@@ -182,8 +187,21 @@ int main(int argc, char** argv) {
         --from_host_size;
         ++bytes_from_host;
         next_byte = avr->cycle + per_byte;
+        last_rx_cycle = avr->cycle;
       }
       const int state = avr_run(avr);
+      // Command-to-output latency: a change of a duty or a direction pin, timed from the
+      // last byte the host sent (the end of the PUMP frame that caused it).
+      const uint8_t now_out[5] = {avr->data[kOCR3AL], avr->data[kOCR4AL],
+                                  (uint8_t)(avr->data[kTCCR3A] & 0x80),
+                                  (uint8_t)(avr->data[kTCCR4A] & 0x80),
+                                  (uint8_t)(avr->data[kPORTA] & 0x03)};
+      if (memcmp(now_out, outputs, sizeof(outputs))) {
+        memcpy(outputs, now_out, sizeof(outputs));
+        ++changes;
+        const avr_cycle_count_t lag = (avr->cycle - last_rx_cycle) / (avr->frequency / 1000000);
+        latency_us = lag > 0xFFFE ? 0xFFFE : (uint16_t)lag;
+      }
       if (state == cpu_Done || state == cpu_Crashed) {
         fprintf(stderr, "firmware_bench_sim: the firmware stopped (state %d) at %u ms\n", state,
                 sim_ms);
@@ -193,7 +211,7 @@ int main(int argc, char** argv) {
     }
     ++sim_ms;
     // The motor outputs: duty from OCRnA while the timer drives the pin, else the pin level.
-    uint8_t report[20];
+    uint8_t report[26];
     const uint8_t pwm_on[2] = {avr->data[kTCCR3A] & 0x80, avr->data[kTCCR4A] & 0x80};
     const uint8_t ocr[2] = {avr->data[kOCR3AL], avr->data[kOCR4AL]};
     const uint8_t level[2] = {(avr->data[kPORTE] >> 3) & 1, (avr->data[kPORTH] >> 3) & 1};
@@ -209,6 +227,8 @@ int main(int argc, char** argv) {
     memcpy(report + 10, &free_ram, 2);
     memcpy(report + 12, &bytes_to_host, 4);
     memcpy(report + 16, &bytes_from_host, 4);
+    memcpy(report + 20, &changes, 4);
+    memcpy(report + 24, &latency_us, 2);
     if (write_all(STDOUT_FILENO, report, sizeof(report))) break;
     uint16_t millivolts[4];
     if (read_all(STDIN_FILENO, millivolts, sizeof(millivolts))) break;

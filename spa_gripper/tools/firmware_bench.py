@@ -39,9 +39,9 @@ from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel
 
-REPORT = struct.Struct('<IBBBBHHII')
+REPORT = struct.Struct('<IBBBBHHIIIH')
 """One simulated millisecond from the simulator: time, duty x2, forward x2, worst loop,
-free RAM, bytes to and from the host."""
+free RAM, bytes to and from the host, output changes, the last change's latency (us)."""
 
 INPUTS = struct.Struct('<4H')
 """The ADC inputs of the next millisecond, mV: A0 flex left, A1 pressure left, A2, A3 right."""
@@ -83,7 +83,8 @@ class Bench:
         self.max_speed = max_speed
         self.proc = subprocess.Popen(sim, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         self.stuck: Dict[int, int] = {}
-        self.report = (0, 0, 0, 0, 0, 0, 0, 0, 0)
+        self.report = (0,) * 11
+        self.latencies: List[int] = []    # us, one per output change, the last 1000
         self.started = time.monotonic()
         self.duties = (0.0, 0.0)
 
@@ -92,7 +93,10 @@ class Bench:
         data = self.proc.stdout.read(REPORT.size)
         if len(data) < REPORT.size:
             return False
+        changes_before = self.report[9]
         self.report = REPORT.unpack(data)
+        if self.report[9] != changes_before and self.report[10] != 0xFFFF:
+            self.latencies = (self.latencies + [self.report[10]])[-1000:]
         _, duty_l, duty_r, fwd_l, fwd_r = self.report[:5]
         for name, duty, forward in zip(self.plant.names, (duty_l, duty_r), (fwd_l, fwd_r)):
             speed = duty / 255.0 * self.max_speed
@@ -113,7 +117,8 @@ class Bench:
 
     def status(self) -> dict:
         """Return what ``status`` prints."""
-        t_us, duty_l, duty_r, fwd_l, fwd_r, worst, free_ram, to_host, from_host = self.report
+        t_us, duty_l, duty_r, fwd_l, fwd_r, worst, free_ram, to_host, from_host = \
+            self.report[:9]
         wall = time.monotonic() - self.started
         return {'sim_time_s': t_us * 1e-6, 'real_time_factor': t_us * 1e-6 / wall if wall else 0,
                 'duty': [duty_l, duty_r], 'forward': [fwd_l, fwd_r],
@@ -121,7 +126,8 @@ class Bench:
                 'bytes_to_host': to_host, 'bytes_from_host': from_host,
                 'pressures_pa': [m.pressure for m in self.plant.measure()],
                 'object': self.judge.outcome() if self.judge is not None else '',
-                'lifting': bool(self.plant.lifting)}
+                'lifting': bool(self.plant.lifting),
+                'output_changes': self.report[9], 'command_to_output_us': self.latencies}
 
     def command(self, line: str) -> Optional[str]:
         """Apply one standard-input line; return the reply."""
