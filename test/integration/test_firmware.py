@@ -234,10 +234,12 @@ def test_the_interlock_holds_the_safe_pressure_under_full_speed(firmware):
     after = firmware.status()
     assert after['interlock_trips'] - before['interlock_trips'] >= 2   # both fingers
     assert any(s.status & StatusFlag.INTERLOCK for _, s in samples)
-    # Held at the safe pressure: never more than the motor's lag lets through.
-    assert pressures.max() <= 1.03 * safe, pressures.max()
+    # Held at the safe pressure, the trip point lowered ahead of the motor's lag: never above
+    # it by more than one sensor count (674 Pa; 99.4 % of safe measured, 104.6 % without).
+    count = PressureCalibration().full_scale / (0.8 * 1023)
+    assert pressures.max() <= safe + count, pressures.max()
     late = pressures[-50:]
-    assert np.all(late >= 0.93 * safe) and np.all(late <= 1.03 * safe), late.min()
+    assert np.all(late >= 0.93 * safe), late.min()
     # Retracting is always allowed: the pressure falls.
     for _ in range(100):
         for i in range(2):
