@@ -12,7 +12,10 @@
 //     u32 simulated time (us), u8 duty[2] (0-255), u8 forward[2] (0/1),
 //     u16 worst loop (us), u16 free RAM (bytes), u32 bytes to the host, u32 bytes from it,
 //     u32 output changes, u16 latency (us) of the last change after the last host byte
-//   and then reads u16 millivolts[4] (A0, A1, A2, A3) for the next ms.
+//   and then reads u16 millivolts[4] (A0, A1, A2, A3) for the next ms, and u16 op, u16 arg:
+//   a line fault on the device-to-host side (0 none; 1 garbage: arg random bytes now;
+//   2 silent: the line drops everything for arg ms; 3 close: the port vanishes and comes
+//   back on a new pty behind the same link after arg ms, a pulled cable).
 // simavr 1.6 does not drive the PWM output IRQs of these timers (phase-correct mode), so the
 // duty is read from OCRnA and the COMnA1 bit, the direction and full-on levels from the ports.
 #define _GNU_SOURCE
@@ -174,6 +177,7 @@ int main(int argc, char** argv) {
   uint32_t changes = 0;
   uint16_t latency_us = 0xFFFF;
   uint8_t outputs[5] = {0};
+  uint32_t rng = 12345u, silent_until_ms = 0, reopen_at_ms = 0;
   const double wall_start = wall_now();
   uint32_t sim_ms = 0;
   int code = 0;
@@ -230,11 +234,33 @@ int main(int argc, char** argv) {
     memcpy(report + 20, &changes, 4);
     memcpy(report + 24, &latency_us, 2);
     if (write_all(STDOUT_FILENO, report, sizeof(report))) break;
-    uint16_t millivolts[4];
-    if (read_all(STDIN_FILENO, millivolts, sizeof(millivolts))) break;
-    for (int i = 0; i < 4; ++i) avr_raise_irq(adc[i], millivolts[i]);
+    uint16_t inputs[6];
+    if (read_all(STDIN_FILENO, inputs, sizeof(inputs))) break;
+    for (int i = 0; i < 4; ++i) avr_raise_irq(adc[i], inputs[i]);
+    if (inputs[4] == 1) {
+      for (uint16_t i = 0; i < inputs[5] && to_host_size < sizeof(to_host); ++i) {
+        rng = rng * 1103515245u + 12345u;
+        to_host[to_host_size++] = (uint8_t)(rng >> 16);
+      }
+    } else if (inputs[4] == 2) {
+      silent_until_ms = sim_ms + inputs[5];
+    } else if (inputs[4] == 3 && master >= 0) {
+      close(master);
+      master = -1;
+      unlink(argv[2]);
+      reopen_at_ms = sim_ms + inputs[5];
+    }
+    if (master < 0 && sim_ms >= reopen_at_ms) {
+      master = open_pty(argv[2]);
+      if (master < 0) {
+        fprintf(stderr, "firmware_bench_sim: cannot reopen %s\n", argv[2]);
+        code = 1;
+        break;
+      }
+    }
+    if (master < 0 || sim_ms < silent_until_ms) to_host_size = 0;   // the line drops it
     // The serial line: what the firmware sent goes out, what the host sent is queued.
-    if (to_host_size) {
+    if (master >= 0 && to_host_size) {
       ssize_t n = write(master, to_host, to_host_size);
       if (n > 0) {
         memmove(to_host, to_host + n, to_host_size - (size_t)n);
@@ -247,7 +273,7 @@ int main(int argc, char** argv) {
     }
     uint8_t chunk[512];
     ssize_t got;
-    while ((got = read(master, chunk, sizeof(chunk))) > 0) {
+    while (master >= 0 && (got = read(master, chunk, sizeof(chunk))) > 0) {
       for (ssize_t i = 0; i < got && from_host_size < sizeof(from_host); ++i) {
         from_host[(from_host_head + from_host_size) % sizeof(from_host)] = chunk[i];
         ++from_host_size;
@@ -262,7 +288,7 @@ int main(int argc, char** argv) {
     }
   }
 out:
-  close(master);
+  if (master >= 0) close(master);
   unlink(argv[2]);
   return code;
 }

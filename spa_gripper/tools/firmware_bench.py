@@ -17,7 +17,11 @@ It prints the link path once the pty exists, and on standard input takes ``statu
 (prints one JSON line: simulated time, real-time factor, bytes each way, worst loop time
 and free RAM as the firmware measured them, the plant's pressures, the object's outcome),
 ``stuck I MV`` (finger I's pressure input reads MV millivolts; -1 clears: an open wire
-reads 0), ``lift 0|1`` (the arm lifts the object, as sim_plant's ``sim/lift``) and ``quit``.
+reads 0), ``lift 0|1`` (the arm lifts the object, as sim_plant's ``sim/lift``), the line
+faults of ``device_emulator`` that apply to a real UART: ``garbage N`` (N random bytes to the
+host), ``silent S`` (the line drops the device's bytes for S s), ``close S`` (the port
+vanishes and comes back on a new pty behind the same link after S s: a pulled cable), and
+``quit``.
 """
 
 from __future__ import annotations
@@ -43,8 +47,13 @@ REPORT = struct.Struct('<IBBBBHHIIIH')
 """One simulated millisecond from the simulator: time, duty x2, forward x2, worst loop,
 free RAM, bytes to and from the host, output changes, the last change's latency (us)."""
 
-INPUTS = struct.Struct('<4H')
-"""The ADC inputs of the next millisecond, mV: A0 flex left, A1 pressure left, A2, A3 right."""
+INPUTS = struct.Struct('<6H')
+"""The ADC inputs of the next millisecond, mV (A0 flex left, A1 pressure left, A2, A3 right),
+then a line fault for the simulator: op (0 none, 1 garbage, 2 silent, 3 close) and its argument
+(bytes or ms)."""
+
+LINE_FAULTS = {'garbage': (1, 1.0), 'silent': (2, 1000.0), 'close': (3, 1000.0)}
+"""Standard-input verb -> (op, scale of its argument: bytes, or s to ms)."""
 
 ADC_MAX = 1023
 SUPPLY_MV = 5000.0
@@ -83,6 +92,7 @@ class Bench:
         self.max_speed = max_speed
         self.proc = subprocess.Popen(sim, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         self.stuck: Dict[int, int] = {}
+        self.fault = (0, 0)    # the line fault to send with the next inputs
         self.report = (0,) * 11
         self.latencies: List[int] = []    # us, one per output change, the last 1000
         self.started = time.monotonic()
@@ -108,8 +118,9 @@ class Bench:
         inputs = []
         for i, m in enumerate(self.plant.measure()):
             inputs += [millivolts(m.flex_raw), self.stuck.get(i, millivolts(m.pressure_raw))]
+        fault, self.fault = self.fault, (0, 0)
         try:
-            self.proc.stdin.write(INPUTS.pack(*inputs))
+            self.proc.stdin.write(INPUTS.pack(*inputs, *fault))
             self.proc.stdin.flush()
         except BrokenPipeError:
             return False
@@ -137,6 +148,13 @@ class Bench:
         try:
             if words[0] == 'status':
                 return json.dumps(self.status())
+            if words[0] in LINE_FAULTS:
+                op, scale = LINE_FAULTS[words[0]]
+                amount = int(round(float(words[1]) * scale))
+                if not 0 <= amount <= 60000:
+                    raise ValueError('out of range')
+                self.fault = (op, amount)
+                return 'ok'
             if words[0] == 'lift':
                 if self.judge is None:
                     raise ValueError('no object in the simulation')

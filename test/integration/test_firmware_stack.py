@@ -131,3 +131,35 @@ def test_grasp_hold_lift_and_release_through_the_firmware(tmp_path):
     finally:
         probe.close()
         stack.stop()
+
+
+@needs_firmware
+def test_garbage_and_a_pulled_cable_between_the_firmware_and_the_driver(tmp_path):
+    rig = Rig(tmp_path)
+    try:
+        def driver(since: float) -> dict:
+            rig.probe.wait_for(lambda: any(
+                t >= since for t, a in rig.diagnostics for s in a.status
+                if s.name == 'sensor_driver: serial link'), 5.0, 'driver diagnostics')
+            with rig.probe.lock:
+                found = [s for t, a in rig.diagnostics if t >= since for s in a.status
+                         if s.name == 'sensor_driver: serial link']
+            return {kv.key: kv.value for kv in found[-1].values}
+
+        before = driver(time.monotonic())
+        assert rig.device.command('garbage 400') == 'ok'
+        time.sleep(1.5)
+        after = driver(time.monotonic())
+        assert int(after['discarded_bytes']) > int(before['discarded_bytes'])
+        assert after['link'] == 'streaming'
+        assert rig.states['left'][-1][1] == 'RUNNING'
+        # The cable: the port vanishes for 1 s, the driver reopens it, the stack resumes.
+        assert rig.device.command('close 1.0') == 'ok'
+        rig.probe.wait_for(lambda: rig.states['left'][-1][1] == 'STALE', 5.0, 'STALE')
+        rig.probe.wait_running(rig.states, 15.0)
+        resumed = driver(time.monotonic() + 0.5)
+        assert int(resumed['reconnects']) == int(before['reconnects']) + 1
+        assert resumed['link'] == 'streaming'
+        assert resumed['device_version'].startswith('protocol 2, firmware 2.0.0')
+    finally:
+        rig.close()
