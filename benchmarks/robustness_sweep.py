@@ -1,0 +1,118 @@
+#!/usr/bin/env python3
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Robustness beyond the family the controller was tuned on: steps on fingers drawn wider.
+
+The production controller (tuned on the nominal design) steps 0 -> 60 deg and 0 -> 90 deg on
+fingers drawn wider than the presets' spreads (issue 15): static gain +-30 %, damping ratio
+U(0.35, 0.8), natural frequency +-10 %, motor lag 40 ms, leak time constant U(60, 120) s, sensor
+noise doubled; the plant has no pressure interlock (the controller's governor alone holds the
+pressure: a rig without a device interlock).  Per step: overshoot, the peak true pressure
+against the controller's ceiling (95 % of safe) and the safe pressure, the final error, and
+whether the target is reachable under the ceiling at all (the finger's true static gain times
+the ceiling).  A step fails on overshoot > 5 %, a true pressure above the ceiling, or a miss
+> 0.5 deg that the controller did not report (it has no unreachable-target report yet).
+
+Usage: python benchmarks/robustness_sweep.py [--draws 6] [--seed 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+import math
+import sys
+from typing import List
+
+import numpy as np
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
+from spa_gripper.core.sim.closed_loop import simulate, step_metrics
+from spa_gripper.core.sim.plant import FingerTruth, GripperPlant, SensorModel
+
+T_STEP = 0.5
+DURATION = 8.0
+TARGETS = (math.radians(60.0), math.radians(90.0))
+
+
+def wide_truth(design, rng: np.random.Generator) -> FingerTruth:
+    """One finger drawn from the wider family of this sweep."""
+    base = FingerTruth.nominal(design)
+    return replace(base, omega_n=base.omega_n * rng.uniform(0.9, 1.1),
+                   damping_ratio=rng.uniform(0.35, 0.8),
+                   static_gain=design.static_gain * rng.uniform(0.7, 1.3),
+                   leak_time_constant=rng.uniform(60.0, 120.0), motor_time_constant=0.04)
+
+
+def main() -> int:
+    """Run the sweep; print every step and the failures per design."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--draws', type=int, default=6, help='fingers per design and target')
+    parser.add_argument('--seed', type=int, default=7)
+    args = parser.parse_args()
+    pump = load_pump()
+    noise = SensorModel()
+    noisy = replace(noise, flex_noise_std=2 * noise.flex_noise_std,
+                    pressure_noise_std=2 * noise.pressure_noise_std)
+    rng = np.random.default_rng(args.seed)
+    total = len(DESIGN_NAMES) * len(TARGETS) * args.draws
+    done = 0
+    rows: List[tuple] = []
+    for name in DESIGN_NAMES:
+        design = load_design(name)
+        config = ControllerConfig(design, pump)
+        ceiling = config.pressure_ceiling
+        for target in TARGETS:
+            for draw in range(args.draws):
+                truth = wide_truth(design, rng)
+                plant = GripperPlant(design, pump, ('left',), seed=int(rng.integers(1 << 30)),
+                                     truths=[truth], sensor_model=noisy,
+                                     pressure_limit=math.inf)
+                trace = simulate(plant, {'left': FingerController(config)}, DURATION,
+                                 lambda t: 0.0 if t < T_STEP else target)['left']
+                m = step_metrics(trace, target, T_STEP)
+                reachable = truth.static_gain * ceiling
+                rows.append((name, math.degrees(target), truth, m, ceiling,
+                             design.safe_pressure, math.degrees(reachable)))
+                done += 1
+                sys.stderr.write(f'\r{done}/{total} {name} {math.degrees(target):.0f} deg   ')
+    sys.stderr.write('\n')
+    print(f'robustness sweep: {total} steps, wider family (gain +-30 %, zeta 0.35-0.8, wn '
+          '+-10 %, motor lag 40 ms, leak 60-120 s, noise x2), no device interlock')
+    print()
+    print('| design | target | gain x | zeta | overshoot | peak P / ceiling | peak P / safe | '
+          'final error [deg] | reachable [deg] | verdict |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    failures = {name: [] for name in DESIGN_NAMES}
+    for name, target, truth, m, ceiling, safe, reachable in rows:
+        design = load_design(name)
+        error = math.degrees(m.final) - target
+        why = []
+        if m.overshoot > 0.05:
+            why.append(f'overshoot {100 * m.overshoot:.1f} %')
+        if m.peak_pressure > ceiling:
+            why.append(f'pressure {100 * m.peak_pressure / safe:.1f} % of safe')
+        if abs(error) > 0.5:
+            why.append(f'missed by {error:+.1f} deg, unreported' +
+                       (' (unreachable)' if reachable < target else ''))
+        if why:
+            failures[name].append('; '.join(why))
+        print(f'| {name} | {target:.0f} | {truth.static_gain / design.static_gain:.2f} | '
+              f'{truth.damping_ratio:.2f} | {100 * m.overshoot:.1f} % | '
+              f'{m.peak_pressure / ceiling:.3f} | {m.peak_pressure / safe:.3f} | '
+              f'{error:+.2f} | {reachable:.0f} | {"FAIL: " + "; ".join(why) if why else "ok"} |')
+    print()
+    for name, found in failures.items():
+        print(f'{name}: {len(found)} of {len(TARGETS) * args.draws} steps failed'
+              + (': ' + ' | '.join(found) if found else ''))
+    overshoot_max = max(r[3].overshoot for r in rows)
+    print(f'targets (issue 15): overshoot <= 5 % everywhere: '
+          f'{"met" if overshoot_max <= 0.05 else "MISSED"} (max {100 * overshoot_max:.1f} %); '
+          'true pressure <= ceiling everywhere: '
+          f'{"met" if all(r[3].peak_pressure <= r[4] for r in rows) else "MISSED"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
