@@ -87,6 +87,9 @@ class ControllerConfig:
         Planned moves use at most this fraction of the pump's pressure rate.
     stroke_margin : float
         Plunger travel kept free before the end of the stroke, m.
+    motor_lag_allowance : float
+        Motor lag the pressure governor allows for, s: it counts the pressure the
+        motor will still add while it spins down as already there.
     weights : ProductionWeights
         LQI tolerances.
     noise : NoiseModel
@@ -111,6 +114,10 @@ class ControllerConfig:
     plan_rate_fraction: float = field(default=0.9, metadata=param(
         "Planned moves use at most this fraction of the pump's pressure rate.", '', 0.05, 1.0))
     stroke_margin: float = 0.002
+    motor_lag_allowance: float = field(default=0.05, metadata=param(
+        'Motor lag the pressure governor allows for: the pressure the pump adds while the '
+        'motor spins down counts as already there (covers the lag of a rig not yet '
+        'identified).', 's', 0.0, 0.5))
     weights: ProductionWeights = field(default_factory=ProductionWeights)
     noise: NoiseModel = field(default_factory=NoiseModel)
     min_stability_margin: float = 1.0e-3
@@ -221,6 +228,7 @@ class FingerController:
         self.plunger = 0.0
         self.last_rate = 0.0        # applied pressure rate, Pa/s
         self.last_command = 0.0     # motor speed, rad/s
+        self.motor_estimate = 0.0   # the motor's actual speed, lagging the command, rad/s
         self.saturated = False
         # The mode and its one payload (the others are None): see ControlMode.
         self.mode = ControlMode.IDLE
@@ -267,6 +275,7 @@ class FingerController:
         new.plunger = self.plunger
         new.last_rate = self.last_rate
         new.last_command = self.last_command
+        new.motor_estimate = self.motor_estimate
         new.saturated = self.saturated
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
@@ -437,9 +446,13 @@ class FingerController:
         # Pressure governor: approach the ceiling (and zero gauge) no faster than
         # a first-order lag of a few periods, so the law never aims past them.
         horizon = 3.0 * dt
-        w = min(w, (ceiling - max(x[2], measured_pressure)) / horizon)
-        w = max(w, (0.0 - x[2]) / horizon)
         gain = self.pump_gain.gain(x[2])
+        # The motor lags its command: what it adds while it spins down (at most its speed
+        # times the lag allowed for) is pressure the governor treats as already there.
+        lag = cfg.motor_lag_allowance
+        in_flight = gain * max(self.motor_estimate, 0.0) * lag
+        w = min(w, (ceiling - max(x[2], measured_pressure) - in_flight) / horizon)
+        w = max(w, (0.0 - x[2]) / horizon)
         omega = w / gain
         limit = cfg.pump.max_motor_speed
         omega = min(max(omega, -limit), limit)
@@ -463,6 +476,8 @@ class FingerController:
         self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
         self.last_rate = applied
         self.last_command = omega
+        self.motor_estimate += (omega - self.motor_estimate) * (min(1.0, dt / lag) if lag > 0.0
+                                                                else 1.0)
         return omega
 
     @property
