@@ -12,7 +12,7 @@ pressure: a rig without a device interlock).  Per step: overshoot, the peak true
 against the controller's ceiling (95 % of safe) and the safe pressure, the final error, and
 whether the target is reachable under the ceiling at all (the finger's true static gain times
 the ceiling).  A step fails on overshoot > 5 %, a true pressure above the ceiling, or a miss
-> 0.5 deg that the controller did not report (it has no unreachable-target report yet).
+> 0.5 deg that the controller did not report as unreachable (``FingerController.unreachable``).
 
 Usage: python benchmarks/robustness_sweep.py [--draws 6] [--seed 7]
 """
@@ -69,12 +69,14 @@ def main() -> int:
                 plant = GripperPlant(design, pump, ('left',), seed=int(rng.integers(1 << 30)),
                                      truths=[truth], sensor_model=noisy,
                                      pressure_limit=math.inf)
-                trace = simulate(plant, {'left': FingerController(config)}, DURATION,
+                controller = FingerController(config)
+                trace = simulate(plant, {'left': controller}, DURATION,
                                  lambda t: 0.0 if t < T_STEP else target)['left']
                 m = step_metrics(trace, target, T_STEP)
                 reachable = truth.static_gain * ceiling
                 rows.append((name, math.degrees(target), truth, m, ceiling,
-                             design.safe_pressure, math.degrees(reachable)))
+                             design.safe_pressure, math.degrees(reachable),
+                             controller.unreachable))
                 done += 1
                 sys.stderr.write(f'\r{done}/{total} {name} {math.degrees(target):.0f} deg   ')
     sys.stderr.write('\n')
@@ -85,7 +87,7 @@ def main() -> int:
           'final error [deg] | reachable [deg] | verdict |')
     print('|---|---|---|---|---|---|---|---|---|---|')
     failures = {name: [] for name in DESIGN_NAMES}
-    for name, target, truth, m, ceiling, safe, reachable in rows:
+    for name, target, truth, m, ceiling, safe, reachable, reported in rows:
         design = load_design(name)
         error = math.degrees(m.final) - target
         why = []
@@ -93,7 +95,7 @@ def main() -> int:
             why.append(f'overshoot {100 * m.overshoot:.1f} %')
         if m.peak_pressure > ceiling:
             why.append(f'pressure {100 * m.peak_pressure / safe:.1f} % of safe')
-        if abs(error) > 0.5:
+        if abs(error) > 0.5 and reported is None:
             why.append(f'missed by {error:+.1f} deg, unreported' +
                        (' (unreachable)' if reachable < target else ''))
         if why:

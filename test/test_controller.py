@@ -252,3 +252,33 @@ def test_follow_dispatches_a_finger_reference(designs, pump):
     with pytest.raises(InvalidReferenceError):
         ctrl.follow(FingerReference(), 0.0)
     assert ctrl.mode == 'streamed'
+
+
+def test_a_target_out_of_reach_under_the_ceiling_is_reported_with_the_reachable_angle(
+        designs, pump):
+    from dataclasses import replace
+
+    from spa_gripper.core.sim.plant import FingerTruth
+    design = designs['design1']
+    config = ControllerConfig(design, pump)
+    weak = replace(FingerTruth.nominal(design), static_gain=0.5 * design.static_gain)
+    reach = math.degrees(weak.static_gain * config.pressure_ceiling)
+    assert reach < 85.0    # a 90 deg target cannot be reached under the ceiling
+    plant = GripperPlant(design, pump, ('left',), seed=2, truths=[weak],
+                         pressure_limit=math.inf)
+    controller = FingerController(config)
+    trace = simulate(plant, {'left': controller}, 8.0,
+                     lambda t: 0.0 if t < 0.5 else math.pi / 2)['left']
+    assert controller.unreachable is not None
+    final = float(np.mean(trace.theta[-50:]))
+    assert abs(math.degrees(controller.unreachable - final)) < 1.0
+    assert abs(math.degrees(final) - reach) < 3.0
+    # Held at the ceiling on the governor's estimate: within the sensor's noise (300 Pa).
+    assert max(trace.pressure) <= config.pressure_ceiling + 300.0
+    # A new, reachable target clears it; a reachable step never sets it.
+    controller.set_setpoint(math.radians(30.0), plant.time)
+    assert controller.unreachable is None
+    normal = FingerController(config)
+    simulate(GripperPlant(design, pump, ('left',), seed=2), {'left': normal}, 6.0,
+             lambda t: 0.0 if t < 0.5 else math.pi / 2)
+    assert normal.unreachable is None

@@ -116,6 +116,7 @@ class ControllerNode(Node):
             maxlen=max(10, int(self.values['control_rate'])))
         self._last_step = -math.inf
         self.stale_events = 0
+        self._reported_reach: Optional[float] = None
         self.pub = self.create_publisher(Float64, f'{self.finger}/pump_command', RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         # The sensor-data profile (best effort, volatile), with a queue of 20 ms of samples
@@ -254,6 +255,14 @@ class ControllerNode(Node):
             self._set_state(ControllerState.HELD_AT_ZERO, 'the gripper holds the pumps at zero')
             return
         command = self.controller.step(theta, self.pressure, now)
+        reach = self.controller.unreachable
+        if (reach is None) != (self._reported_reach is None):
+            if reach is not None:
+                self.get_logger().warning(
+                    f'target {math.degrees(self.controller.reference.position):.1f} deg '
+                    'unreachable under the pressure ceiling: the finger reaches '
+                    f'{math.degrees(reach):.1f} deg')
+            self._reported_reach = reach
         self.pub.publish(Float64(data=float(command)))
         self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
         self.steps += 1
@@ -311,8 +320,14 @@ class ControllerNode(Node):
     def _diagnostics(self) -> None:
         c = self.controller
         age = self._now() - self.measure_time
+        reach = c.unreachable
         if self.stale:
             level, message = DiagnosticStatus.ERROR, 'measurements stale: pump stopped'
+        elif reach is not None:
+            level = DiagnosticStatus.WARN
+            message = (f'target {math.degrees(c.reference.position):.1f} deg unreachable under '
+                       f'the pressure ceiling ({c.config.pressure_ceiling / 1e3:.1f} kPa): the '
+                       f'finger reaches {math.degrees(reach):.1f} deg')
         elif c.saturated:
             level, message = DiagnosticStatus.WARN, 'command saturated'
         else:
@@ -333,6 +348,8 @@ class ControllerNode(Node):
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
             'own_stalls': self.own_stalls, 'stale_events': self.stale_events,
+            'unreachable': reach is not None,
+            'reachable_angle_rad': reach if reach is not None else -1.0,
             'step_period_p50_s': periods[0], 'step_period_p99_s': periods[1],
             'step_period_max_s': periods[2],
             'robust_check': self.robust.summary() if self.robust else 'skipped (no W_T)',

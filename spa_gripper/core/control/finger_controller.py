@@ -45,6 +45,14 @@ from spa_gripper.core.parameters import (
 
 
 HOLD_TIME_CONSTANT = 0.1
+
+UNREACHABLE_AFTER = 1.0
+"""s a finger must stay pinned at the pressure ceiling short of a resting reference before
+the target is reported unreachable."""
+
+UNREACHABLE_MARGIN = math.radians(1.0)
+"""rad short of the reference that counts as a miss (noise and the ceiling's approach stay
+inside it)."""
 """Time constant of the pressure servo in force control (pressure hold), s."""
 
 
@@ -230,6 +238,10 @@ class FingerController:
         self.last_command = 0.0     # motor speed, rad/s
         self.motor_estimate = 0.0   # the motor's actual speed, lagging the command, rad/s
         self.saturated = False
+        # A target the finger cannot reach under the ceiling: the angle it does reach (rad),
+        # reported instead of a silent miss; None while none is known.
+        self.unreachable: Optional[float] = None
+        self._pinned_since: Optional[float] = None
         # The mode and its one payload (the others are None): see ControlMode.
         self.mode = ControlMode.IDLE
         self.move: Optional[SmoothMove] = None
@@ -246,6 +258,7 @@ class FingerController:
         self.mode = mode
         self.move, self.streamed, self.hold_pressure = move, streamed, hold_pressure
         self._pending_setpoint = pending
+        self.unreachable, self._pinned_since = None, None   # a new target: judged afresh
 
     def retuned(self, config: ControllerConfig) -> 'FingerController':
         """
@@ -427,7 +440,32 @@ class FingerController:
         # Integrate the *measured* error: under model error the filter's angle is
         # biased in steady state, the sensor is not.
         angle_error = theta - ref.position
-        return self._apply(w, x, angle_error, pressure)
+        omega = self._apply(w, x, angle_error, pressure)
+        self._judge_reach(ref, float(x[0]), max(float(x[2]), pressure), t)
+        return omega
+
+    def _judge_reach(self, ref: ReferencePoint, theta: float, pressure: float,
+                     t: float) -> None:
+        """
+        Note a target the finger cannot reach under the pressure ceiling.
+
+        Unreachable: the reference is at rest, the finger short of it by more than
+        ``UNREACHABLE_MARGIN``, the pressure at (98 % of) the ceiling the governor holds, for
+        ``UNREACHABLE_AFTER`` s; the angle it reaches (filtered, rad) is kept in
+        :attr:`unreachable` until the finger gets there or the target changes.
+        """
+        short = ref.position - theta > UNREACHABLE_MARGIN
+        pinned = short and ref.velocity == 0.0 and \
+            pressure >= 0.98 * self.config.pressure_ceiling
+        if not pinned:
+            self._pinned_since = None
+            if not short:
+                self.unreachable = None
+            return
+        if self._pinned_since is None:
+            self._pinned_since = t
+        if t - self._pinned_since >= UNREACHABLE_AFTER:
+            self.unreachable = theta
 
     def _apply(self, w: float, x: np.ndarray, angle_error: Optional[float],
                measured_pressure: float) -> float:
