@@ -148,8 +148,55 @@ def run(trials: int, p: float, out: Path) -> int:
                   'faster than paper LQR' if faster else 'NOT faster than paper LQR']
         print(f'  {name}: ' + '; '.join(checks))
     print(f'\n{total * 3} simulations of {DURATION:.0f} s in {elapsed:.1f} s wall time.')
+    _square_wave_table(pump, p)
     _figure(examples, pump, out, p)
     return 0
+
+
+SQUARE_HIGH = math.radians(60.0)
+SQUARE_HALF_PERIOD = 2.0
+SQUARE_EDGES = 6
+
+
+def _square(t: float) -> float:
+    return SQUARE_HIGH if (t // SQUARE_HALF_PERIOD) % 2 == 0 else 0.0
+
+
+def _square_wave_table(pump, p: float) -> None:
+    """
+    The paper's Fig. 9 as numbers: a 0-60 deg square wave, 4 s period, one finger per design.
+
+    Per edge: the 2 % settling time (into 60 deg +- 1.2 deg of the new level, within the half
+    period; '-' if never), the overshoot past the new level (% of the 60 deg span) and the
+    tracking error at the end of the half period (deg).
+    """
+    print("\nsquare wave 0 -> 60 deg, 4 s period (the paper's Fig. 9), seed 1000, "
+          f'{SQUARE_EDGES} edges: per edge settling [s] / overshoot [% of span] / end error '
+          '[deg]')
+    band = 0.02 * SQUARE_HIGH
+    for name in DESIGN_NAMES:
+        design = load_design(name)
+        config = ControllerConfig(design, pump)
+        for label, make in _controllers(config, p).items():
+            plant = GripperPlant(design, pump, ('left',), seed=1000)
+            trace = simulate(plant, {'left': make()}, SQUARE_EDGES * SQUARE_HALF_PERIOD,
+                             _square)['left']
+            cells = []
+            for k in range(SQUARE_EDGES):
+                t0 = k * SQUARE_HALF_PERIOD
+                sel = (trace.time >= t0) & (trace.time < t0 + SQUARE_HALF_PERIOD)
+                t, y = trace.time[sel] - t0, trace.theta[sel]
+                level = _square(t0)
+                outside = np.nonzero(np.abs(y - level) > band)[0]
+                settle = 0.0 if not outside.size else (
+                    float(t[outside[-1] + 1]) if outside[-1] + 1 < t.size else math.inf)
+                rising = level > 0.0
+                past = (np.max(y) - level) if rising else (level - np.min(y))
+                overshoot = max(0.0, float(past)) / SQUARE_HIGH
+                end = math.degrees(float(np.mean(y[-10:])) - level)
+                cells.append(f'{settle:.2f}' if math.isfinite(settle) else '-')
+                cells[-1] += f' / {100 * overshoot:.1f} / {end:+.2f}'
+            print(f'  {name:<8} {label:<20} ' + ' | '.join(cells))
 
 
 def _figure(examples: dict, pump, out: Path, p: float) -> None:

@@ -282,3 +282,21 @@ def test_a_target_out_of_reach_under_the_ceiling_is_reported_with_the_reachable_
     simulate(GripperPlant(design, pump, ('left',), seed=2), {'left': normal}, 6.0,
              lambda t: 0.0 if t < 0.5 else math.pi / 2)
     assert normal.unreachable is None
+
+
+def test_a_move_planned_from_a_moving_start_never_swings_past_its_ends(designs, pump):
+    # The square wave's falling edge (the paper's Fig. 9) came 0.1 s before the rise to 60 deg
+    # had ended: the start's jerk stretched over a 5.6 s move took the reference to 84 deg.
+    config = ControllerConfig(designs['design2'], pump)
+    controller = FingerController(config)
+    bending, gain = controller.bending, controller.pump_gain
+    rate = lambda p: 0.9 * pump.max_motor_speed * gain.gain(p)  # noqa: E731
+    rise = plan_move(bending, 0.0, ReferencePoint(0.0), math.radians(60.0), 72.2e3, rate)
+    start = rise.sample(rise.end_time - 0.1)
+    assert start.jerk != 0.0 and start.acceleration != 0.0
+    fall = plan_move(bending, 0.0, start, 0.0, 72.2e3, rate)
+    positions = [fall.sample(t).position for t in np.linspace(0.0, fall.duration, 400)]
+    margin = math.radians(1.0) + 0.5 * abs(start.velocity)
+    assert max(positions) <= start.position + margin
+    assert min(positions) >= -margin
+    assert fall.target == pytest.approx(0.0, abs=1e-9)

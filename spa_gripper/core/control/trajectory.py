@@ -14,7 +14,7 @@ Reference trajectories and the time-optimal bound.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Callable, Optional, Tuple, Union
 
@@ -181,9 +181,28 @@ def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: flo
     Returns
     -------
     SmoothMove
-        The move (``max_duration`` long if nothing shorter fits).
+        The move. When none from ``start`` fits, the start's jerk, then its
+        acceleration, then its velocity are dropped in turn (a small step in the
+        reference, which the loop absorbs, rather than a polynomial that swings past
+        the ends); ``max_duration`` long from rest if still nothing fits.
 
     """
+    candidates = (start, replace(start, jerk=0.0), replace(start, acceleration=0.0, jerk=0.0),
+                  ReferencePoint(start.position))
+    for candidate in candidates:
+        move = _shortest_move(model, t0, candidate, target, max_pressure, max_pressure_rate,
+                              min_pressure, min_duration, max_duration)
+        if move is not None:
+            return move
+    return SmoothMove.between(t0, max_duration, candidates[-1], target)
+
+
+def _shortest_move(model: BendingModel, t0: float, start: ReferencePoint, target: float,
+                   max_pressure: float,
+                   max_pressure_rate: Union[float, Callable[[float], float]],
+                   min_pressure: float, min_duration: float,
+                   max_duration: float) -> Optional[SmoothMove]:
+    """Return the shortest move from ``start`` inside the limits, or None (see plan_move)."""
     grid = np.linspace(0.0, 1.0, 81)
     rate_at = max_pressure_rate if callable(max_pressure_rate) else (
         lambda _p: max_pressure_rate)
@@ -196,6 +215,10 @@ def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: flo
     lower = min(min_pressure, p_start) - slack
 
     wn, z, b = model.omega_n, model.damping_ratio, model.pressure_gain
+    # The ends, widened by what the start's velocity carries in half a second and a degree.
+    reach = math.radians(1.0) + 0.5 * abs(start.velocity)
+    high_end = max(start.position, target) + reach
+    low_end = min(start.position, target) - reach
 
     # Whether the rate limit takes an array (numpy arithmetic) or only scalars (max(), ...):
     # found out once, not on every candidate duration.
@@ -212,6 +235,10 @@ def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: flo
     def fits(duration: float) -> bool:
         # The whole move at once: feedforward pressure and rate on the grid (vectorised).
         pos, vel, acc, jerk = SmoothMove.between(t0, duration, start, target).sample_grid(grid)
+        # No excursion past the ends: a start's acceleration and jerk stretched over a long
+        # move swing the polynomial far beyond them (seen: 60 -> 0 deg rising to 84 deg).
+        if pos.max() > high_end or pos.min() < low_end:
+            return False
         p = (acc + 2.0 * z * wn * vel + wn * wn * pos) / b
         if p.max() > upper or p.min() < lower:
             return False
@@ -228,7 +255,7 @@ def plan_move(model: BendingModel, t0: float, start: ReferencePoint, target: flo
     durations = np.geomspace(min_duration, max_duration, 48)
     feasible = [d for d in durations if fits(d)]
     if not feasible:
-        return SmoothMove.between(t0, max_duration, start, target)
+        return None
     hi = float(feasible[0])
     index = int(np.searchsorted(durations, hi))
     lo = float(durations[index - 1]) if index > 0 else hi
