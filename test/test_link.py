@@ -13,7 +13,7 @@ from spa_gripper.core.hardware.link import DeviceClock, HostLink
 from spa_gripper.core.hardware.protocol import (
     decode_pump, decode_sensor, encode_frame, encode_pump, encode_sensor, ErrorCode, FrameDecoder,
     FrameType, SensorSample, StatusFlag)
-from spa_gripper.core.sim.firmware import DeviceModel, STATUS_WATCHDOG
+from spa_gripper.core.sim.firmware import DeviceModel
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, Sensors
 from spa_gripper.tools.calibrate_flex import main as calibrate_main
 import yaml
@@ -107,7 +107,7 @@ def test_device_watchdog_stops_the_pumps_unless_broken(designs, pump):
     assert device.counters.watchdog_trips == 1
     frames = FrameDecoder().feed(b''.join(device.sample(0.21, 0.01)))
     sensor = [f for f in frames if f.frame_type == FrameType.SENSOR][0]
-    assert decode_sensor(sensor.payload).status & STATUS_WATCHDOG
+    assert decode_sensor(sensor.payload).status & StatusFlag.WATCHDOG
     broken = DeviceModel(GripperPlant(designs['design1'], pump), ignore_watchdog=True)
     broken.receive(link.pump_frame(0.0), 0.0)
     assert broken.applied_speeds(5.0)[0] == 20.0

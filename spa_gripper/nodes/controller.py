@@ -258,10 +258,7 @@ class ControllerNode(Node):
         reach = self.controller.unreachable
         if (reach is None) != (self._reported_reach is None):
             if reach is not None:
-                self.get_logger().warning(
-                    f'target {math.degrees(self.controller.reference.position):.1f} deg '
-                    'unreachable under the pressure ceiling: the finger reaches '
-                    f'{math.degrees(reach):.1f} deg')
+                self.get_logger().warning(self.controller.unreachable_text())
             self._reported_reach = reach
         self.pub.publish(Float64(data=float(command)))
         self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
@@ -324,10 +321,7 @@ class ControllerNode(Node):
         if self.stale:
             level, message = DiagnosticStatus.ERROR, 'measurements stale: pump stopped'
         elif reach is not None:
-            level = DiagnosticStatus.WARN
-            message = (f'target {math.degrees(c.reference.position):.1f} deg unreachable under '
-                       f'the pressure ceiling ({c.config.pressure_ceiling / 1e3:.1f} kPa): the '
-                       f'finger reaches {math.degrees(reach):.1f} deg')
+            level, message = DiagnosticStatus.WARN, c.unreachable_text()
         elif c.saturated:
             level, message = DiagnosticStatus.WARN, 'command saturated'
         else:

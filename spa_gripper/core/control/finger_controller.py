@@ -45,6 +45,7 @@ from spa_gripper.core.parameters import (
 
 
 HOLD_TIME_CONSTANT = 0.1
+"""Time constant of the pressure servo in force control (pressure hold), s."""
 
 UNREACHABLE_AFTER = 1.0
 """s a finger must stay pinned at the pressure ceiling short of a resting reference before
@@ -53,7 +54,6 @@ the target is reported unreachable."""
 UNREACHABLE_MARGIN = math.radians(1.0)
 """rad short of the reference that counts as a miss (noise and the ceiling's approach stay
 inside it)."""
-"""Time constant of the pressure servo in force control (pressure hold), s."""
 
 
 class ControlMode(enum.StrEnum):
@@ -466,6 +466,14 @@ class FingerController:
             self._pinned_since = t
         if t - self._pinned_since >= UNREACHABLE_AFTER:
             self.unreachable = theta
+
+    def unreachable_text(self) -> str:
+        """Return the report of an unreachable target ('' while there is none)."""
+        if self.unreachable is None:
+            return ''
+        return (f'target {math.degrees(self.reference.position):.1f} deg unreachable under the '
+                f'pressure ceiling ({self.config.pressure_ceiling / 1e3:.1f} kPa): the finger '
+                f'reaches {math.degrees(self.unreachable):.1f} deg')
 
     def _apply(self, w: float, x: np.ndarray, angle_error: Optional[float],
                measured_pressure: float) -> float:

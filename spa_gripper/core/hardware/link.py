@@ -310,7 +310,7 @@ class HostLink:
                 # Counted once per stale command: the command is forgotten, not re-zeroed.
                 self.counters.stale_command_zeroed += 1
                 self._commands[i] = 0.0
-            out.append(self._commands[i] if now - stamp <= self.command_timeout else 0.0)
+            out.append(self._commands[i])
         return out
 
     def _frame(self, frame_type: int, payload: bytes = b'') -> bytes:

@@ -28,9 +28,6 @@ from spa_gripper.core.sim.plant import GripperPlant
 FIRMWARE_VERSION = (2, 0, 0)
 
 
-STATUS_WATCHDOG = int(StatusFlag.WATCHDOG)
-
-
 STATUS_PERIOD = 1.0
 """s between STATUS frames."""
 
