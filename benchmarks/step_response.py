@@ -10,9 +10,12 @@ finger is driven by (a) open loop (a pressure step to the static pressure),
 (b) the paper's LQR (canonical state, Q = p diag(1, 0.1, 0), R = 1), and (c) the
 production LQI.  Printed per controller: mean +- std of the final angle, the
 10-90 % rise time, the 2 % settling time, the overshoot and the peak pressure,
-and the ratio of the settling time to the time-optimal lower bound at the same
-pressure ceiling (safe pressure) and the pump's pressure-rate limit.  A PNG of
-the step and square-wave responses (the paper's Fig. 9) is written.
+and the ratio of the settling time to the time-optimal 2 % settling time of that
+finger under the pump's real limits (pressure ceiling, stroke, motor speed, the
+isothermal rate ``dP/dt = K p**2 omega``: successive LPs, each solution feasible,
+replayed on the plant; ``spa_gripper.core.control.time_optimal``), with the
+relaxation's lower bound beside it.  A PNG of the step and square-wave responses
+(the paper's Fig. 9) is written.
 
 Usage: python benchmarks/step_response.py [--trials 10] [--p 2000] [--out DIR]
 """
@@ -29,10 +32,9 @@ import numpy as np
 
 from spa_gripper.core.control.baselines import OpenLoopController, PaperLqrController
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
-from spa_gripper.core.control.trajectory import minimum_settling_time
+from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
-from spa_gripper.core.model.pump import PumpGain
 from spa_gripper.core.sim.closed_loop import mean_and_std, simulate, step_metrics
 from spa_gripper.core.sim.plant import GripperPlant
 
@@ -69,7 +71,7 @@ def run(trials: int, p: float, out: Path) -> int:
     for name in DESIGN_NAMES:
         design = load_design(name)
         config = ControllerConfig(design, pump)
-        gain = PumpGain(pump, design.chamber_volume)
+        limits = PumpLimits(pump, design.chamber_volume, design.safe_pressure)
         results = {label: [] for label in _controllers(config, p)}
         bounds = []
         for trial in range(trials):
@@ -83,11 +85,7 @@ def run(trials: int, p: float, out: Path) -> int:
                     examples[(name, label)] = trace
             truth = plant.fingers[0].truth
             bending = BendingModel(truth.omega_n, truth.damping_ratio, truth.static_gain)
-            # Relaxed limits make it a true lower bound: the pressure rate of the pump at
-            # its highest gain along the way (at the ceiling), P in [0, safe pressure].
-            bounds.append(minimum_settling_time(
-                bending, target, design.safe_pressure,
-                pump.max_motor_speed * gain.gain(design.safe_pressure)))
+            bounds.append(time_optimal_step(bending, target, limits))
             done += 1
         _bar(done, total, f'{name} done')
         rows.append((name, results, bounds))
@@ -97,17 +95,23 @@ def run(trials: int, p: float, out: Path) -> int:
     print(f'Table III in simulation: step 0 -> 90 deg, {trials} seeded trials per design '
           f'(truth drawn from the family), {DURATION - T_STEP:.1f} s after the step.')
     print('final = mean true angle over the last 0.5 s; rise = 10-90 %; settling = 2 % band '
-          '(last entry into 90 deg +- 2 %); bound = time-optimal 2 % settling at the same')
-    print('pressure ceiling (safe pressure) and pump rate limit (LP, scipy HiGHS); '
-          'ratio = settling / bound, mean over trials.\n')
+          '(last entry into 90 deg +- 2 %);')
+    print('bound = time-optimal 2 % settling of the same finger under the safe pressure, the '
+          'stroke, the motor speed and the isothermal')
+    print('pump rate (successive LPs, scipy HiGHS; [lower bound of the chord relaxation]; '
+          'plant = the optimum replayed open loop on the plant);')
+    print('ratio = settling / bound, mean over trials.\n')
     header = (f'{"design":<8} {"controller":<20} {"final [deg]":>14} {"|err| [deg]":>12} '
               f'{"rise [s]":>12} {"settling [s]":>13} {"overshoot":>10} {"peak P [kPa]":>13} '
               f'{"ratio":>6}')
     print(header)
     print('-' * len(header))
     verdict = []
-    for name, results, bounds in rows:
-        b = np.array(bounds)
+    for name, results, steps in rows:
+        b = np.array([s.settling_time for s in steps])
+        relaxed = np.array([s.relaxed_settling_time for s in steps])
+        replayed = np.array([s.plant_settling_time for s in steps])
+        assert all(s.feasible for s in steps), 'a bound trajectory broke the motor limit
         paper_mean, paper_std = PAPER_TABLE_III[name]
         settle_by_label = {}
         for label, metrics in results.items():
@@ -130,7 +134,8 @@ def run(trials: int, p: float, out: Path) -> int:
                   f'{qm:6.2f}')
             settle_by_label[label] = (sm, unsettled, em, es, om, qm)
         print(f'{name:<8} {"time-optimal bound":<20} {"":>14} {"":>12} {"":>12} '
-              f'{b.mean():5.2f}+-{b.std():4.2f}')
+              f'{b.mean():5.2f}+-{b.std():4.2f}  [{relaxed.mean():.2f}, plant '
+              f'{replayed.mean():.2f}]')
         print(f'{name:<8} {"paper (hardware)":<20} {paper_mean:7.2f}+-{paper_std:4.2f}')
         print()
         prod = settle_by_label['production LQI']

@@ -1,0 +1,99 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The time-optimal step under the pump's isothermal rate limit (ROS-free)."""
+
+import math
+
+import numpy as np
+import pytest
+from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
+from spa_gripper.core.control.trajectory import minimum_settling_time
+from spa_gripper.core.model.pump import PumpGain
+
+TARGET = math.pi / 2
+
+
+@pytest.fixture(scope='module')
+def design2_step(designs, pump):
+    d = designs['design2']
+    bending = d.bending(omega_n=d.true_natural_frequency)
+    limits = PumpLimits(pump, d.chamber_volume, d.safe_pressure)
+    return bending, limits, time_optimal_step(bending, TARGET, limits, dt=0.02, hold=2.0,
+                                              horizon=4.0)
+
+
+def test_the_trajectory_keeps_the_exact_limits(design2_step):
+    _, limits, step = design2_step
+    assert step.feasible
+    # Exact isothermal check, independent of the program: the plunger travel each
+    # step implies a motor speed within the limit, and the pressure within [0, ceiling].
+    gain = limits.gain
+    plunger = np.array([gain.plunger_for_pressure(p) for p in step.pressure])
+    lead = limits.pump.screw_lead / (2.0 * math.pi)
+    speed = np.diff(plunger) / (lead * 0.02)
+    assert np.max(np.abs(speed)) <= limits.pump.max_motor_speed * (1.0 + 1e-6)
+    assert step.pressure.min() >= -1e-6 and step.pressure.max() <= limits.ceiling * (1 + 1e-9)
+    # At rest on the target at the end, in the band from the settling time on.
+    assert step.angle[-1] == pytest.approx(TARGET, abs=1e-6)
+    assert step.pressure[-1] == pytest.approx(TARGET / design2_step[0].static_gain, rel=1e-6)
+    settled = step.time >= step.settling_time - 1e-9
+    # (the program counts 1e-7 of the target past the edge as round-off)
+    assert np.all(np.abs(step.angle[settled] - TARGET) <= 0.02 * TARGET + 1e-6)
+    assert np.abs(step.angle[step.time < step.settling_time - 0.03] - TARGET).max() > \
+        0.02 * TARGET
+
+
+def test_the_plant_makes_it(design2_step):
+    # Replayed open loop on the simulated finger (its own gas law and clip), the
+    # motor speeds reach the band within two steps of the bound.
+    _, _, step = design2_step
+    assert step.settling_time <= step.plant_settling_time <= step.settling_time + 0.04
+
+
+def test_relaxations_bracket_the_optimum(design2_step, designs, pump):
+    bending, limits, step = design2_step
+    ceiling = time_optimal_step(bending, TARGET, limits, dt=0.02, hold=2.0, horizon=4.0,
+                                relaxation='ceiling', replay_motor_lag=None)
+    assert ceiling.relaxed_settling_time <= step.relaxed_settling_time <= step.settling_time
+    assert ceiling.settling_time == pytest.approx(step.settling_time)
+
+
+def test_ceiling_relaxation_agrees_with_the_older_lp(design2_step, pump):
+    # Cross-check where both apply: a constant rate (the pump's at the ceiling).  The
+    # older LP holds the pressure over each step, this one ramps it: a step apart.
+    bending, limits, _ = design2_step
+    relaxed = time_optimal_step(bending, TARGET, limits, dt=0.02, hold=2.0, horizon=4.0,
+                                relaxation='ceiling', replay_motor_lag=None,
+                                max_rounds=1)
+    gain = PumpGain(pump, limits.chamber_volume)
+    older = minimum_settling_time(bending, TARGET, limits.max_pressure,
+                                  pump.max_motor_speed * gain.gain(limits.max_pressure),
+                                  dt=0.02, hold=2.0, horizon=4.0)
+    assert relaxed.relaxed_settling_time == pytest.approx(older, abs=0.021)
+
+
+def test_a_slower_motor_takes_longer(design2_step):
+    bending, limits, step = design2_step
+    from dataclasses import replace
+    slow = time_optimal_step(bending, TARGET, replace(limits, motor_speed_fraction=0.5),
+                             dt=0.02, hold=2.0, horizon=4.0, replay_motor_lag=None)
+    assert slow.settling_time > step.settling_time
+    assert slow.max_speed_ratio <= 1.0 + 1e-6
+
+
+def test_an_unreachable_target_has_no_bound(design2_step):
+    bending, limits, _ = design2_step
+    far = 1.2 * limits.ceiling * bending.static_gain
+    step = time_optimal_step(bending, far, limits, dt=0.02, hold=1.0, horizon=2.0,
+                             replay_motor_lag=None)
+    assert step.settling_time == math.inf and step.relaxed_settling_time == math.inf
+
+
+@pytest.mark.parametrize('kwargs', [{'target': 0.0}, {'target': -1.0}, {'dt': 0.0},
+                                    {'dt': math.nan}, {'relaxation': 'tangent'}])
+def test_bad_arguments_are_refused(design2_step, kwargs):
+    bending, limits, _ = design2_step
+    args = {'target': TARGET, **kwargs}
+    target = args.pop('target')
+    with pytest.raises(ValueError):
+        time_optimal_step(bending, target, limits, **args)
