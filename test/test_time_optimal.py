@@ -46,14 +46,16 @@ def test_the_trajectory_keeps_the_exact_limits(design2_step):
 def test_the_plant_makes_it(design2_step):
     # Replayed open loop on the simulated finger (its own gas law and clip), the
     # motor speeds reach the band within two steps of the bound.
-    _, _, step = design2_step
-    assert step.settling_time <= step.plant_settling_time <= step.settling_time + 0.04
+    from spa_gripper.core.sim.step_trials import replay_on_plant
+    bending, limits, step = design2_step
+    replayed = replay_on_plant(step, bending, limits, TARGET)
+    assert step.settling_time <= replayed <= step.settling_time + 0.04
 
 
 def test_relaxations_bracket_the_optimum(design2_step, designs, pump):
     bending, limits, step = design2_step
     ceiling = time_optimal_step(bending, TARGET, limits, dt=0.02, hold=2.0, horizon=4.0,
-                                relaxation='ceiling', replay_motor_lag=None)
+                                relaxation='ceiling')
     assert ceiling.relaxed_settling_time <= step.relaxed_settling_time <= step.settling_time
     assert ceiling.settling_time == pytest.approx(step.settling_time)
 
@@ -63,7 +65,7 @@ def test_ceiling_relaxation_agrees_with_the_older_lp(design2_step, pump):
     # older LP holds the pressure over each step, this one ramps it: a step apart.
     bending, limits, _ = design2_step
     relaxed = time_optimal_step(bending, TARGET, limits, dt=0.02, hold=2.0, horizon=4.0,
-                                relaxation='ceiling', replay_motor_lag=None,
+                                relaxation='ceiling',
                                 max_rounds=1)
     gain = PumpGain(pump, limits.chamber_volume)
     older = minimum_settling_time(bending, TARGET, limits.max_pressure,
@@ -76,7 +78,7 @@ def test_a_slower_motor_takes_longer(design2_step):
     bending, limits, step = design2_step
     from dataclasses import replace
     slow = time_optimal_step(bending, TARGET, replace(limits, motor_speed_fraction=0.5),
-                             dt=0.02, hold=2.0, horizon=4.0, replay_motor_lag=None)
+                             dt=0.02, hold=2.0, horizon=4.0)
     assert slow.settling_time > step.settling_time
     assert slow.max_speed_ratio <= 1.0 + 1e-6
 
@@ -84,8 +86,7 @@ def test_a_slower_motor_takes_longer(design2_step):
 def test_an_unreachable_target_has_no_bound(design2_step):
     bending, limits, _ = design2_step
     far = 1.2 * limits.ceiling * bending.static_gain
-    step = time_optimal_step(bending, far, limits, dt=0.02, hold=1.0, horizon=2.0,
-                             replay_motor_lag=None)
+    step = time_optimal_step(bending, far, limits, dt=0.02, hold=1.0, horizon=2.0)
     assert step.settling_time == math.inf and step.relaxed_settling_time == math.inf
 
 

@@ -18,7 +18,8 @@ program is a trajectory the pump can make.  :func:`time_optimal_step` solves tha
 program for the shortest 2 % settling time, re-linearises at the solution and
 repeats until the time stops falling (each round's solution is feasible for the
 next, so the time never rises), then checks the final trajectory against the
-exact limits and replays it on the simulated plant.  The same program with
+exact limits (``spa_gripper.core.sim.step_trials.replay_on_plant`` also runs it on
+the simulated plant).  The same program with
 ``p[k] p[k-1]`` bounded above by the chord of ``p**2`` over [p_atm, ceiling] (a
 relaxation: it contains every pump trajectory) gives a lower bound: the
 discretised optimum lies between the two.
@@ -115,9 +116,13 @@ class TimeOptimalStep:
         Largest ``|motor_speed| / limit`` (<= 1 + 1e-6 when feasible).
     rounds : int
         Linearisation rounds used.
-    plant_settling_time : float
-        2 % settling time of the motor commands replayed open loop on the
-        simulated finger (motor lag, leak), s; nan when not replayed.
+
+    Notes
+    -----
+    The motor has no lag here: a lag only shrinks what the pump can do, so the
+    time stays a lower bound for a lagging motor.
+    :func:`spa_gripper.core.sim.step_trials.replay_on_plant` runs ``motor_speed``
+    on the simulated finger (its own gas law, stroke and speed clip) as the check.
 
     """
 
@@ -129,7 +134,6 @@ class TimeOptimalStep:
     motor_speed: np.ndarray
     max_speed_ratio: float
     rounds: int
-    plant_settling_time: float = math.nan
 
     @property
     def feasible(self) -> bool:
@@ -312,7 +316,6 @@ class _StepProgram:
 def time_optimal_step(model: BendingModel, target: float, limits: PumpLimits,
                       dt: float = 0.01, band: float = 0.02, hold: float = 3.0,
                       horizon: float = 8.0, max_rounds: int = 8,
-                      replay_motor_lag: Optional[float] = 1e-4,
                       relaxation: str = 'chord') -> TimeOptimalStep:
     """
     Time-optimal ``band`` settling of a step from rest under the pump's exact limits.
@@ -335,11 +338,6 @@ def time_optimal_step(model: BendingModel, target: float, limits: PumpLimits,
         Longest settling time searched, s.
     max_rounds : int
         Most re-linearisation rounds.
-    replay_motor_lag : float or None
-        Motor time constant of the plant replay, s (None: no replay).  The bound
-        is for a motor without lag (a lag only shrinks what the pump can do, so it
-        stays a lower bound for the plant); the replay checks the pressure path
-        with the plant's own isothermal gas, stroke and speed clip.
     relaxation : {'chord', 'ceiling'}
         The relaxation giving ``relaxed_settling_time``: ``p**2`` bounded by its
         chord over [p_atm, ceiling] (the tighter), or the pump's rate at the
@@ -393,8 +391,6 @@ def time_optimal_step(model: BendingModel, target: float, limits: PumpLimits,
     speed = (1.0 / p_abs[:-1] - 1.0 / p_abs[1:]) / (limits.rate_coefficient * dt)
     ratio = float(np.max(np.abs(speed)) / limits.max_motor_speed)
     result = TimeOptimalStep(n * dt, relaxed_n * dt, time, best, angle, speed, ratio, rounds)
-    if replay_motor_lag is not None:
-        result = _replay(result, model, target, limits, dt, band, replay_motor_lag)
     return result
 
 
@@ -405,24 +401,3 @@ def _angle(program: _StepProgram, pressure: np.ndarray) -> np.ndarray:
         x = program.a @ x + program.g * pressure[k] + program.r * (pressure[k + 1] - pressure[k])
         out.append(float(x[0]))
     return np.array(out)
-
-
-def _replay(result: TimeOptimalStep, model: BendingModel, target: float,
-            limits: PumpLimits, dt: float, band: float, motor_lag: float) -> TimeOptimalStep:
-    """Run the motor speeds open loop on the simulated finger; record its settling time."""
-    from dataclasses import replace
-
-    from spa_gripper.core.sim.closed_loop import settling_time
-    from spa_gripper.core.sim.plant import FingerPlant, FingerTruth
-
-    truth = FingerTruth(model.omega_n, model.damping_ratio, model.static_gain,
-                        limits.chamber_volume, leak_time_constant=1e9,
-                        motor_time_constant=motor_lag)
-    pump = replace(limits.pump, max_motor_speed=limits.pump.max_motor_speed)
-    plant = FingerPlant(truth, pump)
-    angles = [0.0]
-    for speed in result.motor_speed:
-        plant.advance(dt, float(speed))
-        angles.append(plant.state.theta)
-    return replace(result, plant_settling_time=settling_time(
-        result.time, angles, target, band))
