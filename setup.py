@@ -41,6 +41,7 @@ setup(
             'gripper_container = spa_gripper.tools.gripper_container:main',
             'identify = spa_gripper.tools.identify:main',
             'robust_check = spa_gripper.tools.robust_check:main',
+            'reproduce_paper = spa_gripper.tools.reproduce_paper:main',
             'record = spa_gripper.nodes.record:main',
         ],
     },
