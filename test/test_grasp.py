@@ -154,6 +154,26 @@ def test_the_common_reference_waits_for_a_lagging_finger(designs, pump):
     assert lag <= c.config.sync_lag_stop + 1e-9  # held within the stop lag of the slow finger
 
 
+def test_a_move_stuck_on_a_finger_that_never_follows_ends(designs, pump):
+    # The right finger is blocked at 0 and its controller reports nothing special: the
+    # common clock waits, and after settle_timeout without progress the move ends (a
+    # command must not stay MOVING for ever).
+    c = _fed(designs, pump)
+    c.command(math.radians(60.0), 0.0)
+    t = 0.0
+    while c.state == MOVING and t < 10.0:
+        t += 0.01
+        out = c.step(t)
+        _feed(c, t, (out['left'].point.position, 0.0))
+    assert c.state == IDLE and not c.outcome.success
+    assert 'the common move waited' in c.outcome.message and 'right 0.0 deg' in \
+        c.outcome.message, c.outcome.message
+    assert t < c.config.settle_timeout + 2.0
+    # Both hold where they are.
+    rest = c.step(t + 0.01)
+    assert rest['right'].point.position == pytest.approx(0.0)
+
+
 def test_stale_measurements_fault_and_stop_pumps(designs, pump):
     c = _fed(designs, pump)
     c.grasp(0.0)
@@ -211,3 +231,49 @@ def test_release_never_drives_a_finger_further_closed(designs, pump):
         refs = c.step(t)
         assert refs['left'].point.position <= low + 1e-9
         _feed(c, t, (low, high), (20e3, 70e3))
+
+
+def test_a_target_out_of_reach_is_reported_with_the_angle_reached(designs, pump):
+    # A left finger bending 40 % less per Pa than the design: 110 deg needs more than the
+    # ceiling.  Its controller says TARGET_UNREACHABLE and the move ends on that, with the
+    # angle it reaches, instead of a silent miss after settle_timeout.
+    from dataclasses import replace
+
+    from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+    from spa_gripper.core.sim.grasp_trials import controller_state
+    from spa_gripper.core.sim.plant import FingerTruth, GripperPlant
+
+    d = designs['design1']
+    nominal = FingerTruth.nominal(d)
+    plant = GripperPlant(d, pump, truths=[replace(nominal, static_gain=0.6 * d.static_gain),
+                                          nominal], seed=3)
+    controllers = {f: FingerController(ControllerConfig(d, pump)) for f in ('left', 'right')}
+    c = Coordinator(CoordinatorConfig(d, pump))
+    goal = math.radians(110.0)
+    t, dt, commanded = 0.0, plant.sensors.model.sample_period, False
+    while t < 15.0 and (not commanded or c.state == MOVING):
+        for f, m in zip(plant.names, plant.measure()):
+            c.measure(f, m.theta, m.pressure, t)
+            c.controller_report(f, controller_state(c, controllers[f]), t)
+            c.controller_output(f, t)
+        if not commanded and c.state == IDLE:
+            c.command(goal, t)
+            commanded, commanded_at, planned = True, t, c.move.duration
+        for f, ref in c.step(t).items():
+            controllers[f].follow(ref, t)
+        for f, m in zip(plant.names, plant.measure()):
+            plant.set_command(f, controllers[f].step(m.theta, m.pressure, t))
+        if controllers['left'].unreachable is not None:
+            reached = math.degrees(controllers['left'].unreachable)
+        plant.advance(dt)
+        t += dt
+    assert c.state == IDLE and not c.outcome.success
+    assert 'goal 110.0 deg unreachable under the pressure ceiling: left reaches' in \
+        c.outcome.message, c.outcome.message
+    assert 'right' not in c.outcome.message.split(':', 1)[1]
+    said = float(c.outcome.message.split('left reaches ')[1].split(' deg')[0])
+    assert abs(said - reached) < 1.5 and reached < 105.0
+    # Then both hold where they are: the short finger off its ceiling.
+    assert c.step(t)['left'].point.position == pytest.approx(math.radians(said), abs=0.03)
+    # Sooner than the settle timeout after the move would have ended it.
+    assert t - commanded_at < planned + c.config.settle_timeout

@@ -17,7 +17,9 @@ zero until they return.
 It reports what it does on ``<finger>/controller_state`` (std_msgs/String,
 transient_local): STARTING (designing its gains, or no fresh measurement yet),
 RUNNING (a pump command per fresh sample), STALE (measurements stale: pump
-zero), HELD_AT_ZERO (the gripper is in FAULT or STOPPED: pump zero).  The
+zero), HELD_AT_ZERO (the gripper is in FAULT or STOPPED: pump zero),
+TARGET_UNREACHABLE (running, but the target lies beyond what the pressure ceiling
+bends the finger to: it holds the angle it reaches, named on /diagnostics).  The
 coordinator reports the gripper ready only when both controllers say RUNNING.
 On shutdown (SIGINT, SIGTERM) it commands zero before it goes.
 
@@ -72,7 +74,7 @@ TOPICS = [
     'sub state (std_msgs/String, transient_local): FAULT or STOPPED hold the pump at zero',
     'pub <finger>/pump_command (std_msgs/Float64, rad/s)',
     'pub <finger>/controller_state (std_msgs/String, transient_local): STARTING, RUNNING, '
-    'STALE, HELD_AT_ZERO',
+    'STALE, HELD_AT_ZERO, TARGET_UNREACHABLE',
     'pub /diagnostics (diagnostic_msgs/DiagnosticArray)',
 ]
 
@@ -116,7 +118,6 @@ class ControllerNode(Node):
             maxlen=max(10, int(self.values['control_rate'])))
         self._last_step = -math.inf
         self.stale_events = 0
-        self._reported_reach: Optional[float] = None
         self.pub = self.create_publisher(Float64, f'{self.finger}/pump_command', RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         # The sensor-data profile (best effort, volatile), with a queue of 20 ms of samples
@@ -201,7 +202,9 @@ class ControllerNode(Node):
             return
         self.control_state = state
         self.state_pub.publish(state_message(state))
-        self.get_logger().info(f'controller state {state.value}: {why}')
+        log = self.get_logger().warning if state == ControllerState.TARGET_UNREACHABLE \
+            else self.get_logger().info
+        log(f'controller state {state.value}: {why}')
 
     def _on_state(self, msg: String) -> None:
         try:
@@ -256,12 +259,12 @@ class ControllerNode(Node):
             return
         command = self.controller.step(theta, self.pressure, now)
         reach = self.controller.unreachable
-        if (reach is None) != (self._reported_reach is None):
-            if reach is not None:
-                self.get_logger().warning(self.controller.unreachable_text())
-            self._reported_reach = reach
         self.pub.publish(Float64(data=float(command)))
-        self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
+        if reach is None:
+            self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
+        else:
+            self._set_state(ControllerState.TARGET_UNREACHABLE,
+                            self.controller.unreachable_text())
         self.steps += 1
         if math.isfinite(self._last_step):
             self._step_intervals.append(now - self._last_step)

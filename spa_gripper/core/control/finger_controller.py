@@ -242,6 +242,7 @@ class FingerController:
         # reported instead of a silent miss; None while none is known.
         self.unreachable: Optional[float] = None
         self._pinned_since: Optional[float] = None
+        self._judged_target: Optional[float] = None   # the target the verdict is about, rad
         # The mode and its one payload (the others are None): see ControlMode.
         self.mode = ControlMode.IDLE
         self.move: Optional[SmoothMove] = None
@@ -255,10 +256,16 @@ class FingerController:
                streamed: Optional[ReferencePoint] = None, hold_pressure: Optional[float] = None,
                pending: Optional[float] = None) -> None:
         """Switch to ``mode`` with its payload; every other mode's payload is cleared."""
+        target = move.target if move is not None else (
+            streamed.position if streamed is not None else None)
+        if target is None or self._judged_target is None or \
+                abs(target - self._judged_target) > 1e-9:
+            # A new target: judged afresh (a stream repeating its point is not new).
+            self.unreachable, self._pinned_since = None, None
+        self._judged_target = target
         self.mode = mode
         self.move, self.streamed, self.hold_pressure = move, streamed, hold_pressure
         self._pending_setpoint = pending
-        self.unreachable, self._pinned_since = None, None   # a new target: judged afresh
 
     def retuned(self, config: ControllerConfig) -> 'FingerController':
         """

@@ -275,6 +275,8 @@ class Coordinator:
         self.last_t: Optional[float] = None
         self.goal = 0.0
         self.done_time: Optional[float] = None
+        self.paused_since: Optional[float] = None
+        """Since when the common clock has crept for a lagging finger (None: it runs)."""
         self.hold_since: Optional[float] = None
         self.force_target: Optional[float] = None
         self.close_target = config.close_angle
@@ -320,6 +322,7 @@ class Coordinator:
                               min_duration=shortest, max_duration=max(20.0, 2.0 * shortest))
         self.goal = target
         self.done_time = None
+        self.paused_since = None
         self.outcome = None
         self._held = dict.fromkeys(FINGERS)
 
@@ -516,7 +519,7 @@ class Coordinator:
                 out.append(f'{f} controller not responding: no pump command '
                            + ('seen yet' if math.isinf(silent) else f'for {silent:.2f} s'))
                 continue
-            ok = w.controller == ControllerState.RUNNING or (
+            ok = (w.controller is not None and w.controller.controlling) or (
                 tolerate_held and w.controller == ControllerState.HELD_AT_ZERO)
             if ok:
                 continue
@@ -531,7 +534,7 @@ class Coordinator:
         cfg = self.config
         out = []
         for f, w in self.watch.items():
-            if w.controller != ControllerState.RUNNING:
+            if w.controller is None or not w.controller.controlling:
                 name = w.controller.value if w.controller is not None else 'no report yet'
                 out.append(f'{f} controller ({name})')
             elif t - w.output_stamp > cfg.controller_timeout:
@@ -607,6 +610,12 @@ class Coordinator:
         span = cfg.sync_lag_stop - cfg.sync_lag_start
         pace = min(1.0, max(0.0, (cfg.sync_lag_stop - lag) / span))
         self.clock += pace * dt
+        # Held back to under a tenth of its pace counts as waiting: the pace only tends
+        # to zero as the lag tends to sync_lag_stop.
+        if pace >= 0.1:
+            self.paused_since = None
+        elif self.paused_since is None:
+            self.paused_since = t
         ref = self.move.sample(self.clock)
         point = ReferencePoint(ref.position, ref.velocity * pace, ref.acceleration * pace)
         if self.state == S.CLOSING:
@@ -622,18 +631,44 @@ class Coordinator:
     def _moving(self, t: float, point: ReferencePoint) -> Dict[str, FingerReference]:
         cfg = self.config
         finished = self.clock >= self.move.duration
+        short = self._out_of_reach()
+        stuck = self.paused_since is not None and t - self.paused_since > cfg.settle_timeout
+        if not finished and (short or stuck):
+            # The common move waits for a finger that cannot come: a controller at its
+            # pressure ceiling says so, or nothing moved for settle_timeout (blocked).
+            if short:
+                message = (f'goal {math.degrees(self.goal):.1f} deg unreachable under the '
+                           f'pressure ceiling: {short}')
+            else:
+                message = (f'goal {math.degrees(self.goal):.1f} deg not reached: the common '
+                           f'move waited {t - self.paused_since:.1f} s for a finger that did '
+                           f'not follow (blocked or slow): {self._angles()}')
+            self.outcome = Outcome(False, message, self.evidence())
+            self._enter(S.IDLE, message)
+            # Ended short: hold where the fingers are (the reachable angle), not the goal
+            # (a finger left on an unreachable goal would sit at the pressure ceiling).
+            self._rest = {f: self._hold_here(f) for f in FINGERS}
+            return dict(self._rest)
         if finished:
             if self.done_time is None:
                 self.done_time = t
             close = all(abs(w.theta - self.goal) <= cfg.goal_tolerance
                         for w in self.watch.values())
             late = t - self.done_time > cfg.settle_timeout
-            if close or late:
+            if close or late or short:
                 what = 'open' if self.state == S.OPENING else \
                     f'at {math.degrees(self.goal):.1f} deg'
-                self.outcome = Outcome(close, what if close else
-                                       f'goal not reached within {cfg.settle_timeout:g} s '
-                                       f'(blocked or slow): {self._angles()}', self.evidence())
+                if close:
+                    message = what
+                elif short:
+                    # The controller says so (its pressure at the ceiling, the finger
+                    # short): no point in waiting for settle_timeout.
+                    message = (f'goal {math.degrees(self.goal):.1f} deg unreachable under '
+                               f'the pressure ceiling: {short}')
+                else:
+                    message = (f'goal not reached within {cfg.settle_timeout:g} s (blocked '
+                               f'or slow): {self._angles()}')
+                self.outcome = Outcome(close, message, self.evidence())
                 self._enter(S.IDLE, self.outcome.message)
         return {f: FingerReference(point=point) for f in FINGERS}
 
@@ -763,6 +798,9 @@ class Coordinator:
         if not closed:
             msg = f'the fingers did not reach {math.degrees(target):.0f} deg ' \
                   f'within {cfg.settle_timeout:g} s and showed no contact ({self._angles()})'
+            short = self._out_of_reach()
+            if short:
+                msg += f'; unreachable under the pressure ceiling: {short}'
         self.reached_goal = closed and not touched
         self._finish(S.NO_OBJECT, False, msg)
         return True
@@ -794,6 +832,16 @@ class Coordinator:
         self.move = None
         self.outcome = Outcome(False, f'fault: {reason}', self.evidence())
         self._enter(S.FAULT, reason + ': pumps stopped')
+
+    def _out_of_reach(self) -> str:
+        """
+        Name the fingers whose controller reports TARGET_UNREACHABLE, with their angles.
+
+        Returns '' when none does.  The angle a finger holds is the one it reaches.
+        """
+        short = [f'{f} reaches {math.degrees(w.theta):.1f} deg' for f, w in self.watch.items()
+                 if w.controller == ControllerState.TARGET_UNREACHABLE]
+        return ', '.join(short)
 
     def _angles(self) -> str:
         return ', '.join(f'{f} {math.degrees(w.theta):.1f} deg' for f, w in self.watch.items())

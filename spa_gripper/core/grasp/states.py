@@ -59,6 +59,19 @@ class ControllerState(enum.StrEnum):
     """Measurements stale: pump command zero until they return."""
     HELD_AT_ZERO = 'HELD_AT_ZERO'
     """The gripper is in FAULT or STOPPED: pump command zero."""
+    TARGET_UNREACHABLE = 'TARGET_UNREACHABLE'
+    """
+    Running (as RUNNING), but the target is out of reach under the pressure ceiling: the
+    finger holds the angle it reaches (its /diagnostics give both angles).
+    """
+
+    @property
+    def controlling(self) -> bool:
+        """Whether the controller is closing its loop on fresh measurements."""
+        return self in CONTROLLING
+
+
+CONTROLLING = frozenset({ControllerState.RUNNING, ControllerState.TARGET_UNREACHABLE})
 
 
 def parse_state(enum_type: type, text: str):

@@ -162,6 +162,15 @@ def _controllers(strategy: str, plant: GripperPlant, config: ControllerConfig,
     return controllers
 
 
+def controller_state(coordinator: Coordinator, controller: FingerController) -> ControllerState:
+    """Return the state a controller node in this situation reports (fresh measurements)."""
+    if coordinator.pumps_stopped:
+        return ControllerState.HELD_AT_ZERO
+    if controller.unreachable is not None:
+        return ControllerState.TARGET_UNREACHABLE
+    return ControllerState.RUNNING
+
+
 def _coordinate(coordinator: Coordinator, controllers: Dict[str, FingerController],
                 meas: dict, t: float, started: bool, force: Optional[float] = None) -> bool:
     """
@@ -171,9 +180,8 @@ def _coordinate(coordinator: Coordinator, controllers: Dict[str, FingerControlle
     """
     for f, m in meas.items():
         coordinator.measure(f, m.theta, m.pressure, t)
-        # The controllers run in this loop: they report RUNNING and command.
-        coordinator.controller_report(f, ControllerState.HELD_AT_ZERO if
-                                      coordinator.pumps_stopped else ControllerState.RUNNING, t)
+        # The controllers run in this loop: they report what the controller node would.
+        coordinator.controller_report(f, controller_state(coordinator, controllers[f]), t)
         coordinator.controller_output(f, t)
     if not started and coordinator.state == GripperState.IDLE:
         coordinator.grasp(t, force=force)
