@@ -404,7 +404,7 @@ _CSS = ('body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 
         'th,td{border:1px solid #bbb;padding:0.25em 0.6em;text-align:right}'
         'th:first-child,td:first-child{text-align:left}th{background:#eef}'
         'figure{margin:1em 0}img{max-width:100%}figcaption{font-size:0.9em;color:#555}'
-        '.meta{color:#666}')
+        'td:last-child{text-align:left}.meta{color:#666}')
 
 
 def render_markdown(sections: Sequence[Section], title: str, meta: str) -> str:

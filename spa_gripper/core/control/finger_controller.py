@@ -34,6 +34,7 @@ import numpy as np
 from spa_gripper.core.control.estimator import KalmanEstimator
 from spa_gripper.core.control.gain_cache import production_gains_cached
 from spa_gripper.core.control.gains import NoiseModel, ProductionWeights
+from spa_gripper.core.control.shaped_move import plan_shaped_move
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
@@ -73,6 +74,8 @@ class ControlMode(enum.StrEnum):
 
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
 """Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
+REFERENCE_PROFILES = ('smooth', 'shaped', 'shaped_falls')
+"""How setpoint moves are planned (see ``reference_profile``)."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,11 @@ class ControllerConfig:
         ``'estimated'``: the Euler-beam wn of eq. (6) (the paper's model);
         ``'identified'``: the design's measured wn (Table II "True", or what
         the identification tools fitted), falling back to the estimate.
+    reference_profile : str
+        How setpoint moves are planned: ``'smooth'`` (a 7th-order polynomial sized
+        by the limits), ``'shaped'`` (near-time-optimal: the model under a bang-bang
+        pressure profile, :mod:`~spa_gripper.core.control.shaped_move`) or
+        ``'shaped_falls'`` (shaped when the angle falls, smooth when it rises).
 
     """
 
@@ -133,6 +141,11 @@ class ControllerConfig:
         "identified: the design's measured wn (design.true_natural_frequency, else the "
         'estimate); estimated: the Euler-beam wn of eq. (6).', '',
         choices=NATURAL_FREQUENCY_SOURCES))
+    reference_profile: str = field(default='smooth', metadata=param(
+        'Setpoint moves: smooth (7th-order polynomial), shaped (near-time-optimal '
+        'bang-bang pressure profile: faster, more overshoot on fingers off the model), '
+        'shaped_falls (shaped only when the angle falls: a fall is the passive return, '
+        'which a smooth move slows down).', '', choices=REFERENCE_PROFILES))
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -326,8 +339,14 @@ class FingerController:
         def rate(gauge: float) -> float:
             return full_speed * self.pump_gain.gain(gauge)
 
-        move = plan_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95, rate,
-                         min_pressure=0.0)
+        shaped = cfg.reference_profile == 'shaped' or (
+            cfg.reference_profile == 'shaped_falls' and angle < start.position)
+        move = plan_shaped_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95,
+                                full_speed * self.pump_gain.rate_coefficient,
+                                cfg.pump.atmospheric_pressure) if shaped else None
+        if move is None:
+            move = plan_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95, rate,
+                             min_pressure=0.0)
         self._enter(ControlMode.PLANNED_MOVE, move=move)
 
     def set_reference(self, position: float, velocity: float, acceleration: float,

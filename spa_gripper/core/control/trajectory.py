@@ -215,10 +215,12 @@ def _shortest_move(model: BendingModel, t0: float, start: ReferencePoint, target
     lower = min(min_pressure, p_start) - slack
 
     wn, z, b = model.omega_n, model.damping_ratio, model.pressure_gain
-    # The ends, widened by what the start's velocity carries in half a second and a degree.
-    reach = math.radians(1.0) + 0.5 * abs(start.velocity)
-    high_end = max(start.position, target) + reach
-    low_end = min(start.position, target) - reach
+    # The ends, widened by a degree and, on the side the start moves toward, by what its
+    # velocity carries in half a second (on both sides, a start moving down let a move
+    # up overshoot its target by as much: seen as 17 % on a square wave's rise).
+    reach = math.radians(1.0)
+    high_end = max(start.position, target) + reach + 0.5 * max(start.velocity, 0.0)
+    low_end = min(start.position, target) - reach + 0.5 * min(start.velocity, 0.0)
 
     # Whether the rate limit takes an array (numpy arithmetic) or only scalars (max(), ...):
     # found out once, not on every candidate duration.

@@ -126,6 +126,11 @@ class PumpGain:
         self._k = pump.bore_area * pump.screw_lead / (
             2.0 * math.pi * pump.atmospheric_pressure * self.total_volume)
 
+    @property
+    def rate_coefficient(self) -> float:
+        """K in ``dP/dt = K p_abs**2 omega``, 1/(Pa rad)."""
+        return self._k
+
     def gain(self, gauge: float) -> float:
         """Return dP/dt per motor speed at gauge pressure ``gauge``, Pa/rad."""
         p_abs = max(gauge, -0.5 * self.pump.atmospheric_pressure) + \

@@ -11,7 +11,7 @@ time-optimal 2 % settling time of that finger under the pump's real limits.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Callable, Dict, List, Optional, Tuple
 
@@ -37,6 +37,7 @@ SQUARE_HIGH = math.radians(60.0)
 SQUARE_HALF_PERIOD = 2.0
 """Half its period (4 s), s."""
 PRODUCTION = 'production LQI'
+PRODUCTION_SHAPED = 'production, shaped'
 OPEN_LOOP = 'open loop'
 
 
@@ -46,11 +47,18 @@ def paper_lqr_label(p: float) -> str:
 
 
 def controller_factories(config: ControllerConfig, p: float) -> Dict[str, Callable[[], object]]:
-    """Return label -> factory of the three controllers compared (open loop, paper, ours)."""
+    """
+    Return label -> factory of the controllers compared.
+
+    Open loop, the paper's LQR, the production LQI (its default smooth moves) and the
+    production LQI with shaped (near-time-optimal) moves.
+    """
+    shaped = replace(config, reference_profile='shaped')
     return {
         OPEN_LOOP: lambda: OpenLoopController(config),
         paper_lqr_label(p): lambda: PaperLqrController(config, p),
         PRODUCTION: lambda: FingerController(config),
+        PRODUCTION_SHAPED: lambda: FingerController(shaped),
     }
 
 
