@@ -33,7 +33,8 @@ import numpy as np
 from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.step_trials import (
-    controller_factories, paper_lqr_label, PRODUCTION, run_square_wave, run_step_trials,
+    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_SHAPED, run_square_wave,
+    run_step_trials,
     SQUARE_HALF_PERIOD, STEP_DURATION, STEP_TIME)
 
 PAPER_TABLE_III = {'design1': (91.1, 1.13), 'design2': (92.1, 4.09),
@@ -106,7 +107,9 @@ def run(trials: int, p: float, out: Path) -> int:
               f'{replayed.mean():.2f}]')
         print(f'{name:<8} {"paper (hardware)":<20} {paper_mean:7.2f}+-{paper_std:4.2f}')
         print()
-        verdict.append((name, summaries[PRODUCTION], summaries[paper_lqr_label(p)]))
+        for label in (PRODUCTION, PRODUCTION_SHAPED):
+            verdict.append((f'{name} {label}', summaries[label],
+                            summaries[paper_lqr_label(p)]))
     print('Targets for the production LQI (simulation): mean |err| <= 0.3 deg, std <= 0.3 deg, '
           'overshoot <= 2 %, settling <= 1.25 x bound, faster than the paper LQR.')
     for name, prod, paper in verdict:

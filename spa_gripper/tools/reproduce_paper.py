@@ -39,7 +39,8 @@ from spa_gripper.core.identification.subspace import identify_subspace
 from spa_gripper.core.identification.synthetic import simulate_step_experiments
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.step_trials import (
-    controller_factories, paper_lqr_label, PRODUCTION, run_square_wave, run_step_trials,
+    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_SHAPED, run_square_wave,
+    run_step_trials,
     SQUARE_HALF_PERIOD, STEP_TIME)
 
 PAPER_TABLE_I = [('P1', 5, 97.07), ('P2', 5, 94.63), ('P3', 4, 96.05), ('P4', 6, 96.88),
@@ -239,7 +240,8 @@ def step_sections(settings: Settings, out: Path, progress: Progress, glance: Tab
                   'its family (mean ± std)',
                   ['design', 'controller', 'final [deg]', 'paper [deg]', 'settling [s]',
                    'overshoot [%]', 'bound [s]', 'settling / bound'])
-    square = Table('Fig. 9(b) as numbers: square wave 0-60 deg, 4 s period, production LQI; '
+    square = Table('Fig. 9(b) as numbers: square wave 0-60 deg, 4 s period, production LQI '
+                   '(smooth and shaped moves); '
                    'per edge: 2 % settling [s] / end error [deg]',
                    ['design'] + [f'edge {k + 1} ({"up" if k % 2 == 0 else "down"})'
                                  for k in range(4)])
@@ -282,9 +284,10 @@ def step_sections(settings: Settings, out: Path, progress: Progress, glance: Tab
                                 note])
         examples[name] = result.examples
         config = ControllerConfig(design, pump)
-        _, edges = run_square_wave(design, pump, controller_factories(config, p)[PRODUCTION], 4)
-        square.rows.append([name] + [f'{_f(e.settling_time)} / {math.degrees(e.end_error):+.2f}'
-                                     for e in edges])
+        for label in (PRODUCTION, PRODUCTION_SHAPED):
+            _, edges = run_square_wave(design, pump, controller_factories(config, p)[label], 4)
+            square.rows.append([f'{name}, {label}'] + [
+                f'{_f(e.settling_time)} / {math.degrees(e.end_error):+.2f}' for e in edges])
         if name in FIG9_DESIGNS:
             waves[name] = {label: run_square_wave(design, pump, make, 6)[0]
                            for label, make in controller_factories(config, p).items()}
