@@ -82,8 +82,7 @@ class PumpLimits:
     @property
     def rate_coefficient(self) -> float:
         """K in ``dP/dt = K p_abs**2 omega``, 1/(Pa rad)."""
-        p_atm = self.pump.atmospheric_pressure
-        return self.gain.gain(0.0) / (p_atm * p_atm)
+        return self.gain.rate_coefficient
 
     def pressure_rate(self, gauge: float) -> float:
         """Largest |dP/dt| at gauge pressure ``gauge``, Pa/s."""
