@@ -194,11 +194,22 @@ def test_no_object_and_sensor_loss(tmp_path):
         reply = future.result()
         assert not reply.success and 'FAULT' in reply.message, reply.message
         arm.probe.wait_for(lambda: arm.state() == 'FAULT', 2.0, 'state FAULT')
-        time.sleep(0.5)
-        for f in ('left', 'right'):
+
+        def late(f: str) -> list:
             with arm.probe.lock:
-                late = [c for t, c in arm.commands[f] if t > t_kill + 0.3]
-            assert late and all(c == 0.0 for c in late), f
+                return [c for t, c in arm.commands[f] if t > t_kill + 0.3]
+
+        # A controller's publish to the killed plant's reader can block for Fast DDS's
+        # shared-memory port health check (about 1 s; rmw_fastrtps keeps SHM on under
+        # LOCALHOST discovery, so it cannot be switched off here): its zero commands may
+        # then start a second late (seen once in four full runs).  On a rig the firmware's
+        # 200 ms command watchdog stops the pump meanwhile.  What must hold: zeros come,
+        # and nothing but zeros after the kill.
+        arm.probe.wait_for(lambda: late('left') and late('right'), 3.0,
+                           'zero commands from both controllers')
+        time.sleep(0.3)
+        for f in ('left', 'right'):
+            assert all(c == 0.0 for c in late(f)), (f, late(f))
         assert stack.alive() == ['controller_left', 'controller_right', 'coordinator']
     finally:
         arm.close()
