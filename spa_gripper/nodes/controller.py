@@ -202,9 +202,12 @@ class ControllerNode(Node):
             return
         self.control_state = state
         self.state_pub.publish(state_message(state))
-        log = self.get_logger().warning if state == ControllerState.TARGET_UNREACHABLE \
-            else self.get_logger().info
-        log(f'controller state {state.value}: {why}')
+        # Two call sites: rclpy refuses one call site logging at two severities (it raised
+        # inside the sample callback and took the controller down, seen live).
+        if state == ControllerState.TARGET_UNREACHABLE:
+            self.get_logger().warning(f'controller state {state.value}: {why}')
+        else:
+            self.get_logger().info(f'controller state {state.value}: {why}')
 
     def _on_state(self, msg: String) -> None:
         try:

@@ -11,6 +11,7 @@ upstream can tell simulation from hardware.  The truth model lives in
 
 from __future__ import annotations
 
+from dataclasses import replace
 import time
 from typing import Any, List, Optional
 
@@ -55,9 +56,20 @@ class SimPlant(Node):
         object_name, offset = values['object'], values['object_offset']
         if not fingers or len(set(fingers)) != len(fingers):
             raise ValueError(f'fingers must be distinct and at least one, got {fingers}')
-        self.plant = GripperPlant(design, pump, fingers, seed=seed,
-                                  sensor_model=SensorModel(sample_period=1.0 / rate),
+        scales = list(values['static_gain_scale'])
+        if scales == [1.0, 1.0] and len(fingers) != 2:
+            scales = [1.0] * len(fingers)   # the default, whatever the fingers
+        if len(scales) != len(fingers):
+            raise ValueError(f'static_gain_scale needs one value per finger {fingers}, '
+                             f'got {scales}')
+        sensors = SensorModel(sample_period=1.0 / rate)
+        self.plant = GripperPlant(design, pump, fingers, seed=seed, sensor_model=sensors,
                                   command_timeout=timeout)
+        if any(scale != 1.0 for scale in scales):
+            truths = [replace(f.truth, static_gain=f.truth.static_gain * scale)
+                      for f, scale in zip(self.plant.fingers, scales)]
+            self.plant = GripperPlant(design, pump, fingers, seed=seed, truths=truths,
+                                      sensor_model=sensors, command_timeout=timeout)
         self.judge: Optional[GraspJudge] = None
         if object_name:
             self.plant.place_object(OBJECTS[object_name], offset)

@@ -409,3 +409,43 @@ def test_command_moves_both_fingers_in_sync_and_stop_holds_at_once(gripper):
         with arm.probe.lock:
             after = [c for t, c in arm.commands[f] if t > t_stop + 0.1]
         assert after and all(c == 0.0 for c in after), (f, after[:5])
+
+
+def test_a_target_out_of_reach_is_reported_live(tmp_path):
+    # The live twin of the in-process test: a left finger 40 % weaker than its design.
+    # 110 deg needs more than the ceiling: the left controller says TARGET_UNREACHABLE on
+    # its controller_state, the move ends with the angle reached, the gripper is IDLE.
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=6', '-p',
+                'static_gain_scale:=[0.6, 1.0]')
+    for f in ('left', 'right'):
+        _start_controller(stack, f)
+    stack.start('coordinator', 'coordinator')
+    arm = Arm(domain)
+    try:
+        pub = arm.probe.publisher(Float64, f'{NS}/command')
+        t0 = time.monotonic()
+        pub.publish(Float64(data=math.radians(110.0)))
+        arm.probe.wait_for(lambda: 'TARGET_UNREACHABLE' in
+                           [s for _, s in arm.controller_states['left']], 15.0,
+                           'left TARGET_UNREACHABLE')
+        arm.probe.wait_for(lambda: arm.state() == 'IDLE' and any(
+            s == 'MOVING' for _, s in arm.states), 5.0, 'the move to end')
+        elapsed = time.monotonic() - t0
+        log = stack.log('coordinator')
+        assert 'goal 110.0 deg unreachable under the pressure ceiling: left reaches' in log, \
+            log[-2000:]
+        said = float(log.split('left reaches ')[1].split(' deg')[0])
+        with arm.probe.lock:
+            left = arm.joints[-1][1]['left_finger_joint']
+        assert said < 105.0 and abs(math.degrees(left) - said) < 3.0, (said, left)
+        assert 'TARGET_UNREACHABLE' not in [s for _, s in arm.controller_states['right']]
+        # Well before the move's end plus settle_timeout would have said anything.
+        assert elapsed < 12.0
+        # Then the left finger holds where it is, off its ceiling: back to RUNNING.
+        arm.probe.wait_for(lambda: arm.controller_states['left'][-1][1] == 'RUNNING', 5.0,
+                           'left RUNNING again')
+    finally:
+        arm.close()
+        stack.stop()

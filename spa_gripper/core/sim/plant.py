@@ -554,5 +554,9 @@ SIM_PLANT_PARAMETERS = (
                   choices=('',) + tuple(sorted(OBJECTS)), read_only=True),
     ParameterSpec('object_offset', 'double', 0.0, 'm', 'Where the object sits, toward the '
                   'right finger.', -0.04, 0.04, read_only=True),
+    ParameterSpec('static_gain_scale', 'double_array', [1.0, 1.0], '', 'Per finger (in the '
+                  'order of fingers), the drawn true static gain times this: a finger weaker '
+                  'or stronger than its design (0.6: a target near the ceiling is out of '
+                  'reach).', 0.2, 3.0, read_only=True),
 )
 """The sim_plant node's own parameters (besides ``design_preset``, ``design.*``, ``pump.*``)."""
