@@ -300,3 +300,26 @@ def test_a_move_planned_from_a_moving_start_never_swings_past_its_ends(designs, 
     assert max(positions) <= start.position + margin
     assert min(positions) >= -margin
     assert fall.target == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_planned_move_waits_for_a_finger_that_cannot_keep_up(designs, pump):
+    # The finger does not move (held back: the ceiling, a slow motor): the move's clock
+    # stops once the finger is PACE_LAG_STOP behind, instead of running on to the target
+    # and leaving a gap to be closed with an overshoot; it resumes as the finger follows.
+    from spa_gripper.core.control.finger_controller import PACE_LAG_STOP
+    d = designs['design1']
+    ctrl = FingerController(ControllerConfig(d, pump))
+    t = 0.0
+    ctrl.step(0.0, 0.0, t)
+    ctrl.set_setpoint(math.radians(60.0), t)
+    for _ in range(300):
+        t += 0.01
+        ctrl.step(0.0, 0.0, t)
+    assert ctrl.move_clock < ctrl.move.duration
+    assert ctrl.reference.position <= PACE_LAG_STOP + math.radians(0.2)
+    assert ctrl.reference.velocity == pytest.approx(0.0, abs=1e-9)
+    paused = ctrl.move_clock
+    for _ in range(50):   # the finger now follows the reference exactly
+        t += 0.01
+        ctrl.step(ctrl.reference.position, 0.0, t)
+    assert ctrl.move_clock > paused + 0.3

@@ -75,6 +75,10 @@ class ControlMode(enum.StrEnum):
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
 """Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
 REFERENCE_PROFILES = ('smooth', 'shaped', 'shaped_falls')
+PACE_LAG_START = math.radians(0.75)
+"""A finger this far behind its planned move (rad) starts to slow the move's clock."""
+PACE_LAG_STOP = math.radians(2.5)
+"""This far behind (rad), the move's clock stops until the finger catches up."""
 """How setpoint moves are planned (see ``reference_profile``)."""
 
 
@@ -256,6 +260,8 @@ class FingerController:
         self.unreachable: Optional[float] = None
         self._pinned_since: Optional[float] = None
         self._judged_target: Optional[float] = None   # the target the verdict is about, rad
+        self.move_clock = 0.0                          # time along the planned move, s
+        self._clock_time: Optional[float] = None
         # The mode and its one payload (the others are None): see ControlMode.
         self.mode = ControlMode.IDLE
         self.move: Optional[SmoothMove] = None
@@ -279,6 +285,9 @@ class FingerController:
         self.mode = mode
         self.move, self.streamed, self.hold_pressure = move, streamed, hold_pressure
         self._pending_setpoint = pending
+        # The planned move's own clock: it runs at the pace the finger keeps up with.
+        self.move_clock = 0.0
+        self._clock_time = move.t0 if move is not None else None
 
     def retuned(self, config: ControllerConfig) -> 'FingerController':
         """
@@ -309,6 +318,7 @@ class FingerController:
         new.last_rate = self.last_rate
         new.last_command = self.last_command
         new.motor_estimate = self.motor_estimate
+        new.move_clock, new._clock_time = self.move_clock, self._clock_time
         new.saturated = self.saturated
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
@@ -400,9 +410,9 @@ class FingerController:
             raise InvalidReferenceError('a reference needs a point or a hold pressure')
 
     def current_reference(self, t: float) -> ReferencePoint:
-        """Return the reference in force at time ``t``."""
+        """Return the reference in force at time ``t`` (a planned move: at its own clock)."""
         if self.mode == ControlMode.PLANNED_MOVE:
-            return self.move.sample(t)
+            return self.move.sample(self.move.t0 + self.move_clock)
         if self.mode == ControlMode.STREAMED:
             return self.streamed
         return self.reference
@@ -451,7 +461,10 @@ class FingerController:
             self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
             w = (self.hold_pressure - x[2]) / HOLD_TIME_CONSTANT
             return self._apply(w, x, None, pressure)
-        ref = self.current_reference(t)
+        if self.mode == ControlMode.PLANNED_MOVE:
+            ref = self._paced_reference(float(x[0]), t)
+        else:
+            ref = self.current_reference(t)
         self.reference = ref
         p_ref, w_ff = feedforward_pressure(self.bending, ref)
         if self.mode == ControlMode.STREAMED:
@@ -469,6 +482,30 @@ class FingerController:
         omega = self._apply(w, x, angle_error, pressure)
         self._judge_reach(ref, float(x[0]), max(float(x[2]), pressure), t)
         return omega
+
+    def _paced_reference(self, theta: float, t: float) -> ReferencePoint:
+        """
+        Advance the planned move's clock at the pace the finger keeps up with; sample it.
+
+        A finger more than ``PACE_LAG_START`` behind the move slows the clock, and at
+        ``PACE_LAG_STOP`` stops it (the coordinator's synchronisation, for one finger):
+        a finger held back by the pressure ceiling or a slow motor is waited for instead
+        of being left behind by a reference that runs on, to be caught up with an
+        overshoot.  The feedforward rates scale with the pace.
+        """
+        move = self.move
+        elapsed = 0.0 if self._clock_time is None else max(t - self._clock_time, 0.0)
+        self._clock_time = t
+        before = move.sample(move.t0 + self.move_clock)
+        direction = 1.0 if move.target >= move.sample(move.t0).position else -1.0
+        lag = direction * (before.position - theta)
+        pace = min(1.0, max(0.0, (PACE_LAG_STOP - lag) / (PACE_LAG_STOP - PACE_LAG_START)))
+        self.move_clock = min(self.move_clock + pace * elapsed, move.duration)
+        ref = move.sample(move.t0 + self.move_clock)
+        if pace >= 1.0 or self.move_clock >= move.duration:
+            return ref
+        return ReferencePoint(ref.position, ref.velocity * pace, ref.acceleration * pace,
+                              ref.jerk * pace)
 
     def _judge_reach(self, ref: ReferencePoint, theta: float, pressure: float,
                      t: float) -> None:
@@ -497,7 +534,11 @@ class FingerController:
         """Return the report of an unreachable target ('' while there is none)."""
         if self.unreachable is None:
             return ''
-        return (f'target {math.degrees(self.reference.position):.1f} deg unreachable under the '
+        # A planned move held back by the finger (its clock stopped) is judged on the way:
+        # its target is out of reach a fortiori.
+        target = self.move.target if self.mode == ControlMode.PLANNED_MOVE else \
+            self.reference.position
+        return (f'target {math.degrees(target):.1f} deg unreachable under the '
                 f'pressure ceiling ({self.config.pressure_ceiling / 1e3:.1f} kPa): the finger '
                 f'reaches {math.degrees(self.unreachable):.1f} deg')
 
