@@ -138,3 +138,19 @@ def test_sensor_quantization_and_range():
     assert sensors.pressure_gauge(sensors.pressure_counts(-5e4)) == 0.0
     angle = sensors.flex_angle(sensors.flex_counts(math.radians(45.0)))
     assert abs(angle - math.radians(45.0)) <= model.flex_resolution / 2 + 1e-12
+
+
+def test_static_gain_scales_scale_the_drawn_truth_only(designs, pump):
+    from spa_gripper.core.errors import ModelParameterError
+    d = designs['design1']
+    plain = GripperPlant(d, pump, seed=5)
+    scaled = GripperPlant(d, pump, seed=5, static_gain_scales=[0.6, 1.0])
+    a, b = plain.fingers, scaled.fingers
+    assert b[0].truth.static_gain == pytest.approx(0.6 * a[0].truth.static_gain)
+    assert b[1].truth == a[1].truth
+    assert b[0].truth.omega_n == a[0].truth.omega_n
+    # The same noise stream as the unscaled run of the seed.
+    assert [m.theta for m in plain.measure()] == [m.theta for m in scaled.measure()]
+    for bad in ([1.0], [0.0, 1.0], [1.0, -1.0]):
+        with pytest.raises(ModelParameterError):
+            GripperPlant(d, pump, seed=5, static_gain_scales=bad)

@@ -11,7 +11,6 @@ upstream can tell simulation from hardware.  The truth model lives in
 
 from __future__ import annotations
 
-from dataclasses import replace
 import time
 from typing import Any, List, Optional
 
@@ -59,17 +58,9 @@ class SimPlant(Node):
         scales = list(values['static_gain_scale'])
         if scales == [1.0, 1.0] and len(fingers) != 2:
             scales = [1.0] * len(fingers)   # the default, whatever the fingers
-        if len(scales) != len(fingers):
-            raise ValueError(f'static_gain_scale needs one value per finger {fingers}, '
-                             f'got {scales}')
-        sensors = SensorModel(sample_period=1.0 / rate)
-        self.plant = GripperPlant(design, pump, fingers, seed=seed, sensor_model=sensors,
-                                  command_timeout=timeout)
-        if any(scale != 1.0 for scale in scales):
-            truths = [replace(f.truth, static_gain=f.truth.static_gain * scale)
-                      for f, scale in zip(self.plant.fingers, scales)]
-            self.plant = GripperPlant(design, pump, fingers, seed=seed, truths=truths,
-                                      sensor_model=sensors, command_timeout=timeout)
+        self.plant = GripperPlant(design, pump, fingers, seed=seed,
+                                  sensor_model=SensorModel(sample_period=1.0 / rate),
+                                  command_timeout=timeout, static_gain_scales=scales)
         self.judge: Optional[GraspJudge] = None
         if object_name:
             self.plant.place_object(OBJECTS[object_name], offset)

@@ -135,6 +135,7 @@ def identification_sections(settings: Settings, out: Path, progress: Progress,
                             glance: Table) -> List[Section]:
     """Table I, zeta +- delta zeta, Table II, the robustness test and Figs. 3, 5-6, 7."""
     from spa_gripper.tools.identify import write_figures
+    from spa_gripper.tools.robust_check import build
 
     pump = load_pump()
     table_i = Table(f'Table I: N4SID fit to estimation data, {settings.runs} simulated Design 1 '
@@ -165,9 +166,7 @@ def identification_sections(settings: Settings, out: Path, progress: Progress,
                               f'{100 * error:.2f} %', f'{paper_err:.2f} %'])
         damping.rows.append([name, _fmt_pm(z.nominal, z.perturbation, 3), '0.6 ± 0.1',
                              f'{summary.static_gain.nominal * 1e3:.5f}'])
-        config = ControllerConfig(design, pump)
-        from spa_gripper.tools.robust_check import build
-        _, weight = build(name, [], [])
+        config, weight = build(name, [], [])   # the preset's W_T, as robust_check reads it
         check = robust_check(FingerController(config).gains, weight)
         robust.rows.append([name, f'{check.peak:.4f}', f'{check.peak_frequency:.3g}',
                             'PASS' if check.passed else 'FAIL', f'{weight.dc_gain:.3f}',

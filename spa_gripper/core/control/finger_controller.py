@@ -288,6 +288,8 @@ class FingerController:
         # The planned move's own clock: it runs at the pace the finger keeps up with.
         self.move_clock = 0.0
         self._clock_time = move.t0 if move is not None else None
+        self._move_direction = 1.0 if move is None or \
+            move.target >= move.sample(move.t0).position else -1.0
 
     def retuned(self, config: ControllerConfig) -> 'FingerController':
         """
@@ -496,9 +498,8 @@ class FingerController:
         move = self.move
         elapsed = 0.0 if self._clock_time is None else max(t - self._clock_time, 0.0)
         self._clock_time = t
-        before = move.sample(move.t0 + self.move_clock)
-        direction = 1.0 if move.target >= move.sample(move.t0).position else -1.0
-        lag = direction * (before.position - theta)
+        # Where the move's clock stands: the reference of the last period.
+        lag = self._move_direction * (self.reference.position - theta)
         pace = min(1.0, max(0.0, (PACE_LAG_STOP - lag) / (PACE_LAG_STOP - PACE_LAG_START)))
         self.move_clock = min(self.move_clock + pace * elapsed, move.duration)
         ref = move.sample(move.t0 + self.move_clock)

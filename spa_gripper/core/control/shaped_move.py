@@ -103,20 +103,18 @@ class _Discretised:
             phi[:2, 3] / h * (p1 - p0)
         return float(x[0]), float(x[1])
 
-    def run(self, theta: float, omega: float, pressure: Sequence[float],
-            keep: bool = False) -> Tuple[float, float, Optional[List[Tuple[float, float]]]]:
-        """Propagate over the pressure samples; the states too when ``keep``."""
+    def states(self, theta: float, omega: float, pressure: Sequence[float]) -> np.ndarray:
+        """Propagate over the pressure samples: the state at each, (n, 2) (rad, rad/s)."""
         a00, a01, a10, a11 = self.a
         g0, g1 = self.g
         r0, r1 = self.r
-        out = [(theta, omega)] if keep else None
+        out = [(theta, omega)]
         for k in range(len(pressure) - 1):
             p, dp = pressure[k], pressure[k + 1] - pressure[k]
             theta, omega = (a00 * theta + a01 * omega + g0 * p + r0 * dp,
                             a10 * theta + a11 * omega + g1 * p + r1 * dp)
-            if keep:
-                out.append((theta, omega))
-        return theta, omega, out
+            out.append((theta, omega))
+        return np.array(out)
 
 
 @dataclass(frozen=True)
@@ -317,9 +315,8 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
     n = int(math.ceil(best.duration / GRID_STEP))
     times = np.arange(n + 2) * GRID_STEP
     pressure = best.pressure(times)
-    _, _, states = sim.run(start.position, start.velocity, pressure, keep=True)
-    angle = np.array([s[0] for s in states])
-    rate = np.array([s[1] for s in states])
+    states = sim.states(start.position, start.velocity, pressure)
+    angle, rate = states[:, 0], states[:, 1]
     # No swing past the ends (a start moving away from the target may carry on a little,
     # as far as its momentum takes it in half a second).
     reach = math.radians(1.0)

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Optional, Union
+from typing import Optional, Tuple, Union
 
 import numpy as np
 
@@ -168,9 +168,9 @@ class _StepProgram:
         self.static_pressure = target / model.static_gain
 
     def solve(self, n: int, points: Union[np.ndarray, str],
-              polish: bool = False) -> Optional[np.ndarray]:
+              polish: bool = False) -> Optional[Tuple[np.ndarray, np.ndarray]]:
         """
-        Return P[0..m] (P[0] = 0) settling by step ``n``, or None if infeasible.
+        Return (P[0..m], theta[0..m]) settling by step ``n`` (P[0] = theta[0] = 0), or None.
 
         ``points``: absolute pressures to linearise the rate limit at (a restriction),
         or ``'chord'`` or ``'ceiling'`` for the relaxations.
@@ -295,7 +295,8 @@ class _StepProgram:
                                options={'primal_feasibility_tolerance': 1e-9})
         if res.status != 0 or res.x[slack] > _SLACK_TOLERANCE * self.target:
             return None
-        return np.concatenate(([0.0], res.x[ip:ip + m] * scale))
+        return (np.concatenate(([0.0], res.x[ip:ip + m] * scale)),
+                np.concatenate(([0.0], res.x[it:it + m])))
 
     def shortest(self, lo: int, hi: int, points: Union[np.ndarray, str]):
         """Smallest n in (lo, hi] with a solution (bisection), and it; (None, None) if none."""
@@ -374,29 +375,17 @@ def time_optimal_step(model: BendingModel, target: float, limits: PumpLimits,
                                math.inf, rounds)
     while rounds < max_rounds and n > relaxed_n:
         rounds += 1
-        new_n, new_best = program.shortest(relaxed_n - 1, n, best + program.p_atm)
+        new_n, new_best = program.shortest(relaxed_n - 1, n, best[0] + program.p_atm)
         if new_n is None or new_n >= n:
             # The old solution is feasible for the new linearisation; equal n: converged.
             if new_n is not None:
                 best = new_best
             break
         n, best = new_n, new_best
-    polished = program.solve(n, best + program.p_atm, polish=True)
-    if polished is not None:
-        best = polished
-    time = np.arange(best.size) * dt
-    angle = _angle(program, best)
-    p_abs = best + program.p_atm
+    polished = program.solve(n, best[0] + program.p_atm, polish=True)
+    pressure, angle = polished if polished is not None else best
+    time = np.arange(pressure.size) * dt
+    p_abs = pressure + program.p_atm
     speed = (1.0 / p_abs[:-1] - 1.0 / p_abs[1:]) / (limits.rate_coefficient * dt)
     ratio = float(np.max(np.abs(speed)) / limits.max_motor_speed)
-    result = TimeOptimalStep(n * dt, relaxed_n * dt, time, best, angle, speed, ratio, rounds)
-    return result
-
-
-def _angle(program: _StepProgram, pressure: np.ndarray) -> np.ndarray:
-    x = np.zeros(2)
-    out = [0.0]
-    for k in range(pressure.size - 1):
-        x = program.a @ x + program.g * pressure[k] + program.r * (pressure[k + 1] - pressure[k])
-        out.append(float(x[0]))
-    return np.array(out)
+    return TimeOptimalStep(n * dt, relaxed_n * dt, time, pressure, angle, speed, ratio, rounds)

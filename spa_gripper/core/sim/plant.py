@@ -375,6 +375,9 @@ class GripperPlant:
         The device's pressure interlock, Pa gauge (default: the design's safe
         pressure): at or above it a motor may only retract, whatever is commanded.
         This is the lowest layer that can enforce the limit (the firmware).
+    static_gain_scales : sequence of float, optional
+        Per finger, the truth's static gain times this (a finger weaker or stronger
+        than its design); the draw and the noise stream stay the seed's.
 
     """
 
@@ -383,7 +386,8 @@ class GripperPlant:
                  truths: Optional[Sequence[FingerTruth]] = None,
                  sensor_model: Optional[SensorModel] = None,
                  command_timeout: float = 0.2, substep: float = 0.001,
-                 pressure_limit: Optional[float] = None) -> None:
+                 pressure_limit: Optional[float] = None,
+                 static_gain_scales: Optional[Sequence[float]] = None) -> None:
         if not finger_names or len(set(finger_names)) != len(finger_names):
             raise ModelParameterError(f'finger names must be unique, got {finger_names}')
         if not math.isfinite(command_timeout) or command_timeout <= 0.0:
@@ -398,6 +402,13 @@ class GripperPlant:
             truths = [FingerTruth.draw(design, rng) for _ in finger_names]
         if len(truths) != len(finger_names):
             raise ModelParameterError('one truth per finger is required')
+        if static_gain_scales is not None:
+            # Scaled after the draw: the seed's noise stream is the unscaled run's.
+            scales = [float(k) for k in static_gain_scales]
+            if len(scales) != len(truths) or not all(k > 0.0 for k in scales):
+                raise ModelParameterError(f'static_gain_scales needs one positive value per '
+                                          f'finger {tuple(finger_names)}, got {scales}')
+            truths = [replace(t, static_gain=t.static_gain * k) for t, k in zip(truths, scales)]
         self.design = design
         self.pump = pump
         self.names: Tuple[str, ...] = tuple(finger_names)
