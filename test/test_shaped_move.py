@@ -31,10 +31,14 @@ def test_it_arrives_at_rest_inside_the_limits(designs, pump, name, move):
     start, target = map(math.radians, move)
     shaped = plan_shaped_move(bending, 2.0, ReferencePoint(start), target, ceiling, c,
                               pump.atmospheric_pressure)
-    if name == 'design4' and target < start:
+    if name == 'design4' and (target < start or move == (0.0, 10.0)):
         # The stiff finger behind a pump slow at low pressure: no profile of the family
-        # brakes its falls, and the controller plans a smooth move instead.
+        # brakes its falls, nor (at the gentle brake's rate) a small rise, and the
+        # controller plans a smooth move instead.  At the full rate the small rise has one.
         assert shaped is None
+        if target > start:
+            assert plan_shaped_move(bending, 2.0, ReferencePoint(start), target, ceiling, c,
+                                    pump.atmospheric_pressure, brake=1.0) is not None
         return
     assert shaped is not None
     times = np.arange(2.0, shaped.end_time + 0.5, 0.001)
@@ -65,7 +69,9 @@ def test_it_settles_sooner_than_the_smooth_move(designs, pump, name):
     t = np.arange(0.0, 4.0, 0.001)
     settle = [settling_time(t, [m.sample(x).position for x in t], math.pi / 2)
               for m in (shaped, smooth)]
-    assert settle[0] < 0.9 * settle[1]
+    # The gentle brake (BRAKE) costs the reference some of its lead; the closed loop
+    # gains it back in overshoot (benchmarks/step_response.py).
+    assert settle[0] < 0.95 * settle[1]
 
 
 def test_a_moving_start_is_carried_without_a_jump(designs, pump):

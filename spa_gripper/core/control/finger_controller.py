@@ -28,10 +28,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import enum
 import math
-from typing import Any, Mapping, Optional
+from typing import Any, List, Mapping, Optional
 
 import numpy as np
-from spa_gripper.core.control.estimator import KalmanEstimator
+from spa_gripper.core.control.estimator import KalmanEstimator, StaticGainEstimator
 from spa_gripper.core.control.gain_cache import production_gains_cached
 from spa_gripper.core.control.gains import NoiseModel, ProductionWeights
 from spa_gripper.core.control.shaped_move import plan_shaped_move
@@ -75,11 +75,21 @@ class ControlMode(enum.StrEnum):
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
 """Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
 REFERENCE_PROFILES = ('smooth', 'shaped', 'shaped_falls')
+"""How setpoint moves are planned (see ``reference_profile``)."""
 PACE_LAG_START = math.radians(0.75)
 """A finger this far behind its planned move (rad) starts to slow the move's clock."""
 PACE_LAG_STOP = math.radians(2.5)
 """This far behind (rad), the move's clock stops until the finger catches up."""
-"""How setpoint moves are planned (see ``reference_profile``)."""
+FEEDFORWARD_LEAD = 0.02
+"""
+How far ahead along a planned move the feedforward pressure is taken, s.
+
+The pressure follows the motor speed a period late (zero-order hold) and the motor its
+command by its lag (about 10 ms): a feedforward on time arrives late at every turn of
+the profile.  Measured on Design 4 (ten drawn fingers, shaped moves): 0 / 10 / 20 / 30
+ms gave 2.6 / 1.3 / 0.8 / 0.9 % largest overshoot.
+"""
+
 
 
 @dataclass(frozen=True)
@@ -116,10 +126,15 @@ class ControllerConfig:
         ``'identified'``: the design's measured wn (Table II "True", or what
         the identification tools fitted), falling back to the estimate.
     reference_profile : str
-        How setpoint moves are planned: ``'smooth'`` (a 7th-order polynomial sized
-        by the limits), ``'shaped'`` (near-time-optimal: the model under a bang-bang
-        pressure profile, :mod:`~spa_gripper.core.control.shaped_move`) or
+        How setpoint moves are planned: ``'shaped'`` (the default; near-time-optimal:
+        the model under a bang-bang pressure profile,
+        :mod:`~spa_gripper.core.control.shaped_move`; a smooth move where no profile
+        fits), ``'smooth'`` (a 7th-order polynomial sized by the limits) or
         ``'shaped_falls'`` (shaped when the angle falls, smooth when it rises).
+    gain_adaptation : bool
+        Learn the finger's static gain relative to the model from its own moves
+        (:class:`~spa_gripper.core.control.estimator.StaticGainEstimator`) and run the
+        filter, the feedforward and the LQI on the finger as it is.
 
     """
 
@@ -145,11 +160,15 @@ class ControllerConfig:
         "identified: the design's measured wn (design.true_natural_frequency, else the "
         'estimate); estimated: the Euler-beam wn of eq. (6).', '',
         choices=NATURAL_FREQUENCY_SOURCES))
-    reference_profile: str = field(default='smooth', metadata=param(
-        'Setpoint moves: smooth (7th-order polynomial), shaped (near-time-optimal '
-        'bang-bang pressure profile: faster, more overshoot on fingers off the model), '
-        'shaped_falls (shaped only when the angle falls: a fall is the passive return, '
-        'which a smooth move slows down).', '', choices=REFERENCE_PROFILES))
+    reference_profile: str = field(default='shaped', metadata=param(
+        'Setpoint moves: shaped (near-time-optimal: a bang-bang pressure profile with '
+        'rounded corners and a gentle brake), smooth (7th-order polynomial sized by the '
+        'limits: slower, least overshoot), shaped_falls (shaped only when the angle falls).',
+        '', choices=REFERENCE_PROFILES))
+    gain_adaptation: bool = field(default=True, metadata=param(
+        "Learn the finger's static gain (true / model) from its free moves and plan, feed "
+        'forward and filter with it; frozen while the coordinator streams (an object may '
+        'stop the finger) and in a pressure hold.'))
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -247,6 +266,11 @@ class FingerController:
         self.bending = model.bending
         self.pump_gain = PumpGain(config.pump, config.design.chamber_volume)
         self.estimator = KalmanEstimator(self.gains)
+        # The loop runs in effective pressure, ratio x gauge pressure (Pa): the pressure
+        # a finger on the model would need for what this one does, so the filter, the
+        # feedforward and the LQI all see a finger on the model.
+        self.gain_estimate = StaticGainEstimator(self.bending, config.dt)
+        self._ratio = 1.0
         self._k = tuple(float(v) for v in self.gains.K)
         self._ki = self.gains.Ki
         self.integral = 0.0
@@ -324,6 +348,7 @@ class FingerController:
         new.saturated = self.saturated
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
+        new.gain_estimate, new._ratio = self.gain_estimate, self._ratio
         return new
 
     # -- references --------------------------------------------------------------------
@@ -347,18 +372,22 @@ class FingerController:
         cfg = self.config
         start = self.reference
         full_speed = cfg.plan_rate_fraction * cfg.pump.max_motor_speed
+        # Planned in effective pressure (see __init__): g P for the ratio g, so the
+        # ceiling is g times the true one and the isothermal rate limit
+        # c (p_atm + P)^2 becomes (c / g) (g p_atm + P_eff)^2.
+        g = self._ratio
 
-        def rate(gauge: float) -> float:
-            return full_speed * self.pump_gain.gain(gauge)
+        def rate(effective: float) -> float:
+            return g * full_speed * self.pump_gain.gain(effective / g)
 
         shaped = cfg.reference_profile == 'shaped' or (
             cfg.reference_profile == 'shaped_falls' and angle < start.position)
-        move = plan_shaped_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95,
-                                full_speed * self.pump_gain.rate_coefficient,
-                                cfg.pump.atmospheric_pressure) if shaped else None
+        move = plan_shaped_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
+                                full_speed * self.pump_gain.rate_coefficient / g,
+                                g * cfg.pump.atmospheric_pressure) if shaped else None
         if move is None:
-            move = plan_move(self.bending, t, start, angle, cfg.pressure_ceiling * 0.95, rate,
-                             min_pressure=0.0)
+            move = plan_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
+                             rate, min_pressure=0.0)
         self._enter(ControlMode.PLANNED_MOVE, move=move)
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
@@ -423,6 +452,7 @@ class FingerController:
     def reset(self) -> None:
         """Restart estimation after a measurement outage (the integrator is kept)."""
         self.estimator.initialised = False
+        self.gain_estimate.restart()
         self.last_rate = 0.0
         self.last_command = 0.0
         self._last_stream_pressure = None
@@ -449,7 +479,7 @@ class FingerController:
         cfg = self.config
         dt = cfg.dt
         first = not self.estimator.initialised
-        x = self.estimator.update(theta, pressure, self.last_rate)
+        x = self._estimate(theta, pressure)
         if first:
             # Bumpless start: hold where the finger is, know where the plunger is.
             self.plunger = self.pump_gain.plunger_for_pressure(pressure)
@@ -461,29 +491,50 @@ class FingerController:
             # Force control: a first-order pressure servo (time constant HOLD_TIME_CONSTANT);
             # the reference follows the finger so that leaving the hold is bumpless.
             self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
-            w = (self.hold_pressure - x[2]) / HOLD_TIME_CONSTANT
+            w = (self.hold_pressure - x[2] / self._ratio) / HOLD_TIME_CONSTANT
             return self._apply(w, x, None, pressure)
         if self.mode == ControlMode.PLANNED_MOVE:
             ref = self._paced_reference(float(x[0]), t)
         else:
             ref = self.current_reference(t)
         self.reference = ref
-        p_ref, w_ff = feedforward_pressure(self.bending, ref)
+        if self.mode == ControlMode.PLANNED_MOVE and FEEDFORWARD_LEAD > 0.0:
+            ahead = self.move.sample(self.move.t0 + self.move_clock + FEEDFORWARD_LEAD)
+            p_ref, w_ff = feedforward_pressure(self.bending, ahead)
+        else:
+            p_ref, w_ff = feedforward_pressure(self.bending, ref)
         if self.mode == ControlMode.STREAMED:
             # A streamed reference has no jerk: differentiate the feedforward pressure.
             prev = self._last_stream_pressure
             w_ff = 0.0 if prev is None else (p_ref - prev) / dt
             self._last_stream_pressure = p_ref
-        p_ref = min(max(p_ref, 0.0), cfg.pressure_ceiling)
+        g = self._ratio
+        p_ref = min(max(p_ref, 0.0), g * cfg.pressure_ceiling)
         k0, k1, k2 = self._k
         w = w_ff - (k0 * (x[0] - ref.position) + k1 * (x[1] - ref.velocity) +
                     k2 * (x[2] - p_ref)) - self._ki * self.integral
         # Integrate the *measured* error: under model error the filter's angle is
         # biased in steady state, the sensor is not.
         angle_error = theta - ref.position
-        omega = self._apply(w, x, angle_error, pressure)
-        self._judge_reach(ref, float(x[0]), max(float(x[2]), pressure), t)
+        omega = self._apply(w / g, x, angle_error, pressure)
+        self._judge_reach(ref, float(x[0]), max(float(x[2]) / g, pressure), t)
         return omega
+
+    def _estimate(self, theta: float, pressure: float) -> List[float]:
+        """
+        Update the gain ratio and the filter; return the filter's state (effective P).
+
+        The filter runs on the effective pressure ``g P`` (input ``g dP/dt``); when the
+        ratio moves, its pressure state is rescaled with it so nothing jumps.
+        """
+        if self.config.gain_adaptation:
+            learn = self.mode in (ControlMode.IDLE, ControlMode.PLANNED_MOVE)
+            ratio = self.gain_estimate.update(theta, pressure, learn)
+            if ratio != self._ratio:
+                self.estimator.x[2] *= ratio / self._ratio
+                self._ratio = ratio
+        g = self._ratio
+        return self.estimator.update(theta, g * pressure, g * self.last_rate)
 
     def _paced_reference(self, theta: float, t: float) -> ReferencePoint:
         """
@@ -560,13 +611,14 @@ class FingerController:
         # Pressure governor: approach the ceiling (and zero gauge) no faster than
         # a first-order lag of a few periods, so the law never aims past them.
         horizon = 3.0 * dt
-        gain = self.pump_gain.gain(x[2])
+        estimated = x[2] / self._ratio     # the filter's pressure (effective) as gauge, Pa
+        gain = self.pump_gain.gain(estimated)
         # The motor lags its command: what it adds while it spins down (at most its speed
         # times the lag allowed for) is pressure the governor treats as already there.
         lag = cfg.motor_lag_allowance
         in_flight = gain * max(self.motor_estimate, 0.0) * lag
-        w = min(w, (ceiling - max(x[2], measured_pressure) - in_flight) / horizon)
-        w = max(w, (0.0 - x[2]) / horizon)
+        w = min(w, (ceiling - max(estimated, measured_pressure) - in_flight) / horizon)
+        w = max(w, (0.0 - estimated) / horizon)
         omega = w / gain
         limit = cfg.pump.max_motor_speed
         omega = min(max(omega, -limit), limit)
@@ -574,7 +626,7 @@ class FingerController:
         # Dead reckoning drifts (motor lag, reversals); the isothermal plunger position of
         # the measured pressure is a lower bound on the true one (a leak only adds travel),
         # so never let the estimate fall below it: the syringe can always vent to ambient.
-        self.plunger = max(self.plunger, self.pump_gain.plunger_for_pressure(x[2]))
+        self.plunger = max(self.plunger, self.pump_gain.plunger_for_pressure(estimated))
         if omega > 0.0 and self.plunger + omega * travel > cfg.pump.stroke - cfg.stroke_margin:
             omega = max(0.0, (cfg.pump.stroke - cfg.stroke_margin - self.plunger) / travel)
         # The retracted end is the syringe's rest position (filled at ambient): keeping
@@ -596,8 +648,15 @@ class FingerController:
 
     @property
     def estimate(self) -> np.ndarray:
-        """Return the state estimate [theta (rad), theta_dot (rad/s), P (Pa)]."""
-        return np.array(self.estimator.x, dtype=float)
+        """Return the state estimate [theta (rad), theta_dot (rad/s), P (Pa, gauge)]."""
+        x = np.array(self.estimator.x, dtype=float)
+        x[2] /= self._ratio
+        return x
+
+    @property
+    def gain_ratio(self) -> float:
+        """Return the static gain learnt, true / model (1 until the finger has moved)."""
+        return self._ratio
 
 
 CONTROLLER_NODE_PARAMETERS = (

@@ -156,6 +156,11 @@ class NoiseModel:
         Unmodelled angular acceleration (model error, contact), rad/s^2.
     pressure_rate_std : float
         Unmodelled pressure rate (leak, pump-gain error), Pa/s.
+    model_error_angle : float
+        The unmodelled acceleration is at least ``wn**2`` times this, rad: a static gain
+        off by x % under an angle theta leaves x % of ``wn**2 theta`` unexplained, so a
+        stiff finger's model errs by more rad/s^2 than a soft one's (Design 4, wn 10.4
+        rad/s, gets 27 rad/s^2; Designs 1-3 keep ``acceleration_std``).
 
     """
 
@@ -163,6 +168,11 @@ class NoiseModel:
     pressure_std: float = 450.0
     acceleration_std: float = 3.0
     pressure_rate_std: float = 8.0e3
+    model_error_angle: float = 0.25
+
+    def acceleration_for(self, omega_n: float) -> float:
+        """Return the unmodelled acceleration for a finger of natural frequency ``omega_n``, rad/s^2."""
+        return max(self.acceleration_std, self.model_error_angle * omega_n ** 2)
 
 
 @dataclass(frozen=True)
@@ -271,7 +281,8 @@ def production_gains(model: FullSystemModel, dt: float,
     k_aug = np.asarray(k_aug, dtype=float).ravel()
     # Steady-state Kalman filter: process noise enters theta_ddot and P_dot.
     g = np.array([[0.0, 0.0], [dt, 0.0], [0.0, dt]])
-    qn = np.diag([noise.acceleration_std ** 2, noise.pressure_rate_std ** 2])
+    qn = np.diag([noise.acceleration_for(model.bending.omega_n) ** 2,
+                  noise.pressure_rate_std ** 2])
     rn = np.diag([noise.angle_std ** 2, noise.pressure_std ** 2])
     try:
         _, p_prior, _ = control.dlqe(ad, g, c, qn, rn)

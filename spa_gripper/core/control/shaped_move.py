@@ -42,8 +42,22 @@ fingers per design at the full planning rate, the largest overshoot fell from 6.
 5.0 % (Design 1) and 9.7 to 7.9 % (Design 3) for 0.1-0.2 s more settling.
 """
 
+BRAKE = 0.35
+"""
+Share of the rate the middle ramp (the brake) uses.
 
-def _expm(m: np.ndarray) -> np.ndarray:
+Where the profile turns from driving the finger to stopping it, a finger off the model
+needs pressure-rate headroom for the loop to correct; the first ramp's error is caught
+on the way.  Measured with the production loop on ten drawn fingers per design (seeds
+1000-1009, full 0.9 plan rate): brake 1.0 / 0.5 / 0.4 / 0.3 gave the largest overshoot
+3.4-6.9 / 1.3-2.2 / 1.3-1.8 / 1.0-1.5 %; on twenty other fingers (seeds 2000-2019) 0.4
+reached 2.4 % on Design 2 and 0.3 stayed within 1.2 %, 0.02-0.04 x the bound slower.
+"""
+SMOOTHING = 0.04
+"""Width of the moving average over the profile, s: rounds its corners (see plan_shaped_move)."""
+
+
+def small_matrix_exponential(m: np.ndarray) -> np.ndarray:
     """Matrix exponential of a small-norm matrix (Taylor with scaling and squaring)."""
     norm = float(np.max(np.sum(np.abs(m), axis=1)))
     squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
@@ -65,7 +79,7 @@ class _Discretised:
         self.big = np.zeros((4, 4))
         self.big[:2, :3] = model.state_rows()
         self.big[2, 3] = 1.0
-        phi = _expm(self.big * h)
+        phi = small_matrix_exponential(self.big * h)
         self.phi = phi
         self.h = h
         self.a = (float(phi[0, 0]), float(phi[0, 1]), float(phi[1, 0]), float(phi[1, 1]))
@@ -98,7 +112,7 @@ class _Discretised:
     def partial(self, theta: float, omega: float, p0: float, p1: float,
                 h: float) -> Tuple[float, float]:
         """One step of ``h`` s (<= the grid step) with the pressure from p0 to p1."""
-        phi = _expm(self.big * h)
+        phi = small_matrix_exponential(self.big * h)
         x = phi[:2, :2] @ np.array([theta, omega]) + phi[:2, 2] * p0 + \
             phi[:2, 3] / h * (p1 - p0)
         return float(x[0]), float(x[1])
@@ -130,6 +144,7 @@ class _Profile:
     c: float        # rate coefficient, 1/(Pa s)
     p_atm: float
     landing: float = 1.0   # share of the rate the last ramp uses
+    brake: float = 1.0     # share of the rate the middle ramp (the brake) uses
 
     def _ramp_time(self, a: float, b: float, c: Optional[float] = None) -> float:
         return abs(1.0 / (self.p_atm + a) - 1.0 / (self.p_atm + b)) / (c or self.c)
@@ -137,7 +152,7 @@ class _Profile:
     def marks(self) -> List[float]:
         """Segment boundaries, s from the start."""
         d = [self._ramp_time(self.start, self.first), self.hold1,
-             self._ramp_time(self.first, self.second), self.hold2,
+             self._ramp_time(self.first, self.second, self.c * self.brake), self.hold2,
              self._ramp_time(self.second, self.final, self.c * self.landing)]
         return list(np.cumsum([0.0] + d))
 
@@ -165,8 +180,8 @@ class _Profile:
             if not np.any(sel):
                 continue
             if pieces[k] is not None:
-                out[sel] = self._ramp(t[sel] - m[k], *pieces[k],
-                                      self.c * self.landing if k == 4 else None)
+                share = self.landing if k == 4 else (self.brake if k == 2 else 1.0)
+                out[sel] = self._ramp(t[sel] - m[k], *pieces[k], self.c * share)
             else:
                 out[sel] = holds[k]
         return out
@@ -239,7 +254,8 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
                      max_pressure: float, rate_coefficient: float,
                      atmospheric_pressure: float, min_pressure: float = 0.0,
                      min_step: float = math.radians(0.5),
-                     landing: float = LANDING) -> Optional[ShapedMove]:
+                     landing: float = LANDING, brake: float = BRAKE,
+                     smoothing: float = SMOOTHING) -> Optional[ShapedMove]:
     """
     Return the near-time-optimal reference from ``start`` to rest at ``target``.
 
@@ -265,6 +281,9 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
         for them (a bang-bang profile of a tiny step is all corners).
     landing : float
         Share of the rate the last ramp uses (:data:`LANDING`).
+    smoothing : float
+        Width of the moving average that rounds the profile's corners, s
+        (:data:`SMOOTHING`; 0 keeps the bang-bang corners).
 
     Returns
     -------
@@ -282,17 +301,24 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
     near, far = (max_pressure, min_pressure) if rising else (min_pressure, max_pressure)
     sim = _Discretised(model, GRID_STEP)
     wn = model.omega_n
+    taps = max(1, int(round(smoothing / GRID_STEP)))
+
+    def smoothed(profile: _Profile) -> np.ndarray:
+        # The profile on the grid, up to the first sample after which the smoothed input
+        # is constant (the final pressure): that sample's state is the arrival.  (Judged
+        # any later, an error at the end would be damped out and look like arrival.)
+        end = int(profile.duration / GRID_STEP) + taps + 1
+        raw = profile.pressure(np.arange(end + 1) * GRID_STEP)
+        if taps == 1:
+            return raw
+        # A causal moving average: the corners of the bang-bang profile become ramps of
+        # the pressure rate that the motor (which lags its command) and the filter follow.
+        padded = np.concatenate((np.full(taps - 1, raw[0]), raw))
+        total = np.cumsum(np.concatenate(([0.0], padded)))
+        return (total[taps:] - total[:-taps]) / taps
 
     def arrive(profile: _Profile) -> Tuple[float, float]:
-        # The state when the last ramp ends: the grid, then the partial last step.
-        duration = profile.duration
-        n = int(duration / GRID_STEP)
-        times = np.arange(n + 1) * GRID_STEP
-        pressure = profile.pressure(times)
-        theta, omega = sim.final(start.position, start.velocity, pressure)
-        rest = duration - n * GRID_STEP
-        if rest > 1e-12:
-            theta, omega = sim.partial(theta, omega, pressure[-1], final_pressure, rest)
+        theta, omega = sim.final(start.position, start.velocity, smoothed(profile))
         return (theta - target) * wn, omega
 
     scale = max(abs(max_pressure - min_pressure), 1.0)
@@ -307,14 +333,12 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
     best: Optional[_Profile] = None
     for free in families:
         best = _solve(free, p0, near, far, final_pressure, rising, rate_coefficient,
-                      atmospheric_pressure, arrive, scale, landing, wn)
+                      atmospheric_pressure, arrive, scale, landing, wn, brake)
         if best is not None:
             break
     if best is None:
         return None
-    n = int(math.ceil(best.duration / GRID_STEP))
-    times = np.arange(n + 2) * GRID_STEP
-    pressure = best.pressure(times)
+    pressure = smoothed(best)
     states = sim.states(start.position, start.velocity, pressure)
     angle, rate = states[:, 0], states[:, 1]
     # No swing past the ends (a start moving away from the target may carry on a little,
@@ -328,7 +352,7 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
     # to the floor can) ends when the motion does.
     busy = np.nonzero((np.abs(angle - target) > 1e-6) | (np.abs(rate) > 1e-6) |
                       (np.abs(pressure - final_pressure) > 1e-3))[0]
-    duration = min(best.duration, (int(busy[-1]) + 1) * GRID_STEP) if busy.size else 0.0
+    duration = (int(busy[-1]) + 1) * GRID_STEP if busy.size else 0.0
     if duration <= 0.0:
         return None
     return ShapedMove(t0, duration, angle, rate, pressure, model, target)
@@ -336,7 +360,7 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
 
 def _solve(free: Tuple[str, str], p0: float, near: float, far: float, final: float,
            rising: bool, c: float, p_atm: float, arrive, scale: float,
-           landing: float, wn: float) -> Optional[_Profile]:
+           landing: float, wn: float, brake: float = 1.0) -> Optional[_Profile]:
     """Newton on the two free parameters of one family; None if it does not converge."""
     lo_first, hi_first = (max(p0, final), near) if rising else (near, min(p0, final))
     lo_second, hi_second = (far, final) if rising else (final, far)
@@ -356,7 +380,7 @@ def _solve(free: Tuple[str, str], p0: float, near: float, far: float, final: flo
         for name, x in zip(free, v):
             values[name] = x * units[name]
         return _Profile(p0, values['first'], values['hold1'], values['second'],
-                        values['hold2'], final, c, p_atm, landing)
+                        values['hold2'], final, c, p_atm, landing, brake)
 
     lo = np.array([bounds[n][0] / units[n] for n in free])
     hi = np.array([bounds[n][1] / units[n] for n in free])
