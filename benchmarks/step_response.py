@@ -33,8 +33,8 @@ import numpy as np
 from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.step_trials import (
-    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_SHAPED, run_square_wave,
-    run_step_trials,
+    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_FAST, PRODUCTION_SMOOTH,
+    run_square_wave, run_step_trials,
     SQUARE_HALF_PERIOD, STEP_DURATION, STEP_TIME)
 
 PAPER_TABLE_III = {'design1': (91.1, 1.13), 'design2': (92.1, 4.09),
@@ -107,7 +107,7 @@ def run(trials: int, p: float, out: Path) -> int:
               f'{replayed.mean():.2f}]')
         print(f'{name:<8} {"paper (hardware)":<20} {paper_mean:7.2f}+-{paper_std:4.2f}')
         print()
-        for label in (PRODUCTION, PRODUCTION_SHAPED):
+        for label in (PRODUCTION, PRODUCTION_FAST, PRODUCTION_SMOOTH):
             verdict.append((f'{name} {label}', summaries[label],
                             summaries[paper_lqr_label(p)]))
     print('Targets for the production LQI (simulation): mean |err| <= 0.3 deg, std <= 0.3 deg, '
@@ -123,7 +123,7 @@ def run(trials: int, p: float, out: Path) -> int:
                   f'settling/bound {qm:.2f}{"<=" if qm <= 1.25 else ">"}1.25',
                   'faster than paper LQR' if faster else 'NOT faster than paper LQR']
         print(f'  {name}: ' + '; '.join(checks))
-    print(f'\n{total * 3} simulations of {DURATION:.0f} s and {total} bounds in {elapsed:.1f} s '
+    print(f'\n{total * 5} simulations of {DURATION:.0f} s and {total} bounds in {elapsed:.1f} s '
           'wall time.')
     _square_wave_table(pump, p)
     _figure(examples, pump, out, p)

@@ -345,6 +345,7 @@ class ControllerNode(Node):
             'reference_rad': ref.position, 'theta_estimate_rad': float(x[0]),
             'theta_dot_estimate_rad_s': float(x[1]), 'pressure_estimate_pa': float(x[2]),
             'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
+            'static_gain_ratio': c.gain_ratio,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
             'own_stalls': self.own_stalls, 'stale_events': self.stale_events,

@@ -4,9 +4,8 @@
 
 from __future__ import annotations
 
-from typing import List
-
 import math
+from typing import List
 
 import numpy as np
 from spa_gripper.core.control.gains import ProductionGains

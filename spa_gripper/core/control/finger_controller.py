@@ -91,7 +91,6 @@ ms gave 2.6 / 1.3 / 0.8 / 0.9 % largest overshoot.
 """
 
 
-
 @dataclass(frozen=True)
 class ControllerConfig:
     """
@@ -146,8 +145,10 @@ class ControllerConfig:
         'The law never drives above this fraction of the safe pressure (the coordinator '
         'holds and plans at most its own ceiling_fraction, which must not exceed it).', '',
         0.1, 1.0))
-    plan_rate_fraction: float = field(default=0.9, metadata=param(
-        "Planned moves use at most this fraction of the pump's pressure rate.", '', 0.05, 1.0))
+    plan_rate_fraction: float = field(default=0.8, metadata=param(
+        "Planned moves use at most this fraction of the pump's pressure rate (the rest is the "
+        "loop's headroom: 0.8 keeps a motor four times slower than the preset's within 5 % "
+        'overshoot; 0.9 is faster on a motor identified at 10 ms).', '', 0.05, 1.0))
     stroke_margin: float = 0.002
     motor_lag_allowance: float = field(default=0.05, metadata=param(
         'Motor lag the pressure governor allows for: the pressure the pump adds while the '

@@ -171,7 +171,7 @@ class NoiseModel:
     model_error_angle: float = 0.25
 
     def acceleration_for(self, omega_n: float) -> float:
-        """Return the unmodelled acceleration for a finger of natural frequency ``omega_n``, rad/s^2."""
+        """Unmodelled acceleration for natural frequency ``omega_n``, rad/s^2."""
         return max(self.acceleration_std, self.model_error_angle * omega_n ** 2)
 
 

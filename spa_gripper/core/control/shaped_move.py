@@ -281,6 +281,8 @@ def plan_shaped_move(model: BendingModel, t0: float, start: ReferencePoint, targ
         for them (a bang-bang profile of a tiny step is all corners).
     landing : float
         Share of the rate the last ramp uses (:data:`LANDING`).
+    brake : float
+        Share of the rate the middle ramp, the brake, uses (:data:`BRAKE`).
     smoothing : float
         Width of the moving average that rounds the profile's corners, s
         (:data:`SMOOTHING`; 0 keeps the bang-bang corners).

@@ -37,7 +37,10 @@ SQUARE_HIGH = math.radians(60.0)
 SQUARE_HALF_PERIOD = 2.0
 """Half its period (4 s), s."""
 PRODUCTION = 'production LQI'
-PRODUCTION_SHAPED = 'production, shaped'
+PRODUCTION_SMOOTH = 'production, smooth'
+PRODUCTION_FAST = 'production, rate 0.9'
+FAST_PLAN_RATE = 0.9
+"""The plan rate of PRODUCTION_FAST: for a motor whose lag is identified (10 ms, the family's)."""
 OPEN_LOOP = 'open loop'
 
 
@@ -50,15 +53,19 @@ def controller_factories(config: ControllerConfig, p: float) -> Dict[str, Callab
     """
     Return label -> factory of the controllers compared.
 
-    Open loop, the paper's LQR, the production LQI (its default smooth moves) and the
-    production LQI with shaped (near-time-optimal) moves.
+    Open loop, the paper's LQR, the production LQI as configured (shaped moves by default),
+    the same with smooth (polynomial) moves, and the same planning at
+    :data:`FAST_PLAN_RATE` of the pump's rate (what a rig whose motor lag is known to be
+    short can use).
     """
-    shaped = replace(config, reference_profile='shaped')
+    smooth = replace(config, reference_profile='smooth')
+    fast = replace(config, plan_rate_fraction=FAST_PLAN_RATE)
     return {
         OPEN_LOOP: lambda: OpenLoopController(config),
         paper_lqr_label(p): lambda: PaperLqrController(config, p),
         PRODUCTION: lambda: FingerController(config),
-        PRODUCTION_SHAPED: lambda: FingerController(shaped),
+        PRODUCTION_SMOOTH: lambda: FingerController(smooth),
+        PRODUCTION_FAST: lambda: FingerController(fast),
     }
 
 

@@ -1,0 +1,139 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The online static-gain estimate and the controller running on the finger as it is."""
+
+import math
+
+import numpy as np
+import pytest
+from spa_gripper.core.control.estimator import GAIN_RATIO_LIMITS, StaticGainEstimator
+from spa_gripper.core.control.finger_controller import (
+    ControllerConfig, ControlMode, FingerController)
+from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.sim.closed_loop import simulate, step_metrics
+from spa_gripper.core.sim.plant import GripperPlant
+
+DT = 0.01
+
+
+def _finger_angles(model: BendingModel, gain_ratio: float, pressure: np.ndarray) -> np.ndarray:
+    """Angles of a finger ``gain_ratio`` times as strong as the model under ``pressure``."""
+    truth = BendingModel(model.omega_n, model.damping_ratio, gain_ratio * model.static_gain)
+    wn, z, b = truth.omega_n, truth.damping_ratio, truth.pressure_gain
+    theta, rate, out, sub = 0.0, 0.0, [], 20
+    for p in pressure:
+        for _ in range(sub):
+            acc = b * p - 2.0 * z * wn * rate - wn * wn * theta
+            rate += acc * DT / sub
+            theta += rate * DT / sub
+        out.append(theta)
+    return np.array(out)
+
+
+def _ramp(model: BendingModel, angle: float, seconds: float = 3.0) -> np.ndarray:
+    t = np.arange(0.0, seconds, DT)
+    return angle / model.static_gain * np.minimum(t / 0.5, 1.0)
+
+
+@pytest.fixture
+def model(designs):
+    d = designs['design1']
+    return BendingModel(d.true_natural_frequency, d.damping_ratio, d.static_gain)
+
+
+@pytest.mark.parametrize('ratio', [0.75, 1.0, 1.2])
+def test_the_ratio_is_learnt_from_a_move(model, ratio):
+    pressure = _ramp(model, math.radians(60.0))
+    angles = _finger_angles(model, ratio, pressure)
+    estimate = StaticGainEstimator(model, DT)
+    for theta, p in zip(angles, pressure):
+        estimate.update(theta, p)
+    assert estimate.ratio == pytest.approx(ratio, rel=0.01)
+
+
+def test_near_zero_angles_teach_nothing(model):
+    # Below min_angle the ratio is noise and sensor offset: a finger that reads 1 deg high
+    # at 2 deg would look 50 % strong.
+    estimate = StaticGainEstimator(model, DT)
+    pressure = _ramp(model, math.radians(2.0))
+    for theta, p in zip(_finger_angles(model, 1.5, pressure), pressure):
+        estimate.update(theta + math.radians(1.0), p)
+    assert estimate.ratio == 1.0
+
+
+def test_a_stopped_finger_teaches_nothing_while_learning_is_off(model):
+    # An object holds the finger at 20 deg while the pressure rises: said with learn=False
+    # (the controller does while the coordinator streams), the ratio stays.
+    estimate = StaticGainEstimator(model, DT)
+    pressure = _ramp(model, math.radians(60.0))
+    for theta, p in zip(_finger_angles(model, 1.1, pressure), pressure):
+        estimate.update(theta, p)
+    learnt = estimate.ratio
+    for p in pressure:
+        estimate.update(math.radians(20.0), p, learn=False)
+    assert estimate.ratio == learnt
+    estimate.update(float('nan'), pressure[-1])
+    assert estimate.ratio == learnt
+
+
+def test_the_ratio_stays_in_its_limits(model):
+    pressure = _ramp(model, math.radians(30.0))
+    for ratio, limit in ((3.0, GAIN_RATIO_LIMITS[1]), (0.2, GAIN_RATIO_LIMITS[0])):
+        estimate = StaticGainEstimator(model, DT)
+        for theta, p in zip(_finger_angles(model, ratio, pressure), pressure):
+            estimate.update(theta, p)
+        assert estimate.ratio == limit
+
+
+def _finger(design, pump, scale, seed=3):
+    """A plant finger ``scale`` times as strong as its draw from the family."""
+    return GripperPlant(design, pump, ('left',), seed=seed, static_gain_scales=(scale,))
+
+
+def _true_ratio(plant, ctrl):
+    return plant.fingers[0].truth.static_gain / ctrl.bending.static_gain
+
+
+@pytest.mark.parametrize('gain_ratio', [0.8, 1.25])
+def test_the_controller_learns_the_finger_and_keeps_its_promises(designs, pump, gain_ratio):
+    d = designs['design3']
+    plant = _finger(d, pump, gain_ratio)
+    ctrl = FingerController(ControllerConfig(d, pump))
+    target = math.radians(60.0)
+    trace = simulate(plant, {'left': ctrl}, 8.0, lambda t: 0.0 if t < 0.5 else target)['left']
+    m = step_metrics(trace, target, 0.5)
+    assert ctrl.gain_ratio == pytest.approx(_true_ratio(plant, ctrl), rel=0.03)
+    assert abs(ctrl.gain_ratio - 1.0) > 0.1
+    assert abs(m.final - target) < math.radians(0.3)
+    assert m.overshoot < 0.03
+    # What the controller reports is the gauge pressure, not the effective one it runs on.
+    assert ctrl.estimate[2] == pytest.approx(trace.pressure[-1], abs=2e3)
+
+
+def test_a_pressure_hold_holds_the_gauge_pressure_after_learning(designs, pump):
+    d = designs['design3']
+    plant = _finger(d, pump, 1.25)
+    ctrl = FingerController(ControllerConfig(d, pump))
+    simulate(plant, {'left': ctrl}, 6.0, lambda t: 0.0 if t < 0.5 else math.radians(60.0))
+    assert ctrl.gain_ratio > 1.15
+    hold = 30.0e3
+    ctrl.set_pressure_hold(hold, plant.time)
+    assert ctrl.mode == ControlMode.PRESSURE_HOLD
+    for _ in range(300):
+        meas = plant.measure()[0]
+        plant.set_command('left', ctrl.step(meas.theta, meas.pressure, plant.time))
+        plant.advance(DT)
+    assert plant.fingers[0].pressure == pytest.approx(hold, abs=1.5e3)
+
+
+def test_streaming_freezes_the_ratio(designs, pump):
+    # Under the coordinator an object may stop the finger: the ratio must not read that as
+    # a weak finger (which would push harder into the object).
+    d = designs['design3']
+    ctrl = FingerController(ControllerConfig(d, pump))
+    ctrl.set_reference(math.radians(40.0), 0.0, 0.0, 0.0)
+    pressure = 0.0
+    for k in range(400):
+        pressure = min(pressure + 500.0, 60.0e3)
+        ctrl.step(math.radians(15.0), pressure, k * DT)
+    assert ctrl.gain_ratio == 1.0
