@@ -277,3 +277,54 @@ def test_a_target_out_of_reach_is_reported_with_the_angle_reached(designs, pump)
     assert c.step(t)['left'].point.position == pytest.approx(math.radians(said), abs=0.03)
     # Sooner than the settle timeout after the move would have ended it.
     assert t - commanded_at < planned + c.config.settle_timeout
+
+
+def _command_and_release(designs, pump, profile, seed=2001):
+    """Close to 60 deg and open again behind the coordinator; the times to each verdict."""
+    from dataclasses import replace
+
+    from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+    from spa_gripper.core.sim.grasp_trials import controller_state
+
+    d = designs['design1']
+    plant = GripperPlant(d, pump, ('left', 'right'), seed=seed)
+    controllers = {f: FingerController(ControllerConfig(d, pump)) for f in plant.names}
+    c = Coordinator(replace(CoordinatorConfig(d, pump), move_profile=profile))
+    t, dt = 0.0, plant.sensors.model.sample_period
+    requests = [lambda now: c.command(math.radians(60.0), now), c.release]
+    asked_at, times, kinds, peak_sync = None, [], [], 0.0
+    while t < 20.0 and len(times) < 2:
+        for f, m in zip(plant.names, plant.measure()):
+            c.measure(f, m.theta, m.pressure, t)
+            c.controller_report(f, controller_state(c, controllers[f]), t)
+            c.controller_output(f, t)
+        if c.state == IDLE:
+            if asked_at is not None:
+                assert c.outcome.success, c.outcome.message
+                times.append(t - asked_at)
+            if len(times) < 2:
+                requests[len(times)](t)
+                asked_at = t
+                kinds.append(type(c.move).__name__)
+        for f, ref in c.step(t).items():
+            controllers[f].follow(ref, t)
+        for f, m in zip(plant.names, plant.measure()):
+            plant.set_command(f, controllers[f].step(m.theta, m.pressure, t))
+        plant.advance(dt)
+        t += dt
+        if asked_at is not None:
+            peak_sync = max(peak_sync, abs(plant.fingers[0].state.theta -
+                                           plant.fingers[1].state.theta))
+    return times, kinds, peak_sync
+
+
+def test_commanded_moves_and_release_are_shaped_and_stay_in_sync(designs, pump):
+    # The coordinator plans its common moves with the controllers' near-time-optimal
+    # profile (move_profile: shaped): sooner than the polynomial, both ways, and the
+    # mismatched fingers still move together.
+    shaped, kinds, sync = _command_and_release(designs, pump, 'shaped')
+    smooth, smooth_kinds, _ = _command_and_release(designs, pump, 'smooth')
+    assert kinds == ['ShapedMove', 'ShapedMove'] and smooth_kinds == ['SmoothMove'] * 2
+    assert len(shaped) == 2 and len(smooth) == 2
+    assert shaped[0] < smooth[0] and shaped[1] < smooth[1], (shaped, smooth)
+    assert sync < math.radians(5.0)

@@ -40,9 +40,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 import math
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Union
 
 from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
+from spa_gripper.core.control.shaped_move import plan_shaped_move, ShapedMove
 from spa_gripper.core.control.trajectory import (
     FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError
@@ -82,6 +83,11 @@ class CoordinatorConfig:
         must come gently.
     move_rate_fraction : float
         The same for commanded moves and release.
+    move_profile : str
+        How commanded moves and release are planned: ``'shaped'`` (the controllers'
+        near-time-optimal profile, :mod:`~spa_gripper.core.control.shaped_move`, a smooth
+        move where none fits) or ``'smooth'`` (the 7th-order polynomial).  A grasp's
+        approach is always smooth and speed-limited (contact must come gently).
     squeeze : float
         Bending offset beyond the contact angle held in a grasp.
     contact_deficit, contact_deficit_fraction : float
@@ -148,6 +154,10 @@ class CoordinatorConfig:
     move_rate_fraction: float = field(default=0.8, metadata=param(
         "Fraction of the pump's pressure rate commanded moves and release may use.", '',
         0.05, 1.0))
+    move_profile: str = field(default='shaped', metadata=param(
+        'Commanded moves and release: shaped (near-time-optimal, as the controllers plan) or '
+        'smooth (7th-order polynomial); a grasp approach is always smooth and speed-limited.',
+        '', choices=('shaped', 'smooth')))
     squeeze: float = field(default=math.radians(46.0), metadata=param(
         'Bending held beyond the contact angle in a grasp (sets the grip force).', 'rad',
         1.0e-3, math.pi))
@@ -270,7 +280,7 @@ class Coordinator:
         self.watch = {f: FingerWatch() for f in FINGERS}
         contact = config.contact_config()
         self.detectors = {f: ContactDetector(contact, self.model) for f in FINGERS}
-        self.move: Optional[SmoothMove] = None
+        self.move: Optional[Union[SmoothMove, ShapedMove]] = None
         self.clock = 0.0          # the common reference's own time
         self.last_t: Optional[float] = None
         self.goal = 0.0
@@ -297,7 +307,7 @@ class Coordinator:
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
               max_speed: Optional[float] = None, min_pressure: float = 0.0,
-              from_lowest: bool = False) -> None:
+              from_lowest: bool = False, shaped: bool = False) -> None:
         cfg = self.config
         thetas = [w.theta for w in self.watch.values()]
         # Opening starts at the less-closed finger: starting at the mean would first
@@ -317,9 +327,18 @@ class Coordinator:
         # A 7th-order rest-to-rest move peaks at 2.1875 x its mean speed.
         shortest = 0.05 if max_speed is None else max(
             0.05, 2.1875 * abs(target - start.position) / max_speed)
-        self.move = plan_move(self.model, 0.0, start, target,
-                              cfg.ceiling_pressure, rate, min_pressure=min_pressure,
-                              min_duration=shortest, max_duration=max(20.0, 2.0 * shortest))
+        self.move = None
+        if shaped and cfg.move_profile == 'shaped':
+            # The profile is the model's response to a feasible pressure: a release needs
+            # no negative feedforward to vent fast (the profile drops to ambient at once).
+            self.move = plan_shaped_move(
+                self.model, 0.0, start, target, 0.95 * cfg.ceiling_pressure,
+                full_speed * self._pump_gain.rate_coefficient,
+                cfg.pump.atmospheric_pressure)
+        if self.move is None:
+            self.move = plan_move(self.model, 0.0, start, target,
+                                  cfg.ceiling_pressure, rate, min_pressure=min_pressure,
+                                  min_duration=shortest, max_duration=max(20.0, 2.0 * shortest))
         self.goal = target
         self.done_time = None
         self.paused_since = None
@@ -340,7 +359,7 @@ class Coordinator:
         angle = check_angle(self.config.design, angle, 'command')
         self._require_ready(t, allow_fault=False)
         self.force_target, self.reached_goal = None, False
-        self._plan(angle, self.config.move_rate_fraction)
+        self._plan(angle, self.config.move_rate_fraction, shaped=True)
         self._enter(S.MOVING, f'moving to {math.degrees(angle):.1f} deg')
 
     def grasp(self, t: float, force: Optional[float] = None,
@@ -413,7 +432,7 @@ class Coordinator:
         # Opening is the fingers' own elastic return (the pump cannot pull below ambient):
         # plan as if it could, and let the synchronizing clock wait for the slower finger.
         self._plan(0.0, self.config.move_rate_fraction, min_pressure=-math.inf,
-                   from_lowest=True)
+                   from_lowest=True, shaped=True)
         self._enter(S.OPENING, 'opening')
 
     def hold_here(self, t: float) -> None:
@@ -617,7 +636,11 @@ class Coordinator:
         elif self.paused_since is None:
             self.paused_since = t
         ref = self.move.sample(self.clock)
-        point = ReferencePoint(ref.position, ref.velocity * pace, ref.acceleration * pace)
+        # Inside the angle range the controllers accept: a shaped release lands on 0 from
+        # the model's response, a rounding error below it (seen: -1e-9 rad, which the
+        # controllers refused as out of range).
+        position = min(max(ref.position, 0.0), self.config.design.max_angle)
+        point = ReferencePoint(position, ref.velocity * pace, ref.acceleration * pace)
         if self.state == S.CLOSING:
             out = self._closing(t, point, direction)
             return out if self.state.active else dict(self._rest)
