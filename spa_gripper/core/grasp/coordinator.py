@@ -147,9 +147,9 @@ class CoordinatorConfig:
     close_angle: float = field(default=math.radians(100.0), metadata=param(
         'Where a grasp closes to when it meets nothing (at most design.max_angle).', 'rad',
         0.01, math.pi))
-    approach_rate_fraction: float = field(default=0.5, metadata=param(
+    approach_rate_fraction: float = field(default=0.6, metadata=param(
         "Fraction of the pump's pressure rate a grasp's approach may use.", '', 0.05, 1.0))
-    approach_speed: float = field(default=0.6, metadata=param(
+    approach_speed: float = field(default=0.7, metadata=param(
         'Peak closing speed of a grasp (contact must come gently).', 'rad/s', 0.01, 10.0))
     move_rate_fraction: float = field(default=0.8, metadata=param(
         "Fraction of the pump's pressure rate commanded moves and release may use.", '',
