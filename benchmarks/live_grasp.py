@@ -18,6 +18,7 @@ simulation's success on the same trials, and each failure.  ``--hogs N`` runs N
 busy CPU-hog processes beside the stack (the loaded-machine run).
 
 Usage: python benchmarks/live_grasp.py [--trials 40] [--hogs 0] [--offset-mm 1.0] [--nice N]
+       [--params-file FILE]
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -129,7 +130,8 @@ class Arm:
 
 
 def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
-              log_dir: Path, nice: Optional[int] = None, force: Optional[float] = None) -> Dict:
+              log_dir: Path, nice: Optional[int] = None, force: Optional[float] = None,
+              params_files: Sequence[str] = ()) -> Dict:
     """
     One live grasp through the public contract; returns its figures.
 
@@ -141,6 +143,7 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
     log = open(log_dir / f'trial_{seed}.log', 'w')
     started = time.monotonic()
     extra = [] if nice is None else ['--nice', str(nice)]
+    extra += [arg for path in params_files for arg in ('--params-file', path)]
     proc = subprocess.Popen(['bringup', '--object', obj, '--object-offset', f'{offset:.6f}',
                              '--seed', str(seed), *extra], env=env, stdout=log,
                             stderr=subprocess.STDOUT, start_new_session=True)
@@ -153,6 +156,7 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
             out['outcome'] = f'not ready (state {arm.state() or "none"})'
             return out
         out['ready_s'] = time.monotonic() - started
+        asked = time.monotonic()
         if force is None:
             reply = arm.call(arm.clients['grasp'], arm.Trigger.Request())
             grasped, out['reply'] = reply.success, reply.message
@@ -161,6 +165,8 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
             grasped = result.succeeded and result.stalled
             out['reply'] = result.message
             out['estimated_force'] = result.effort
+        # The grasp answers when the gripper holds (HOLDING) or gives up.
+        out['grasp_s'] = time.monotonic() - asked
         if not grasped:
             out['outcome'] = 'grasp refused or failed: ' + out['reply'].split(';')[0]
         else:
@@ -206,6 +212,8 @@ def main() -> int:
     """Run the live trials and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--trials', type=int, default=40)
+    parser.add_argument('--params-file', action='append', default=[],
+                        help="passed on to bringup (e.g. the coordinator's approach_speed)")
     parser.add_argument('--hogs', type=int, default=0, help='busy CPU-hog processes beside')
     parser.add_argument('--offset-mm', type=float, default=1.0)
     parser.add_argument('--lift', type=float, default=1.5, help='lift duration, s')
@@ -242,7 +250,7 @@ def main() -> int:
     try:
         for k, (obj, seed, offset) in enumerate(trials):
             r = run_trial(obj, seed, offset, 1 + (base + k) % 100, args.lift, log_dir,
-                          args.nice, forces[obj])
+                          args.nice, forces[obj], args.params_file)
             results.append(r)
             ok = sum(x['success'] for x in results)
             sys.stderr.write(f'\r[{k + 1}/{len(trials)}] {ok} held, '
@@ -273,6 +281,12 @@ def main() -> int:
     if ready.size:
         print(f'  bringup -> ready    p50 {np.percentile(ready, 50):.2f} s, p95 '
               f'{np.percentile(ready, 95):.2f} s, max {ready.max():.2f} s')
+    grasp = np.array([r['grasp_s'] for r in results if r['success'] and 'grasp_s' in r])
+    if grasp.size:
+        print(f'  grasp -> HOLDING    p50 {np.percentile(grasp, 50):.2f} s, '
+              f'max {grasp.max():.2f} s '
+              f'(the grasp service answered; the fast simulation: p50 '
+              f'{np.percentile([r.time_to_holding for r in fast if r.success], 50):.2f} s)')
     print(f'  bringup exit codes  {dict(Counter(r["exit_code"] for r in results))}')
     if args.strategy == 'force_limited':
         for o in names:
