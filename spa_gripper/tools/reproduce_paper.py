@@ -240,7 +240,7 @@ def step_sections(settings: Settings, out: Path, progress: Progress, glance: Tab
                   ['design', 'controller', 'final [deg]', 'paper [deg]', 'settling [s]',
                    'overshoot [%]', 'bound [s]', 'settling / bound'])
     square = Table('Fig. 9(b) as numbers: square wave 0-60 deg, 4 s period, production LQI '
-                   '(smooth and shaped moves); '
+                   '(the default, at a 0.9 plan rate, and smooth moves); '
                    'per edge: 2 % settling [s] / end error [deg]',
                    ['design'] + [f'edge {k + 1} ({"up" if k % 2 == 0 else "down"})'
                                  for k in range(4)])
