@@ -32,7 +32,7 @@ from spa_gripper.core.control.finger_controller import ControllerConfig, FingerC
 from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.grasp.states import GripperState
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
-from spa_gripper.core.sim.grasp_trials import controller_state
+from spa_gripper.core.sim.grasp_trials import coordinated_period
 from spa_gripper.core.sim.plant import GripperPlant
 
 GOAL = math.radians(60.0)
@@ -53,30 +53,19 @@ def one_move(plant: GripperPlant, coordinator: Coordinator,
         (rad), overshoot past the goal (rad)), and the time the run stopped.
 
     """
-    dt = plant.sensors.model.sample_period
     start, asked = t, False
     peak_sync, past = 0.0, 0.0
-    direction = None
+    direction = 1.0
     while t - start < TIMEOUT:
-        measurements = plant.measure()
-        for f, m in zip(plant.names, measurements):
-            coordinator.measure(f, m.theta, m.pressure, t)
-            coordinator.controller_report(f, controller_state(coordinator, controllers[f]), t)
-            coordinator.controller_output(f, t)
         if not asked:
-            thetas = [m.theta for m in measurements]
+            thetas = [finger.state.theta for finger in plant.fingers]
             direction = 1.0 if goal >= float(np.mean(thetas)) else -1.0
             request(t)
             asked, start = True, t
         elif coordinator.state == GripperState.IDLE:
             return t - start, bool(coordinator.outcome and coordinator.outcome.success), \
                 peak_sync, past, t
-        for f, ref in coordinator.step(t).items():
-            controllers[f].follow(ref, t)
-        for f, m in zip(plant.names, measurements):
-            plant.set_command(f, controllers[f].step(m.theta, m.pressure, t))
-        plant.advance(dt)
-        t += dt
+        t = coordinated_period(plant, coordinator, controllers, t)
         truth = [finger.state.theta for finger in plant.fingers]
         peak_sync = max(peak_sync, abs(truth[0] - truth[1]))
         past = max(past, max(direction * (x - goal) for x in truth))
@@ -95,19 +84,9 @@ def run(design_name: str, profile: str, seeds, move_rate: float = 0.8) -> List[d
                                           move_rate_fraction=move_rate),
                                   dt=plant.sensors.model.sample_period)
         # Let the controllers and the coordinator start (READY from fresh data).
-        t, dt = 0.0, plant.sensors.model.sample_period
+        t = 0.0
         while coordinator.state != GripperState.IDLE and t < 2.0:
-            for f, m in zip(plant.names, plant.measure()):
-                coordinator.measure(f, m.theta, m.pressure, t)
-                coordinator.controller_report(f, controller_state(coordinator,
-                                                                  controllers[f]), t)
-                coordinator.controller_output(f, t)
-            for f, ref in coordinator.step(t).items():
-                controllers[f].follow(ref, t)
-            for f, m in zip(plant.names, plant.measure()):
-                plant.set_command(f, controllers[f].step(m.theta, m.pressure, t))
-            plant.advance(dt)
-            t += dt
+            t = coordinated_period(plant, coordinator, controllers, t)
         row = {}
         for name, goal, request in (
                 ('close', GOAL, lambda now: coordinator.command(GOAL, now)),

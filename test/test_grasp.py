@@ -284,20 +284,16 @@ def _command_and_release(designs, pump, profile, seed=2001):
     from dataclasses import replace
 
     from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
-    from spa_gripper.core.sim.grasp_trials import controller_state
+    from spa_gripper.core.sim.grasp_trials import coordinated_period
 
     d = designs['design1']
     plant = GripperPlant(d, pump, ('left', 'right'), seed=seed)
     controllers = {f: FingerController(ControllerConfig(d, pump)) for f in plant.names}
     c = Coordinator(replace(CoordinatorConfig(d, pump), move_profile=profile))
-    t, dt = 0.0, plant.sensors.model.sample_period
+    t = 0.0
     requests = [lambda now: c.command(math.radians(60.0), now), c.release]
     asked_at, times, kinds, peak_sync = None, [], [], 0.0
     while t < 20.0 and len(times) < 2:
-        for f, m in zip(plant.names, plant.measure()):
-            c.measure(f, m.theta, m.pressure, t)
-            c.controller_report(f, controller_state(c, controllers[f]), t)
-            c.controller_output(f, t)
         if c.state == IDLE:
             if asked_at is not None:
                 assert c.outcome.success, c.outcome.message
@@ -306,12 +302,7 @@ def _command_and_release(designs, pump, profile, seed=2001):
                 requests[len(times)](t)
                 asked_at = t
                 kinds.append(type(c.move).__name__)
-        for f, ref in c.step(t).items():
-            controllers[f].follow(ref, t)
-        for f, m in zip(plant.names, plant.measure()):
-            plant.set_command(f, controllers[f].step(m.theta, m.pressure, t))
-        plant.advance(dt)
-        t += dt
+        t = coordinated_period(plant, c, controllers, t)
         if asked_at is not None:
             peak_sync = max(peak_sync, abs(plant.fingers[0].state.theta -
                                            plant.fingers[1].state.theta))

@@ -171,6 +171,34 @@ def controller_state(coordinator: Coordinator, controller: FingerController) -> 
     return ControllerState.RUNNING
 
 
+def coordinated_period(plant: GripperPlant, coordinator: Coordinator,
+                       controllers: Dict[str, FingerController], t: float) -> float:
+    """
+    Run one sensor period of the gripper as the nodes do: measure, coordinate, control, advance.
+
+    The coordinator gets the measurements and the controller states a controller node would
+    report, its references go to the controllers, their commands to the plant.
+
+    Returns
+    -------
+    float
+        The time after the period, s.
+
+    """
+    dt = plant.sensors.model.sample_period
+    measurements = plant.measure()
+    for f, m in zip(plant.names, measurements):
+        coordinator.measure(f, m.theta, m.pressure, t)
+        coordinator.controller_report(f, controller_state(coordinator, controllers[f]), t)
+        coordinator.controller_output(f, t)
+    for f, ref in coordinator.step(t).items():
+        controllers[f].follow(ref, t)
+    for f, m in zip(plant.names, measurements):
+        plant.set_command(f, controllers[f].step(m.theta, m.pressure, t))
+    plant.advance(dt)
+    return t + dt
+
+
 def _coordinate(coordinator: Coordinator, controllers: Dict[str, FingerController],
                 meas: dict, t: float, started: bool, force: Optional[float] = None) -> bool:
     """
