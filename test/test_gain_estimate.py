@@ -137,3 +137,23 @@ def test_streaming_freezes_the_ratio(designs, pump):
         pressure = min(pressure + 500.0, 60.0e3)
         ctrl.step(math.radians(15.0), pressure, k * DT)
     assert ctrl.gain_ratio == 1.0
+
+
+def test_retuning_keeps_the_ratio_and_learning_switched_off_returns_to_the_model(
+        designs, pump):
+    d = designs['design3']
+    plant = _finger(d, pump, 1.25)
+    ctrl = FingerController(ControllerConfig(d, pump))
+    simulate(plant, {'left': ctrl}, 6.0, lambda t: 0.0 if t < 0.5 else math.radians(60.0))
+    learnt = ctrl.gain_ratio
+    assert learnt > 1.15
+    kept = ctrl.retuned(ControllerConfig(d, pump, plan_rate_fraction=0.7))
+    assert kept.gain_ratio == learnt
+    np.testing.assert_allclose(kept.estimate, ctrl.estimate)
+    off = ctrl.retuned(ControllerConfig(d, pump, gain_adaptation=False))
+    assert off.gain_ratio == 1.0
+    # The reported gauge pressure does not jump with the change of units.
+    np.testing.assert_allclose(off.estimate, ctrl.estimate)
+    meas = plant.measure()[0]
+    off.step(meas.theta, meas.pressure, plant.time)
+    assert off.gain_ratio == 1.0

@@ -349,7 +349,12 @@ class FingerController:
         new.saturated = self.saturated
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
-        new.gain_estimate, new._ratio = self.gain_estimate, self._ratio
+        new.gain_estimate = self.gain_estimate
+        if config.gain_adaptation:
+            new._ratio = self._ratio
+        else:
+            # Back on the model: the filter's pressure (effective) becomes gauge again.
+            new.estimator.x[2] /= self._ratio
         return new
 
     # -- references --------------------------------------------------------------------
