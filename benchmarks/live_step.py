@@ -1,0 +1,192 @@
+#!/usr/bin/env python3
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Live twin of ``step_response.py``: the step to 90 deg through the processes, beside in-process.
+
+Per design and seed: ``sim_plant`` (seed S: the same two drawn fingers as the in-process
+``GripperPlant(design, pump, ('left', 'right'), seed=S)``) and one ``controller`` per
+finger, each a separate process on a DDS domain of its own.  Once both controllers report
+RUNNING on ``<finger>/controller_state``, 90 deg goes out on each ``<finger>/setpoint`` and
+``joint_states`` is recorded for 6.5 s.  Per finger: the 2 % settling time and the
+overshoot of the measured angle (sensor noise included, both sides), live and in-process
+(the core plant and controllers on the same seed), and their ratio.  The live loop adds
+DDS, the executors and a shared machine to the same code.
+
+Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Dict, List, Tuple
+
+import numpy as np
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.model.finger import FINGERS
+from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
+from spa_gripper.core.sim.closed_loop import settling_time, simulate
+from spa_gripper.core.sim.plant import GripperPlant
+
+TARGET = math.pi / 2
+RECORD = 6.5
+NS = '/spa_gripper'
+
+
+def figures(times: np.ndarray, angles: np.ndarray) -> Tuple[float, float]:
+    """Return the 2 % settling time (s) and the overshoot (fraction) of a step from t = 0."""
+    return settling_time(times, angles, TARGET), max(0.0, float(np.max(angles)) / TARGET - 1.0)
+
+
+def in_process(design_name: str, seed: int) -> Dict[str, Tuple[float, float]]:
+    """The same two fingers and controllers in the core simulation."""
+    design, pump = load_design(design_name), load_pump()
+    plant = GripperPlant(design, pump, FINGERS, seed=seed)
+    controllers = {f: FingerController(ControllerConfig(design, pump)) for f in FINGERS}
+    traces = simulate(plant, controllers, 0.5 + RECORD,
+                      lambda t: 0.0 if t < 0.5 else TARGET)
+    out = {}
+    for f, trace in traces.items():
+        # From the measured angle, as the live figures are (joint_states).
+        after = trace.time >= 0.5
+        out[f] = figures(trace.time[after] - 0.5, trace.theta_measured[after])
+    return out
+
+
+def live(design_name: str, seed: int, domain: int, log_dir: Path) -> Dict[str, Tuple]:
+    """The step through the processes; per finger (settling s, overshoot)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
+                           ReliabilityPolicy)
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64, String
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    preset = ['-p', f'design_preset:={design_name}']
+    commands = {'sim_plant': ['sim_plant', '--ros-args', *preset, '-p', f'seed:={seed}']}
+    for f in FINGERS:
+        commands[f'controller_{f}'] = ['controller', '--ros-args', *preset, '-p',
+                                       f'finger:={f}', '-r', f'__node:=controller_{f}']
+    procs: List[subprocess.Popen] = []
+    logs = []
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('live_step_probe', context=context)
+    lock = threading.Lock()
+    joints: List = []
+    states: Dict[str, str] = {}
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+    def on_joints(msg) -> None:
+        values = dict(zip(msg.name, msg.position))
+        with lock:
+            joints.append((time.monotonic(), *(values.get(f'{f}_finger_joint', math.nan)
+                                               for f in FINGERS)))
+
+    node.create_subscription(JointState, f'{NS}/joint_states', on_joints,
+                             qos_profile_sensor_data)
+    for f in FINGERS:
+        node.create_subscription(String, f'{NS}/{f}/controller_state',
+                                 lambda m, f=f: states.__setitem__(f, m.data), latched)
+    setpoints = {f: node.create_publisher(Float64, f'{NS}/{f}/setpoint', 10) for f in FINGERS}
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    running = True
+
+    def spin() -> None:
+        while running and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    try:
+        for label, argv in commands.items():
+            log = open(log_dir / f'{design_name}_{seed}_{label}.log', 'w')
+            logs.append(log)
+            procs.append(subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                          start_new_session=True))
+        deadline = time.monotonic() + 60.0
+        while not all(states.get(f) == 'RUNNING' for f in FINGERS) or \
+                not all(p.get_subscription_count() for p in setpoints.values()):
+            if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
+                raise RuntimeError(f'stack not running ({states}); logs in {log_dir}')
+            time.sleep(0.05)
+        time.sleep(1.0)
+        sent = time.monotonic()
+        for pub in setpoints.values():
+            pub.publish(Float64(data=TARGET))
+        time.sleep(RECORD)
+        with lock:
+            rows = np.array([r for r in joints if r[0] >= sent])
+    finally:
+        running = False
+        thread.join(timeout=5)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        for log in logs:
+            log.close()
+    return {f: figures(rows[:, 0] - sent, rows[:, 1 + k]) for k, f in enumerate(FINGERS)}
+
+
+def main() -> int:
+    """Run the live steps and their in-process twins; print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--seeds', type=int, default=2)
+    parser.add_argument('--designs', default='design1,design4')
+    parser.add_argument('--domain', type=int, default=30 + os.getpid() % 60)
+    args = parser.parse_args()
+    designs = [d for d in args.designs.split(',') if d]
+    if args.seeds < 1 or any(d not in DESIGN_NAMES for d in designs):
+        parser.error(f'--seeds must be >= 1 and designs among {DESIGN_NAMES}')
+    log_dir = Path(tempfile.mkdtemp(prefix='live_step_'))
+    started = time.perf_counter()
+    rows = []
+    total, done = len(designs) * args.seeds, 0
+    for name in designs:
+        for seed in range(1000, 1000 + args.seeds):
+            sys.stderr.write(f'\r{done}/{total} {name} seed {seed}   ')
+            sys.stderr.flush()
+            rows.append((name, seed, live(name, seed, args.domain, log_dir),
+                         in_process(name, seed)))
+            done += 1
+    sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
+    print('live step 0 -> 90 deg through sim_plant and two controller processes, beside the '
+          'in-process simulation of the same seeds (same drawn fingers)')
+    print(f'{"design":<8} {"seed":>5} {"finger":<6} {"settling live [s]":>17} '
+          f'{"in-process":>10} {"live/in-proc":>12} {"overshoot live":>14} {"in-process":>10}')
+    ratios = []
+    for name, seed, lv, ip in rows:
+        for f in FINGERS:
+            ratio = lv[f][0] / ip[f][0]
+            ratios.append(ratio)
+            print(f'{name:<8} {seed:>5} {f:<6} {lv[f][0]:17.2f} {ip[f][0]:10.2f} {ratio:12.2f} '
+                  f'{100 * lv[f][1]:13.1f}% {100 * ip[f][1]:9.1f}%')
+    finite = [r for r in ratios if math.isfinite(r)]
+    print(f'live / in-process settling: median {np.median(finite):.2f}, max {max(finite):.2f}; '
+          f'{time.perf_counter() - started:.0f} s wall time; logs in {log_dir}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
