@@ -14,6 +14,7 @@ overshoot of the measured angle (sensor noise included, both sides), live and in
 DDS, the executors and a shared machine to the same code.
 
 Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
+       [--controller-param NAME:=VALUE ...]
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ import time
 from typing import Dict, List, Tuple
 
 import numpy as np
-from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.control.finger_controller import (
+    controller_config_from_values, FingerController)
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time, simulate
@@ -47,11 +49,13 @@ def figures(times: np.ndarray, angles: np.ndarray) -> Tuple[float, float]:
     return settling_time(times, angles, TARGET), max(0.0, float(np.max(angles)) / TARGET - 1.0)
 
 
-def in_process(design_name: str, seed: int) -> Dict[str, Tuple[float, float]]:
+def in_process(design_name: str, seed: int,
+               overrides: Dict[str, object]) -> Dict[str, Tuple[float, float]]:
     """The same two fingers and controllers in the core simulation."""
     design, pump = load_design(design_name), load_pump()
     plant = GripperPlant(design, pump, FINGERS, seed=seed)
-    controllers = {f: FingerController(ControllerConfig(design, pump)) for f in FINGERS}
+    config = controller_config_from_values(design, pump, overrides)
+    controllers = {f: FingerController(config) for f in FINGERS}
     traces = simulate(plant, controllers, 0.5 + RECORD,
                       lambda t: 0.0 if t < 0.5 else TARGET)
     out = {}
@@ -62,7 +66,8 @@ def in_process(design_name: str, seed: int) -> Dict[str, Tuple[float, float]]:
     return out
 
 
-def live(design_name: str, seed: int, domain: int, log_dir: Path) -> Dict[str, Tuple]:
+def live(design_name: str, seed: int, domain: int, log_dir: Path,
+         overrides: Dict[str, object]) -> Dict[str, Tuple]:
     """The step through the processes; per finger (settling s, overshoot)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -77,7 +82,9 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path) -> Dict[str, T
     commands = {'sim_plant': ['sim_plant', '--ros-args', *preset, '-p', f'seed:={seed}']}
     for f in FINGERS:
         commands[f'controller_{f}'] = ['controller', '--ros-args', *preset, '-p',
-                                       f'finger:={f}', '-r', f'__node:=controller_{f}']
+                                       f'finger:={f}', '-r', f'__node:=controller_{f}',
+                                       *(a for k, v in overrides.items()
+                                         for a in ('-p', f'{k}:={str(v).lower()}'))]
     procs: List[subprocess.Popen] = []
     logs = []
     context = rclpy.Context()
@@ -155,10 +162,21 @@ def main() -> int:
     parser.add_argument('--seeds', type=int, default=2)
     parser.add_argument('--designs', default='design1,design4')
     parser.add_argument('--domain', type=int, default=30 + os.getpid() % 60)
+    parser.add_argument('--controller-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='a controller parameter for both runs, e.g. gain_adaptation:=false')
     args = parser.parse_args()
     designs = [d for d in args.designs.split(',') if d]
     if args.seeds < 1 or any(d not in DESIGN_NAMES for d in designs):
         parser.error(f'--seeds must be >= 1 and designs among {DESIGN_NAMES}')
+    overrides: Dict[str, object] = {}
+    for item in args.controller_param:
+        name, _, value = item.partition(':=')
+        overrides[name] = {'true': True, 'false': False}.get(value.lower(), value)
+        if value.lower() not in ('true', 'false'):
+            try:
+                overrides[name] = float(value)
+            except ValueError:
+                pass
     log_dir = Path(tempfile.mkdtemp(prefix='live_step_'))
     started = time.perf_counter()
     rows = []
@@ -167,8 +185,8 @@ def main() -> int:
         for seed in range(1000, 1000 + args.seeds):
             sys.stderr.write(f'\r{done}/{total} {name} seed {seed}   ')
             sys.stderr.flush()
-            rows.append((name, seed, live(name, seed, args.domain, log_dir),
-                         in_process(name, seed)))
+            rows.append((name, seed, live(name, seed, args.domain, log_dir, overrides),
+                         in_process(name, seed, overrides)))
             done += 1
     sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
     print('live step 0 -> 90 deg through sim_plant and two controller processes, beside the '
