@@ -109,14 +109,6 @@ class _Discretised:
         carried = np.einsum('kij,kj->i', powers[n - 1::-1][:n], inputs)
         return powers[n] @ np.array([theta, omega]) + carried
 
-    def partial(self, theta: float, omega: float, p0: float, p1: float,
-                h: float) -> Tuple[float, float]:
-        """One step of ``h`` s (<= the grid step) with the pressure from p0 to p1."""
-        phi = small_matrix_exponential(self.big * h)
-        x = phi[:2, :2] @ np.array([theta, omega]) + phi[:2, 2] * p0 + \
-            phi[:2, 3] / h * (p1 - p0)
-        return float(x[0]), float(x[1])
-
     def states(self, theta: float, omega: float, pressure: Sequence[float]) -> np.ndarray:
         """Propagate over the pressure samples: the state at each, (n, 2) (rad, rad/s)."""
         a00, a01, a10, a11 = self.a
