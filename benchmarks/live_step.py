@@ -73,6 +73,7 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
                            ReliabilityPolicy)
+    from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64, String
 
@@ -104,6 +105,15 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
 
     node.create_subscription(JointState, f'{NS}/joint_states', on_joints,
                              qos_profile_sensor_data)
+    loops: Dict[str, dict] = {}
+
+    def on_diagnostics(msg) -> None:
+        for status in msg.status:
+            for f in FINGERS:
+                if status.name == f'controller: {f} finger':
+                    loops[f] = {kv.key: kv.value for kv in status.values}
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
     for f in FINGERS:
         node.create_subscription(String, f'{NS}/{f}/controller_state',
                                  lambda m, f=f: states.__setitem__(f, m.data), latched)
@@ -134,9 +144,17 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
         sent = time.monotonic()
         for pub in setpoints.values():
             pub.publish(Float64(data=TARGET))
+        steps0 = {f: int(loops.get(f, {}).get('steps', 0)) for f in FINGERS}
         time.sleep(RECORD)
         with lock:
             rows = np.array([r for r in joints if r[0] >= sent])
+        time.sleep(1.1)  # the next diagnostics report
+        for f in FINGERS:
+            d = loops.get(f, {})
+            print(f'    [{design_name} {seed} {f}] loop {d.get("loop_rate_hz")} Hz, steps '
+                  f'+{int(d.get("steps", 0)) - steps0[f]} in ~{RECORD + 1.1:.1f} s, step period '
+                  f'p99 {d.get("step_period_p99_s")} max {d.get("step_period_max_s")} s; '
+                  f'joint_states received {len(rows)}', file=sys.stderr)
     finally:
         running = False
         thread.join(timeout=5)
