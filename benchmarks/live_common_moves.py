@@ -20,39 +20,33 @@ import argparse
 import math
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from typing import Dict, List
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common_moves import GOAL, PROFILES, run as run_in_process  # noqa: E402, I100
+from live_node import LiveNode  # noqa: E402, I100
 import numpy as np  # noqa: E402
 from spa_gripper.core.model.presets import DESIGN_NAMES  # noqa: E402
+from spa_gripper.tools.bringup import stop_processes  # noqa: E402
 
 
-class Arm:
+class Arm(LiveNode):
     """What an arm program sees: the public state, the joint states, command and release."""
 
     def __init__(self, domain: int) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        super().__init__(domain, 'live_common_moves_arm')
         from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
                                ReliabilityPolicy)
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64, String
         from std_srvs.srv import Trigger
 
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('live_common_moves_arm', context=self.context)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.lock = threading.Lock()
         self.states: List = []
         self.joints: List = []
         self.node.create_subscription(String, '/spa_gripper/state', self._on_state, latched)
@@ -61,15 +55,7 @@ class Arm:
         self.command = self.node.create_publisher(Float64, '/spa_gripper/command', 10)
         self.release = self.node.create_client(Trigger, '/spa_gripper/release')
         self.Float64, self.Trigger = Float64, Trigger
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.running = True
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while self.running and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
+        self.start()
 
     def _on_state(self, msg) -> None:
         with self.lock:
@@ -84,14 +70,6 @@ class Arm:
     def state(self) -> str:
         with self.lock:
             return self.states[-1][1] if self.states else ''
-
-    def wait(self, predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            time.sleep(0.005)
-        return True
 
     def left_idle_after(self, since: float, timeout: float) -> float:
         """Time from ``since`` to the first IDLE after a state other than IDLE (inf: none)."""
@@ -115,12 +93,6 @@ class Arm:
             return math.nan, math.nan
         return float(np.max(np.abs(rows[:, 0] - rows[:, 1]))), \
             float(np.max(direction * (rows - goal)))
-
-    def close(self) -> None:
-        self.running = False
-        self.thread.join(timeout=5)
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
 
 
 def live_trial(design: str, seed: int, profile: str, domain: int, log_dir: Path) -> Dict:
@@ -153,13 +125,7 @@ def live_trial(design: str, seed: int, profile: str, domain: int, log_dir: Path)
         out['open'] = (took, *arm.motion(asked, asked + min(took, 15.0), 0.0, -1.0))
     finally:
         arm.close()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_processes({'bringup': proc}, timeout=20.0)
         log.close()
     return out
 

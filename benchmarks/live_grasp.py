@@ -33,34 +33,30 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from typing import Dict, List, Optional, Sequence
 
+from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 import numpy as np
 
 FALSE_SUCCESS_FORCE = 0.2   # N: HOLDING with less than this on a finger is a false success
 LATCHED_DEPTH = 1
 
 
-class Arm:
+class Arm(LiveNode):
     """An arm program's view of one gripper: state, diagnostics, the services."""
 
+    poll_period = 0.02
+
     def __init__(self, domain: int) -> None:
-        import rclpy
+        super().__init__(domain, 'live_grasp_arm')
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import String
         from std_srvs.srv import SetBool, Trigger
 
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('live_grasp_arm', context=self.context)
         latched = QoSProfile(depth=LATCHED_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.lock = threading.Lock()
         self.states: List = []
         self.objects: List = []
         self.node.create_subscription(String, '/spa_gripper/state', self._on_state, latched)
@@ -71,15 +67,7 @@ class Arm:
         self.Trigger, self.SetBool = Trigger, SetBool
         from spa_gripper.client import GripperClient
         self.gripper = GripperClient('/spa_gripper', 'live_grasp_client', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.running = True
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while self.running and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
+        self.start()
 
     def _on_state(self, msg) -> None:
         with self.lock:
@@ -95,14 +83,6 @@ class Arm:
     def state(self) -> str:
         with self.lock:
             return self.states[-1][1] if self.states else ''
-
-    def wait(self, predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            time.sleep(0.02)
-        return True
 
     def call(self, client, request, timeout: float = 30.0):
         if not client.wait_for_service(timeout_sec=10.0):
@@ -125,8 +105,7 @@ class Arm:
         self.running = False
         self.thread.join(timeout=5)
         self.gripper.destroy_node()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+        super().close()
 
 
 def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,

@@ -23,14 +23,13 @@ import argparse
 import math
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from typing import Dict, List, Tuple
 
+from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 import numpy as np
 from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, FingerController)
@@ -38,6 +37,7 @@ from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time, simulate
 from spa_gripper.core.sim.plant import GripperPlant
+from spa_gripper.tools.bringup import commands, stop_processes
 
 TARGET = math.pi / 2
 RECORD = 6.5
@@ -69,43 +69,35 @@ def in_process(design_name: str, seed: int,
 def live(design_name: str, seed: int, domain: int, log_dir: Path,
          overrides: Dict[str, object]) -> Dict[str, Tuple]:
     """The step through the processes; per finger (settling s, overshoot)."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
                            ReliabilityPolicy)
-    from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64, String
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
-    preset = ['-p', f'design_preset:={design_name}']
-    commands = {'sim_plant': ['sim_plant', '--ros-args', *preset, '-p', f'seed:={seed}']}
+    # bringup's own command lines, without the coordinator (the setpoints go straight to
+    # the controllers, which a coordinator's streamed references would override).
+    argvs = commands(True, design_name, '', NS, seed)
+    del argvs['coordinator']
     for f in FINGERS:
-        commands[f'controller_{f}'] = ['controller', '--ros-args', *preset, '-p',
-                                       f'finger:={f}', '-r', f'__node:=controller_{f}',
-                                       *(a for k, v in overrides.items()
-                                         for a in ('-p', f'{k}:={str(v).lower()}'))]
-    procs: List[subprocess.Popen] = []
+        argvs[f'controller_{f}'] += [a for k, v in overrides.items()
+                                     for a in ('-p', f'{k}:={str(v).lower()}')]
+    procs: Dict[str, subprocess.Popen] = {}
     logs = []
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node('live_step_probe', context=context)
-    lock = threading.Lock()
+    probe = LiveNode(domain, 'live_step_probe')
     joints: List = []
     states: Dict[str, str] = {}
+    loops: Dict[str, dict] = {}
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
     def on_joints(msg) -> None:
         values = dict(zip(msg.name, msg.position))
-        with lock:
+        with probe.lock:
             joints.append((time.monotonic(), *(values.get(f'{f}_finger_joint', math.nan)
                                                for f in FINGERS)))
-
-    node.create_subscription(JointState, f'{NS}/joint_states', on_joints,
-                             qos_profile_sensor_data)
-    loops: Dict[str, dict] = {}
 
     def on_diagnostics(msg) -> None:
         for status in msg.status:
@@ -113,40 +105,33 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
                 if status.name == f'controller: {f} finger':
                     loops[f] = {kv.key: kv.value for kv in status.values}
 
+    node = probe.node
+    node.create_subscription(JointState, f'{NS}/joint_states', on_joints,
+                             qos_profile_sensor_data)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
     for f in FINGERS:
         node.create_subscription(String, f'{NS}/{f}/controller_state',
                                  lambda m, f=f: states.__setitem__(f, m.data), latched)
     setpoints = {f: node.create_publisher(Float64, f'{NS}/{f}/setpoint', 10) for f in FINGERS}
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    running = True
-
-    def spin() -> None:
-        while running and context.ok():
-            executor.spin_once(timeout_sec=0.05)
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
+    probe.start()
     try:
-        for label, argv in commands.items():
+        for label, argv in argvs.items():
             log = open(log_dir / f'{design_name}_{seed}_{label}.log', 'w')
             logs.append(log)
-            procs.append(subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                          start_new_session=True))
-        deadline = time.monotonic() + 60.0
-        while not all(states.get(f) == 'RUNNING' for f in FINGERS) or \
-                not all(p.get_subscription_count() for p in setpoints.values()):
-            if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
-                raise RuntimeError(f'stack not running ({states}); logs in {log_dir}')
-            time.sleep(0.05)
+            procs[label] = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                            start_new_session=True)
+        if not probe.wait(lambda: any(p.poll() is not None for p in procs.values()) or (
+                all(states.get(f) == 'RUNNING' for f in FINGERS) and
+                all(p.get_subscription_count() for p in setpoints.values())), 60.0) or \
+                any(p.poll() is not None for p in procs.values()):
+            raise RuntimeError(f'stack not running ({states}); logs in {log_dir}')
         time.sleep(1.0)
         sent = time.monotonic()
         for pub in setpoints.values():
             pub.publish(Float64(data=TARGET))
         steps0 = {f: int(loops.get(f, {}).get('steps', 0)) for f in FINGERS}
         time.sleep(RECORD)
-        with lock:
+        with probe.lock:
             rows = np.array([r for r in joints if r[0] >= sent])
         time.sleep(1.1)  # the next diagnostics report
         for f in FINGERS:
@@ -156,19 +141,8 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
                   f'p99 {d.get("step_period_p99_s")} max {d.get("step_period_max_s")} s; '
                   f'joint_states received {len(rows)}', file=sys.stderr)
     finally:
-        running = False
-        thread.join(timeout=5)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        probe.close()
+        stop_processes(procs, timeout=20.0)
         for log in logs:
             log.close()
     return {f: figures(rows[:, 0] - sent, rows[:, 1 + k]) for k, f in enumerate(FINGERS)}
