@@ -123,8 +123,8 @@ def run(trials: int, p: float, out: Path) -> int:
                   f'settling/bound {qm:.2f}{"<=" if qm <= 1.25 else ">"}1.25',
                   'faster than paper LQR' if faster else 'NOT faster than paper LQR']
         print(f'  {name}: ' + '; '.join(checks))
-    print(f'\n{total * 5} simulations of {DURATION:.0f} s and {total} bounds in {elapsed:.1f} s '
-          'wall time.')
+    print(f'\n{total * len(rows[0].metrics)} simulations of {DURATION:.0f} s and {total} bounds '
+          f'in {elapsed:.1f} s wall time.')
     _square_wave_table(pump, p)
     _figure(examples, pump, out, p)
     return 0

@@ -10,13 +10,14 @@ the finger arrives at rest.  :func:`plan_shaped_move` builds that profile direct
 the ramps follow the isothermal rate ``dP/dt = c (p_atm + P)**2`` (``1/p`` linear in
 time, exact), and two of its free parameters (the hold times and the turning
 pressures) are solved by Newton's method so that the bending model arrives at the
-target at rest when the last ramp ends.  Falls mirror it (floor first, then a
-brake toward the ceiling).  The reference is the model's response to the profile, so
-its feedforward pressure is the profile itself, inside the pressure and rate limits
-by construction.
+target at rest.  The brake runs at a share of the rate (:data:`BRAKE`), the landing at
+another (:data:`LANDING`), and a moving average (:data:`SMOOTHING`) rounds the corners;
+arrival is judged where the smoothed input turns constant.  Falls mirror it (floor
+first, then a brake toward the ceiling).  The reference is the model's response to the
+profile, so its feedforward pressure is the profile itself, inside the pressure and rate
+limits by construction.
 
-It needs numpy only (the nodes plan with it; no scipy), and a plan takes a few
-milliseconds.
+It needs numpy only (the nodes plan with it; no scipy); a plan takes 3-36 ms here.
 """
 
 from __future__ import annotations
@@ -76,12 +77,11 @@ class _Discretised:
     """The bending model over one step ``h`` with the pressure linear over it (exact)."""
 
     def __init__(self, model: BendingModel, h: float) -> None:
-        self.big = np.zeros((4, 4))
-        self.big[:2, :3] = model.state_rows()
-        self.big[2, 3] = 1.0
-        phi = small_matrix_exponential(self.big * h)
+        big = np.zeros((4, 4))
+        big[:2, :3] = model.state_rows()
+        big[2, 3] = 1.0
+        phi = small_matrix_exponential(big * h)
         self.phi = phi
-        self.h = h
         self.a = (float(phi[0, 0]), float(phi[0, 1]), float(phi[1, 0]), float(phi[1, 1]))
         self.g = (float(phi[0, 2]), float(phi[1, 2]))
         self.r = (float(phi[0, 3]) / h, float(phi[1, 3]) / h)
