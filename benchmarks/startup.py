@@ -19,7 +19,6 @@ import argparse
 import os
 from pathlib import Path
 import re
-import signal
 import subprocess
 import sys
 import tempfile
@@ -27,6 +26,7 @@ import time
 from typing import List, Optional
 
 import numpy as np
+from spa_gripper.tools.bringup import stop_processes
 
 READY = re.compile(r'gripper ready: state IDLE ([\d.]+) s after start')
 
@@ -65,12 +65,7 @@ def one_start(domain: int, cache: str, log: Path, profile: Optional[Path] = None
                 ready = time.monotonic() - started
                 break
             time.sleep(0.01)
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_processes({'bringup': proc}, timeout=20.0)
     return ready
 
 
