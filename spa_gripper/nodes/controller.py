@@ -346,6 +346,7 @@ class ControllerNode(Node):
             'theta_dot_estimate_rad_s': float(x[1]), 'pressure_estimate_pa': float(x[2]),
             'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
             'static_gain_ratio': c.gain_ratio,
+            'motor_lag_estimate_s': c.lag_estimate.lag, 'feedforward_lead_s': c.feedforward_lead,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
             'own_stalls': self.own_stalls, 'stale_events': self.stale_events,

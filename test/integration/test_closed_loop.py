@@ -119,6 +119,7 @@ def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
     (('-p', 'finger:=middle'), 'finger must be one of'),
     (('-p', 'design.length:=94.0'), '94 mm is 0.094 m'),
     (('-p', 'control_rate:=5.0'), 'control_rate'),
+    (('-p', 'motor_lag:=0.5'), 'motor_lag'),
 ])
 def test_controller_refuses_bad_parameters_at_start(tmp_path, args, message):
     stack = Stack(next_domain_id(), tmp_path)

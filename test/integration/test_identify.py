@@ -109,5 +109,8 @@ def test_controller_refuses_a_loop_that_fails_the_robust_check(tmp_path):
         assert 'running anyway' in log
         values = {kv.key: kv.value for _, m in list(diags) for s in m.status for kv in s.values}
         assert values['robust_check'].startswith('FAIL')
+        # No measurements yet: the lag is the prior and the lead is the prior's.
+        assert float(values['motor_lag_estimate_s']) == pytest.approx(0.01)
+        assert float(values['feedforward_lead_s']) == pytest.approx(0.02)
     finally:
         stack.stop()

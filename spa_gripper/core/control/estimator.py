@@ -155,3 +155,124 @@ class StaticGainEstimator:
             low, high = GAIN_RATIO_LIMITS
             self.ratio = min(max(self._cross / self._square, low), high)
         return self.ratio
+
+
+MOTOR_LAG_CANDIDATES = tuple(0.005 * k for k in range(25))
+"""Motor lags the estimate chooses among, s (0-120 ms; refined between neighbours)."""
+
+
+class MotorLagEstimator:
+    """
+    How long the motor lags its command: the first-order time constant, s.
+
+    The pressure should rise by the integral of the applied rate (the commanded motor
+    speed times the pump's gain); a motor that lags delivers that integral late.  For
+    every candidate lag ``tau`` the applied rate is passed through a first-order lag of
+    ``tau`` (exact over the zero-order hold) and its integral over a sliding window of
+    ``window`` is compared with the measured pressure increment over the same window,
+    with a free scale (a pump whose gain is off by a factor is not a lag).  The sums of
+    squares are kept with exponential forgetting (time constant ``memory``); the estimate
+    is the most probable candidate under a Gaussian prior (``prior``, ``prior_std``), the
+    noise of an increment taken as twice the pressure sensor's variance (overlapping
+    windows count once per window length), refined by a parabola through the best
+    candidate's neighbours.  Only lags seen while the pressure moves count: at rest every
+    candidate predicts nothing and the prior keeps the estimate.  It needs numpy only.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period, s.
+    prior : float
+        The lag expected before any evidence, s.
+    pressure_noise_std : float
+        Pressure sensor noise, Pa.
+    prior_std : float
+        Spread of the prior, s.
+    window : float
+        Length of the increments compared, s.
+    memory : float
+        Forgetting time constant, s.
+
+    """
+
+    def __init__(self, dt: float, prior: float, pressure_noise_std: float,
+                 prior_std: float = 0.02, window: float = 0.05, memory: float = 30.0) -> None:
+        if not (dt > 0.0 and prior >= 0.0 and pressure_noise_std > 0.0 and prior_std > 0.0):
+            raise ValueError('MotorLagEstimator needs dt, noise and prior spread > 0, prior >= 0')
+        self._tau = np.array(MOTOR_LAG_CANDIDATES)
+        self._dt = dt
+        # Exact over one hold of the applied rate r: the lagged rate q decays toward r by
+        # e^(-dt / tau) and its integral is r dt + (q - r) tau (1 - e^(-dt / tau)).
+        with np.errstate(divide='ignore'):
+            self._decay = np.where(self._tau > 0.0, np.exp(-dt / np.maximum(self._tau, 1e-12)),
+                                   0.0)
+        self._carry = self._tau * (1.0 - self._decay)
+        self._n = max(1, int(round(window / dt)))
+        self._forget = math.exp(-dt / memory)
+        self._prior = prior
+        self._prior_weight = 1.0 / prior_std ** 2
+        self._noise_weight = 1.0 / (2.0 * pressure_noise_std ** 2 * self._n)
+        self.lag = prior
+        self.restart()
+        self._s_pp = 0.0
+        self._s_pi = np.zeros_like(self._tau)
+        self._s_ii = np.zeros_like(self._tau)
+
+    def restart(self) -> None:
+        """Forget the recent history (after a measurement outage); what was learnt stays."""
+        self._q = np.zeros_like(self._tau)
+        self._pressures: List[float] = []
+        self._integrals: List[np.ndarray] = []
+
+    def update(self, pressure: float, applied_rate: float) -> float:
+        """
+        Take the pressure measured now and the rate applied over the period just ended.
+
+        Parameters
+        ----------
+        pressure : float
+            Measured gauge pressure, Pa.
+        applied_rate : float
+            Pressure rate the controller applied over the last period (its command times
+            its pump gain), Pa/s.
+
+        Returns
+        -------
+        float
+            The lag estimate, s.
+
+        """
+        if not (math.isfinite(pressure) and math.isfinite(applied_rate)):
+            return self.lag
+        if self._integrals:
+            # The rate held over the period that ended at this sample, through each lag.
+            r = applied_rate
+            integral = self._integrals[-1] + r * self._dt + (self._q - r) * self._carry
+            self._q = r + (self._q - r) * self._decay
+        else:
+            integral = np.zeros_like(self._tau)
+        self._pressures.append(pressure)
+        self._integrals.append(integral)
+        if len(self._pressures) > self._n:
+            dp = pressure - self._pressures.pop(0)
+            di = integral - self._integrals.pop(0)
+            f = self._forget
+            self._s_pp = f * self._s_pp + dp * dp
+            self._s_pi = f * self._s_pi + dp * di
+            self._s_ii = f * self._s_ii + di * di
+            self.lag = self._most_probable()
+        return self.lag
+
+    def _most_probable(self) -> float:
+        explained = np.where(self._s_ii > 0.0, self._s_pi ** 2 / np.maximum(self._s_ii, 1e-300),
+                             0.0)
+        cost = self._noise_weight * (self._s_pp - explained) + \
+            self._prior_weight * (self._tau - self._prior) ** 2
+        k = int(np.argmin(cost))
+        if 0 < k < cost.size - 1:
+            left, mid, right = cost[k - 1], cost[k], cost[k + 1]
+            curvature = left - 2.0 * mid + right
+            if curvature > 0.0:
+                step = self._tau[1] - self._tau[0]
+                return float(self._tau[k] + 0.5 * step * (left - right) / curvature)
+        return float(self._tau[k])

@@ -31,7 +31,8 @@ import math
 from typing import Any, List, Mapping, Optional
 
 import numpy as np
-from spa_gripper.core.control.estimator import KalmanEstimator, StaticGainEstimator
+from spa_gripper.core.control.estimator import (KalmanEstimator, MotorLagEstimator,
+                                               StaticGainEstimator)
 from spa_gripper.core.control.gain_cache import production_gains_cached
 from spa_gripper.core.control.gains import NoiseModel, ProductionWeights
 from spa_gripper.core.control.shaped_move import plan_shaped_move
@@ -71,6 +72,8 @@ class ControlMode(enum.StrEnum):
     PRESSURE_HOLD = 'pressure_hold'
     """A gauge pressure held (force control)."""
 
+LAG_DEADBAND = 0.0075
+"""How far the motor-lag estimate may stray from ``motor_lag`` before the lead follows, s."""
 
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
 """Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
@@ -80,14 +83,15 @@ PACE_LAG_START = math.radians(0.75)
 """A finger this far behind its planned move (rad) starts to slow the move's clock."""
 PACE_LAG_STOP = math.radians(2.5)
 """This far behind (rad), the move's clock stops until the finger catches up."""
-FEEDFORWARD_LEAD = 0.02
+FEEDFORWARD_LEAD = 0.01
 """
-How far ahead along a planned move the feedforward pressure is taken, s.
+How far ahead along a planned move, beyond the motor's lag, the feedforward is taken, s.
 
 The pressure follows the motor speed a period late (zero-order hold) and the motor its
-command by its lag (about 10 ms): a feedforward on time arrives late at every turn of
-the profile.  Measured on Design 4 (ten drawn fingers, shaped moves): 0 / 10 / 20 / 30
-ms gave 2.6 / 1.3 / 0.8 / 0.9 % largest overshoot.
+command by its lag: a feedforward on time arrives late at every turn of the profile, so
+it is taken this much plus the lag (``motor_lag``, or its online estimate) ahead.
+Measured on Design 4 (ten drawn fingers, shaped moves, a 10 ms motor): 0 / 10 / 20 / 30
+ms in all gave 2.6 / 1.3 / 0.8 / 0.9 % largest overshoot.
 """
 
 
@@ -134,6 +138,12 @@ class ControllerConfig:
         Learn the finger's static gain relative to the model from its own moves
         (:class:`~spa_gripper.core.control.estimator.StaticGainEstimator`) and run the
         filter, the feedforward and the LQI on the finger as it is.
+    motor_lag : float
+        The motor's lag behind its command, s (first order): how far the feedforward
+        leads, and the prior of the online estimate.
+    motor_lag_adaptation : bool
+        Estimate the motor's lag from the pressure it delivers
+        (:class:`~spa_gripper.core.control.estimator.MotorLagEstimator`) and lead by it.
 
     """
 
@@ -170,6 +180,13 @@ class ControllerConfig:
         "Learn the finger's static gain (true / model) from its free moves and plan, feed "
         'forward and filter with it; frozen while the coordinator streams (an object may '
         'stop the finger) and in a pressure hold.'))
+    motor_lag: float = field(default=0.01, metadata=param(
+        "The motor's lag behind its command (first order): the planned moves' feedforward "
+        'leads by it (plus 10 ms), and the online estimate starts from it.', 's', 0.0, 0.12))
+    motor_lag_adaptation: bool = field(default=True, metadata=param(
+        "Estimate the motor's lag from the pressure it delivers against the rate commanded, "
+        'and lead the feedforward by the estimate (a rig slower than identified is caught '
+        'on its first move).'))
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -271,6 +288,8 @@ class FingerController:
         # a finger on the model would need for what this one does, so the filter, the
         # feedforward and the LQI all see a finger on the model.
         self.gain_estimate = StaticGainEstimator(self.bending, config.dt)
+        self.lag_estimate = MotorLagEstimator(config.dt, config.motor_lag,
+                                              config.noise.pressure_std)
         self._ratio = 1.0
         self._k = tuple(float(v) for v in self.gains.K)
         self._ki = self.gains.Ki
@@ -322,7 +341,8 @@ class FingerController:
 
         The mode and its payload (planned move, streamed reference, hold pressure,
         pending setpoint), the reference, the integrator, the plunger estimate, the
-        last applied input and the state estimate go over unchanged, so a weights or
+        last applied input, the state estimate and the gain and lag estimates go over
+        unchanged, so a weights or
         rate change is bumpless in every mode (a held grasp stays held).
 
         Raises
@@ -350,6 +370,9 @@ class FingerController:
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
         new.gain_estimate = self.gain_estimate
+        if config.motor_lag == self.config.motor_lag:
+            # A new motor_lag is a new prior (a re-identified motor): the estimate restarts.
+            new.lag_estimate = self.lag_estimate
         if config.gain_adaptation:
             new._ratio = self._ratio
         else:
@@ -459,6 +482,7 @@ class FingerController:
         """Restart estimation after a measurement outage (the integrator is kept)."""
         self.estimator.initialised = False
         self.gain_estimate.restart()
+        self.lag_estimate.restart()
         self.last_rate = 0.0
         self.last_command = 0.0
         self._last_stream_pressure = None
@@ -504,8 +528,8 @@ class FingerController:
         else:
             ref = self.current_reference(t)
         self.reference = ref
-        if self.mode == ControlMode.PLANNED_MOVE and FEEDFORWARD_LEAD > 0.0:
-            ahead = self.move.sample(self.move.t0 + self.move_clock + FEEDFORWARD_LEAD)
+        if self.mode == ControlMode.PLANNED_MOVE:
+            ahead = self.move.sample(self.move.t0 + self.move_clock + self.feedforward_lead)
             p_ref, w_ff = feedforward_pressure(self.bending, ahead)
         else:
             p_ref, w_ff = feedforward_pressure(self.bending, ref)
@@ -533,6 +557,8 @@ class FingerController:
         The filter runs on the effective pressure ``g P`` (input ``g dP/dt``); when the
         ratio moves, its pressure state is rescaled with it so nothing jumps.
         """
+        if self.config.motor_lag_adaptation:
+            self.lag_estimate.update(pressure, self.last_rate)
         if self.config.gain_adaptation:
             learn = self.mode in (ControlMode.IDLE, ControlMode.PLANNED_MOVE)
             ratio = self.gain_estimate.update(theta, pressure, learn)
@@ -651,6 +677,25 @@ class FingerController:
         self.motor_estimate += (omega - self.motor_estimate) * (min(1.0, dt / lag) if lag > 0.0
                                                                 else 1.0)
         return omega
+
+    @property
+    def motor_lag(self) -> float:
+        """
+        The motor lag in use, s: ``motor_lag``, moved toward the online estimate.
+
+        The estimate counts only beyond ``LAG_DEADBAND`` of ``motor_lag``: during a first
+        ramp it scatters by a few ms, and Design 4's landing is that sensitive to its lead.
+        """
+        prior = self.config.motor_lag
+        if not self.config.motor_lag_adaptation:
+            return prior
+        excess = self.lag_estimate.lag - prior
+        return prior + math.copysign(max(abs(excess) - LAG_DEADBAND, 0.0), excess)
+
+    @property
+    def feedforward_lead(self) -> float:
+        """How far ahead a planned move's feedforward is taken, s (see FEEDFORWARD_LEAD)."""
+        return FEEDFORWARD_LEAD + self.motor_lag
 
     @property
     def estimate(self) -> np.ndarray:

@@ -1,0 +1,128 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The online motor-lag estimate, and the planned moves' feedforward leading by it."""
+
+from dataclasses import replace
+import math
+
+import numpy as np
+import pytest
+from spa_gripper.core.control.estimator import MOTOR_LAG_CANDIDATES, MotorLagEstimator
+from spa_gripper.core.control.finger_controller import (
+    ControllerConfig, FEEDFORWARD_LEAD, FingerController, LAG_DEADBAND)
+from spa_gripper.core.model.pump import PumpGain
+from spa_gripper.core.sim.closed_loop import simulate, step_metrics
+from spa_gripper.core.sim.plant import FingerTruth, GripperPlant, SensorModel
+
+DT = 0.01
+
+
+def _drive(design, pump, lag: float, commands, noise: bool = True, prior: float = 0.01,
+           estimate=None) -> MotorLagEstimator:
+    """Run the plant open loop on motor ``commands`` (rad/s per period); feed the estimate."""
+    truth = replace(FingerTruth.nominal(design), motor_time_constant=lag)
+    sensors = SensorModel() if noise else replace(SensorModel(), pressure_noise_std=1e-9,
+                                                  flex_noise_std=1e-9)
+    plant = GripperPlant(design, pump, ('left',), seed=3, truths=[truth],
+                         sensor_model=sensors)
+    gain = PumpGain(pump, design.chamber_volume)
+    estimate = estimate or MotorLagEstimator(DT, prior, 450.0)
+    applied = 0.0
+    for omega in commands:
+        pressure = plant.measure()[0].pressure
+        estimate.update(pressure, applied)
+        applied = omega * gain.gain(pressure)
+        plant.set_command('left', omega)
+        plant.advance(DT)
+    return estimate
+
+
+def _pulses(n: int = 12) -> list:
+    """Rest, then n cycles of pumping up and back down, at two speeds (in range)."""
+    out = [0.0] * 10
+    for k in range(n):
+        speed = 60.0 if k % 2 == 0 else 25.0
+        out += [speed] * 20 + [0.0] * 10 + [-speed] * 20 + [0.0] * 10
+    return out
+
+
+@pytest.mark.parametrize('lag', [0.005, 0.01, 0.04, 0.08])
+def test_the_lag_is_learnt_from_the_pressure_the_pump_delivers(designs, pump, lag):
+    # Within 10 % (2 ms for the fast ones): a slow motor is far from the 10 ms prior.
+    estimate = _drive(designs['design1'], pump, lag, _pulses())
+    assert estimate.lag == pytest.approx(lag, abs=max(0.002, 0.1 * lag))
+
+
+def test_without_noise_it_is_exact(designs, pump):
+    estimate = _drive(designs['design1'], pump, 0.04, _pulses(6), noise=False)
+    assert estimate.lag == pytest.approx(0.04, abs=0.002)
+
+
+def test_at_rest_the_prior_stands(designs, pump):
+    # Nothing moves: every candidate predicts nothing, so nothing is evidence.
+    estimate = _drive(designs['design1'], pump, 0.08, [0.0] * 300, prior=0.02)
+    assert estimate.lag == pytest.approx(0.02, abs=1e-9)
+
+
+def test_bad_samples_change_nothing_and_a_restart_keeps_what_was_learnt(designs, pump):
+    estimate = _drive(designs['design1'], pump, 0.04, _pulses(3))
+    learnt = estimate.lag
+    assert estimate.update(math.nan, 1e4) == learnt
+    assert estimate.update(5e4, math.inf) == learnt
+    estimate.restart()
+    assert estimate.lag == learnt
+    # And it goes on learning after the restart.
+    _drive(designs['design1'], pump, 0.04, _pulses(3), estimate=estimate)
+    assert estimate.lag == pytest.approx(0.04, abs=0.004)
+
+
+def test_the_estimate_stays_among_its_candidates(designs, pump):
+    estimate = _drive(designs['design1'], pump, 0.3, _pulses())
+    assert MOTOR_LAG_CANDIDATES[0] <= estimate.lag <= MOTOR_LAG_CANDIDATES[-1]
+    assert estimate.lag > 0.09
+
+
+def test_invalid_arguments_are_refused():
+    with pytest.raises(ValueError):
+        MotorLagEstimator(0.0, 0.01, 450.0)
+    with pytest.raises(ValueError):
+        MotorLagEstimator(DT, -0.01, 450.0)
+
+
+def _step(design, pump, lag: float, **overrides):
+    truth = replace(FingerTruth.nominal(design), motor_time_constant=lag)
+    plant = GripperPlant(design, pump, ('left',), seed=5, truths=[truth])
+    controller = FingerController(ControllerConfig(design, pump, **overrides))
+    target = math.radians(90.0)
+    trace = simulate(plant, {'left': controller}, 4.0,
+                     lambda t: 0.0 if t < 0.5 else target)['left']
+    return controller, step_metrics(trace, target, 0.5)
+
+
+def test_the_controller_leads_by_the_lag_it_finds(designs, pump):
+    # A motor four times slower than identified: learnt on the first move, led by.
+    controller, slow = _step(designs['design4'], pump, 0.04)
+    assert controller.lag_estimate.lag == pytest.approx(0.04, abs=0.008)
+    assert controller.motor_lag == pytest.approx(
+        controller.lag_estimate.lag - LAG_DEADBAND, abs=1e-12)
+    assert controller.feedforward_lead == pytest.approx(FEEDFORWARD_LEAD + controller.motor_lag)
+    _, blind = _step(designs['design4'], pump, 0.04, motor_lag_adaptation=False)
+    assert slow.overshoot < blind.overshoot
+    assert slow.overshoot <= 0.05
+
+
+def test_a_motor_as_identified_keeps_the_identified_lead(designs, pump):
+    controller, m = _step(designs['design4'], pump, 0.01)
+    assert controller.motor_lag == pytest.approx(0.01)
+    off, m_off = _step(designs['design4'], pump, 0.01, motor_lag_adaptation=False)
+    assert off.motor_lag == 0.01
+    assert m.settling_time == pytest.approx(m_off.settling_time, abs=0.011)
+
+
+def test_retuning_keeps_the_estimate_unless_the_prior_changes(designs, pump):
+    controller, _ = _step(designs['design4'], pump, 0.04)
+    config = controller.config
+    same = controller.retuned(replace(config, plan_rate_fraction=0.7))
+    assert same.lag_estimate is controller.lag_estimate
+    fresh = controller.retuned(replace(config, motor_lag=0.03))
+    assert fresh.lag_estimate.lag == 0.03
