@@ -13,8 +13,12 @@ overshoot of the measured angle (sensor noise included, both sides), live and in
 (the core plant and controllers on the same seed), and their ratio.  The live loop adds
 DDS, the executors and a shared machine to the same code.
 
+With ``--motor-lag 0.04`` both plants get motors four times slower than the preset's (the
+robustness sweep's): the table then also gives each controller's motor-lag estimate at the
+end, live (its ``/diagnostics``) and in-process.
+
 Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
-       [--controller-param NAME:=VALUE ...]
+       [--controller-param NAME:=VALUE ...] [--motor-lag SECONDS]
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Dict, List, Tuple
+from typing import Dict, List, Optional, Tuple
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 import numpy as np
@@ -49,11 +53,11 @@ def figures(times: np.ndarray, angles: np.ndarray) -> Tuple[float, float]:
     return settling_time(times, angles, TARGET), max(0.0, float(np.max(angles)) / TARGET - 1.0)
 
 
-def in_process(design_name: str, seed: int,
-               overrides: Dict[str, object]) -> Dict[str, Tuple[float, float]]:
+def in_process(design_name: str, seed: int, overrides: Dict[str, object],
+               motor_lag: Optional[float]) -> Dict[str, Tuple[float, float, float]]:
     """The same two fingers and controllers in the core simulation."""
     design, pump = load_design(design_name), load_pump()
-    plant = GripperPlant(design, pump, FINGERS, seed=seed)
+    plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag)
     config = controller_config_from_values(design, pump, overrides)
     controllers = {f: FingerController(config) for f in FINGERS}
     traces = simulate(plant, controllers, 0.5 + RECORD,
@@ -62,13 +66,14 @@ def in_process(design_name: str, seed: int,
     for f, trace in traces.items():
         # From the measured angle, as the live figures are (joint_states).
         after = trace.time >= 0.5
-        out[f] = figures(trace.time[after] - 0.5, trace.theta_measured[after])
+        out[f] = (*figures(trace.time[after] - 0.5, trace.theta_measured[after]),
+                  controllers[f].lag_estimate.lag)
     return out
 
 
 def live(design_name: str, seed: int, domain: int, log_dir: Path,
-         overrides: Dict[str, object]) -> Dict[str, Tuple]:
-    """The step through the processes; per finger (settling s, overshoot)."""
+         overrides: Dict[str, object], motor_lag: Optional[float]) -> Dict[str, Tuple]:
+    """The step through the processes; per finger (settling s, overshoot, lag estimate s)."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
                            ReliabilityPolicy)
@@ -81,6 +86,8 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
     # the controllers, which a coordinator's streamed references would override).
     argvs = commands(True, design_name, '', NS, seed)
     del argvs['coordinator']
+    if motor_lag is not None:
+        argvs['sim_plant'] += ['-p', f'motor_time_constant:={motor_lag}']
     for f in FINGERS:
         argvs[f'controller_{f}'] += [a for k, v in overrides.items()
                                      for a in ('-p', f'{k}:={str(v).lower()}')]
@@ -145,7 +152,9 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
         stop_processes(procs, timeout=20.0)
         for log in logs:
             log.close()
-    return {f: figures(rows[:, 0] - sent, rows[:, 1 + k]) for k, f in enumerate(FINGERS)}
+    return {f: (*figures(rows[:, 0] - sent, rows[:, 1 + k]),
+                float(loops.get(f, {}).get('motor_lag_estimate_s', math.nan)))
+            for k, f in enumerate(FINGERS)}
 
 
 def main() -> int:
@@ -156,6 +165,8 @@ def main() -> int:
     parser.add_argument('--domain', type=int, default=30 + os.getpid() % 60)
     parser.add_argument('--controller-param', action='append', default=[], metavar='NAME:=VALUE',
                         help='a controller parameter for both runs, e.g. gain_adaptation:=false')
+    parser.add_argument('--motor-lag', type=float, default=None, metavar='SECONDS',
+                        help="both plants' motor lag (default: the preset's 10 ms)")
     args = parser.parse_args()
     designs = [d for d in args.designs.split(',') if d]
     if args.seeds < 1 or any(d not in DESIGN_NAMES for d in designs):
@@ -177,21 +188,25 @@ def main() -> int:
         for seed in range(1000, 1000 + args.seeds):
             sys.stderr.write(f'\r{done}/{total} {name} seed {seed}   ')
             sys.stderr.flush()
-            rows.append((name, seed, live(name, seed, args.domain, log_dir, overrides),
-                         in_process(name, seed, overrides)))
+            rows.append((name, seed,
+                         live(name, seed, args.domain, log_dir, overrides, args.motor_lag),
+                         in_process(name, seed, overrides, args.motor_lag)))
             done += 1
     sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
     print('live step 0 -> 90 deg through sim_plant and two controller processes, beside the '
-          'in-process simulation of the same seeds (same drawn fingers)')
+          'in-process simulation of the same seeds (same drawn fingers)' +
+          (f'; motors lagging {1e3 * args.motor_lag:.0f} ms' if args.motor_lag else ''))
     print(f'{"design":<8} {"seed":>5} {"finger":<6} {"settling live [s]":>17} '
-          f'{"in-process":>10} {"live/in-proc":>12} {"overshoot live":>14} {"in-process":>10}')
+          f'{"in-process":>10} {"live/in-proc":>12} {"overshoot live":>14} {"in-process":>10} '
+          f'{"lag est. live [ms]":>18} {"in-process":>10}')
     ratios = []
     for name, seed, lv, ip in rows:
         for f in FINGERS:
             ratio = lv[f][0] / ip[f][0]
             ratios.append(ratio)
             print(f'{name:<8} {seed:>5} {f:<6} {lv[f][0]:17.2f} {ip[f][0]:10.2f} {ratio:12.2f} '
-                  f'{100 * lv[f][1]:13.1f}% {100 * ip[f][1]:9.1f}%')
+                  f'{100 * lv[f][1]:13.1f}% {100 * ip[f][1]:9.1f}% {1e3 * lv[f][2]:18.1f} '
+                  f'{1e3 * ip[f][2]:10.1f}')
     finite = [r for r in ratios if math.isfinite(r)]
     print(f'live / in-process settling: median {np.median(finite):.2f}, max {max(finite):.2f}; '
           f'{time.perf_counter() - started:.0f} s wall time; logs in {log_dir}')

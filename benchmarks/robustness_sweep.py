@@ -127,9 +127,9 @@ def main() -> int:
     for name in DESIGN_NAMES:
         counts = [len(failures[seed, name]) for seed in args.seeds]
         found = [f for seed in args.seeds for f in failures[seed, name]]
+        listed = ': ' + ' | '.join(found) if found else ''
         print(f'{name}: {sum(counts)} of {per_sweep * len(args.seeds)} steps failed (per seed '
-              + ' / '.join(str(c) for c in counts) + ')' + (': ' + ' | '.join(found) if found
-                                                           else ''))
+              + ' / '.join(str(c) for c in counts) + ')' + listed)
     overshoot_max = max(r[4].overshoot for r in rows)
     failed = sum(len(f) for f in failures.values())
     print(f'failed: {failed} of {total} steps')

@@ -5,7 +5,6 @@
 from dataclasses import replace
 import math
 
-import numpy as np
 import pytest
 from spa_gripper.core.control.estimator import MOTOR_LAG_CANDIDATES, MotorLagEstimator
 from spa_gripper.core.control.finger_controller import (

@@ -60,7 +60,8 @@ class SimPlant(Node):
             scales = [1.0] * len(fingers)   # the default, whatever the fingers
         self.plant = GripperPlant(design, pump, fingers, seed=seed,
                                   sensor_model=SensorModel(sample_period=1.0 / rate),
-                                  command_timeout=timeout, static_gain_scales=scales)
+                                  command_timeout=timeout, static_gain_scales=scales,
+                                  motor_time_constant=values['motor_time_constant'])
         self.judge: Optional[GraspJudge] = None
         if object_name:
             self.plant.place_object(OBJECTS[object_name], offset)
@@ -84,7 +85,8 @@ class SimPlant(Node):
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
         truths = ', '.join(f'{n}: wn={f.truth.omega_n:.3f} rad/s zeta={f.truth.damping_ratio:.2f} '
-                           f'gain={f.truth.static_gain:.3e} rad/Pa'
+                           f'gain={f.truth.static_gain:.3e} rad/Pa '
+                           f'motor lag={1e3 * f.truth.motor_time_constant:.0f} ms'
                            for n, f in zip(fingers, self.plant.fingers))
         self.get_logger().info(f'simulating {design.name} (seed {seed}) at {rate:g} Hz; {truths}')
 

@@ -31,8 +31,8 @@ import math
 from typing import Any, List, Mapping, Optional
 
 import numpy as np
-from spa_gripper.core.control.estimator import (KalmanEstimator, MotorLagEstimator,
-                                               StaticGainEstimator)
+from spa_gripper.core.control.estimator import (
+    KalmanEstimator, MotorLagEstimator, StaticGainEstimator)
 from spa_gripper.core.control.gain_cache import production_gains_cached
 from spa_gripper.core.control.gains import NoiseModel, ProductionWeights
 from spa_gripper.core.control.shaped_move import plan_shaped_move
@@ -71,6 +71,7 @@ class ControlMode(enum.StrEnum):
     """The coordinator's streamed reference point."""
     PRESSURE_HOLD = 'pressure_hold'
     """A gauge pressure held (force control)."""
+
 
 LAG_DEADBAND = 0.0075
 """How far the motor-lag estimate may stray from ``motor_lag`` before the lead follows, s."""
@@ -681,7 +682,7 @@ class FingerController:
     @property
     def motor_lag(self) -> float:
         """
-        The motor lag in use, s: ``motor_lag``, moved toward the online estimate.
+        Return the motor lag in use, s: ``motor_lag``, moved toward the online estimate.
 
         The estimate counts only beyond ``LAG_DEADBAND`` of ``motor_lag``: during a first
         ramp it scatters by a few ms, and Design 4's landing is that sensitive to its lead.

@@ -378,6 +378,9 @@ class GripperPlant:
     static_gain_scales : sequence of float, optional
         Per finger, the truth's static gain times this (a finger weaker or stronger
         than its design); the draw and the noise stream stay the seed's.
+    motor_time_constant : float, optional
+        Every motor's lag behind its command, s (default: the truths'); the draw and
+        the noise stream stay the seed's.
 
     """
 
@@ -387,7 +390,8 @@ class GripperPlant:
                  sensor_model: Optional[SensorModel] = None,
                  command_timeout: float = 0.2, substep: float = 0.001,
                  pressure_limit: Optional[float] = None,
-                 static_gain_scales: Optional[Sequence[float]] = None) -> None:
+                 static_gain_scales: Optional[Sequence[float]] = None,
+                 motor_time_constant: Optional[float] = None) -> None:
         if not finger_names or len(set(finger_names)) != len(finger_names):
             raise ModelParameterError(f'finger names must be unique, got {finger_names}')
         if not math.isfinite(command_timeout) or command_timeout <= 0.0:
@@ -409,6 +413,11 @@ class GripperPlant:
                 raise ModelParameterError(f'static_gain_scales needs one positive value per '
                                           f'finger {tuple(finger_names)}, got {scales}')
             truths = [replace(t, static_gain=t.static_gain * k) for t, k in zip(truths, scales)]
+        if motor_time_constant is not None:
+            if not motor_time_constant > 0.0:
+                raise ModelParameterError(f'motor_time_constant must be > 0 s, got '
+                                          f'{motor_time_constant}')
+            truths = [replace(t, motor_time_constant=float(motor_time_constant)) for t in truths]
         self.design = design
         self.pump = pump
         self.names: Tuple[str, ...] = tuple(finger_names)
@@ -569,5 +578,8 @@ SIM_PLANT_PARAMETERS = (
                   'order of fingers), the drawn true static gain times this: a finger weaker '
                   'or stronger than its design (0.6: a target near the ceiling is out of '
                   'reach).', 0.2, 3.0, read_only=True),
+    ParameterSpec('motor_time_constant', 'double', 0.01, 's', "Every motor's lag behind its "
+                  'command (first order; 0.04: a motor four times slower than the preset).',
+                  0.001, 0.2, read_only=True),
 )
 """The sim_plant node's own parameters (besides ``design_preset``, ``design.*``, ``pump.*``)."""
