@@ -26,11 +26,12 @@ import argparse
 from dataclasses import replace
 import math
 import sys
-from typing import List
+from typing import Callable, List
 
 import numpy as np
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
+from spa_gripper.core.model.pump import SyringePump
 from spa_gripper.core.sim.closed_loop import simulate, step_metrics
 from spa_gripper.core.sim.plant import FingerTruth, GripperPlant, SensorModel
 
@@ -48,7 +49,8 @@ def wide_truth(design, rng: np.random.Generator) -> FingerTruth:
                    leak_time_constant=rng.uniform(60.0, 120.0), motor_time_constant=0.04)
 
 
-def sweep(seed: int, draws: int, pump, sensors: SensorModel, progress) -> List[tuple]:
+def sweep(seed: int, draws: int, pump: SyringePump, sensors: SensorModel,
+          progress: Callable[[str], None]) -> List[tuple]:
     """One sweep of fresh fingers (``draws`` per design and target) drawn from ``seed``."""
     rng = np.random.default_rng(seed)
     rows: List[tuple] = []

@@ -66,8 +66,9 @@ def test_at_rest_the_prior_stands(designs, pump):
 def test_bad_samples_change_nothing_and_a_restart_keeps_what_was_learnt(designs, pump):
     estimate = _drive(designs['design1'], pump, 0.04, _pulses(3))
     learnt = estimate.lag
-    assert estimate.update(math.nan, 1e4) == learnt
-    assert estimate.update(5e4, math.inf) == learnt
+    estimate.update(math.nan, 1e4)
+    estimate.update(5e4, math.inf)
+    assert estimate.lag == learnt
     estimate.restart()
     assert estimate.lag == learnt
     # And it goes on learning after the restart.

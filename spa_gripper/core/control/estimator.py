@@ -4,8 +4,9 @@
 
 from __future__ import annotations
 
+from collections import deque
 import math
-from typing import List
+from typing import Deque, List, Optional, Tuple
 
 import numpy as np
 from spa_gripper.core.control.gains import ProductionGains
@@ -202,17 +203,16 @@ class MotorLagEstimator:
         self._tau = np.array(MOTOR_LAG_CANDIDATES)
         self._dt = dt
         # Exact over one hold of the applied rate r: the lagged rate q decays toward r by
-        # e^(-dt / tau) and its integral is r dt + (q - r) tau (1 - e^(-dt / tau)).
-        with np.errstate(divide='ignore'):
-            self._decay = np.where(self._tau > 0.0, np.exp(-dt / np.maximum(self._tau, 1e-12)),
-                                   0.0)
+        # e^(-dt / tau) and its integral is r dt + (q - r) tau (1 - e^(-dt / tau)); the
+        # zero lag decays at once (the exponential underflows to 0).
+        self._decay = np.exp(-dt / np.maximum(self._tau, 1e-12))
         self._carry = self._tau * (1.0 - self._decay)
         self._n = max(1, int(round(window / dt)))
         self._forget = math.exp(-dt / memory)
         self._prior = prior
         self._prior_weight = 1.0 / prior_std ** 2
         self._noise_weight = 1.0 / (2.0 * pressure_noise_std ** 2 * self._n)
-        self.lag = prior
+        self._lag: Optional[float] = prior   # None: the sums moved, recompute when asked
         self.restart()
         self._s_pp = 0.0
         self._s_pi = np.zeros_like(self._tau)
@@ -221,12 +221,21 @@ class MotorLagEstimator:
     def restart(self) -> None:
         """Forget the recent history (after a measurement outage); what was learnt stays."""
         self._q = np.zeros_like(self._tau)
-        self._pressures: List[float] = []
-        self._integrals: List[np.ndarray] = []
+        # (pressure, the lagged integrals) of the last n + 1 samples: the window's ends.
+        self._history: Deque[Tuple[float, np.ndarray]] = deque(maxlen=self._n + 1)
 
-    def update(self, pressure: float, applied_rate: float) -> float:
+    @property
+    def lag(self) -> float:
+        """Return the lag estimate, s (found when asked: only planned moves need it)."""
+        if self._lag is None:
+            self._lag = self._most_probable()
+        return self._lag
+
+    def update(self, pressure: float, applied_rate: float) -> None:
         """
         Take the pressure measured now and the rate applied over the period just ended.
+
+        Non-finite samples change nothing.
 
         Parameters
         ----------
@@ -236,32 +245,27 @@ class MotorLagEstimator:
             Pressure rate the controller applied over the last period (its command times
             its pump gain), Pa/s.
 
-        Returns
-        -------
-        float
-            The lag estimate, s.
-
         """
         if not (math.isfinite(pressure) and math.isfinite(applied_rate)):
-            return self.lag
-        if self._integrals:
+            return
+        history = self._history
+        if history:
             # The rate held over the period that ended at this sample, through each lag.
             r = applied_rate
-            integral = self._integrals[-1] + r * self._dt + (self._q - r) * self._carry
+            integral = history[-1][1] + r * self._dt + (self._q - r) * self._carry
             self._q = r + (self._q - r) * self._decay
         else:
             integral = np.zeros_like(self._tau)
-        self._pressures.append(pressure)
-        self._integrals.append(integral)
-        if len(self._pressures) > self._n:
-            dp = pressure - self._pressures.pop(0)
-            di = integral - self._integrals.pop(0)
+        history.append((pressure, integral))
+        if len(history) == history.maxlen:
+            first_pressure, first_integral = history[0]
+            dp = pressure - first_pressure
+            di = integral - first_integral
             f = self._forget
             self._s_pp = f * self._s_pp + dp * dp
             self._s_pi = f * self._s_pi + dp * di
             self._s_ii = f * self._s_ii + di * di
-            self.lag = self._most_probable()
-        return self.lag
+            self._lag = None
 
     def _most_probable(self) -> float:
         explained = np.where(self._s_ii > 0.0, self._s_pi ** 2 / np.maximum(self._s_ii, 1e-300),

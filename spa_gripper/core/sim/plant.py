@@ -578,7 +578,8 @@ SIM_PLANT_PARAMETERS = (
                   'order of fingers), the drawn true static gain times this: a finger weaker '
                   'or stronger than its design (0.6: a target near the ceiling is out of '
                   'reach).', 0.2, 3.0, read_only=True),
-    ParameterSpec('motor_time_constant', 'double', 0.01, 's', "Every motor's lag behind its "
+    ParameterSpec('motor_time_constant', 'double', FingerTruth.motor_time_constant, 's',
+                  "Every motor's lag behind its "
                   'command (first order; 0.04: a motor four times slower than the preset).',
                   0.001, 0.2, read_only=True),
 )
