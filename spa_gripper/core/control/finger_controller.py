@@ -75,6 +75,23 @@ class ControlMode(enum.StrEnum):
 
 LAG_DEADBAND = 0.0075
 """How far the motor-lag estimate may stray from ``motor_lag`` before the lead follows, s."""
+SLOW_MOTOR_MARGIN = 0.01
+"""
+How far the motor-lag estimate must exceed ``motor_lag`` for the motor to count as slow, s.
+
+Wider than :data:`LAG_DEADBAND`: on a first ramp in closed loop the estimate of a motor
+as identified (10 ms) strays up to 17.6 ms, and a motor taken for slow replans its move
+at the slow plan rate, 0.5 x the bound slower (Design 4).
+"""
+REPLAN_BEFORE = 0.7
+"""
+Share of a planned move's clock before which a motor found slow replans the move, s / s.
+
+A first move on a motor slower than ``motor_lag`` says learns the lag 0.2-0.4 s into its
+first ramp; replanned then at ``slow_motor_rate_fraction``, the rest of the move leaves the
+slow loop its headroom.  Measured on the robustness sweep (192 steps, a 40 ms motor):
+replanning before 0.3 / 0.5 / 0.7 of the clock gave 1 / 1 / 0 overshoots above 5 %.
+"""
 
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
 """Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
@@ -113,7 +130,11 @@ class ControllerConfig:
     pressure_ceiling_fraction : float
         The law never drives above this fraction of the safe pressure.
     plan_rate_fraction : float
-        Planned moves use at most this fraction of the pump's pressure rate.
+        Planned moves use at most this fraction of the pump's pressure rate while the
+        motor is as quick as ``motor_lag`` says.
+    slow_motor_rate_fraction : float
+        The fraction once the motor is found slower than ``motor_lag`` (its online
+        estimate beyond :data:`LAG_DEADBAND`); a move under way is replanned at it once.
     stroke_margin : float
         Plunger travel kept free before the end of the stroke, m.
     motor_lag_allowance : float
@@ -156,10 +177,13 @@ class ControllerConfig:
         'The law never drives above this fraction of the safe pressure (the coordinator '
         'holds and plans at most its own ceiling_fraction, which must not exceed it).', '',
         0.1, 1.0))
-    plan_rate_fraction: float = field(default=0.8, metadata=param(
-        "Planned moves use at most this fraction of the pump's pressure rate (the rest is the "
-        "loop's headroom: 0.8 keeps a motor four times slower than the preset's within 5 % "
-        'overshoot; 0.9 is faster on a motor identified at 10 ms).', '', 0.05, 1.0))
+    plan_rate_fraction: float = field(default=0.9, metadata=param(
+        "Planned moves use at most this fraction of the pump's pressure rate while the motor "
+        'is as quick as motor_lag says (the rest is the headroom of the loop).', '', 0.05, 1.0))
+    slow_motor_rate_fraction: float = field(default=0.75, metadata=param(
+        'The plan rate once the motor is found slower than motor_lag (by more than 10 ms): '
+        'a slow motor needs more headroom; a move under way is replanned at it once (at most '
+        'plan_rate_fraction).', '', 0.05, 1.0))
     stroke_margin: float = 0.002
     motor_lag_allowance: float = field(default=0.05, metadata=param(
         'Motor lag the pressure governor allows for: the pressure the pump adds while the '
@@ -299,6 +323,14 @@ class FingerController:
         self.last_rate = 0.0        # applied pressure rate, Pa/s
         self.last_command = 0.0     # motor speed, rad/s
         self.motor_estimate = 0.0   # the motor's actual speed, lagging the command, rad/s
+        # The filter's input: the applied rate through the lag learnt beyond motor_lag
+        # (see _apply), Pa/s, and that lag's motor speed, rad/s.
+        self.filter_rate = 0.0
+        self._filter_motor = 0.0
+        # The plan rate fraction the planned move was made with, and whether it has been
+        # replanned for a motor found slow (once per move).
+        self._planned_fraction: Optional[float] = None
+        self._replanned = False
         self.saturated = False
         # A target the finger cannot reach under the ceiling: the angle it does reach (rad),
         # reported instead of a silent miss; None while none is known.
@@ -366,6 +398,8 @@ class FingerController:
         new.last_rate = self.last_rate
         new.last_command = self.last_command
         new.motor_estimate = self.motor_estimate
+        new.filter_rate, new._filter_motor = self.filter_rate, self._filter_motor
+        new._planned_fraction, new._replanned = self._planned_fraction, self._replanned
         new.move_clock, new._clock_time = self.move_clock, self._clock_time
         new.saturated = self.saturated
         new.estimator.x = list(self.estimator.x)
@@ -398,10 +432,20 @@ class FingerController:
             return
         self._plan(angle, t)
 
-    def _plan(self, angle: float, t: float) -> None:
+    @property
+    def plan_rate_fraction(self) -> float:
+        """Return the plan rate fraction in use: the slow motor's once the lag says so."""
+        cfg = self.config
+        if cfg.motor_lag_adaptation and \
+                self.lag_estimate.lag > cfg.motor_lag + SLOW_MOTOR_MARGIN:
+            return min(cfg.slow_motor_rate_fraction, cfg.plan_rate_fraction)
+        return cfg.plan_rate_fraction
+
+    def _plan(self, angle: float, t: float, replan: bool = False) -> None:
         cfg = self.config
         start = self.reference
-        full_speed = cfg.plan_rate_fraction * cfg.pump.max_motor_speed
+        fraction = self.plan_rate_fraction
+        full_speed = fraction * cfg.pump.max_motor_speed
         # Planned in effective pressure (see __init__): g P for the ratio g, so the
         # ceiling is g times the true one and the isothermal rate limit
         # c (p_atm + P)^2 becomes (c / g) (g p_atm + P_eff)^2.
@@ -419,6 +463,25 @@ class FingerController:
             move = plan_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
                              rate, min_pressure=0.0)
         self._enter(ControlMode.PLANNED_MOVE, move=move)
+        self._planned_fraction, self._replanned = fraction, replan
+
+    def _replan_for_slow_motor(self, t: float) -> None:
+        """
+        Replan a move under way, once, when the motor is found slower than planned for.
+
+        Only toward the slower plan rate: an estimate that falls back within the margin
+        during the move leaves the move (planned with more headroom) alone.
+
+        From the reference in force (the move's own, so nothing jumps) to the same
+        target, at the plan rate fraction now in use; only in the first
+        :data:`REPLAN_BEFORE` of the move's clock (later, the brake is already on).
+        """
+        move = self.move
+        if self._replanned or self._planned_fraction is None or \
+                self.plan_rate_fraction >= self._planned_fraction or \
+                self.move_clock >= REPLAN_BEFORE * move.duration:
+            return
+        self._plan(move.target, t, replan=True)
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
                       t: float) -> None:
@@ -486,6 +549,8 @@ class FingerController:
         self.lag_estimate.restart()
         self.last_rate = 0.0
         self.last_command = 0.0
+        self.filter_rate = 0.0
+        self._filter_motor = 0.0
         self._last_stream_pressure = None
 
     def step(self, theta: float, pressure: float, t: float) -> float:
@@ -525,6 +590,7 @@ class FingerController:
             w = (self.hold_pressure - x[2] / self._ratio) / HOLD_TIME_CONSTANT
             return self._apply(w, x, None, pressure)
         if self.mode == ControlMode.PLANNED_MOVE:
+            self._replan_for_slow_motor(t)
             ref = self._paced_reference(float(x[0]), t)
         else:
             ref = self.current_reference(t)
@@ -567,7 +633,7 @@ class FingerController:
                 self.estimator.x[2] *= ratio / self._ratio
                 self._ratio = ratio
         g = self._ratio
-        return self.estimator.update(theta, g * pressure, g * self.last_rate)
+        return self.estimator.update(theta, g * pressure, g * self.filter_rate)
 
     def _paced_reference(self, theta: float, t: float) -> ReferencePoint:
         """
@@ -667,6 +733,7 @@ class FingerController:
         if omega < 0.0 and self.plunger + omega * travel < 0.0:
             omega = min(0.0, -self.plunger / travel)
         applied = omega * gain
+        self._advance_filter_input(omega, gain)
         self.saturated = abs(applied - w) > 1e-9 * max(1.0, abs(w))
         if angle_error is not None:
             pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
@@ -678,6 +745,30 @@ class FingerController:
         self.motor_estimate += (omega - self.motor_estimate) * (min(1.0, dt / lag) if lag > 0.0
                                                                 else 1.0)
         return omega
+
+    def _advance_filter_input(self, omega: float, gain: float) -> None:
+        """
+        Set the filter's input for the coming period: the command through the excess lag.
+
+        The loop (filter, gains and :data:`FEEDFORWARD_LEAD`) was designed and tuned on a
+        motor as quick as ``motor_lag``; a motor found slower delivers the command late by
+        the difference, so the filter is given the command through a first-order lag of
+        that excess (its mean over the hold, exact), and its pressure stops running ahead
+        of the pump.  On a motor as identified the input is the command itself.  (The
+        whole learnt lag instead took Design 4's steps from 1.29 to 1.32 x the bound:
+        the tuning already holds the identified one.)
+        """
+        excess = max(self.motor_lag - self.config.motor_lag, 0.0)
+        if excess <= 0.0:
+            self._filter_motor = omega
+            self.filter_rate = omega * gain
+            return
+        dt = self.config.dt
+        decay = math.exp(-dt / excess)
+        start = self._filter_motor
+        mean = omega + (start - omega) * excess / dt * (1.0 - decay)
+        self._filter_motor = omega + (start - omega) * decay
+        self.filter_rate = mean * gain
 
     @property
     def motor_lag(self) -> float:
