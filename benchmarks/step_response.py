@@ -33,7 +33,8 @@ import numpy as np
 from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.step_trials import (
-    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_FAST, PRODUCTION_SMOOTH,
+    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_SLOW_MOTOR,
+    PRODUCTION_SMOOTH,
     run_square_wave, run_step_trials,
     SQUARE_HALF_PERIOD, STEP_DURATION, STEP_TIME)
 
@@ -107,7 +108,7 @@ def run(trials: int, p: float, out: Path) -> int:
               f'{replayed.mean():.2f}]')
         print(f'{name:<8} {"paper (hardware)":<20} {paper_mean:7.2f}+-{paper_std:4.2f}')
         print()
-        for label in (PRODUCTION, PRODUCTION_FAST, PRODUCTION_SMOOTH):
+        for label in (PRODUCTION, PRODUCTION_SLOW_MOTOR, PRODUCTION_SMOOTH):
             verdict.append((f'{name} {label}', summaries[label],
                             summaries[paper_lqr_label(p)]))
     print('Targets for the production LQI (simulation): mean |err| <= 0.3 deg, std <= 0.3 deg, '

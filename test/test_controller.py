@@ -273,8 +273,9 @@ def test_a_target_out_of_reach_under_the_ceiling_is_reported_with_the_reachable_
     final = float(np.mean(trace.theta[-50:]))
     assert abs(math.degrees(controller.unreachable - final)) < 1.0
     assert abs(math.degrees(final) - reach) < 3.0
-    # Held at the ceiling on the governor's estimate: within the sensor's noise (300 Pa).
-    assert max(trace.pressure) <= config.pressure_ceiling + 300.0
+    # Held at the ceiling by the governor alone (no interlock), which aims a sensor noise
+    # below it: the true pressure never passes it.
+    assert max(trace.pressure) <= config.pressure_ceiling
     # A new, reachable target clears it; a reachable step never sets it.
     controller.set_setpoint(math.radians(30.0), plant.time)
     assert controller.unreachable is None
@@ -323,3 +324,27 @@ def test_a_planned_move_waits_for_a_finger_that_cannot_keep_up(designs, pump):
         t += 0.01
         ctrl.step(ctrl.reference.position, 0.0, t)
     assert ctrl.move_clock > paused + 0.3
+
+
+def test_the_governor_alone_holds_the_true_pressure_under_the_ceiling_on_noisy_sensors(
+        designs, pump):
+    # The robustness sweep's sensors (noise doubled), a finger too weak for its target and
+    # a motor four times slower than identified, no interlock: pinned at the ceiling for
+    # seconds, the true pressure stays at or below it.
+    from dataclasses import replace
+
+    from spa_gripper.core.sim.plant import FingerTruth, SensorModel
+    design = designs['design2']
+    config = ControllerConfig(design, pump)
+    weak = replace(FingerTruth.nominal(design), static_gain=0.6 * design.static_gain,
+                   motor_time_constant=0.04)
+    base = SensorModel()
+    noisy = replace(base, flex_noise_std=2 * base.flex_noise_std,
+                    pressure_noise_std=2 * base.pressure_noise_std)
+    plant = GripperPlant(design, pump, ('left',), seed=5, truths=[weak], sensor_model=noisy,
+                         pressure_limit=math.inf)
+    controller = FingerController(config)
+    trace = simulate(plant, {'left': controller}, 6.0,
+                     lambda t: 0.0 if t < 0.5 else design.max_angle)['left']
+    assert max(trace.pressure) > 0.98 * config.pressure_ceiling   # it was pinned there
+    assert max(trace.pressure) <= config.pressure_ceiling

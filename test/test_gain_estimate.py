@@ -157,3 +157,16 @@ def test_retuning_keeps_the_ratio_and_learning_switched_off_returns_to_the_model
     meas = plant.measure()[0]
     off.step(meas.theta, meas.pressure, plant.time)
     assert off.gain_ratio == 1.0
+
+
+def test_a_noisy_first_pressure_sample_at_rest_teaches_nothing(designs):
+    # Sweep seed 14: the first pressure read 2.5 kPa on a finger at rest at 0 deg (Design 1:
+    # 3 deg of model angle); the model started there, the ratio fell to its lower limit
+    # before any move, and the 90 deg move was planned for a finger 40 % weak (20 s long).
+    from spa_gripper.core.control.finger_controller import ControllerConfig
+    from spa_gripper.core.model.presets import load_pump
+    config = ControllerConfig(designs['design1'], load_pump())
+    estimate = StaticGainEstimator(config.model.bending, config.dt)
+    assert config.model.bending.static_gain * 2.5e3 > math.radians(3.0)
+    ratios = [estimate.update(0.0, 2.5e3)] + [estimate.update(0.0, 0.0) for _ in range(50)]
+    assert ratios == [1.0] * 51

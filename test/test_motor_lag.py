@@ -8,7 +8,7 @@ import math
 import pytest
 from spa_gripper.core.control.estimator import MOTOR_LAG_CANDIDATES, MotorLagEstimator
 from spa_gripper.core.control.finger_controller import (
-    ControllerConfig, FEEDFORWARD_LEAD, FingerController, LAG_DEADBAND)
+    ControllerConfig, ControlMode, FEEDFORWARD_LEAD, FingerController, LAG_DEADBAND)
 from spa_gripper.core.model.pump import PumpGain
 from spa_gripper.core.sim.closed_loop import simulate, step_metrics
 from spa_gripper.core.sim.plant import FingerTruth, GripperPlant, SensorModel
@@ -126,3 +126,55 @@ def test_retuning_keeps_the_estimate_unless_the_prior_changes(designs, pump):
     assert same.lag_estimate is controller.lag_estimate
     fresh = controller.retuned(replace(config, motor_lag=0.03))
     assert fresh.lag_estimate.lag == 0.03
+
+
+def test_a_motor_found_slow_gets_the_slow_plan_rate_and_its_move_is_replanned_once(
+        designs, pump):
+    # A 40 ms motor on a controller told 10 ms, at rest with quiet sensors (so the first
+    # plan is at the fast rate): the first move learns the lag on its first ramp and is
+    # replanned, once, at the slow motor's rate, from its own reference (no jump).
+    design = designs['design4']
+    quiet = replace(SensorModel(), pressure_noise_std=1e-9, flex_noise_std=1e-9)
+    truth = replace(FingerTruth.nominal(design), motor_time_constant=0.04)
+    plant = GripperPlant(design, pump, ('left',), seed=4, truths=[truth], sensor_model=quiet)
+    config = ControllerConfig(design, pump)
+    controller = FingerController(config)
+    assert controller.plan_rate_fraction == config.plan_rate_fraction
+    target = math.radians(90.0)
+    planned, replans, jump = [], 0, 0.0
+    previous = None
+    for k in range(300):
+        t = plant.time
+        if k == 50:
+            controller.set_setpoint(target, t)
+            planned.append(controller._planned_fraction)
+        m = plant.measure()[0]
+        was = controller._replanned
+        plant.set_command('left', controller.step(m.theta, m.pressure, t))
+        if controller._replanned and not was:
+            replans += 1
+            jump = abs(controller.reference.position - previous)
+        previous = controller.reference.position
+        plant.advance(DT)
+    assert planned == [config.plan_rate_fraction]
+    assert replans == 1
+    assert controller._planned_fraction == config.slow_motor_rate_fraction
+    assert controller.plan_rate_fraction == config.slow_motor_rate_fraction
+    assert jump < math.radians(2.0)        # one period's progress, not a restart
+    assert controller.mode == ControlMode.PLANNED_MOVE
+    assert abs(math.degrees(plant.fingers[0].state.theta) - 90.0) < 5.0
+    # The next move is planned at the slow rate from the start, and not replanned.
+    controller.set_setpoint(math.radians(30.0), plant.time)
+    assert controller._planned_fraction == config.slow_motor_rate_fraction
+    assert not controller._replanned
+
+
+def test_a_motor_as_identified_is_planned_fast_and_its_filter_gets_the_command(designs, pump):
+    controller, m = _step(designs['design4'], pump, 0.01)
+    config = controller.config
+    assert controller.plan_rate_fraction == config.plan_rate_fraction
+    assert controller._planned_fraction == config.plan_rate_fraction
+    assert not controller._replanned
+    # No lag beyond the identified one: the filter's input is the rate applied.
+    assert controller.filter_rate == controller.last_rate
+    assert m.overshoot <= 0.02

@@ -39,7 +39,8 @@ from spa_gripper.core.identification.subspace import identify_subspace
 from spa_gripper.core.identification.synthetic import simulate_step_experiments
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.step_trials import (
-    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_FAST, PRODUCTION_SMOOTH,
+    controller_factories, paper_lqr_label, PRODUCTION, PRODUCTION_SLOW_MOTOR,
+    PRODUCTION_SMOOTH,
     run_square_wave, run_step_trials,
     SQUARE_HALF_PERIOD, STEP_TIME)
 
@@ -283,7 +284,7 @@ def step_sections(settings: Settings, out: Path, progress: Progress, glance: Tab
                                 note])
         examples[name] = result.examples
         config = ControllerConfig(design, pump)
-        for label in (PRODUCTION, PRODUCTION_FAST, PRODUCTION_SMOOTH):
+        for label in (PRODUCTION, PRODUCTION_SLOW_MOTOR, PRODUCTION_SMOOTH):
             _, edges = run_square_wave(design, pump, controller_factories(config, p)[label], 4)
             square.rows.append([f'{name}, {label}'] + [
                 f'{_f(e.settling_time)} / {math.degrees(e.end_error):+.2f}' for e in edges])

@@ -140,8 +140,12 @@ class StaticGainEstimator:
 
         """
         if not self.initialised:
-            # At rest on the measured pressure.
-            self.model_angle, self._model_rate = self._static_gain * pressure, 0.0
+            # At rest where the finger is, as the ratio learnt sees it (theta = ratio x model):
+            # that sample says nothing new.  (At rest on the measured pressure instead, one
+            # noisy first sample -- 2.5 kPa, 3 deg of Design 1 -- put the model 3 deg from a
+            # finger at 0, which "learnt" the lowest ratio before any move.)
+            start = theta / self.ratio if math.isfinite(theta) else self._static_gain * pressure
+            self.model_angle, self._model_rate = start, 0.0
             self.initialised = True
         else:
             a00, a01, a10, a11 = self._a

@@ -706,9 +706,13 @@ class FingerController:
         """
         cfg = self.config
         dt = cfg.dt
-        ceiling = cfg.pressure_ceiling
         # Pressure governor: approach the ceiling (and zero gauge) no faster than
-        # a first-order lag of a few periods, so the law never aims past them.
+        # a first-order lag of a few periods, so the law never aims past them.  It aims
+        # one sensor noise (the filter's; at most 0.5 % of the ceiling) below the ceiling:
+        # held there, the filter's error would otherwise carry the true pressure over it
+        # now and then (by up to 0.06 % on the robustness sweep's noisier sensors).
+        ceiling = cfg.pressure_ceiling - min(cfg.noise.pressure_std,
+                                             0.005 * cfg.pressure_ceiling)
         horizon = 3.0 * dt
         estimated = x[2] / self._ratio     # the filter's pressure (effective) as gauge, Pa
         gain = self.pump_gain.gain(estimated)

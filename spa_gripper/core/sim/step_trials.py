@@ -38,9 +38,9 @@ SQUARE_HALF_PERIOD = 2.0
 """Half its period (4 s), s."""
 PRODUCTION = 'production LQI'
 PRODUCTION_SMOOTH = 'production, smooth'
-PRODUCTION_FAST = 'production, rate 0.9'
-FAST_PLAN_RATE = 0.9
-"""The plan rate of PRODUCTION_FAST: for a motor whose lag is identified (10 ms, the family's)."""
+PRODUCTION_SLOW_MOTOR = 'production, rate 0.75'
+"""The production LQI planning at ``slow_motor_rate_fraction`` from the start (what it does
+on a motor found slower than identified): the cost of the slow motor's headroom."""
 OPEN_LOOP = 'open loop'
 
 
@@ -54,18 +54,17 @@ def controller_factories(config: ControllerConfig, p: float) -> Dict[str, Callab
     Return label -> factory of the controllers compared.
 
     Open loop, the paper's LQR, the production LQI as configured (shaped moves by default),
-    the same with smooth (polynomial) moves, and the same planning at
-    :data:`FAST_PLAN_RATE` of the pump's rate (what a rig whose motor lag is known to be
-    short can use).
+    the same with smooth (polynomial) moves, and the same planning at its
+    ``slow_motor_rate_fraction`` of the pump's rate (:data:`PRODUCTION_SLOW_MOTOR`).
     """
     smooth = replace(config, reference_profile='smooth')
-    fast = replace(config, plan_rate_fraction=FAST_PLAN_RATE)
+    slow = replace(config, plan_rate_fraction=config.slow_motor_rate_fraction)
     return {
         OPEN_LOOP: lambda: OpenLoopController(config),
         paper_lqr_label(p): lambda: PaperLqrController(config, p),
         PRODUCTION: lambda: FingerController(config),
         PRODUCTION_SMOOTH: lambda: FingerController(smooth),
-        PRODUCTION_FAST: lambda: FingerController(fast),
+        PRODUCTION_SLOW_MOTOR: lambda: FingerController(slow),
     }
 
 
