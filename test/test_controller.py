@@ -14,7 +14,7 @@ from spa_gripper.core.control.trajectory import (
     SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
 from spa_gripper.core.model.pump import PumpGain
-from spa_gripper.core.sim.closed_loop import simulate, step_metrics
+from spa_gripper.core.sim.closed_loop import settling_time, simulate, step_metrics
 from spa_gripper.core.sim.plant import GripperPlant
 
 
@@ -348,3 +348,35 @@ def test_the_governor_alone_holds_the_true_pressure_under_the_ceiling_on_noisy_s
                      lambda t: 0.0 if t < 0.5 else design.max_angle)['left']
     assert max(trace.pressure) > 0.98 * config.pressure_ceiling   # it was pinned there
     assert max(trace.pressure) <= config.pressure_ceiling
+
+
+def _step_with_lost_samples(design, pump, seed: int, lost: float) -> tuple:
+    """A 90 deg step where a fraction ``lost`` of the samples never reach the controller."""
+    plant = GripperPlant(design, pump, ('left',), seed=seed)
+    controller = FingerController(ControllerConfig(design, pump))
+    rng = np.random.default_rng(seed)
+    target = math.pi / 2
+    times, angles = [], []
+    for k in range(700):
+        t = plant.time
+        if k == 50:
+            controller.set_setpoint(target, t)
+        m = plant.measure()[0]
+        if rng.random() >= lost:   # else the last command stays applied, as on the device
+            plant.set_command('left', controller.step(m.theta, m.pressure, t))
+        times.append(t)
+        angles.append(plant.fingers[0].state.theta)
+        plant.advance(0.01)
+    return settling_time(np.array(times) - 0.5, np.array(angles), target), controller
+
+
+def test_lost_samples_are_made_up_for(designs, pump):
+    # One sample in ten lost: the controller makes up the periods it did not see (filter,
+    # gain model, plunger), so the step settles as without losses.  (Taking each step for one
+    # period took Design 2 from 1.9 to 2.7 s, 3.1 % overshoot.)
+    design = designs['design2']
+    for seed in (1000, 1001):
+        clean, _ = _step_with_lost_samples(design, pump, seed, 0.0)
+        lossy, controller = _step_with_lost_samples(design, pump, seed, 0.1)
+        assert controller.missed_periods > 30
+        assert lossy <= clean + 0.1

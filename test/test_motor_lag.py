@@ -178,3 +178,19 @@ def test_a_motor_as_identified_is_planned_fast_and_its_filter_gets_the_command(d
     # No lag beyond the identified one: the filter's input is the rate applied.
     assert controller.filter_rate == controller.last_rate
     assert m.overshoot <= 0.02
+
+
+def test_a_replan_that_reads_the_target_out_of_reach_keeps_the_move(designs, pump):
+    # Early in a first move the learnt gain is biased low; a replan for a slow motor on it
+    # (sweep seed 9, Design 4: a ratio of 0.6) found the 90 deg target out of reach and
+    # planned a 20 s creep, unreported.  The move under way stands instead.
+    design = designs['design4']
+    controller = FingerController(ControllerConfig(design, pump))
+    controller.step(0.0, 0.0, 0.0)
+    controller.set_setpoint(math.radians(90.0), 0.0)
+    move = controller.move
+    controller._ratio = 0.6        # what the biased early estimate read
+    controller._planned_fraction = 1.0   # as if the motor had just been found slow
+    controller._replan_for_slow_motor(0.01)
+    assert controller.move is move
+    assert controller._replanned       # judged once: not retried every period

@@ -185,6 +185,21 @@ class ControllerNode(Node):
     def _now(self) -> float:
         return time.monotonic()
 
+    def _sampled_at(self, msg: JointState, received: float) -> float:
+        """
+        Return when the sample was taken, on the node's monotonic clock, s.
+
+        The control law times its periods by it (a sample delivered late or in a burst
+        is still one period after the last; a lost one is made up for): the stamp's age
+        on the ROS clock is taken off the time it was received.  A stamp from the future
+        or older than the stale window (absent, or another clock) counts as received now.
+        """
+        stamp = msg.header.stamp
+        age = (self.get_clock().now().nanoseconds -
+               (stamp.sec * 1_000_000_000 + stamp.nanosec)) * 1e-9
+        window = self.values['stale_periods'] / self.values['control_rate']
+        return received - age if 0.0 <= age <= window else received
+
     def _reject(self, what: str, err: Exception) -> None:
         self.rejected += 1
         self.last_reject = f'{what}: {err}'
@@ -260,7 +275,7 @@ class ControllerNode(Node):
             self.pub.publish(Float64(data=0.0))
             self._set_state(ControllerState.HELD_AT_ZERO, 'the gripper holds the pumps at zero')
             return
-        command = self.controller.step(theta, self.pressure, now)
+        command = self.controller.step(theta, self.pressure, self._sampled_at(msg, now))
         reach = self.controller.unreachable
         self.pub.publish(Float64(data=float(command)))
         if reach is None:

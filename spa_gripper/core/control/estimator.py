@@ -34,6 +34,17 @@ class KalmanEstimator:
         self.x = [float(theta), 0.0, float(pressure)]
         self.initialised = True
 
+    def predict(self, last_input: float) -> None:
+        """Advance one period on the model alone (a sample that never came), input Pa/s."""
+        if not self.initialised:
+            return
+        a00, a01, a02, a10, a11, a12, a20, a21, a22 = self._a
+        b0, b1, b2 = self._b
+        x0, x1, x2 = self.x
+        self.x = [a00 * x0 + a01 * x1 + a02 * x2 + b0 * last_input,
+                  a10 * x0 + a11 * x1 + a12 * x2 + b1 * last_input,
+                  a20 * x0 + a21 * x1 + a22 * x2 + b2 * last_input]
+
     def update(self, theta: float, pressure: float, last_input: float) -> List[float]:
         """
         Predict with the last applied pressure rate, correct with y = [theta, P].
@@ -118,6 +129,16 @@ class StaticGainEstimator:
     def restart(self) -> None:
         """Restart the model after a measurement outage (the ratio learnt is kept)."""
         self.initialised = False
+
+    def advance(self, pressure: float) -> None:
+        """Advance the model one period on ``pressure`` (Pa) without learning (a missed sample)."""
+        if not self.initialised or not math.isfinite(pressure):
+            return
+        a00, a01, a10, a11 = self._a
+        g0, g1 = self._g
+        x0, x1 = self.model_angle, self._model_rate
+        self.model_angle = a00 * x0 + a01 * x1 + g0 * pressure
+        self._model_rate = a10 * x0 + a11 * x1 + g1 * pressure
 
     def update(self, theta: float, pressure: float, learn: bool = True) -> float:
         """

@@ -73,15 +73,28 @@ class ControlMode(enum.StrEnum):
     """A gauge pressure held (force control)."""
 
 
+MAX_CATCH_UP = 5
+"""
+Most control periods a step makes up for, when samples went missing before it.
+
+A sample lost on the link (or merged by a late read) leaves the last command applied for
+two periods; a step that took it for one would let the filter, the gain model and the
+plunger fall a period behind the finger.  Beyond this many the node's stale-data handling
+restarts estimation anyway.
+"""
 LAG_DEADBAND = 0.0075
 """How far the motor-lag estimate may stray from ``motor_lag`` before the lead follows, s."""
-SLOW_MOTOR_MARGIN = 0.01
+SLOW_MOTOR_MARGIN = 0.02
 """
 How far the motor-lag estimate must exceed ``motor_lag`` for the motor to count as slow, s.
 
 Wider than :data:`LAG_DEADBAND`: on a first ramp in closed loop the estimate of a motor
-as identified (10 ms) strays up to 17.6 ms, and a motor taken for slow replans its move
-at the slow plan rate, 0.5 x the bound slower (Design 4).
+as identified (10 ms) strays up to 17.6 ms in-process, and the firmware-in-the-loop stack
+(serial link, PWM, the bench's 1 ms lockstep) reads 21-35 ms; a threshold inside that
+spread planned some moves fast and some slow (Design 1's 90 deg step there settled in 1.5
+to 4.3 s).  A 40 ms motor still counts as slow early in its first ramp.  Measured on the
+robustness sweep (192 steps; 384 on eight other seeds): a 10 ms margin failed 1 (5), 20
+ms 1 (4).
 """
 REPLAN_BEFORE = 0.7
 """
@@ -181,7 +194,7 @@ class ControllerConfig:
         "Planned moves use at most this fraction of the pump's pressure rate while the motor "
         'is as quick as motor_lag says (the rest is the headroom of the loop).', '', 0.05, 1.0))
     slow_motor_rate_fraction: float = field(default=0.75, metadata=param(
-        'The plan rate once the motor is found slower than motor_lag (by more than 10 ms): '
+        'The plan rate once the motor is found slower than motor_lag (by more than 20 ms): '
         'a slow motor needs more headroom; a move under way is replanned at it once (at most '
         'plan_rate_fraction).', '', 0.05, 1.0))
     stroke_margin: float = 0.002
@@ -331,6 +344,8 @@ class FingerController:
         # replanned for a motor found slow (once per move).
         self._planned_fraction: Optional[float] = None
         self._replanned = False
+        self._last_step_time: Optional[float] = None   # the time of the last step, s
+        self.missed_periods = 0                         # periods made up for so far
         self.saturated = False
         # A target the finger cannot reach under the ceiling: the angle it does reach (rad),
         # reported instead of a silent miss; None while none is known.
@@ -400,6 +415,7 @@ class FingerController:
         new.motor_estimate = self.motor_estimate
         new.filter_rate, new._filter_motor = self.filter_rate, self._filter_motor
         new._planned_fraction, new._replanned = self._planned_fraction, self._replanned
+        new._last_step_time, new.missed_periods = self._last_step_time, self.missed_periods
         new.move_clock, new._clock_time = self.move_clock, self._clock_time
         new.saturated = self.saturated
         new.estimator.x = list(self.estimator.x)
@@ -459,6 +475,13 @@ class FingerController:
         move = plan_shaped_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
                                 full_speed * self.pump_gain.rate_coefficient / g,
                                 g * cfg.pump.atmospheric_pressure) if shaped else None
+        if move is None and replan and \
+                angle / self.bending.static_gain > g * cfg.pressure_ceiling * 0.95:
+            # The learnt gain, early in a first move, may read the target out of reach (it
+            # is biased low then): the move under way stands.  (A smooth move instead crept
+            # toward a 90 deg target for 20 s, unreported: sweep seed 9.)
+            self._replanned = True
+            return
         if move is None:
             move = plan_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
                              rate, min_pressure=0.0)
@@ -551,6 +574,7 @@ class FingerController:
         self.last_command = 0.0
         self.filter_rate = 0.0
         self._filter_motor = 0.0
+        self._last_step_time = None
         self._last_stream_pressure = None
 
     def step(self, theta: float, pressure: float, t: float) -> float:
@@ -575,6 +599,11 @@ class FingerController:
         cfg = self.config
         dt = cfg.dt
         first = not self.estimator.initialised
+        if not first and self._last_step_time is not None:
+            missed = min(int(round((t - self._last_step_time) / dt)), MAX_CATCH_UP) - 1
+            if missed > 0:
+                self._catch_up(missed, pressure)
+        self._last_step_time = t
         x = self._estimate(theta, pressure)
         if first:
             # Bumpless start: hold where the finger is, know where the plunger is.
@@ -616,6 +645,31 @@ class FingerController:
         omega = self._apply(w / g, x, angle_error, pressure)
         self._judge_reach(ref, float(x[0]), max(float(x[2]) / g, pressure), t)
         return omega
+
+    def _catch_up(self, missed: int, pressure: float) -> None:
+        """
+        Make up for ``missed`` control periods whose samples never came.
+
+        The last command stayed applied through them: the filter predicts on it, the
+        gain model runs on (on the pressure now measured, without learning), the motor and
+        the plunger move on, and the lag estimate restarts its window (its increments
+        assume one period per sample).  The integrator waits for the measurement.
+        """
+        cfg = self.config
+        g = self._ratio
+        travel = cfg.pump.screw_lead / (2.0 * math.pi) * cfg.dt
+        omega = self.last_command
+        gain = self.pump_gain.gain(max(self.estimator.x[2] / g, 0.0))
+        for _ in range(missed):
+            self.estimator.predict(g * self.filter_rate)
+            self.gain_estimate.advance(pressure)
+            self._advance_filter_input(omega, gain)
+            self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
+            lag = cfg.motor_lag_allowance
+            self.motor_estimate += (omega - self.motor_estimate) * (
+                min(1.0, cfg.dt / lag) if lag > 0.0 else 1.0)
+        self.lag_estimate.restart()
+        self.missed_periods += missed
 
     def _estimate(self, theta: float, pressure: float) -> List[float]:
         """
