@@ -147,7 +147,8 @@ class ControllerConfig:
         motor is as quick as ``motor_lag`` says.
     slow_motor_rate_fraction : float
         The fraction once the motor is found slower than ``motor_lag`` (its online
-        estimate beyond :data:`LAG_DEADBAND`); a move under way is replanned at it once.
+        estimate beyond :data:`SLOW_MOTOR_MARGIN`); a move under way is replanned at it
+        once.
     stroke_margin : float
         Plunger travel kept free before the end of the stroke, m.
     motor_lag_allowance : float
