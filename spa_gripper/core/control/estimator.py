@@ -36,14 +36,16 @@ class KalmanEstimator:
 
     def predict(self, last_input: float) -> None:
         """Advance one period on the model alone (a sample that never came), input Pa/s."""
-        if not self.initialised:
-            return
+        if self.initialised:
+            self.x = self._predicted(last_input)
+
+    def _predicted(self, last_input: float) -> List[float]:
         a00, a01, a02, a10, a11, a12, a20, a21, a22 = self._a
         b0, b1, b2 = self._b
         x0, x1, x2 = self.x
-        self.x = [a00 * x0 + a01 * x1 + a02 * x2 + b0 * last_input,
-                  a10 * x0 + a11 * x1 + a12 * x2 + b1 * last_input,
-                  a20 * x0 + a21 * x1 + a22 * x2 + b2 * last_input]
+        return [a00 * x0 + a01 * x1 + a02 * x2 + b0 * last_input,
+                a10 * x0 + a11 * x1 + a12 * x2 + b1 * last_input,
+                a20 * x0 + a21 * x1 + a22 * x2 + b2 * last_input]
 
     def update(self, theta: float, pressure: float, last_input: float) -> List[float]:
         """
@@ -67,13 +69,8 @@ class KalmanEstimator:
         if not self.initialised:
             self.reset(theta, pressure)
             return self.x
-        a00, a01, a02, a10, a11, a12, a20, a21, a22 = self._a
-        b0, b1, b2 = self._b
         m00, m01, m10, m11, m20, m21 = self._m
-        x0, x1, x2 = self.x
-        p0 = a00 * x0 + a01 * x1 + a02 * x2 + b0 * last_input
-        p1 = a10 * x0 + a11 * x1 + a12 * x2 + b1 * last_input
-        p2 = a20 * x0 + a21 * x1 + a22 * x2 + b2 * last_input
+        p0, p1, p2 = self._predicted(last_input)
         e0 = theta - p0
         e1 = pressure - p2
         self.x = [p0 + m00 * e0 + m01 * e1, p1 + m10 * e0 + m11 * e1, p2 + m20 * e0 + m21 * e1]
@@ -132,8 +129,10 @@ class StaticGainEstimator:
 
     def advance(self, pressure: float) -> None:
         """Advance the model one period on ``pressure`` (Pa) without learning (a missed sample)."""
-        if not self.initialised or not math.isfinite(pressure):
-            return
+        if self.initialised and math.isfinite(pressure):
+            self._propagate(pressure)
+
+    def _propagate(self, pressure: float) -> None:
         a00, a01, a10, a11 = self._a
         g0, g1 = self._g
         x0, x1 = self.model_angle, self._model_rate
@@ -169,11 +168,7 @@ class StaticGainEstimator:
             self.model_angle, self._model_rate = start, 0.0
             self.initialised = True
         else:
-            a00, a01, a10, a11 = self._a
-            g0, g1 = self._g
-            x0, x1 = self.model_angle, self._model_rate
-            self.model_angle = a00 * x0 + a01 * x1 + g0 * pressure
-            self._model_rate = a10 * x0 + a11 * x1 + g1 * pressure
+            self._propagate(pressure)
         m = self.model_angle
         if learn and abs(m) >= self._min_angle and math.isfinite(theta):
             self._cross = self._forget * self._cross + m * theta

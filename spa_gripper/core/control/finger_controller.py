@@ -656,19 +656,14 @@ class FingerController:
         the plunger move on, and the lag estimate restarts its window (its increments
         assume one period per sample).  The integrator waits for the measurement.
         """
-        cfg = self.config
         g = self._ratio
-        travel = cfg.pump.screw_lead / (2.0 * math.pi) * cfg.dt
         omega = self.last_command
         gain = self.pump_gain.gain(max(self.estimator.x[2] / g, 0.0))
         for _ in range(missed):
             self.estimator.predict(g * self.filter_rate)
             self.gain_estimate.advance(pressure)
             self._advance_filter_input(omega, gain)
-            self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
-            lag = cfg.motor_lag_allowance
-            self.motor_estimate += (omega - self.motor_estimate) * (
-                min(1.0, cfg.dt / lag) if lag > 0.0 else 1.0)
+            self._advance_pump(omega)
         self.lag_estimate.restart()
         self.missed_periods += missed
 
@@ -798,12 +793,19 @@ class FingerController:
             pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
             if not (self.saturated and pushes_further):
                 self.integral += dt * angle_error
-        self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
+        self._advance_pump(omega)
         self.last_rate = applied
         self.last_command = omega
-        self.motor_estimate += (omega - self.motor_estimate) * (min(1.0, dt / lag) if lag > 0.0
-                                                                else 1.0)
         return omega
+
+    def _advance_pump(self, omega: float) -> None:
+        """Move the plunger and the motor estimates one period on at the command ``omega``."""
+        cfg = self.config
+        travel = cfg.pump.screw_lead / (2.0 * math.pi) * cfg.dt
+        self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
+        lag = cfg.motor_lag_allowance
+        self.motor_estimate += (omega - self.motor_estimate) * (
+            min(1.0, cfg.dt / lag) if lag > 0.0 else 1.0)
 
     def _advance_filter_input(self, omega: float, gain: float) -> None:
         """
