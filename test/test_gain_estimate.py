@@ -170,3 +170,44 @@ def test_a_noisy_first_pressure_sample_at_rest_teaches_nothing(designs):
     assert config.model.bending.static_gain * 2.5e3 > math.radians(3.0)
     ratios = [estimate.update(0.0, 2.5e3)] + [estimate.update(0.0, 0.0) for _ in range(50)]
     assert ratios == [1.0] * 51
+
+
+def test_a_move_planned_for_a_stronger_finger_is_replanned_under_the_ceiling_it_has(
+        designs, pump, monkeypatch):
+    # Robustness sweep seed 12: a Design 2 finger 30 % weaker than the model, damped 0.44
+    # (the model 0.6), on a 40 ms motor.  Its first 90 deg move is planned for the model's
+    # gain; once the learnt gain puts the move's pressure beyond the ceiling the finger has,
+    # the move is replanned under it, once.  Kept, the clock waited at the ceiling while the
+    # finger built momentum, and the brake planned for the model came too late.
+    from dataclasses import replace
+    from spa_gripper.core.control import finger_controller
+    from spa_gripper.core.sim.plant import FingerTruth, SensorModel
+    design = designs['design2']
+    nominal = FingerTruth.nominal(design)
+    truth = replace(nominal, omega_n=0.93 * nominal.omega_n, damping_ratio=0.44,
+                    static_gain=0.7 * design.static_gain, leak_time_constant=90.0,
+                    motor_time_constant=0.04)
+    noise = SensorModel()
+    noisy = replace(noise, flex_noise_std=2 * noise.flex_noise_std,
+                    pressure_noise_std=2 * noise.pressure_noise_std)
+    target = math.radians(90.0)
+
+    def run():
+        plant = GripperPlant(design, pump, ('left',), seed=3, truths=[truth],
+                             sensor_model=noisy, pressure_limit=math.inf)
+        controller = FingerController(ControllerConfig(design, pump))
+        trace = simulate(plant, {'left': controller}, 8.0,
+                         lambda t: 0.0 if t < 0.5 else target)['left']
+        return controller, step_metrics(trace, target, 0.5)
+
+    controller, m = run()
+    assert controller._replanned_weak
+    assert m.overshoot <= 0.05
+    assert m.peak_pressure <= controller.config.pressure_ceiling
+    assert abs(m.final - target) < math.radians(0.5)
+    # The same finger with the replan switched off: the overshoot the sweep reported.
+    monkeypatch.setattr(finger_controller, 'WEAK_FINGER_MARGIN', math.inf)
+    kept, m_kept = run()
+    assert not kept._replanned_weak
+    assert m_kept.overshoot > 0.05
+    assert m.settling_time < m_kept.settling_time

@@ -183,7 +183,8 @@ def test_a_motor_as_identified_is_planned_fast_and_its_filter_gets_the_command(d
 def test_a_replan_that_reads_the_target_out_of_reach_keeps_the_move(designs, pump):
     # Early in a first move the learnt gain is biased low; a replan for a slow motor on it
     # (sweep seed 9, Design 4: a ratio of 0.6) found the 90 deg target out of reach and
-    # planned a 20 s creep, unreported.  The move under way stands instead.
+    # planned a 20 s creep, unreported.  The move under way stands instead, and a later
+    # period, on the gain learnt further, replans it.
     design = designs['design4']
     controller = FingerController(ControllerConfig(design, pump))
     controller.step(0.0, 0.0, 0.0)
@@ -191,6 +192,12 @@ def test_a_replan_that_reads_the_target_out_of_reach_keeps_the_move(designs, pum
     move = controller.move
     controller._ratio = 0.6        # what the biased early estimate read
     controller._planned_fraction = 1.0   # as if the motor had just been found slow
-    controller._replan_for_slow_motor(0.01)
+    controller._replan_if_needed(0.01)
     assert controller.move is move
-    assert controller._replanned       # judged once: not retried every period
+    assert not controller._replanned
+    controller._ratio = 0.75       # the gain learnt further: the target is within reach
+    controller._replan_if_needed(0.02)
+    assert controller.move is not move
+    assert controller.move.target == move.target
+    assert controller._replanned
+    assert controller._planned_fraction == controller.config.plan_rate_fraction

@@ -28,18 +28,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import enum
 import math
-from typing import Any, List, Mapping, Optional
+from typing import Any, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 from spa_gripper.core.control.estimator import (
     KalmanEstimator, MotorLagEstimator, StaticGainEstimator)
 from spa_gripper.core.control.gain_cache import production_gains_cached
 from spa_gripper.core.control.gains import NoiseModel, ProductionWeights
-from spa_gripper.core.control.shaped_move import plan_shaped_move
+from spa_gripper.core.control.shaped_move import GRID_STEP, plan_shaped_move, ShapedMove
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.model.finger import ActuatorDesign, FINGERS
+from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
 from spa_gripper.core.model.pump import PumpGain, SyringePump
 from spa_gripper.core.model.system import FullSystemModel
 from spa_gripper.core.parameters import (
@@ -104,6 +104,24 @@ A first move on a motor slower than ``motor_lag`` says learns the lag 0.2-0.4 s 
 first ramp; replanned then at ``slow_motor_rate_fraction``, the rest of the move leaves the
 slow loop its headroom.  Measured on the robustness sweep (192 steps, a 40 ms motor):
 replanning before 0.3 / 0.5 / 0.7 of the clock gave 1 / 1 / 0 overshoots above 5 %.
+"""
+WEAK_FINGER_MARGIN = 0.45
+"""
+How far a planned move's pressure may exceed the ceiling at the gain learnt since, 1.
+
+A move is planned in effective pressure at the gain ratio known then (the model's, on a
+first move).  On a weaker finger the learnt ratio lowers the effective ceiling: a move
+that asks more than that (by more than this share) cannot be followed, its clock is held
+back while the finger builds momentum at the ceiling, and the brake planned for the model
+comes too late (a Design 2 finger 30 % weak, zeta 0.44: 10-15 % overshoot, settled in
+5.3-5.8 s; replanned, 0.3-0.5 % in 2.3-2.5 s).  It is replanned once, from its own
+reference, under the ceiling the finger has.  The margin is wide because a first ramp's
+ratio reads low (by (wn_true / wn_model)^2): measured on the robustness sweep (192 steps;
+384 on eight other seeds), margins of 0.05 / 0.15 / 0.3 / 0.45 / 0.7 / 1 failed 0 / 0 /
+0 / 0 / 0 / 0 (1 / 1 / 1 / 1 / 4 / 4; 0.6: 3) steps; on the step benchmark's fingers
+0.05 / 0.15 / 0.3 slowed Designs 1-3 by 0.05-0.07 / 0.03-0.06 / 0-0.03 x the bound, 0.45
+by none (nor on twenty other fingers per design, where Design 2's largest overshoot fell
+from 3.1 to 1.8 %).
 """
 
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
@@ -299,6 +317,23 @@ def check_finite(value: float, what: str, bound: float) -> float:
     return value
 
 
+def _pressure_peaks(model: BendingModel,
+                    move: Union[ShapedMove, SmoothMove]) -> Tuple[np.ndarray, float]:
+    """
+    Return the move's highest feedforward pressure from each grid time on, and the step.
+
+    (Pa, s): ``peaks[k]`` is the most the move asks from ``k`` steps after its start.
+    """
+    if isinstance(move, ShapedMove):
+        pressure, step = move.pressure, GRID_STEP
+    else:
+        times = np.linspace(0.0, move.duration, 81)
+        step = move.duration / 80.0 if move.duration > 0.0 else 1.0
+        pressure = np.array([feedforward_pressure(model, move.sample(move.t0 + s))[0]
+                             for s in times])
+    return np.maximum.accumulate(pressure[::-1])[::-1], step
+
+
 class FingerController:
     """
     Production controller of one finger (discrete LQI + Kalman + limits).
@@ -345,6 +380,11 @@ class FingerController:
         # replanned for a motor found slow (once per move).
         self._planned_fraction: Optional[float] = None
         self._replanned = False
+        # The planned move's effective pressure from each grid time to its end, at most
+        # (Pa, every _peak_step s), and whether it was replanned for a weak finger.
+        self._planned_peaks: Optional[np.ndarray] = None
+        self._peak_step = 0.0
+        self._replanned_weak = False
         self._last_step_time: Optional[float] = None   # the time of the last step, s
         self.missed_periods = 0                         # periods made up for so far
         self.saturated = False
@@ -416,6 +456,8 @@ class FingerController:
         new.motor_estimate = self.motor_estimate
         new.filter_rate, new._filter_motor = self.filter_rate, self._filter_motor
         new._planned_fraction, new._replanned = self._planned_fraction, self._replanned
+        new._planned_peaks, new._peak_step = self._planned_peaks, self._peak_step
+        new._replanned_weak = self._replanned_weak
         new._last_step_time, new.missed_periods = self._last_step_time, self.missed_periods
         new.move_clock, new._clock_time = self.move_clock, self._clock_time
         new.saturated = self.saturated
@@ -458,7 +500,7 @@ class FingerController:
             return min(cfg.slow_motor_rate_fraction, cfg.plan_rate_fraction)
         return cfg.plan_rate_fraction
 
-    def _plan(self, angle: float, t: float, replan: bool = False) -> None:
+    def _plan(self, angle: float, t: float, replan: Optional[str] = None) -> None:
         cfg = self.config
         start = self.reference
         fraction = self.plan_rate_fraction
@@ -476,22 +518,28 @@ class FingerController:
         move = plan_shaped_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
                                 full_speed * self.pump_gain.rate_coefficient / g,
                                 g * cfg.pump.atmospheric_pressure) if shaped else None
-        if move is None and replan and \
+        if move is None and replan is not None and \
                 angle / self.bending.static_gain > g * cfg.pressure_ceiling * 0.95:
             # The learnt gain, early in a first move, may read the target out of reach (it
-            # is biased low then): the move under way stands.  (A smooth move instead crept
-            # toward a 90 deg target for 20 s, unreported: sweep seed 9.)
-            self._replanned = True
+            # is biased low then): the move under way stands, and a later step, on a gain
+            # learnt further, may try again.  (A smooth move instead crept toward a 90 deg
+            # target for 20 s, unreported: sweep seed 9.)
             return
         if move is None:
             move = plan_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
                              rate, min_pressure=0.0)
+        replanned, replanned_weak = self._replanned, self._replanned_weak
         self._enter(ControlMode.PLANNED_MOVE, move=move)
-        self._planned_fraction, self._replanned = fraction, replan
+        self._planned_fraction = fraction
+        self._replanned = replan == 'slow motor' or (replan is not None and replanned)
+        self._replanned_weak = replan == 'weak finger' or (replan is not None and replanned_weak)
+        self._planned_peaks, self._peak_step = _pressure_peaks(self.bending, move)
 
-    def _replan_for_slow_motor(self, t: float) -> None:
+    def _replan_if_needed(self, t: float) -> None:
         """
         Replan a move under way, once, when the motor is found slower than planned for.
+
+        And once when the finger is found too weak for it (see :data:`WEAK_FINGER_MARGIN`).
 
         Only toward the slower plan rate: an estimate that falls back within the margin
         during the move leaves the move (planned with more headroom) alone.
@@ -501,11 +549,20 @@ class FingerController:
         :data:`REPLAN_BEFORE` of the move's clock (later, the brake is already on).
         """
         move = self.move
-        if self._replanned or self._planned_fraction is None or \
-                self.plan_rate_fraction >= self._planned_fraction or \
-                self.move_clock >= REPLAN_BEFORE * move.duration:
+        if self.move_clock >= REPLAN_BEFORE * move.duration:
             return
-        self._plan(move.target, t, replan=True)
+        if not self._replanned and self._planned_fraction is not None and \
+                self.plan_rate_fraction < self._planned_fraction:
+            self._plan(move.target, t, replan='slow motor')
+            return
+        # A finger found weaker than planned for (see WEAK_FINGER_MARGIN).
+        peaks = self._planned_peaks
+        if self._replanned_weak or peaks is None or not self.config.gain_adaptation:
+            return
+        k = min(int(self.move_clock / self._peak_step), peaks.size - 1)
+        if peaks[k] > (1.0 + WEAK_FINGER_MARGIN) * self._ratio * \
+                self.config.pressure_ceiling * 0.95:
+            self._plan(move.target, t, replan='weak finger')
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
                       t: float) -> None:
@@ -620,7 +677,7 @@ class FingerController:
             w = (self.hold_pressure - x[2] / self._ratio) / HOLD_TIME_CONSTANT
             return self._apply(w, x, None, pressure)
         if self.mode == ControlMode.PLANNED_MOVE:
-            self._replan_for_slow_motor(t)
+            self._replan_if_needed(t)
             ref = self._paced_reference(float(x[0]), t)
         else:
             ref = self.current_reference(t)
