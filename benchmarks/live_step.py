@@ -17,8 +17,11 @@ With ``--motor-lag 0.04`` both plants get motors four times slower than the pres
 robustness sweep's): the table then also gives each controller's motor-lag estimate at the
 end, live (its ``/diagnostics``) and in-process.
 
+With ``--command-delay`` the in-process twin applies each command that long after its sample,
+the latency sim_plant measures live (its ``command_latency_*`` diagnostics, printed per run).
+
 Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
-       [--controller-param NAME:=VALUE ...] [--motor-lag SECONDS]
+       [--controller-param NAME:=VALUE ...] [--motor-lag SECONDS] [--command-delay SECONDS]
 """
 
 from __future__ import annotations
@@ -54,14 +57,15 @@ def figures(times: np.ndarray, angles: np.ndarray) -> Tuple[float, float]:
 
 
 def in_process(design_name: str, seed: int, overrides: Dict[str, object],
-               motor_lag: Optional[float]) -> Dict[str, Tuple[float, float, float]]:
-    """The same two fingers and controllers in the core simulation."""
+               motor_lag: Optional[float],
+               command_delay: float = 0.0) -> Dict[str, Tuple[float, float, float]]:
+    """The same two fingers and controllers in the core simulation (commands late by a delay)."""
     design, pump = load_design(design_name), load_pump()
     plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag)
     config = controller_config_from_values(design, pump, overrides)
     controllers = {f: FingerController(config) for f in FINGERS}
     traces = simulate(plant, controllers, 0.5 + RECORD,
-                      lambda t: 0.0 if t < 0.5 else TARGET)
+                      lambda t: 0.0 if t < 0.5 else TARGET, command_delay)
     out = {}
     for f, trace in traces.items():
         # From the measured angle, as the live figures are (joint_states).
@@ -108,6 +112,8 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
 
     def on_diagnostics(msg) -> None:
         for status in msg.status:
+            if status.name == 'sim_plant: left finger':
+                loops['sim_plant'] = {kv.key: kv.value for kv in status.values}
             for f in FINGERS:
                 if status.name == f'controller: {f} finger':
                     loops[f] = {kv.key: kv.value for kv in status.values}
@@ -147,6 +153,10 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
                   f'+{int(d.get("steps", 0)) - steps0[f]} in ~{RECORD + 1.1:.1f} s, step period '
                   f'p99 {d.get("step_period_p99_s")} max {d.get("step_period_max_s")} s; '
                   f'joint_states received {len(rows)}', file=sys.stderr)
+        d = loops.get('sim_plant', {})
+        print(f'    [{design_name} {seed}] sim_plant: command latency after the sample p50 '
+              f'{d.get("command_latency_p50_s")} p99 {d.get("command_latency_p99_s")} max '
+              f'{d.get("command_latency_max_s")} s', file=sys.stderr)
     finally:
         probe.close()
         stop_processes(procs, timeout=20.0)
@@ -167,7 +177,12 @@ def main() -> int:
                         help='a controller parameter for both runs, e.g. gain_adaptation:=false')
     parser.add_argument('--motor-lag', type=float, default=None, metavar='SECONDS',
                         help="both plants' motor lag (default: the preset's 10 ms)")
+    parser.add_argument('--command-delay', type=float, default=0.0, metavar='SECONDS',
+                        help='in-process only: each command takes effect this long after its '
+                        "sample (the live loop's latency, which sim_plant reports; default 0)")
     args = parser.parse_args()
+    if not 0.0 <= args.command_delay < 0.01:
+        parser.error('--command-delay must lie in [0, 0.01) s (one control period)')
     designs = [d for d in args.designs.split(',') if d]
     if args.seeds < 1 or any(d not in DESIGN_NAMES for d in designs):
         parser.error(f'--seeds must be >= 1 and designs among {DESIGN_NAMES}')
@@ -190,12 +205,15 @@ def main() -> int:
             sys.stderr.flush()
             rows.append((name, seed,
                          live(name, seed, args.domain, log_dir, overrides, args.motor_lag),
-                         in_process(name, seed, overrides, args.motor_lag)))
+                         in_process(name, seed, overrides, args.motor_lag,
+                                    args.command_delay)))
             done += 1
     sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
     print('live step 0 -> 90 deg through sim_plant and two controller processes, beside the '
           'in-process simulation of the same seeds (same drawn fingers)' +
-          (f'; motors lagging {1e3 * args.motor_lag:.0f} ms' if args.motor_lag else ''))
+          (f'; motors lagging {1e3 * args.motor_lag:.0f} ms' if args.motor_lag else '') +
+          (f'; in-process commands {1e3 * args.command_delay:g} ms late'
+           if args.command_delay else ''))
     print(f'{"design":<8} {"seed":>5} {"finger":<6} {"settling live [s]":>17} '
           f'{"in-process":>10} {"live/in-proc":>12} {"overshoot live":>14} {"in-process":>10} '
           f'{"lag est. live [ms]":>18} {"in-process":>10}')

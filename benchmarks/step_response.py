@@ -52,7 +52,7 @@ def _bar(done: int, total: int, label: str) -> None:
     sys.stderr.flush()
 
 
-def run(trials: int, p: float, out: Path) -> int:
+def run(trials: int, p: float, out: Path, command_delay: float = 0.0) -> int:
     """Run the benchmark and print the table; return a process exit code."""
     pump = load_pump()
     total = len(DESIGN_NAMES) * trials
@@ -63,7 +63,7 @@ def run(trials: int, p: float, out: Path) -> int:
         design = load_design(name)
         _bar(index * trials, total, f'{name} trial 1')
         result = run_step_trials(design, pump, trials, p, progress=lambda k, i=index, n=name: _bar(
-            i * trials + k + 1, total, f'{n} trial {k + 1}'))
+            i * trials + k + 1, total, f'{n} trial {k + 1}'), command_delay=command_delay)
         for label, trace in result.examples.items():
             examples[(name, label)] = trace
         rows.append(result)
@@ -74,6 +74,9 @@ def run(trials: int, p: float, out: Path) -> int:
           f'(truth drawn from the family), {DURATION - T_STEP:.1f} s after the step.')
     print('final = mean true angle over the last 0.5 s; rise = 10-90 %; settling = 2 % band '
           '(last entry into 90 deg +- 2 %);')
+    if command_delay > 0.0:
+        print(f'every command takes effect {1e3 * command_delay:g} ms after its sample (the live '
+              "loop's latency; sim_plant reports it as command_latency_*);")
     print('bound = time-optimal 2 % settling of the same finger under the safe pressure, the '
           'stroke, the motor speed and the isothermal')
     print('pump rate (successive LPs, scipy HiGHS; [lower bound of the chord relaxation]; '
@@ -126,12 +129,12 @@ def run(trials: int, p: float, out: Path) -> int:
         print(f'  {name}: ' + '; '.join(checks))
     print(f'\n{total * len(rows[0].metrics)} simulations of {DURATION:.0f} s and {total} bounds '
           f'in {elapsed:.1f} s wall time.')
-    _square_wave_table(pump, p)
+    _square_wave_table(pump, p, command_delay)
     _figure(examples, pump, out, p)
     return 0
 
 
-def _square_wave_table(pump, p: float) -> None:
+def _square_wave_table(pump, p: float, command_delay: float = 0.0) -> None:
     """The paper's Fig. 9 as numbers (see step_trials.run_square_wave)."""
     print("\nsquare wave 0 -> 60 deg, 4 s period (the paper's Fig. 9), seed 1000, "
           f'{SQUARE_EDGES} edges: per edge settling [s] / overshoot [% of span] / end error '
@@ -140,7 +143,8 @@ def _square_wave_table(pump, p: float) -> None:
         design = load_design(name)
         config = ControllerConfig(design, pump)
         for label, make in controller_factories(config, p).items():
-            _, edges = run_square_wave(design, pump, make, SQUARE_EDGES)
+            _, edges = run_square_wave(design, pump, make, SQUARE_EDGES,
+                                       command_delay=command_delay)
             cells = [(f'{e.settling_time:.2f}' if math.isfinite(e.settling_time) else '-')
                      + f' / {100 * e.overshoot:.1f} / {math.degrees(e.end_error):+.2f}'
                      for e in edges]
@@ -185,10 +189,15 @@ def main() -> int:
     parser.add_argument('--trials', type=int, default=10)
     parser.add_argument('--p', type=float, default=2000.0, help='paper LQR weight p')
     parser.add_argument('--out', type=Path, default=Path(__file__).parent / 'out')
+    parser.add_argument('--command-delay', type=float, default=0.0, metavar='SECONDS',
+                        help="time from each sample to its command taking effect (the live "
+                        "loop's latency; default 0)")
     args = parser.parse_args()
     if args.trials < 1:
         parser.error('--trials must be >= 1')
-    return run(args.trials, args.p, args.out)
+    if not 0.0 <= args.command_delay < 0.01:
+        parser.error('--command-delay must lie in [0, 0.01) s (one control period)')
+    return run(args.trials, args.p, args.out, args.command_delay)
 
 
 if __name__ == '__main__':

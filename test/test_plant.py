@@ -154,3 +154,42 @@ def test_static_gain_scales_scale_the_drawn_truth_only(designs, pump):
     for bad in ([1.0], [0.0, 1.0], [1.0, -1.0]):
         with pytest.raises(ModelParameterError):
             GripperPlant(d, pump, seed=5, static_gain_scales=bad)
+
+
+class _ConstantSpeed:
+    """A controller that commands one motor speed (rad/s) whatever it measures."""
+
+    def __init__(self, speed: float) -> None:
+        self.speed = speed
+
+    def set_setpoint(self, angle: float, t: float) -> None:
+        pass
+
+    def step(self, theta: float, pressure: float, t: float) -> float:
+        return self.speed
+
+
+def test_a_command_delay_applies_each_command_that_long_after_its_sample(designs, pump):
+    # The live loop's latency in the in-process simulation: the pump starts late by the
+    # delay, so the pressure of every later sample is lower than without it, and by the
+    # delay's share of the first period (the motor lag aside) at the second sample.
+    from spa_gripper.core.sim.closed_loop import simulate
+    design = designs['design1']
+    quiet = replace(SensorModel(), pressure_noise_std=1e-9, flex_noise_std=1e-9)
+
+    def pressures(delay: float) -> np.ndarray:
+        plant = GripperPlant(design, pump, ('left',), seed=1, sensor_model=quiet,
+                             motor_time_constant=1e-4)
+        return simulate(plant, {'left': _ConstantSpeed(50.0)}, 0.1, lambda t: 0.0,
+                        command_delay=delay)['left'].pressure
+
+    on_time, late = pressures(0.0), pressures(0.004)
+    assert on_time[0] == late[0] == pytest.approx(0.0, abs=1.0)
+    assert np.all(late[1:] < on_time[1:])
+    assert late[1] / on_time[1] == pytest.approx(0.6, abs=0.02)
+    plant = GripperPlant(design, pump, ('left',), seed=1)
+    for bad in (-0.001, 0.01, math.nan):
+        with pytest.raises(ValueError, match='command_delay'):
+            simulate(plant, {'left': _ConstantSpeed(0.0)}, 0.1, lambda t: 0.0,
+                     command_delay=bad)
+    assert plant.time == 0.0

@@ -11,10 +11,12 @@ upstream can tell simulation from hardware.  The truth model lives in
 
 from __future__ import annotations
 
+from collections import deque
 import time
-from typing import Any, List, Optional
+from typing import Any, Deque, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
@@ -82,6 +84,10 @@ class SimPlant(Node):
         self._epoch = self._t0
         self._stamp_epoch = self.get_clock().now().nanoseconds
         self._last: Optional[float] = None
+        # How long after its sample each command took effect (plant time, s): the live
+        # loop's latency, which the in-process simulation does not have.
+        self._sampled: Optional[float] = None
+        self._latencies: Deque[float] = deque(maxlen=500)
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
         truths = ', '.join(f'{n}: wn={f.truth.omega_n:.3f} rad/s zeta={f.truth.damping_ratio:.2f} '
@@ -98,6 +104,8 @@ class SimPlant(Node):
         try:
             self.plant.set_command(finger, msg.data)
             self.received += 1
+            if self._sampled is not None:
+                self._latencies.append(self.plant.time - self._sampled)
         except ValueError as err:
             self.rejected += 1
             self.get_logger().warning(f'rejected pump command: {err}',
@@ -136,6 +144,7 @@ class SimPlant(Node):
         # these stamps keeps the simulated dynamics intact.
         stamp = Time(nanoseconds=self._stamp_epoch + int(self.plant.time * 1e9)).to_msg()
         meas = self.plant.measure()
+        self._sampled = self.plant.time
         variance = self.plant.sensors.model.pressure_noise_std ** 2
         for name, m in zip(self.plant.names, meas):
             self.pressure_pubs[name].publish(
@@ -147,6 +156,8 @@ class SimPlant(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         statuses: List[DiagnosticStatus] = []
+        latency = tuple(float(v) for v in np.percentile(self._latencies, [50, 99, 100])) \
+            if self._latencies else (-1.0, -1.0, -1.0)
         for name, finger in zip(self.plant.names, self.plant.fingers):
             stale = self.plant.command_is_stale(name)
             level = DiagnosticStatus.WARN if stale else DiagnosticStatus.OK
@@ -158,7 +169,9 @@ class SimPlant(Node):
                  'command_rad_s': self.plant.command(name), 'commands_received': self.received,
                  'commands_rejected': self.rejected,
                  'pressure_interlock_pa': self.plant.pressure_limit,
-                 'pressure_interlock_trips': finger.interlock_trips}))
+                 'pressure_interlock_trips': finger.interlock_trips,
+                 'command_latency_p50_s': latency[0], 'command_latency_p99_s': latency[1],
+                 'command_latency_max_s': latency[2]}))
         if self.judge is not None:
             j = self.judge
             statuses.append(status(

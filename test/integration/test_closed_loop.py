@@ -142,6 +142,14 @@ def test_step_to_90_degrees_settles_on_both_fingers(gripper):
         assert settle < 4.0, f'{f}: 2 % settling {settle:.2f} s'
         assert abs(math.degrees(final - target)) < 1.0, f'{f}: final {math.degrees(final):.2f}'
         assert peak < DESIGN.safe_pressure, f'{f}: peak pressure {peak:.0f} Pa'
+    # sim_plant reports how long after its sample each command took effect: the live
+    # loop's latency (positive, and well inside a control period on a machine like this).
+    reports = gripper.diag('sim_plant: left finger', t0)
+    assert reports, 'no diagnostics from sim_plant'
+    values = {kv.key: float(kv.value) for kv in reports[-1][1].values
+              if kv.key.startswith('command_latency')}
+    assert 0.0 < values['command_latency_p50_s'] <= values['command_latency_p99_s'] <= \
+        values['command_latency_max_s'] < 0.1, values
 
 
 def test_nan_and_out_of_range_setpoints_change_nothing(gripper):

@@ -30,7 +30,8 @@ class Trace:
 
 
 def simulate(plant: GripperPlant, controllers: Dict[str, object], duration: float,
-             setpoints: Callable[[float], float]) -> Dict[str, Trace]:
+             setpoints: Callable[[float], float],
+             command_delay: float = 0.0) -> Dict[str, Trace]:
     """
     Run ``controllers`` (one per finger name) against ``plant`` for ``duration`` s.
 
@@ -45,6 +46,10 @@ def simulate(plant: GripperPlant, controllers: Dict[str, object], duration: floa
     setpoints : callable
         ``setpoints(t)`` gives the angle setpoint (rad) at time ``t``; a new
         value is passed to every controller when it changes.
+    command_delay : float
+        Time from each sample to its commands taking effect, s, in [0, sample period):
+        the live loop's latency (DDS, the executors; ``sim_plant`` reports it as
+        ``command_latency_*`` in its diagnostics).  0 applies them at the sample.
 
     Returns
     -------
@@ -53,6 +58,8 @@ def simulate(plant: GripperPlant, controllers: Dict[str, object], duration: floa
 
     """
     dt = plant.sensors.model.sample_period
+    if not (math.isfinite(command_delay) and 0.0 <= command_delay < dt):
+        raise ValueError(f'command_delay must lie in [0, {dt}) s, got {command_delay}')
     n = int(round(duration / dt))
     names = list(controllers)
     idx = [plant.index(name) for name in names]
@@ -69,10 +76,12 @@ def simulate(plant: GripperPlant, controllers: Dict[str, object], duration: floa
         for name, i in zip(names, idx):
             m = meas[i]
             cmd = controllers[name].step(m.theta, m.pressure, t)
-            plant.set_command(name, cmd)
             f = plant.fingers[i]
             rec[name][k] = (t, f.state.theta, m.theta, f.pressure, cmd, sp)
-        plant.advance(dt)
+        plant.advance(command_delay)
+        for name in names:
+            plant.set_command(name, float(rec[name][k, 4]))
+        plant.advance(dt - command_delay)
     return {name: Trace(*rec[name].T) for name in names}
 
 

@@ -127,7 +127,8 @@ class DesignTrials:
 
 def run_step_trials(design: ActuatorDesign, pump: SyringePump, trials: int, p: float = 2000.0,
                     bound_dt: float = 0.01,
-                    progress: Optional[Callable[[int], None]] = None) -> DesignTrials:
+                    progress: Optional[Callable[[int], None]] = None,
+                    command_delay: float = 0.0) -> DesignTrials:
     """
     Run ``trials`` seeded steps to 90 deg of ``design`` with each controller.
 
@@ -143,6 +144,9 @@ def run_step_trials(design: ActuatorDesign, pump: SyringePump, trials: int, p: f
         Time step of the time-optimal program, s.
     progress : callable, optional
         Called with the trial index after each trial.
+    command_delay : float
+        Time from each sample to its command taking effect, s (see
+        :func:`~spa_gripper.core.sim.closed_loop.simulate`; 0: at the sample).
 
     Returns
     -------
@@ -161,7 +165,8 @@ def run_step_trials(design: ActuatorDesign, pump: SyringePump, trials: int, p: f
         for label, make in factories.items():
             plant = GripperPlant(design, pump, ('left',), seed=1000 + trial)
             trace = simulate(plant, {'left': make()}, STEP_DURATION,
-                             lambda t: 0.0 if t < STEP_TIME else STEP_TARGET)['left']
+                             lambda t: 0.0 if t < STEP_TIME else STEP_TARGET,
+                             command_delay)['left']
             result.metrics[label].append(step_metrics(trace, STEP_TARGET, STEP_TIME))
             if trial == 0:
                 result.examples[label] = trace
@@ -219,7 +224,8 @@ class EdgeFigures:
 
 
 def run_square_wave(design: ActuatorDesign, pump: SyringePump, make: Callable[[], object],
-                    edges: int = 6, seed: int = 1000) -> Tuple[Trace, List[EdgeFigures]]:
+                    edges: int = 6, seed: int = 1000,
+                    command_delay: float = 0.0) -> Tuple[Trace, List[EdgeFigures]]:
     """
     Drive one finger of ``design`` through ``edges`` half periods of the square wave.
 
@@ -234,7 +240,8 @@ def run_square_wave(design: ActuatorDesign, pump: SyringePump, make: Callable[[]
 
     """
     plant = GripperPlant(design, pump, ('left',), seed=seed)
-    trace = simulate(plant, {'left': make()}, edges * SQUARE_HALF_PERIOD, square_wave)['left']
+    trace = simulate(plant, {'left': make()}, edges * SQUARE_HALF_PERIOD, square_wave,
+                     command_delay)['left']
     band = 0.02 * SQUARE_HIGH
     out = []
     for k in range(edges):
