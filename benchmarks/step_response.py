@@ -190,7 +190,7 @@ def main() -> int:
     parser.add_argument('--p', type=float, default=2000.0, help='paper LQR weight p')
     parser.add_argument('--out', type=Path, default=Path(__file__).parent / 'out')
     parser.add_argument('--command-delay', type=float, default=0.0, metavar='SECONDS',
-                        help="time from each sample to its command taking effect (the live "
+                        help='time from each sample to its command taking effect (the live '
                         "loop's latency; default 0)")
     args = parser.parse_args()
     if args.trials < 1:
