@@ -58,6 +58,34 @@ def test_it_arrives_at_rest_inside_the_limits(designs, pump, name, move):
     assert angles.min() >= min(start, target) - math.radians(1.0) - 1e-9
 
 
+def test_moves_that_cannot_reach_the_bound_skip_its_families_and_plan_the_same(
+        designs, pump, monkeypatch):
+    # A profile family that holds at the ceiling cannot arrive when even its shortest member
+    # overshoots; skipping it (no Newton, no grid search) must give the very same plan.
+    from spa_gripper.core.control import shaped_move
+    tried = []
+    solve = shaped_move._solve
+    monkeypatch.setattr(shaped_move, '_solve',
+                        lambda free, *a, **k: tried.append(free) or solve(free, *a, **k))
+    for name in ('design1', 'design2', 'design3'):
+        d, config, bending, gain, c = _setup(designs, pump, name)
+        for start, target in ((0.0, 30.0), (20.0, 50.0), (0.0, 60.0), (60.0, 30.0)):
+            args = (bending, 0.0, ReferencePoint(math.radians(start)), math.radians(target),
+                    0.95 * config.pressure_ceiling, c, pump.atmospheric_pressure)
+            tried.clear()
+            skipped = plan_shaped_move(*args)
+            families = list(tried)
+            monkeypatch.setattr(shaped_move, '_SKIP_HOLDS_PAST_TARGET', False)
+            full = plan_shaped_move(*args)
+            monkeypatch.setattr(shaped_move, '_SKIP_HOLDS_PAST_TARGET', True)
+            assert (skipped is None) == (full is None)
+            if full is not None:
+                assert skipped.duration == full.duration
+                np.testing.assert_array_equal(skipped.pressure, full.pressure)
+            if (name, start, target) == ('design1', 0.0, 30.0):
+                assert ('hold1', 'second') not in families   # it was skipped here
+
+
 @pytest.mark.parametrize('name', ['design1', 'design3', 'design4'])
 def test_it_settles_sooner_than_the_smooth_move(designs, pump, name):
     d, config, bending, gain, c = _setup(designs, pump, name)
