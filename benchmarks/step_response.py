@@ -17,7 +17,7 @@ replayed on the plant; ``spa_gripper.core.control.time_optimal``), with the
 relaxation's lower bound beside it.  A PNG of the step and square-wave responses
 (the paper's Fig. 9) is written.
 
-Usage: python benchmarks/step_response.py [--trials 10] [--p 2000] [--out DIR]
+Usage: python benchmarks/step_response.py [--trials 10] [--p 2000] [--out DIR] [--command-delay S]
 """
 
 from __future__ import annotations
