@@ -17,11 +17,14 @@ With ``--motor-lag 0.04`` both plants get motors four times slower than the pres
 robustness sweep's): the table then also gives each controller's motor-lag estimate at the
 end, live (its ``/diagnostics``) and in-process.
 
-With ``--command-delay`` the in-process twin applies each command that long after its sample,
+With ``--gain-scale 0.7`` both plants' fingers are 30 % weaker than drawn (with ``--motor-lag
+0.04``, the robustness sweep's weak fingers: the moves planned for the model's gain are
+replanned under the ceiling the finger has).  With ``--command-delay`` the in-process twin applies each command that long after its sample,
 the latency sim_plant measures live (its ``command_latency_*`` diagnostics, printed per run).
 
 Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
        [--controller-param NAME:=VALUE ...] [--motor-lag SECONDS] [--command-delay SECONDS]
+       [--gain-scale K]
 """
 
 from __future__ import annotations
@@ -57,11 +60,12 @@ def figures(times: np.ndarray, angles: np.ndarray) -> Tuple[float, float]:
 
 
 def in_process(design_name: str, seed: int, overrides: Dict[str, object],
-               motor_lag: Optional[float],
-               command_delay: float = 0.0) -> Dict[str, Tuple[float, float, float]]:
+               motor_lag: Optional[float], command_delay: float = 0.0,
+               gain_scale: float = 1.0) -> Dict[str, Tuple[float, float, float]]:
     """The same two fingers and controllers in the core simulation (commands late by a delay)."""
     design, pump = load_design(design_name), load_pump()
-    plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag)
+    plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag,
+                         static_gain_scales=[gain_scale] * len(FINGERS))
     config = controller_config_from_values(design, pump, overrides)
     controllers = {f: FingerController(config) for f in FINGERS}
     traces = simulate(plant, controllers, 0.5 + RECORD,
@@ -76,7 +80,8 @@ def in_process(design_name: str, seed: int, overrides: Dict[str, object],
 
 
 def live(design_name: str, seed: int, domain: int, log_dir: Path,
-         overrides: Dict[str, object], motor_lag: Optional[float]) -> Dict[str, Tuple]:
+         overrides: Dict[str, object], motor_lag: Optional[float],
+         gain_scale: float = 1.0) -> Dict[str, Tuple]:
     """The step through the processes; per finger (settling s, overshoot, lag estimate s)."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
@@ -92,6 +97,8 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
     del argvs['coordinator']
     if motor_lag is not None:
         argvs['sim_plant'] += ['-p', f'motor_time_constant:={motor_lag}']
+    if gain_scale != 1.0:
+        argvs['sim_plant'] += ['-p', f'static_gain_scale:=[{gain_scale}, {gain_scale}]']
     for f in FINGERS:
         argvs[f'controller_{f}'] += [a for k, v in overrides.items()
                                      for a in ('-p', f'{k}:={str(v).lower()}')]
@@ -180,7 +187,12 @@ def main() -> int:
     parser.add_argument('--command-delay', type=float, default=0.0, metavar='SECONDS',
                         help='in-process only: each command takes effect this long after its '
                         "sample (the live loop's latency, which sim_plant reports; default 0)")
+    parser.add_argument('--gain-scale', type=float, default=1.0, metavar='K',
+                        help="both plants' fingers K times as strong as drawn (0.7: 30 %% weak; "
+                        'the robustness sweep goes to 0.7-1.3)')
     args = parser.parse_args()
+    if not 0.1 <= args.gain_scale <= 10.0:
+        parser.error('--gain-scale must lie in [0.1, 10]')
     if not 0.0 <= args.command_delay < 0.01:
         parser.error('--command-delay must lie in [0, 0.01) s (one control period)')
     designs = [d for d in args.designs.split(',') if d]
@@ -204,16 +216,18 @@ def main() -> int:
             sys.stderr.write(f'\r{done}/{total} {name} seed {seed}   ')
             sys.stderr.flush()
             rows.append((name, seed,
-                         live(name, seed, args.domain, log_dir, overrides, args.motor_lag),
+                         live(name, seed, args.domain, log_dir, overrides, args.motor_lag,
+                              args.gain_scale),
                          in_process(name, seed, overrides, args.motor_lag,
-                                    args.command_delay)))
+                                    args.command_delay, args.gain_scale)))
             done += 1
     sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
     print('live step 0 -> 90 deg through sim_plant and two controller processes, beside the '
           'in-process simulation of the same seeds (same drawn fingers)' +
           (f'; motors lagging {1e3 * args.motor_lag:.0f} ms' if args.motor_lag else '') +
           (f'; in-process commands {1e3 * args.command_delay:g} ms late'
-           if args.command_delay else ''))
+           if args.command_delay else '') +
+          (f'; fingers x{args.gain_scale:g} as strong' if args.gain_scale != 1.0 else ''))
     print(f'{"design":<8} {"seed":>5} {"finger":<6} {"settling live [s]":>17} '
           f'{"in-process":>10} {"live/in-proc":>12} {"overshoot live":>14} {"in-process":>10} '
           f'{"lag est. live [ms]":>18} {"in-process":>10}')
