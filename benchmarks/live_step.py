@@ -19,8 +19,9 @@ end, live (its ``/diagnostics``) and in-process.
 
 With ``--gain-scale 0.7`` both plants' fingers are 30 % weaker than drawn (with ``--motor-lag
 0.04``, the robustness sweep's weak fingers: the moves planned for the model's gain are
-replanned under the ceiling the finger has).  With ``--command-delay`` the in-process twin applies each command that long after its sample,
-the latency sim_plant measures live (its ``command_latency_*`` diagnostics, printed per run).
+replanned under the ceiling the finger has).  With ``--command-delay`` the in-process twin
+applies each command that long after its sample, the latency sim_plant measures live (its
+``command_latency_*`` diagnostics, printed per run).
 
 Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
        [--controller-param NAME:=VALUE ...] [--motor-lag SECONDS] [--command-delay SECONDS]
