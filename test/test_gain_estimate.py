@@ -211,3 +211,21 @@ def test_a_move_planned_for_a_stronger_finger_is_replanned_under_the_ceiling_it_
     assert not kept._replanned_weak
     assert m_kept.overshoot > 0.05
     assert m.settling_time < m_kept.settling_time
+
+
+def test_a_few_biased_samples_move_the_ratio_no_faster_than_its_rate_limit(model):
+    # A first ramp's early samples may say the finger is half as strong (a slower,
+    # more damped finger lags its model); the ratio follows them at most max_rate per
+    # second, and a steady truth is still learnt.
+    estimate = StaticGainEstimator(model, DT, max_rate=5.0)
+    angle = math.radians(30.0)
+    pressure = angle / model.static_gain
+    estimate.update(angle, pressure)
+    ratios = [estimate.update(0.5 * angle, pressure) for _ in range(4)]
+    np.testing.assert_allclose(ratios, [0.95, 0.90, 0.85, 0.80], atol=1e-12)
+    for _ in range(300):
+        ratio = estimate.update(0.8 * angle, pressure)
+    assert ratio == pytest.approx(0.8, abs=1e-3)
+    unlimited = StaticGainEstimator(model, DT, max_rate=math.inf)
+    unlimited.update(angle, pressure)
+    assert unlimited.update(0.5 * angle, pressure) < 0.8   # one sample took it a quarter

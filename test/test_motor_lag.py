@@ -5,6 +5,7 @@
 from dataclasses import replace
 import math
 
+import numpy as np
 import pytest
 from spa_gripper.core.control.estimator import MOTOR_LAG_CANDIDATES, MotorLagEstimator
 from spa_gripper.core.control.finger_controller import (
@@ -201,3 +202,32 @@ def test_a_replan_that_reads_the_target_out_of_reach_keeps_the_move(designs, pum
     assert controller.move.target == move.target
     assert controller._replanned
     assert controller._planned_fraction == controller.config.plan_rate_fraction
+
+
+def test_a_replan_that_would_swing_past_the_target_keeps_the_move(designs, pump, monkeypatch):
+    # Robustness sweep seeds 19, 21, 26: a 60 deg move under way fast, replanned for a slow
+    # motor on a low early gain, found no shaped profile, and the smooth move that fitted
+    # rose to 68-90 deg (13-49 % overshoot).  The move under way, which arrives, stands.
+    from spa_gripper.core.control import finger_controller
+    controller = FingerController(ControllerConfig(designs['design4'], pump))
+    controller.step(0.0, 0.0, 0.0)
+    target = math.radians(60.0)
+    controller.set_setpoint(target, 0.0)
+    move = controller.move
+    controller.move_clock = 0.5 * move.duration
+    controller.reference = move.sample(move.t0 + controller.move_clock)
+    assert math.degrees(controller.reference.velocity) > 100.0    # under way, fast
+    controller._ratio = 0.666             # the early gain estimate of that finger
+    controller.lag_estimate._lag = 0.05   # the motor found slow
+    candidates = []
+    swings = finger_controller._swings_past
+    monkeypatch.setattr(finger_controller, '_swings_past', lambda m, s, t: candidates.append(
+        (m, swings(m, s, t))) or candidates[-1][1])
+    controller._replan_if_needed(controller.move_clock)
+    assert len(candidates) == 1 and candidates[0][1]          # the replan would swing past
+    assert max(candidates[0][0].sample(candidates[0][0].t0 + s).position
+               for s in np.linspace(0.0, candidates[0][0].duration, 50)) > target + 0.02
+    assert controller.move is move
+    assert controller._replanned                              # and is not tried again
+    controller._replan_if_needed(controller.move_clock + 0.01)
+    assert len(candidates) == 1

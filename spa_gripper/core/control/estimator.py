@@ -103,11 +103,19 @@ class StaticGainEstimator:
         Forgetting time constant, s.
     min_angle : float
         Smallest model angle that counts, rad.
+    max_rate : float
+        Fastest the ratio may move, 1/s.  The first samples of a first move are few and
+        biased (they measure the gain times (wn_true / wn_model)^2, and more lag on a
+        finger damped more than the model): unlimited, they swung the ratio of a Design 1
+        finger 22 % weak, damped 0.78, to its lower limit (0.6) within 0.1 s, and its 90
+        deg step overshot 5.7 %.  On the robustness sweep (its 192 steps and 768 on
+        sixteen other seeds) limits of 1 / 3 / 5 / 10 / s and none failed 6 / 3 / 2 / 3 /
+        3 steps; at 5 / s the step benchmark is unchanged.
 
     """
 
     def __init__(self, model: BendingModel, dt: float, memory: float = 0.5,
-                 min_angle: float = math.radians(3.0)) -> None:
+                 min_angle: float = math.radians(3.0), max_rate: float = 5.0) -> None:
         big = np.zeros((3, 3))
         big[:2, :] = model.state_rows() * dt
         phi = small_matrix_exponential(big)
@@ -116,6 +124,7 @@ class StaticGainEstimator:
         self._static_gain = model.static_gain
         self._forget = math.exp(-dt / memory)
         self._min_angle = min_angle
+        self._max_step = max_rate * dt
         self._cross = 0.0
         self._square = 0.0
         self.model_angle = 0.0
@@ -174,7 +183,9 @@ class StaticGainEstimator:
             self._cross = self._forget * self._cross + m * theta
             self._square = self._forget * self._square + m * m
             low, high = GAIN_RATIO_LIMITS
-            self.ratio = min(max(self._cross / self._square, low), high)
+            fitted = min(max(self._cross / self._square, low), high)
+            step = self._max_step
+            self.ratio = min(max(fitted, self.ratio - step), self.ratio + step)
         return self.ratio
 
 

@@ -334,6 +334,18 @@ def _pressure_peaks(model: BendingModel,
     return np.maximum.accumulate(pressure[::-1])[::-1], step
 
 
+def _swings_past(move: Union[ShapedMove, SmoothMove], start: float, target: float,
+                 margin: float = math.radians(1.0)) -> bool:
+    """Return whether the move's reference leaves [start, target] by more than ``margin`` (rad)."""
+    if isinstance(move, ShapedMove):
+        angles = move.angle
+    else:
+        angles = np.array([move.sample(move.t0 + s).position
+                           for s in np.linspace(0.0, move.duration, 81)])
+    return bool(angles.max() > max(start, target) + margin or
+                angles.min() < min(start, target) - margin)
+
+
 class FingerController:
     """
     Production controller of one finger (discrete LQI + Kalman + limits).
@@ -528,6 +540,16 @@ class FingerController:
         if move is None:
             move = plan_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
                              rate, min_pressure=0.0)
+        if replan is not None and _swings_past(move, start.position, angle):
+            # From a reference moving fast, a slower move may find no shaped profile, and
+            # the smooth one that fits swings past the target (robustness sweep seeds 19,
+            # 21, 26: a 60 deg move replanned for a slow motor rose to 68-90 deg, 13-49 %
+            # overshoot).  The move under way, which arrives, stands; not tried again.
+            if replan == 'slow motor':
+                self._replanned = True
+            else:
+                self._replanned_weak = True
+            return
         replanned, replanned_weak = self._replanned, self._replanned_weak
         self._enter(ControlMode.PLANNED_MOVE, move=move)
         self._planned_fraction = fraction
