@@ -207,7 +207,8 @@ def test_a_replan_that_reads_the_target_out_of_reach_keeps_the_move(designs, pum
 def test_a_replan_that_would_swing_past_the_target_keeps_the_move(designs, pump, monkeypatch):
     # Robustness sweep seeds 19, 21, 26: a 60 deg move under way fast, replanned for a slow
     # motor on a low early gain, found no shaped profile, and the smooth move that fitted
-    # rose to 68-90 deg (13-49 % overshoot).  The move under way, which arrives, stands.
+    # rose to 68-90 deg (13-49 % overshoot).  The move under way, which arrives, stands,
+    # and the next periods try again, MAX_REPLAN_ATTEMPTS times at most.
     from spa_gripper.core.control import finger_controller
     controller = FingerController(ControllerConfig(designs['design4'], pump))
     controller.step(0.0, 0.0, 0.0)
@@ -228,6 +229,8 @@ def test_a_replan_that_would_swing_past_the_target_keeps_the_move(designs, pump,
     assert max(candidates[0][0].sample(candidates[0][0].t0 + s).position
                for s in np.linspace(0.0, candidates[0][0].duration, 50)) > target + 0.02
     assert controller.move is move
-    assert controller._replanned                              # and is not tried again
-    controller._replan_if_needed(controller.move_clock + 0.01)
-    assert len(candidates) == 1
+    assert not controller._replanned                          # tried again next period
+    for k in range(1, 10):
+        controller._replan_if_needed(controller.move_clock + 0.01 * k)
+    assert len(candidates) == finger_controller.MAX_REPLAN_ATTEMPTS
+    assert controller.move is move and controller._replanned  # then left as it is

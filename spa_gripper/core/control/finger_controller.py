@@ -105,6 +105,8 @@ first ramp; replanned then at ``slow_motor_rate_fraction``, the rest of the move
 slow loop its headroom.  Measured on the robustness sweep (192 steps, a 40 ms motor):
 replanning before 0.3 / 0.5 / 0.7 of the clock gave 1 / 1 / 0 overshoots above 5 %.
 """
+MAX_REPLAN_ATTEMPTS = 5
+"""Most replans of one move refused for swinging past the target before it is left as is."""
 WEAK_FINGER_MARGIN = 0.45
 """
 How far a planned move's pressure may exceed the ceiling at the gain learnt since, 1.
@@ -397,6 +399,7 @@ class FingerController:
         self._planned_peaks: Optional[np.ndarray] = None
         self._peak_step = 0.0
         self._replanned_weak = False
+        self._replan_attempts = 0   # replans of this move refused for swinging past its target
         self._last_step_time: Optional[float] = None   # the time of the last step, s
         self.missed_periods = 0                         # periods made up for so far
         self.saturated = False
@@ -469,7 +472,7 @@ class FingerController:
         new.filter_rate, new._filter_motor = self.filter_rate, self._filter_motor
         new._planned_fraction, new._replanned = self._planned_fraction, self._replanned
         new._planned_peaks, new._peak_step = self._planned_peaks, self._peak_step
-        new._replanned_weak = self._replanned_weak
+        new._replanned_weak, new._replan_attempts = self._replanned_weak, self._replan_attempts
         new._last_step_time, new.missed_periods = self._last_step_time, self.missed_periods
         new.move_clock, new._clock_time = self.move_clock, self._clock_time
         new.saturated = self.saturated
@@ -544,13 +547,19 @@ class FingerController:
             # From a reference moving fast, a slower move may find no shaped profile, and
             # the smooth one that fits swings past the target (robustness sweep seeds 19,
             # 21, 26: a 60 deg move replanned for a slow motor rose to 68-90 deg, 13-49 %
-            # overshoot).  The move under way, which arrives, stands; not tried again.
-            if replan == 'slow motor':
-                self._replanned = True
-            else:
-                self._replanned_weak = True
+            # overshoot).  The move under way, which arrives, stands; the next periods try
+            # again from where it has got to (one period later a profile fitted on each of
+            # them: 0.4-0.8 % overshoot), up to MAX_REPLAN_ATTEMPTS plans in all.
+            self._replan_attempts += 1
+            if self._replan_attempts >= MAX_REPLAN_ATTEMPTS:
+                if replan == 'slow motor':
+                    self._replanned = True
+                else:
+                    self._replanned_weak = True
             return
         replanned, replanned_weak = self._replanned, self._replanned_weak
+        if replan is None:
+            self._replan_attempts = 0
         self._enter(ControlMode.PLANNED_MOVE, move=move)
         self._planned_fraction = fraction
         self._replanned = replan == 'slow motor' or (replan is not None and replanned)
