@@ -214,6 +214,7 @@ def run_nodes(recipes: Sequence[NodeRecipe], args: Optional[List[str]] = None,
         code = 1
     finally:
         stop.event.set()
+        watchdog = _teardown_watchdog()
         for thread in threads:
             thread.join(timeout=2.0)
         for helper in reversed(extra):
@@ -228,4 +229,30 @@ def run_nodes(recipes: Sequence[NodeRecipe], args: Optional[List[str]] = None,
             spun.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
         stop.ignore_from_now()
+        watchdog.cancel()
     return code
+
+
+TEARDOWN_TIMEOUT = 8.0
+"""
+Longest a node process may take to tear down after its spin ends, s.
+
+Fast DDS can spin for ever in a participant's destroy (``DomainParticipant::set_listener``
+waiting on a listener, seen once in a CI run: a sim_plant at 93 % CPU for 11 min, deaf to
+SIGINT and SIGTERM, whose launcher had been killed meanwhile).  Past this the process
+says so and exits (its nodes' ``destroy_node`` have already left the pumps at zero).
+"""
+
+
+def _teardown_watchdog() -> threading.Timer:
+    """Start the timer that ends a process whose teardown hangs (see TEARDOWN_TIMEOUT)."""
+    def abandon() -> None:
+        sys.stderr.write(f'[spa_gripper] teardown still running after {TEARDOWN_TIMEOUT:g} s '
+                         '(the DDS participant did not close): exiting\n')
+        sys.stderr.flush()
+        os._exit(3)
+
+    timer = threading.Timer(TEARDOWN_TIMEOUT, abandon)
+    timer.daemon = True
+    timer.start()
+    return timer

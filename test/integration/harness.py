@@ -86,8 +86,11 @@ class Stack:
         return [k for k, p in self.procs.items() if p.poll() is None]
 
     def stop(self) -> None:
-        """SIGINT everything, then SIGKILL what is left."""
-        stop_processes(self.procs)
+        """SIGINT everything, then SIGKILL what is left after 15 s."""
+        # Longer than bringup's own 10 s for its children: a bringup killed while it still
+        # waits for one leaves that child running, orphaned (a sim_plant once ran on through
+        # the rest of a CI run).
+        stop_processes(self.procs, timeout=15.0)
 
 
 class Probe:
