@@ -44,6 +44,35 @@ def test_integral_action_removes_the_gain_error(designs, pump):
     assert max(errors) < 0.5
 
 
+def test_the_integrator_forgets_a_moves_tracking_error(designs, pump, monkeypatch):
+    # A finger that runs 1 deg ahead of a planned move charges the integrator at most
+    # about MOVE_INTEGRAL_LEAK x 1 deg (a leaky integrator), not the move's length x 1 deg
+    # as without the leak.
+    from spa_gripper.core.control import finger_controller
+    d = designs['design2']
+    ahead = math.radians(1.0)
+
+    def charge() -> float:
+        ctrl = FingerController(ControllerConfig(d, pump))
+        ctrl.step(0.0, 0.0, 0.0)
+        ctrl.set_setpoint(math.radians(60.0), 0.0)
+        duration = ctrl.move.duration
+        assert duration > 1.5
+        t, peak = 0.0, 0.0
+        while t < duration - 0.02:
+            t += 0.01
+            ref = ctrl.current_reference(t)
+            ctrl.step(ref.position + ahead, ref.position / d.static_gain, t)
+            peak = max(peak, ctrl.integral)
+        return peak
+
+    leak = finger_controller.MOVE_INTEGRAL_LEAK
+    peak = charge()
+    assert 0.5 * leak * ahead < peak < 1.1 * leak * ahead
+    monkeypatch.setattr(finger_controller, 'MOVE_INTEGRAL_LEAK', math.inf)
+    assert charge() > 2.0 * peak
+
+
 def test_the_law_never_drives_above_the_pressure_ceiling(designs, pump):
     d = designs['design1']
     # The largest angle at a 60 % ceiling is unreachable: the law must stop at the ceiling.

@@ -105,6 +105,19 @@ first ramp; replanned then at ``slow_motor_rate_fraction``, the rest of the move
 slow loop its headroom.  Measured on the robustness sweep (192 steps, a 40 ms motor):
 replanning before 0.3 / 0.5 / 0.7 of the clock gave 1 / 1 / 0 overshoots above 5 %.
 """
+MOVE_INTEGRAL_LEAK = 0.5
+"""
+Time constant with which the integrator forgets while a planned move runs, s.
+
+A finger damped less than the model runs ahead of the move and charges the integrator;
+after the landing it then sags 1-2 deg short and creeps into the 2 % band as the charge
+unwinds, and a few ms of command latency (the live loop's 2-2.3 ms) move that crossing by
+up to 0.3 s.  Measured on the step benchmark's fingers (seeds 1000-1009, and 1010-1029 in
+brackets), Design 4 on time / with commands 2.5 ms late: no leak 1.21 / 1.30 (1.18 / 1.23)
+x the bound; 0.3 s 1.15 / 1.17, 2.0 % overshoot; 0.5 s 1.16 / 1.21 (1.16 / 1.17), at most
+1.8 % (2.3 %); 1 s 1.16 / 1.24.  Designs 1-3 within 0.015 x (0.5 s); the robustness sweep 0 /
+0 / 0 / 1 of 192 / 384 / 384 / 384 (without: 0 / 0 / 0 / 2).
+"""
 MAX_REPLAN_ATTEMPTS = 5
 """Most replans of one move refused for swinging past the target before it is left as is."""
 WEAK_FINGER_MARGIN = 0.45
@@ -379,6 +392,7 @@ class FingerController:
         self.lag_estimate = MotorLagEstimator(config.dt, config.motor_lag,
                                               config.noise.pressure_std)
         self._ratio = 1.0
+        self._move_leak = math.exp(-config.dt / MOVE_INTEGRAL_LEAK)
         self._k = tuple(float(v) for v in self.gains.K)
         self._ki = self.gains.Ki
         self.integral = 0.0
@@ -881,6 +895,10 @@ class FingerController:
             pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
             if not (self.saturated and pushes_further):
                 self.integral += dt * angle_error
+            if self.mode == ControlMode.PLANNED_MOVE and self.move_clock < self.move.duration:
+                # Forget, while the move runs, what its tracking error charged (see
+                # MOVE_INTEGRAL_LEAK): that error is the finger's dynamics, not an offset.
+                self.integral *= self._move_leak
         self._advance_pump(omega)
         self.last_rate = applied
         self.last_command = omega
