@@ -222,12 +222,11 @@ def test_a_replan_that_would_swing_past_the_target_keeps_the_move(designs, pump,
     controller.lag_estimate._lag = 0.05   # the motor found slow
     candidates = []
     swings = finger_controller._swings_past
-    monkeypatch.setattr(finger_controller, '_swings_past', lambda m, s, t: candidates.append(
-        (m, swings(m, s, t))) or candidates[-1][1])
+    monkeypatch.setattr(finger_controller, '_swings_past', lambda a, s, t: candidates.append(
+        (a, swings(a, s, t))) or candidates[-1][1])
     controller._replan_if_needed(controller.move_clock)
     assert len(candidates) == 1 and candidates[0][1]          # the replan would swing past
-    assert max(candidates[0][0].sample(candidates[0][0].t0 + s).position
-               for s in np.linspace(0.0, candidates[0][0].duration, 50)) > target + 0.02
+    assert np.max(candidates[0][0]) > target + 0.02           # its reference's angles
     assert controller.move is move
     assert not controller._replanned                          # tried again next period
     for k in range(1, 10):

@@ -38,7 +38,6 @@ import time
 from typing import Any, Deque, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -55,8 +54,8 @@ from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
-    gauge_pressure, joint_angles, reference_from_message, state_from_message, state_message,
-    status)
+    gauge_pressure, joint_angles, reference_from_message, spread, state_from_message,
+    state_message, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -349,8 +348,7 @@ class ControllerNode(Node):
             level, message = DiagnosticStatus.OK, 'tracking'
         ref = c.reference
         x = c.estimate
-        periods = tuple(float(v) for v in np.percentile(self._step_intervals, [50, 99, 100])) \
-            if self._step_intervals else (-1.0, -1.0, -1.0)
+        periods = spread(self._step_intervals)
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status(f'controller: {self.finger} finger', level, message, {

@@ -22,10 +22,11 @@ from __future__ import annotations
 
 import enum
 import math
-from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Type, TypeVar
+from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple, Type, TypeVar
 
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+import numpy as np
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.trajectory import FingerReference, ReferencePoint
 from spa_gripper.core.errors import InvalidReferenceError
@@ -153,6 +154,13 @@ def state_from_message(enum_type: Type[E], msg: String) -> E:
 
     """
     return parse_state(enum_type, msg.data)
+
+
+def spread(values: Sequence[float]) -> Tuple[float, float, float]:
+    """Return the p50, p99 and max of ``values`` for a diagnostic report (-1 each when empty)."""
+    if not len(values):
+        return (-1.0, -1.0, -1.0)
+    return tuple(float(v) for v in np.percentile(values, [50, 99, 100]))
 
 
 def status(name: str, level: Any, message: str, values: Mapping[str, Any],

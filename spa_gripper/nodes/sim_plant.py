@@ -16,7 +16,6 @@ import time
 from typing import Any, Deque, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import numpy as np
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
@@ -26,7 +25,7 @@ from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARAMETERS
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
-from spa_gripper.nodes.messages import joint_state_message, pressure_message, status
+from spa_gripper.nodes.messages import joint_state_message, pressure_message, spread, status
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
@@ -156,8 +155,7 @@ class SimPlant(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         statuses: List[DiagnosticStatus] = []
-        latency = tuple(float(v) for v in np.percentile(self._latencies, [50, 99, 100])) \
-            if self._latencies else (-1.0, -1.0, -1.0)
+        latency = spread(self._latencies)
         for name, finger in zip(self.plant.names, self.plant.fingers):
             stale = self.plant.command_is_stale(name)
             level = DiagnosticStatus.WARN if stale else DiagnosticStatus.OK

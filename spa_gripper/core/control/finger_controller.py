@@ -118,6 +118,8 @@ x the bound; 0.3 s 1.15 / 1.17, 2.0 % overshoot; 0.5 s 1.16 / 1.21 (1.16 / 1.17)
 1.8 % (2.3 %); 1 s 1.16 / 1.24.  Designs 1-3 within 0.015 x (0.5 s); the robustness sweep 0 /
 0 / 0 / 1 of 192 / 384 / 384 / 384 (without: 0 / 0 / 0 / 2).
 """
+PLAN_CEILING_SHARE = 0.95
+"""Share of the pressure ceiling a planned move's feedforward may use (the loop keeps the rest)."""
 MAX_REPLAN_ATTEMPTS = 5
 """Most replans of one move refused for swinging past the target before it is left as is."""
 WEAK_FINGER_MARGIN = 0.45
@@ -332,31 +334,23 @@ def check_finite(value: float, what: str, bound: float) -> float:
     return value
 
 
-def _pressure_peaks(model: BendingModel,
-                    move: Union[ShapedMove, SmoothMove]) -> Tuple[np.ndarray, float]:
+def _move_profile(model: BendingModel, move: Union[ShapedMove, SmoothMove]
+                  ) -> Tuple[np.ndarray, np.ndarray, float]:
     """
-    Return the move's highest feedforward pressure from each grid time on, and the step.
+    Return a move's reference angle and feedforward pressure on a grid, and the grid's step.
 
-    (Pa, s): ``peaks[k]`` is the most the move asks from ``k`` steps after its start.
+    (rad, Pa, s): a shaped move's own grid; a smooth move sampled at 81 points.
     """
     if isinstance(move, ShapedMove):
-        pressure, step = move.pressure, GRID_STEP
-    else:
-        times = np.linspace(0.0, move.duration, 81)
-        step = move.duration / 80.0 if move.duration > 0.0 else 1.0
-        pressure = np.array([feedforward_pressure(model, move.sample(move.t0 + s))[0]
-                             for s in times])
-    return np.maximum.accumulate(pressure[::-1])[::-1], step
+        return move.angle, move.pressure, GRID_STEP
+    pos, vel, acc, jerk = move.sample_grid(np.linspace(0.0, 1.0, 81))
+    pressure = feedforward_pressure(model, ReferencePoint(pos, vel, acc, jerk))[0]
+    return pos, pressure, move.duration / 80.0
 
 
-def _swings_past(move: Union[ShapedMove, SmoothMove], start: float, target: float,
+def _swings_past(angles: np.ndarray, start: float, target: float,
                  margin: float = math.radians(1.0)) -> bool:
-    """Return whether the move's reference leaves [start, target] by more than ``margin`` (rad)."""
-    if isinstance(move, ShapedMove):
-        angles = move.angle
-    else:
-        angles = np.array([move.sample(move.t0 + s).position
-                           for s in np.linspace(0.0, move.duration, 81)])
+    """Return whether reference ``angles`` leave [start, target] by more than ``margin`` (rad)."""
     return bool(angles.max() > max(start, target) + margin or
                 angles.min() < min(start, target) - margin)
 
@@ -542,22 +536,22 @@ class FingerController:
         def rate(effective: float) -> float:
             return g * full_speed * self.pump_gain.gain(effective / g)
 
+        cap = g * cfg.pressure_ceiling * PLAN_CEILING_SHARE   # the plan's ceiling, effective Pa
         shaped = cfg.reference_profile == 'shaped' or (
             cfg.reference_profile == 'shaped_falls' and angle < start.position)
-        move = plan_shaped_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
+        move = plan_shaped_move(self.bending, t, start, angle, cap,
                                 full_speed * self.pump_gain.rate_coefficient / g,
                                 g * cfg.pump.atmospheric_pressure) if shaped else None
-        if move is None and replan is not None and \
-                angle / self.bending.static_gain > g * cfg.pressure_ceiling * 0.95:
+        if move is None and replan is not None and angle / self.bending.static_gain > cap:
             # The learnt gain, early in a first move, may read the target out of reach (it
             # is biased low then): the move under way stands, and a later step, on a gain
             # learnt further, may try again.  (A smooth move instead crept toward a 90 deg
             # target for 20 s, unreported: sweep seed 9.)
             return
         if move is None:
-            move = plan_move(self.bending, t, start, angle, g * cfg.pressure_ceiling * 0.95,
-                             rate, min_pressure=0.0)
-        if replan is not None and _swings_past(move, start.position, angle):
+            move = plan_move(self.bending, t, start, angle, cap, rate, min_pressure=0.0)
+        angles, pressures, step = _move_profile(self.bending, move)
+        if replan is not None and _swings_past(angles, start.position, angle):
             # From a reference moving fast, a slower move may find no shaped profile, and
             # the smooth one that fits swings past the target (robustness sweep seeds 19,
             # 21, 26: a 60 deg move replanned for a slow motor rose to 68-90 deg, 13-49 %
@@ -566,19 +560,25 @@ class FingerController:
             # them: 0.4-0.8 % overshoot), up to MAX_REPLAN_ATTEMPTS plans in all.
             self._replan_attempts += 1
             if self._replan_attempts >= MAX_REPLAN_ATTEMPTS:
-                if replan == 'slow motor':
-                    self._replanned = True
-                else:
-                    self._replanned_weak = True
+                self._mark_replanned(replan)
             return
-        replanned, replanned_weak = self._replanned, self._replanned_weak
-        if replan is None:
-            self._replan_attempts = 0
         self._enter(ControlMode.PLANNED_MOVE, move=move)
         self._planned_fraction = fraction
-        self._replanned = replan == 'slow motor' or (replan is not None and replanned)
-        self._replanned_weak = replan == 'weak finger' or (replan is not None and replanned_weak)
-        self._planned_peaks, self._peak_step = _pressure_peaks(self.bending, move)
+        if replan is None:
+            self._replanned = self._replanned_weak = False
+            self._replan_attempts = 0
+        else:
+            self._mark_replanned(replan)
+        # The most the move asks from each grid time to its end (see _replan_if_needed).
+        self._planned_peaks = np.maximum.accumulate(pressures[::-1])[::-1]
+        self._peak_step = step
+
+    def _mark_replanned(self, reason: str) -> None:
+        """Note that the move is done replanning for ``reason`` ('slow motor', 'weak finger')."""
+        if reason == 'slow motor':
+            self._replanned = True
+        else:
+            self._replanned_weak = True
 
     def _replan_if_needed(self, t: float) -> None:
         """
@@ -606,7 +606,7 @@ class FingerController:
             return
         k = min(int(self.move_clock / self._peak_step), peaks.size - 1)
         if peaks[k] > (1.0 + WEAK_FINGER_MARGIN) * self._ratio * \
-                self.config.pressure_ceiling * 0.95:
+                self.config.pressure_ceiling * PLAN_CEILING_SHARE:
             self._plan(move.target, t, replan='weak finger')
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
