@@ -193,3 +193,44 @@ def test_a_command_delay_applies_each_command_that_long_after_its_sample(designs
             simulate(plant, {'left': _ConstantSpeed(0.0)}, 0.1, lambda t: 0.0,
                      command_delay=bad)
     assert plant.time == 0.0
+
+
+@pytest.mark.parametrize('with_object', [False, True])
+def test_a_finger_lives_exactly_the_time_it_is_given(designs, pump, with_object):
+    # A real-time wrapper (sim_plant) advances by whatever time elapsed: 2.3 ms, 0.4 ms,
+    # 7.3 ms.  Rounding each call to whole 1 ms sub-steps let the finger's physics drift
+    # from its clock (5 % slow for 2.5 + 7.5 ms); the remainder is now carried, so the
+    # same commands over the same clock give the same physics however the time is cut.
+    from spa_gripper.core.sim.objects import OBJECTS
+    design = designs['design4']
+    rng = np.random.default_rng(3)
+
+    def run(pieces: bool) -> GripperPlant:
+        plant = GripperPlant(design, pump, seed=5)
+        if with_object:
+            plant.place_object(OBJECTS['egg'], 0.0)
+        for k in range(40):
+            for name in plant.names:
+                plant.set_command(name, 80.0 if k < 30 else -40.0)
+            if pieces:
+                cuts = np.sort(rng.uniform(0.0, 0.01, 3))
+                for h in np.diff(np.concatenate([[0.0], cuts, [0.01]])):
+                    plant.advance(float(h))
+            else:
+                plant.advance(0.01)
+        return plant
+
+    whole, cut = run(False), run(True)
+    assert cut.time == pytest.approx(whole.time) == pytest.approx(0.4)
+    for a, b in zip(whole.fingers, cut.fingers):
+        assert b.pressure == pytest.approx(a.pressure, rel=1e-9)
+        assert b.state.theta == pytest.approx(a.state.theta, rel=1e-9)
+    # A call shorter than a sub-step integrates nothing yet, and the next makes it up.
+    plant = GripperPlant(design, pump, ('left',), seed=5)
+    plant.set_command('left', 80.0)
+    plant.advance(0.0004)
+    assert plant.fingers[0].pressure == 0.0
+    plant.advance(0.0006)
+    assert plant.fingers[0].pressure > 0.0
+    with pytest.raises(ValueError, match='duration'):
+        plant.fingers[0].advance(math.nan, 0.0)

@@ -155,6 +155,28 @@ class FingerState:
     gas: float = 0.0            # p V, Pa m^3 (isothermal: proportional to moles)
 
 
+def whole_substeps(time: float, substep: float) -> Tuple[int, float]:
+    """
+    Split ``time`` into the whole sub-steps due now and the remainder to carry.
+
+    Parameters
+    ----------
+    time : float
+        Time not yet integrated, s (>= 0).
+    substep : float
+        Integration sub-step, s.
+
+    Returns
+    -------
+    tuple
+        (sub-steps, remainder in s, under one sub-step).
+
+    """
+    # A nanosecond's tolerance: 0.01 s is 10 sub-steps of 1 ms, not 9 and a remainder.
+    steps = int(time / substep + 1e-6)
+    return steps, max(time - steps * substep, 0.0)
+
+
 class FingerPlant:
     """
     One finger with its syringe pump, integrated with fixed sub-steps.
@@ -199,13 +221,18 @@ class FingerPlant:
             lead * substep, lead * tau * (1.0 - motor_decay),
             math.exp(-substep / truth.leak_time_constant),         # leak over one sub-step
             p_atm * self.total_volume, 0.5 * p_atm * pump.bore_area, pump.max_motor_speed)
-        self._steps: dict = {}   # sub-steps per advance() duration
+        # Time given to advance() and not yet integrated, s (under one sub-step).  Rounding
+        # each call to whole sub-steps instead let the finger's clock and its physics part:
+        # a real-time wrapper calling with every elapsed time lost or gained up to half a
+        # sub-step per call (about 5 % of the time at three calls per 10 ms period).
+        self._unintegrated = 0.0
         self.state = FingerState()
         self.interlock_trips = 0   # sub-steps the pressure interlock held the motor
         self.reset()
 
     def reset(self, theta: float = 0.0) -> None:
         """Return to rest: syringe retracted, ambient pressure, finger at ``theta``."""
+        self._unintegrated = 0.0
         self.state = FingerState(theta=theta, gas=self.pump.atmospheric_pressure
                                  * self.total_volume)
 
@@ -227,7 +254,9 @@ class FingerPlant:
         Parameters
         ----------
         duration : float
-            Time to advance, s (rounded to whole sub-steps, at least one).
+            Time to advance, s.  Whole sub-steps are integrated; the remainder (under one
+            sub-step) is carried to the next call, so the finger lives exactly the time
+            it is given, whatever the durations.
         motor_command : float
             Commanded motor speed, rad/s; clipped to the motor's speed limit.
         contact_pressure : float
@@ -243,9 +272,11 @@ class FingerPlant:
         cmd = float(motor_command)
         if not -limit <= cmd <= limit:   # also false for NaN
             cmd = 0.0 if cmd != cmd else math.copysign(limit, cmd)
-        steps = self._steps.get(duration)
-        if steps is None:
-            steps = self._steps.setdefault(duration, max(1, int(round(duration / self.substep))))
+        if not duration >= 0.0 or duration == math.inf:   # also false for NaN
+            raise ValueError(f'duration must be finite and >= 0, got {duration}')
+        steps, self._unintegrated = whole_substeps(self._unintegrated + duration, self.substep)
+        if steps == 0:
+            return
         s = self.state
         # Locals in the loop: attribute stores on the state object cost more than the maths.
         th, om, x, w, gas = s.theta, s.theta_dot, s.plunger, s.motor_speed, s.gas
@@ -425,6 +456,7 @@ class GripperPlant:
         self.sensors = Sensors(sensor_model or SensorModel(), rng)
         self.command_timeout = command_timeout
         self.time = 0.0
+        self._unintegrated = 0.0   # with an object: time not yet sub-stepped, s
         self._commands = [0.0] * len(self.names)
         self._command_times = [-math.inf] * len(self.names)
         self.obj: Optional[GraspObject] = None
@@ -521,7 +553,7 @@ class GripperPlant:
         length = self.design.length
         commands = [self.command(n) for n in self.names]
         dt = self.fingers[0].substep
-        steps = max(1, int(round(duration / dt)))
+        steps, self._unintegrated = whole_substeps(self._unintegrated + duration, dt)
         half_gap = (FINGER_SPACING - obj.width) / 2.0
         static = TABLE_FRICTION * obj.mass * STANDARD_GRAVITY
         ratio = obj.stiffness / FINGER_TIP_STIFFNESS
@@ -554,7 +586,7 @@ class GripperPlant:
             if abs(net) > friction:
                 self.object_offset += math.copysign(abs(net) - friction, net) / SLIDE_DAMPING * dt
             self.contact_forces = forces
-        self.time += steps * dt
+        self.time += duration
 
     def measure(self) -> List[Measurement]:
         """Sample every finger's sensors now."""
