@@ -58,6 +58,20 @@ def test_without_noise_it_is_exact(designs, pump):
     assert estimate.lag == pytest.approx(0.04, abs=0.002)
 
 
+def test_the_spread_starts_at_the_prior_and_shrinks_with_evidence(designs, pump):
+    # The cost is -2 log posterior: before any evidence its curvature is the prior's.
+    estimate = MotorLagEstimator(DT, 0.01, 450.0, prior_std=0.02)
+    assert estimate.spread == pytest.approx(0.02, rel=1e-6)
+    assert _drive(designs['design1'], pump, 0.04, [0.0] * 100).spread == \
+        pytest.approx(0.02, rel=1e-6)
+    runs = [_drive(designs['design1'], pump, 0.04, _pulses(n)) for n in (1, 4, 12)]
+    spreads = [r.spread for r in runs]
+    assert spreads[0] < 0.02 and spreads[1] < spreads[0] and spreads[2] < spreads[1]
+    # And it is the estimate's real uncertainty: the truth within three of them.
+    assert spreads[2] < 0.005
+    assert all(abs(r.lag - 0.04) < 3.0 * r.spread for r in runs)
+
+
 def test_at_rest_the_prior_stands(designs, pump):
     # Nothing moves: every candidate predicts nothing, so nothing is evidence.
     estimate = _drive(designs['design1'], pump, 0.08, [0.0] * 300, prior=0.02)
@@ -233,3 +247,41 @@ def test_a_replan_that_would_swing_past_the_target_keeps_the_move(designs, pump,
         controller._replan_if_needed(controller.move_clock + 0.01 * k)
     assert len(candidates) == finger_controller.MAX_REPLAN_ATTEMPTS
     assert controller.move is move and controller._replanned  # then left as it is
+
+
+def test_commands_that_went_out_late_are_not_read_as_a_slow_motor(designs, pump):
+    # Live, the setpoint's planning held the first commands of a move 25 ms: the plant
+    # kept the previous command that long.  Told how late each step ran, the controller
+    # leaves those periods out of the lag estimate; not told, it reads a slow motor.
+    design = designs['design4']
+    quiet = replace(SensorModel(), pressure_noise_std=1e-9, flex_noise_std=1e-9)
+
+    def run(tell: bool):
+        plant = GripperPlant(design, pump, ('left',), seed=4, sensor_model=quiet)
+        controller = FingerController(ControllerConfig(design, pump))
+        held = []   # (sample time, command) not yet delivered
+        peak = 0.0
+        for k in range(120):
+            t = plant.time
+            if k == 50:
+                controller.set_setpoint(math.radians(90.0), t)
+            m = plant.measure()[0]
+            # Periods 50-52 are 25, 15 and 5 ms late: delivered together with period 52.
+            late = {50: 0.025, 51: 0.015, 52: 0.005}.get(k, 0.0)
+            command = controller.step(m.theta, m.pressure, t, late=late if tell else 0.0)
+            held.append(command)
+            if k < 50 or k > 51:
+                plant.advance(0.005 if k == 52 else 0.0)
+                for c in held:
+                    plant.set_command('left', c)
+                held = []
+            plant.advance(DT - (0.005 if k == 52 else 0.0))
+            if k > 50:
+                peak = max(peak, controller.lag_estimate.lag)
+        return controller, peak
+
+    told, peak_told = run(True)
+    untold, peak_untold = run(False)
+    assert told.late_commands == 2 and untold.late_commands == 0
+    assert peak_told < 0.02
+    assert peak_untold > peak_told + 0.005

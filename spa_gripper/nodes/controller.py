@@ -274,7 +274,8 @@ class ControllerNode(Node):
             self.pub.publish(Float64(data=0.0))
             self._set_state(ControllerState.HELD_AT_ZERO, 'the gripper holds the pumps at zero')
             return
-        command = self.controller.step(theta, self.pressure, self._sampled_at(msg, now))
+        sampled = self._sampled_at(msg, now)
+        command = self.controller.step(theta, self.pressure, sampled, late=now - sampled)
         reach = self.controller.unreachable
         self.pub.publish(Float64(data=float(command)))
         if reach is None:
@@ -359,7 +360,10 @@ class ControllerNode(Node):
             'theta_dot_estimate_rad_s': float(x[1]), 'pressure_estimate_pa': float(x[2]),
             'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
             'static_gain_ratio': c.gain_ratio,
-            'motor_lag_estimate_s': c.lag_estimate.lag, 'feedforward_lead_s': c.feedforward_lead,
+            'motor_lag_estimate_s': c.lag_estimate.lag,
+            'motor_lag_estimate_std_s': c.lag_estimate.spread,
+            'feedforward_lead_s': c.feedforward_lead,
+            'late_commands': c.late_commands, 'missed_periods': c.missed_periods,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
             'own_stalls': self.own_stalls, 'stale_events': self.stale_events,

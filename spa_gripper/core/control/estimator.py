@@ -208,7 +208,11 @@ class MotorLagEstimator:
     noise of an increment taken as twice the pressure sensor's variance (overlapping
     windows count once per window length), refined by a parabola through the best
     candidate's neighbours.  Only lags seen while the pressure moves count: at rest every
-    candidate predicts nothing and the prior keeps the estimate.  It needs numpy only.
+    candidate predicts nothing and the prior keeps the estimate.  The cost is -2 log of
+    the posterior, so its curvature at the minimum gives the estimate's spread
+    (:attr:`spread`): a few windows at a move's onset read a lag far from the truth with a
+    spread to match, and a decision on the lag waits for the spread to shrink.  It needs
+    numpy only.
 
     Parameters
     ----------
@@ -244,6 +248,7 @@ class MotorLagEstimator:
         self._prior_weight = 1.0 / prior_std ** 2
         self._noise_weight = 1.0 / (2.0 * pressure_noise_std ** 2 * self._n)
         self._lag: Optional[float] = prior   # None: the sums moved, recompute when asked
+        self._spread = prior_std
         self.restart()
         self._s_pp = 0.0
         self._s_pi = np.zeros_like(self._tau)
@@ -259,8 +264,15 @@ class MotorLagEstimator:
     def lag(self) -> float:
         """Return the lag estimate, s (found when asked: only planned moves need it)."""
         if self._lag is None:
-            self._lag = self._most_probable()
+            self._lag, self._spread = self._most_probable()
         return self._lag
+
+    @property
+    def spread(self) -> float:
+        """Return the estimate's standard deviation, s (the prior's before any evidence)."""
+        if self._lag is None:
+            self._lag, self._spread = self._most_probable()
+        return self._spread
 
     def update(self, pressure: float, applied_rate: float) -> None:
         """
@@ -298,16 +310,21 @@ class MotorLagEstimator:
             self._s_ii = f * self._s_ii + di * di
             self._lag = None
 
-    def _most_probable(self) -> float:
+    def _most_probable(self) -> Tuple[float, float]:
+        """Return the most probable lag and its standard deviation, s."""
         explained = np.where(self._s_ii > 0.0, self._s_pi ** 2 / np.maximum(self._s_ii, 1e-300),
                              0.0)
         cost = self._noise_weight * (self._s_pp - explained) + \
             self._prior_weight * (self._tau - self._prior) ** 2
         k = int(np.argmin(cost))
-        if 0 < k < cost.size - 1:
-            left, mid, right = cost[k - 1], cost[k], cost[k + 1]
-            curvature = left - 2.0 * mid + right
-            if curvature > 0.0:
-                step = self._tau[1] - self._tau[0]
-                return float(self._tau[k] + 0.5 * step * (left - right) / curvature)
-        return float(self._tau[k])
+        step = self._tau[1] - self._tau[0]
+        # The parabola through the best candidate and its neighbours (at an end of the
+        # grid, through the three nearest): its vertex refines the lag, its curvature is
+        # cost'' = 2 / variance.
+        c = min(max(k, 1), cost.size - 2)
+        left, mid, right = cost[c - 1], cost[c], cost[c + 1]
+        curvature = left - 2.0 * mid + right
+        spread = step * math.sqrt(2.0 / curvature) if curvature > 0.0 else math.inf
+        if c == k and curvature > 0.0:
+            return float(self._tau[k] + 0.5 * step * (left - right) / curvature), spread
+        return float(self._tau[k]), spread

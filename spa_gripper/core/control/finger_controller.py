@@ -82,6 +82,15 @@ two periods; a step that took it for one would let the filter, the gain model an
 plunger fall a period behind the finger.  Beyond this many the node's stale-data handling
 restarts estimation anyway.
 """
+LATE_COMMAND = 0.5
+"""
+Share of the period after its sample beyond which a command counts as late.
+
+The motor-lag estimate takes each command as applied from its sample on.  Live, the
+controller's planning in the setpoint callback (21-23 ms for Design 4's 90 deg step) held
+the first commands of a move 25 ms; read as motor lag, the estimate reached 30 ms, the
+move was replanned for a slow motor and its replan held the loop another 66 ms.
+"""
 LAG_DEADBAND = 0.0075
 """How far the motor-lag estimate may stray from ``motor_lag`` before the lead follows, s."""
 SLOW_MOTOR_MARGIN = 0.02
@@ -410,6 +419,8 @@ class FingerController:
         self._replan_attempts = 0   # replans of this move refused for swinging past its target
         self._last_step_time: Optional[float] = None   # the time of the last step, s
         self.missed_periods = 0                         # periods made up for so far
+        self.late_commands = 0    # steps that ran later than LATE_COMMAND after their sample
+        self._command_was_late = False
         self.saturated = False
         # A target the finger cannot reach under the ceiling: the angle it does reach (rad),
         # reported instead of a silent miss; None while none is known.
@@ -482,6 +493,7 @@ class FingerController:
         new._planned_peaks, new._peak_step = self._planned_peaks, self._peak_step
         new._replanned_weak, new._replan_attempts = self._replanned_weak, self._replan_attempts
         new._last_step_time, new.missed_periods = self._last_step_time, self.missed_periods
+        new.late_commands, new._command_was_late = self.late_commands, self._command_was_late
         new.move_clock, new._clock_time = self.move_clock, self._clock_time
         new.saturated = self.saturated
         new.estimator.x = list(self.estimator.x)
@@ -680,7 +692,7 @@ class FingerController:
         self._last_step_time = None
         self._last_stream_pressure = None
 
-    def step(self, theta: float, pressure: float, t: float) -> float:
+    def step(self, theta: float, pressure: float, t: float, late: float = 0.0) -> float:
         """
         Run one control period.
 
@@ -691,7 +703,12 @@ class FingerController:
         pressure : float
             Measured gauge pressure, Pa.
         t : float
-            Time, s.
+            When the sample was taken, s.
+        late : float
+            How long after the sample this step runs, s (a node's delivery and queueing;
+            0 in the simulation).  A command later than :data:`LATE_COMMAND` leaves the
+            last one applied through much of the period: the motor-lag estimate skips
+            that period (it would read the delay as a slow motor).
 
         Returns
         -------
@@ -702,6 +719,11 @@ class FingerController:
         cfg = self.config
         dt = cfg.dt
         first = not self.estimator.initialised
+        if self._command_was_late:
+            self.lag_estimate.restart()
+        self._command_was_late = late > LATE_COMMAND * dt
+        if self._command_was_late:
+            self.late_commands += 1
         if not first and self._last_step_time is not None:
             missed = min(int(round((t - self._last_step_time) / dt)), MAX_CATCH_UP) - 1
             if missed > 0:
