@@ -10,8 +10,10 @@ finger, each a separate process on a DDS domain of its own.  Once both controlle
 RUNNING on ``<finger>/controller_state``, 90 deg goes out on each ``<finger>/setpoint`` and
 ``joint_states`` is recorded for 6.5 s.  Per finger: the 2 % settling time and the
 overshoot of the measured angle (sensor noise included, both sides), live and in-process
-(the core plant and controllers on the same seed), and their ratio.  The live loop adds
-DDS, the executors and a shared machine to the same code.
+(the core plant and controllers on the same seed), and their ratio; and both against the
+finger's time-optimal 2 % settling bound (``time_optimal_step`` on its truth, as in
+``step_response.py``), with the mean ratio per design against the 1.25 x target.  The
+live loop adds DDS, the executors and a shared machine to the same code.
 
 With ``--motor-lag 0.04`` both plants get motors four times slower than the preset's (the
 robustness sweep's): the table then also gives each controller's motor-lag estimate at the
@@ -44,7 +46,8 @@ from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 import numpy as np
 from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, FingerController)
-from spa_gripper.core.model.finger import FINGERS
+from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
+from spa_gripper.core.model.finger import BendingModel, FINGERS
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time, simulate
 from spa_gripper.core.sim.plant import GripperPlant
@@ -58,6 +61,21 @@ NS = '/spa_gripper'
 def figures(times: np.ndarray, angles: np.ndarray) -> Tuple[float, float]:
     """Return the 2 % settling time (s) and the overshoot (fraction) of a step from t = 0."""
     return settling_time(times, angles, TARGET), max(0.0, float(np.max(angles)) / TARGET - 1.0)
+
+
+def bounds(design_name: str, seed: int, gain_scale: float = 1.0,
+           motor_lag: Optional[float] = None) -> Dict[str, float]:
+    """Per finger of the seed's plant: the time-optimal 2 % settling bound of the step, s."""
+    design, pump = load_design(design_name), load_pump()
+    plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag,
+                         static_gain_scales=[gain_scale] * len(FINGERS))
+    limits = PumpLimits(pump, design.chamber_volume, design.safe_pressure)
+    out = {}
+    for f, finger in zip(FINGERS, plant.fingers):
+        t = finger.truth
+        bending = BendingModel(t.omega_n, t.damping_ratio, t.static_gain)
+        out[f] = time_optimal_step(bending, TARGET, limits, dt=0.01).settling_time
+    return out
 
 
 def in_process(design_name: str, seed: int, overrides: Dict[str, object],
@@ -220,7 +238,8 @@ def main() -> int:
                          live(name, seed, args.domain, log_dir, overrides, args.motor_lag,
                               args.gain_scale),
                          in_process(name, seed, overrides, args.motor_lag,
-                                    args.command_delay, args.gain_scale)))
+                                    args.command_delay, args.gain_scale),
+                         bounds(name, seed, args.gain_scale, args.motor_lag)))
             done += 1
     sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
     print('live step 0 -> 90 deg through sim_plant and two controller processes, beside the '
@@ -230,19 +249,28 @@ def main() -> int:
            if args.command_delay else '') +
           (f'; fingers x{args.gain_scale:g} as strong' if args.gain_scale != 1.0 else ''))
     print(f'{"design":<8} {"seed":>5} {"finger":<6} {"settling live [s]":>17} '
-          f'{"in-process":>10} {"live/in-proc":>12} {"overshoot live":>14} {"in-process":>10} '
+          f'{"in-process":>10} {"live/in-proc":>12} {"bound [s]":>9} {"live/bound":>10} '
+          f'{"in-proc/bound":>13} {"overshoot live":>14} {"in-process":>10} '
           f'{"lag est. live [ms]":>18} {"in-process":>10}')
     ratios = []
-    for name, seed, lv, ip in rows:
+    per_design: Dict[str, List[Tuple[float, float]]] = {}
+    for name, seed, lv, ip, bound in rows:
         for f in FINGERS:
             ratio = lv[f][0] / ip[f][0]
             ratios.append(ratio)
+            per_design.setdefault(name, []).append((lv[f][0] / bound[f], ip[f][0] / bound[f]))
             print(f'{name:<8} {seed:>5} {f:<6} {lv[f][0]:17.2f} {ip[f][0]:10.2f} {ratio:12.2f} '
+                  f'{bound[f]:9.2f} {lv[f][0] / bound[f]:10.2f} {ip[f][0] / bound[f]:13.2f} '
                   f'{100 * lv[f][1]:13.1f}% {100 * ip[f][1]:9.1f}% {1e3 * lv[f][2]:18.1f} '
                   f'{1e3 * ip[f][2]:10.1f}')
     finite = [r for r in ratios if math.isfinite(r)]
     print(f'live / in-process settling: median {np.median(finite):.2f}, max {max(finite):.2f}; '
           f'{time.perf_counter() - started:.0f} s wall time; logs in {log_dir}')
+    for name, pairs in per_design.items():
+        live_mean, ip_mean = (float(np.mean([p[k] for p in pairs])) for k in (0, 1))
+        print(f'{name}: settling / time-optimal bound, mean over {len(pairs)} fingers: live '
+              f'{live_mean:.2f} x, in-process {ip_mean:.2f} x (target <= 1.25 x: live '
+              f'{"met" if live_mean <= 1.25 else "MISSED"})')
     return 0
 
 
