@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.control.finger_controller import SLOW_MOTOR_MARGIN
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time
@@ -150,6 +151,17 @@ def test_step_to_90_degrees_settles_on_both_fingers(gripper):
               if kv.key.startswith('command_latency')}
     assert 0.0 < values['command_latency_p50_s'] <= values['command_latency_p99_s'] <= \
         values['command_latency_max_s'] < 0.1, values
+    # The motors are the identified 10 ms ones: the controllers must not read a slow
+    # motor, even from the commands their own planning held back (counted, and left out
+    # of the estimate), and they say how sure they are.
+    for f in FINGERS:
+        reports = gripper.diag(f'controller: {f} finger', t0)
+        assert reports, f'no diagnostics from the {f} controller'
+        loop = {kv.key: kv.value for kv in reports[-1][1].values}
+        lag, spread = float(loop['motor_lag_estimate_s']), float(loop['motor_lag_estimate_std_s'])
+        assert 0.0 < lag < 0.01 + SLOW_MOTOR_MARGIN, loop
+        assert 0.0 < spread < 0.02, loop
+        assert int(loop['late_commands']) >= 0 and int(loop['missed_periods']) >= 0
 
 
 def test_nan_and_out_of_range_setpoints_change_nothing(gripper):
