@@ -17,12 +17,15 @@ first, then a brake toward the ceiling).  The reference is the model's response 
 profile, so its feedforward pressure is the profile itself, inside the pressure and rate
 limits by construction.
 
-It needs numpy only (the nodes plan with it; no scipy); a plan takes 3-36 ms here.
+It needs numpy only (the nodes plan with it; no scipy); a plan from rest takes 1.3-9 ms here
+(Design 4's 90 deg step 9.1 ms; `python benchmarks/profile_hot_paths.py` for the rest).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+import itertools
 import math
 from typing import List, Optional, Sequence, Tuple
 
@@ -88,6 +91,7 @@ class _Discretised:
         self.a = (float(phi[0, 0]), float(phi[0, 1]), float(phi[1, 0]), float(phi[1, 1]))
         self.g = (float(phi[0, 2]), float(phi[1, 2]))
         self.r = (float(phi[0, 3]) / h, float(phi[1, 3]) / h)
+        self._g_column, self._r_column = np.array(self.g), np.array(self.r)
         self._powers = np.eye(2)[None, :, :]
 
     def powers(self, n: int) -> np.ndarray:
@@ -106,7 +110,7 @@ class _Discretised:
         if n <= 0:
             return np.array([theta, omega])
         powers = self.powers(n + 1)
-        g, r = np.array(self.g), np.array(self.r)
+        g, r = self._g_column, self._r_column
         inputs = g[None, :] * pressure[:-1, None] + r[None, :] * np.diff(pressure)[:, None]
         # u_k enters at step k and is carried n - 1 - k steps.
         carried = np.einsum('kij,kj->i', powers[n - 1::-1][:n], inputs)
@@ -144,17 +148,22 @@ class _Profile:
     def _ramp_time(self, a: float, b: float, c: Optional[float] = None) -> float:
         return abs(1.0 / (self.p_atm + a) - 1.0 / (self.p_atm + b)) / (c or self.c)
 
+    @cached_property
+    def _marks(self) -> Tuple[float, ...]:
+        d = (self._ramp_time(self.start, self.first), self.hold1,
+             self._ramp_time(self.first, self.second, self.c * self.brake), self.hold2,
+             self._ramp_time(self.second, self.final, self.c * self.landing))
+        # Summed in order, as numpy's cumsum does (the plans stay bit for bit the same).
+        return tuple(itertools.accumulate(d, initial=0.0))
+
     def marks(self) -> List[float]:
         """Segment boundaries, s from the start."""
-        d = [self._ramp_time(self.start, self.first), self.hold1,
-             self._ramp_time(self.first, self.second, self.c * self.brake), self.hold2,
-             self._ramp_time(self.second, self.final, self.c * self.landing)]
-        return list(np.cumsum([0.0] + d))
+        return list(self._marks)
 
     @property
     def duration(self) -> float:
         """Time until the last ramp ends, s."""
-        return self.marks()[-1]
+        return self._marks[-1]
 
     def _ramp(self, t: np.ndarray, a: float, b: float, c: Optional[float] = None) -> np.ndarray:
         c = c or self.c
@@ -164,21 +173,23 @@ class _Profile:
         return 1.0 / (ua + sign * c * np.minimum(t, dur)) - self.p_atm
 
     def pressure(self, t: np.ndarray) -> np.ndarray:
-        """Gauge pressure at times ``t`` (s from the start), Pa."""
-        m = self.marks()
+        """Gauge pressure at increasing times ``t`` (s from the start), Pa."""
+        m = self._marks
         out = np.full(t.shape, self.final, dtype=float)
         pieces = ((self.start, self.first), None, (self.first, self.second), None,
                   (self.second, self.final))
         holds = (None, self.first, None, self.second, None)
+        # Segment k holds the samples with m[k] <= t < m[k + 1]: on sorted times, a slice.
+        edges = np.searchsorted(t, m, side='left')
         for k in range(5):
-            sel = (t >= m[k]) & (t < m[k + 1])
-            if not np.any(sel):
+            i, j = int(edges[k]), int(edges[k + 1])
+            if i >= j:
                 continue
             if pieces[k] is not None:
                 share = self.landing if k == 4 else (self.brake if k == 2 else 1.0)
-                out[sel] = self._ramp(t[sel] - m[k], *pieces[k], self.c * share)
+                out[i:j] = self._ramp(t[i:j] - m[k], *pieces[k], self.c * share)
             else:
-                out[sel] = holds[k]
+                out[i:j] = holds[k]
         return out
 
 
