@@ -6,10 +6,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+from typing import Union
+
+import numpy as np
 
 from spa_gripper.core.model.units import (
     _RANGES, check_quantity, STANDARD_ATMOSPHERE, unit_hint)
 from spa_gripper.core.parameters import param
+
+ArrayOrFloat = Union[float, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -131,10 +136,14 @@ class PumpGain:
         """K in ``dP/dt = K p_abs**2 omega``, 1/(Pa rad)."""
         return self._k
 
-    def gain(self, gauge: float) -> float:
-        """Return dP/dt per motor speed at gauge pressure ``gauge``, Pa/rad."""
-        p_abs = max(gauge, -0.5 * self.pump.atmospheric_pressure) + \
-            self.pump.atmospheric_pressure
+    def gain(self, gauge: ArrayOrFloat) -> ArrayOrFloat:
+        """Return dP/dt per motor speed at gauge pressure ``gauge`` (Pa; or an array), Pa/rad."""
+        p_atm = self.pump.atmospheric_pressure
+        if isinstance(gauge, np.ndarray):
+            # Element by element the same operations as for one pressure (a planner's grid).
+            p_abs = np.maximum(gauge, -0.5 * p_atm) + p_atm
+        else:
+            p_abs = max(gauge, -0.5 * p_atm) + p_atm
         return self._k * p_abs * p_abs
 
     def plunger_for_pressure(self, gauge: float) -> float:
