@@ -58,6 +58,21 @@ def test_it_arrives_at_rest_inside_the_limits(designs, pump, name, move):
     assert angles.min() >= min(start, target) - math.radians(1.0) - 1e-9
 
 
+def test_on_a_grid_point_the_rate_is_the_interval_that_starts_there(designs, pump):
+    # The feedforward rate is constant per grid interval; every in-process sample sits on
+    # a grid point (the period is two steps), where a time one ulp short took the interval
+    # before: which slope a step got was rounding noise.
+    from spa_gripper.core.control.shaped_move import GRID_STEP
+    d, config, bending, gain, c = _setup(designs, pump, 'design1')
+    shaped = plan_shaped_move(bending, 0.3, ReferencePoint(0.0), math.radians(90.0),
+                              0.95 * config.pressure_ceiling, c, pump.atmospheric_pressure)
+    for k in range(1, int(shaped.duration / GRID_STEP) - 1):
+        t = shaped.t0 + k * GRID_STEP
+        exact, short = shaped.sample(t), shaped.sample(float(np.nextafter(t, 0.0)))
+        assert short.jerk == pytest.approx(exact.jerk, rel=1e-6, abs=1e-6)
+        assert short.position == pytest.approx(exact.position, abs=1e-12)
+
+
 def test_moves_that_cannot_reach_the_bound_skip_its_families_and_plan_the_same(
         designs, pump, monkeypatch):
     # A profile family that holds at the ceiling cannot arrive when even its shortest member

@@ -239,7 +239,11 @@ class ShapedMove:
             return ReferencePoint(self.final)
         s = max(s, 0.0)
         h = GRID_STEP
-        k = min(int(s / h), self.angle.size - 2)
+        # On a grid point, the interval that starts there, whatever the rounding of t: the
+        # feedforward rate is piecewise constant, and a time one ulp short of a point took
+        # the interval before it (the control period is two grid steps, so every in-process
+        # sample sits on a point: which slope each one got was floating-point noise).
+        k = min(int(s / h + 1e-9), self.angle.size - 2)
         u = (s - k * h) / h
         y0, y1 = self.angle[k], self.angle[k + 1]
         v0, v1 = self.rate[k] * h, self.rate[k + 1] * h
