@@ -13,7 +13,10 @@ overshoot of the measured angle (sensor noise included, both sides), live and in
 (the core plant and controllers on the same seed), and their ratio; and both against the
 finger's time-optimal 2 % settling bound (``time_optimal_step`` on its truth, as in
 ``step_response.py``), with the mean ratio per design against the 1.25 x target.  The
-live loop adds DDS, the executors and a shared machine to the same code.
+live loop adds DDS, the executors and a shared machine to the same code; the "replayed"
+column runs the in-process twin on the live run's own sample and command times (sim_plant's
+``timing_log``, :mod:`spa_gripper.core.sim.timing_replay`): where it matches the live
+settling, the live run's timing explains it.
 
 With ``--motor-lag 0.04`` both plants get motors four times slower than the preset's (the
 robustness sweep's): the table then also gives each controller's motor-lag estimate at the
@@ -51,6 +54,7 @@ from spa_gripper.core.model.finger import BendingModel, FINGERS
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time, simulate
 from spa_gripper.core.sim.plant import GripperPlant
+from spa_gripper.core.sim.timing_replay import read_timing_log, replay
 from spa_gripper.tools.bringup import commands, stop_processes
 
 TARGET = math.pi / 2
@@ -118,6 +122,8 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
         argvs['sim_plant'] += ['-p', f'motor_time_constant:={motor_lag}']
     if gain_scale != 1.0:
         argvs['sim_plant'] += ['-p', f'static_gain_scale:=[{gain_scale}, {gain_scale}]']
+    timing = log_dir / f'{design_name}_{seed}_timing.csv'
+    argvs['sim_plant'] += ['-p', f'timing_log:={timing}']
     for f in FINGERS:
         argvs[f'controller_{f}'] += [a for k, v in overrides.items()
                                      for a in ('-p', f'{k}:={str(v).lower()}')]
@@ -188,9 +194,44 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
         stop_processes(procs, timeout=20.0)
         for log in logs:
             log.close()
+    replayed = replay_live(design_name, seed, timing, sent, overrides, motor_lag, gain_scale)
     return {f: (*figures(rows[:, 0] - sent, rows[:, 1 + k]),
-                float(loops.get(f, {}).get('motor_lag_estimate_s', math.nan)))
+                float(loops.get(f, {}).get('motor_lag_estimate_s', math.nan)), replayed[f])
             for k, f in enumerate(FINGERS)}
+
+
+def replay_live(design_name: str, seed: int, timing: Path, sent: float,
+                overrides: Dict[str, object], motor_lag: Optional[float],
+                gain_scale: float) -> Dict[str, float]:
+    """The same fingers and controllers in-process on the live run's timing: settling, s."""
+    log = read_timing_log(timing)
+    design, pump = load_design(design_name), load_pump()
+    config = controller_config_from_values(design, pump, overrides)
+    sent_at = sent - log.epoch   # the setpoint sent, in plant time (one monotonic clock)
+    # Which sample each controller first planned on is not logged (DDS delivers the
+    # setpoint a millisecond or two after it is sent, before or after the next sample): of
+    # the first three samples from then, the one whose replayed commands match the live
+    # ones best over the move's first 0.2 s.
+    first = int(np.searchsorted(log.samples, sent_at))
+    out: Dict[str, float] = {}
+    best: Dict[str, float] = {}
+    for k in range(first, min(first + 3, log.samples.size)):
+        onset = float(log.samples[k])
+        plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag,
+                             static_gain_scales=[gain_scale] * len(FINGERS))
+        controllers = {f: FingerController(config) for f in FINGERS}
+        traces = replay(plant, controllers, log, [(0.0, 0.0), (onset, TARGET)],
+                        onset + RECORD)
+        for f, trace in traces.items():
+            window = (trace.time >= onset) & (trace.time < onset + 0.2)
+            live_commands = np.array([log.command(f, t) for t in trace.time[window]])
+            ok = np.isfinite(live_commands)
+            mismatch = float(np.mean((trace.command[window][ok] - live_commands[ok]) ** 2))
+            if mismatch < best.get(f, math.inf):
+                best[f] = mismatch
+                after = trace.time >= sent_at
+                out[f] = figures(trace.time[after] - sent_at, trace.theta_measured[after])[0]
+    return out
 
 
 def main() -> int:
@@ -249,23 +290,30 @@ def main() -> int:
            if args.command_delay else '') +
           (f'; fingers x{args.gain_scale:g} as strong' if args.gain_scale != 1.0 else ''))
     print(f'{"design":<8} {"seed":>5} {"finger":<6} {"settling live [s]":>17} '
-          f'{"in-process":>10} {"live/in-proc":>12} {"bound [s]":>9} {"live/bound":>10} '
+          f'{"replayed":>8} {"in-process":>10} {"live/in-proc":>12} {"bound [s]":>9} '
+          f'{"live/bound":>10} '
           f'{"in-proc/bound":>13} {"overshoot live":>14} {"in-process":>10} '
           f'{"lag est. live [ms]":>18} {"in-process":>10}')
-    ratios = []
+    ratios, replay_gaps = [], []
     per_design: Dict[str, List[Tuple[float, float]]] = {}
     for name, seed, lv, ip, bound in rows:
         for f in FINGERS:
             ratio = lv[f][0] / ip[f][0]
             ratios.append(ratio)
             per_design.setdefault(name, []).append((lv[f][0] / bound[f], ip[f][0] / bound[f]))
-            print(f'{name:<8} {seed:>5} {f:<6} {lv[f][0]:17.2f} {ip[f][0]:10.2f} {ratio:12.2f} '
-                  f'{bound[f]:9.2f} {lv[f][0] / bound[f]:10.2f} {ip[f][0] / bound[f]:13.2f} '
+            replay_gaps.append(abs(lv[f][3] - lv[f][0]))
+            print(f'{name:<8} {seed:>5} {f:<6} {lv[f][0]:17.2f} {lv[f][3]:8.2f} {ip[f][0]:10.2f} '
+                  f'{ratio:12.2f} {bound[f]:9.2f} {lv[f][0] / bound[f]:10.2f} '
+                  f'{ip[f][0] / bound[f]:13.2f} '
                   f'{100 * lv[f][1]:13.1f}% {100 * ip[f][1]:9.1f}% {1e3 * lv[f][2]:18.1f} '
                   f'{1e3 * ip[f][2]:10.1f}')
     finite = [r for r in ratios if math.isfinite(r)]
     print(f'live / in-process settling: median {np.median(finite):.2f}, max {max(finite):.2f}; '
           f'{time.perf_counter() - started:.0f} s wall time; logs in {log_dir}')
+    gaps = [g for g in replay_gaps if math.isfinite(g)]
+    print(f'replayed (in-process on the live sample and command times) against live: '
+          f'|difference| median {np.median(gaps):.3f} s, max {max(gaps):.3f} s '
+          f'({len(gaps)} of {len(replay_gaps)} finite)')
     for name, pairs in per_design.items():
         live_mean, ip_mean = (float(np.mean([p[k] for p in pairs])) for k in (0, 1))
         print(f'{name}: settling / time-optimal bound, mean over {len(pairs)} fingers: live '

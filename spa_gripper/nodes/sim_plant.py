@@ -12,8 +12,10 @@ upstream can tell simulation from hardware.  The truth model lives in
 from __future__ import annotations
 
 from collections import deque
+import math
+from pathlib import Path
 import time
-from typing import Any, Deque, List, Optional
+from typing import Any, Deque, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -24,6 +26,7 @@ from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARAMETERS
+from spa_gripper.core.sim.timing_replay import write_timing_log
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
 from spa_gripper.nodes.messages import joint_state_message, pressure_message, spread, status
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
@@ -87,6 +90,10 @@ class SimPlant(Node):
         # loop's latency, which the in-process simulation does not have.
         self._sampled: Optional[float] = None
         self._latencies: Deque[float] = deque(maxlen=500)
+        # The schedule for timing_replay: about 30 min of two fingers at 100 Hz at most.
+        self._timing_path = values['timing_log']
+        self._timing: Optional[Deque[Tuple[str, str, float, float, float]]] = \
+            deque(maxlen=600_000) if self._timing_path else None
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
         truths = ', '.join(f'{n}: wn={f.truth.omega_n:.3f} rad/s zeta={f.truth.damping_ratio:.2f} '
@@ -103,6 +110,9 @@ class SimPlant(Node):
         try:
             self.plant.set_command(finger, msg.data)
             self.received += 1
+            if self._timing is not None:
+                self._timing.append(('command', finger, self.plant.time, msg.data,
+                                     math.nan if self._sampled is None else self._sampled))
             if self._sampled is not None:
                 self._latencies.append(self.plant.time - self._sampled)
         except ValueError as err:
@@ -144,6 +154,8 @@ class SimPlant(Node):
         stamp = Time(nanoseconds=self._stamp_epoch + int(self.plant.time * 1e9)).to_msg()
         meas = self.plant.measure()
         self._sampled = self.plant.time
+        if self._timing is not None:
+            self._timing.append(('sample', '', self._sampled, math.nan, math.nan))
         variance = self.plant.sensors.model.pressure_noise_std ** 2
         for name, m in zip(self.plant.names, meas):
             self.pressure_pubs[name].publish(
@@ -183,6 +195,17 @@ class SimPlant(Node):
                  'right_contact_time': self._stamp(self.plant.contact_times[1])}))
         arr.status = statuses
         self.diag_pub.publish(arr)
+
+    def destroy_node(self) -> None:
+        """Write the timing log (if asked for) before going."""
+        if self._timing is not None:
+            try:
+                write_timing_log(Path(self._timing_path), self._epoch, list(self._timing))
+                self.get_logger().info(f'timing log: {len(self._timing)} events in '
+                                       f'{self._timing_path}')
+            except OSError as err:
+                self.get_logger().error(f'could not write the timing log: {err}')
+        super().destroy_node()
 
     def _stamp(self, plant_time: Optional[float]) -> float:
         """Plant time to this process's monotonic clock (-1 when never)."""

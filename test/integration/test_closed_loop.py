@@ -116,6 +116,36 @@ def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
         g.close()
 
 
+def test_sim_plant_writes_its_timing_log_on_shutdown(tmp_path):
+    # The schedule timing_replay runs the in-process twin on: every sample's plant time and
+    # every pump command received, with the sample it followed.
+    from spa_gripper.core.sim.timing_replay import read_timing_log
+    stack = Stack(next_domain_id(), tmp_path)
+    probe = Probe(stack.domain_id, 'timing_probe')
+    path = tmp_path / 'timing.csv'
+    try:
+        stack.start('sim_plant', 'sim_plant', '-p', f'timing_log:={path}')
+        pub = probe.publisher(Float64, '/spa_gripper/left/pump_command')
+        started = time.monotonic()
+        for _ in range(50):
+            pub.publish(Float64(data=20.0))
+            time.sleep(0.02)
+    finally:
+        probe.close()
+        stack.stop()
+    assert stack.procs['sim_plant'].returncode == 0, stack.log('sim_plant')
+    log = read_timing_log(path)
+    assert abs(log.epoch - started) < 30.0   # this machine's monotonic clock
+    assert log.samples.size >= 80 and np.all(np.diff(log.samples) > 0.0)
+    # About one sample per 10 ms: the plant's clock is the wall clock's.
+    assert np.median(np.diff(log.samples)) == pytest.approx(0.01, abs=0.002)
+    followed = sorted(log.arrivals['left'])
+    assert len(followed) >= 20
+    assert all(0.0 <= log.latency('left', s) < 0.05 for s in followed)
+    assert all(log.command('left', s) == 20.0 for s in followed)
+    assert 'right' not in log.arrivals
+
+
 @pytest.mark.parametrize('args,message', [
     (('-p', 'finger:=middle'), 'finger must be one of'),
     (('-p', 'design.length:=94.0'), '94 mm is 0.094 m'),

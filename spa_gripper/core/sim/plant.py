@@ -614,5 +614,8 @@ SIM_PLANT_PARAMETERS = (
                   "Every motor's lag behind its "
                   'command (first order; 0.04: a motor four times slower than the preset).',
                   0.001, 0.2, read_only=True),
+    ParameterSpec('timing_log', 'string', '', '', 'File to write, at shutdown, the plant time '
+                  'of every sample and every pump command received (empty: none; see '
+                  'spa_gripper.core.sim.timing_replay).', read_only=True),
 )
 """The sim_plant node's own parameters (besides ``design_preset``, ``design.*``, ``pump.*``)."""
