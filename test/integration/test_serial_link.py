@@ -45,6 +45,11 @@ class SerialGripper:
         self.joints = self.probe.record(JointState, f'{NS}/joint_states',
                                         qos_profile_sensor_data,
                                         lambda m: dict(zip(m.name, m.position)))
+        # Each sample's stamp (the device's clock): gaps in it are frames not published,
+        # whatever the probe's own scheduling does to the reception times.
+        self.stamps = self.probe.record(
+            JointState, f'{NS}/joint_states', qos_profile_sensor_data,
+            lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
         self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
         self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
                           for f in FINGERS}
@@ -88,6 +93,22 @@ class SerialGripper:
     def joint_times(self, since: float) -> list:
         with self.probe.lock:
             return [t for t, _ in self.joints if t >= since]
+
+    def sample_stamps(self, since: float) -> np.ndarray:
+        """The stamps (s) of the joint_states received after ``since`` (probe time)."""
+        with self.probe.lock:
+            return np.array(sorted(stamp for t, stamp in self.stamps if t >= since))
+
+    def settle(self, angle: float, timeout: float = 10.0) -> None:
+        """Wait until both fingers have been within 1 deg of ``angle`` for 0.3 s."""
+        def settled() -> bool:
+            now = time.monotonic()
+            for f in FINGERS:
+                rows = self.angles(f, now - 0.3)
+                if rows.size == 0 or np.max(np.abs(rows[:, 1] - angle)) > math.radians(1.0):
+                    return False
+            return True
+        self.probe.wait_for(settled, timeout, f'both fingers at {math.degrees(angle):.0f} deg')
 
     def driver_counters(self, since: float) -> dict:
         deadline = time.monotonic() + 3
@@ -156,8 +177,9 @@ def test_corrupted_and_dropped_frames_are_counted_exactly(rig):
 
 
 def test_garbage_partial_frames_and_a_flood_keep_valid_frames_flowing(rig):
+    # From rest at 45 deg (alone, the 1 s this waited was not enough to get there from 0).
     rig.send(math.radians(45.0))
-    time.sleep(1.0)
+    rig.settle(math.radians(45.0))
     t0 = time.monotonic()
     before = rig.driver_counters(t0)
     rig.fault('garbage 3000')
@@ -169,7 +191,11 @@ def test_garbage_partial_frames_and_a_flood_keep_valid_frames_flowing(rig):
     time.sleep(1.0)
     t1 = time.monotonic()
     times = np.array(rig.joint_times(t0))
-    assert np.max(np.diff(times)) < 0.1, 'a gap of more than 100 ms in joint_states'
+    # No valid sample lost for more than 100 ms, judged by the samples' own stamps: one CI
+    # run saw a 165 ms gap in the probe's reception times, which also move with the probe
+    # thread's own scheduling (not found which it was; the stamps tell lost samples apart).
+    stamps = rig.sample_stamps(t0)
+    assert np.max(np.diff(stamps)) < 0.1, 'a gap of more than 100 ms in joint_states'
     for f in FINGERS:
         rows = rig.angles(f, t0)
         assert np.all(np.abs(np.degrees(rows[:, 1]) - 45.0) < 3.0), f
