@@ -210,9 +210,10 @@ class MotorLagEstimator:
     candidate's neighbours.  Only lags seen while the pressure moves count: at rest every
     candidate predicts nothing and the prior keeps the estimate.  The cost is -2 log of
     the posterior, so its curvature at the minimum gives the estimate's spread
-    (:attr:`spread`): a few windows at a move's onset read a lag far from the truth with a
-    spread to match, and a decision on the lag waits for the spread to shrink.  It needs
-    numpy only.
+    (:attr:`spread`, reported in the controller's diagnostics): a few windows at a move's
+    onset read a lag far from the truth with a spread to match.  (The slow-motor decision
+    stays on the estimate: one on its lower confidence bound found real 40 ms motors too
+    late, see benchmarks/README.md.)  It needs numpy only.
 
     Parameters
     ----------
