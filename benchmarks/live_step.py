@@ -67,12 +67,19 @@ def figures(times: np.ndarray, angles: np.ndarray) -> Tuple[float, float]:
     return settling_time(times, angles, TARGET), max(0.0, float(np.max(angles)) / TARGET - 1.0)
 
 
+def twin_plant(design_name: str, seed: int, motor_lag: Optional[float],
+               gain_scale: float) -> GripperPlant:
+    """The in-process plant of sim_plant's seed: the same two drawn fingers, scaled alike."""
+    return GripperPlant(load_design(design_name), load_pump(), FINGERS, seed=seed,
+                        motor_time_constant=motor_lag,
+                        static_gain_scales=[gain_scale] * len(FINGERS))
+
+
 def bounds(design_name: str, seed: int, gain_scale: float = 1.0,
            motor_lag: Optional[float] = None) -> Dict[str, float]:
     """Per finger of the seed's plant: the time-optimal 2 % settling bound of the step, s."""
-    design, pump = load_design(design_name), load_pump()
-    plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag,
-                         static_gain_scales=[gain_scale] * len(FINGERS))
+    plant = twin_plant(design_name, seed, motor_lag, gain_scale)
+    design, pump = plant.design, plant.pump
     limits = PumpLimits(pump, design.chamber_volume, design.safe_pressure)
     out = {}
     for f, finger in zip(FINGERS, plant.fingers):
@@ -86,10 +93,8 @@ def in_process(design_name: str, seed: int, overrides: Dict[str, object],
                motor_lag: Optional[float], command_delay: float = 0.0,
                gain_scale: float = 1.0) -> Dict[str, Tuple[float, float, float]]:
     """The same two fingers and controllers in the core simulation (commands late by a delay)."""
-    design, pump = load_design(design_name), load_pump()
-    plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag,
-                         static_gain_scales=[gain_scale] * len(FINGERS))
-    config = controller_config_from_values(design, pump, overrides)
+    plant = twin_plant(design_name, seed, motor_lag, gain_scale)
+    config = controller_config_from_values(plant.design, plant.pump, overrides)
     controllers = {f: FingerController(config) for f in FINGERS}
     traces = simulate(plant, controllers, 0.5 + RECORD,
                       lambda t: 0.0 if t < 0.5 else TARGET, command_delay)
@@ -205,8 +210,7 @@ def replay_live(design_name: str, seed: int, timing: Path, sent: float,
                 gain_scale: float) -> Dict[str, float]:
     """The same fingers and controllers in-process on the live run's timing: settling, s."""
     log = read_timing_log(timing)
-    design, pump = load_design(design_name), load_pump()
-    config = controller_config_from_values(design, pump, overrides)
+    config = controller_config_from_values(load_design(design_name), load_pump(), overrides)
     sent_at = sent - log.epoch   # the setpoint sent, in plant time (one monotonic clock)
     # Which sample each controller first planned on is not logged (DDS delivers the
     # setpoint a millisecond or two after it is sent, before or after the next sample): of
@@ -217,8 +221,7 @@ def replay_live(design_name: str, seed: int, timing: Path, sent: float,
     best: Dict[str, float] = {}
     for k in range(first, min(first + 3, log.samples.size)):
         onset = float(log.samples[k])
-        plant = GripperPlant(design, pump, FINGERS, seed=seed, motor_time_constant=motor_lag,
-                             static_gain_scales=[gain_scale] * len(FINGERS))
+        plant = twin_plant(design_name, seed, motor_lag, gain_scale)
         controllers = {f: FingerController(config) for f in FINGERS}
         traces = replay(plant, controllers, log, [(0.0, 0.0), (onset, TARGET)],
                         onset + RECORD)

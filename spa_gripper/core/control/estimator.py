@@ -264,16 +264,17 @@ class MotorLagEstimator:
     @property
     def lag(self) -> float:
         """Return the lag estimate, s (found when asked: only planned moves need it)."""
-        if self._lag is None:
-            self._lag, self._spread = self._most_probable()
-        return self._lag
+        return self._found()[0]
 
     @property
     def spread(self) -> float:
         """Return the estimate's standard deviation, s (the prior's before any evidence)."""
-        if self._lag is None:
+        return self._found()[1]
+
+    def _found(self) -> Tuple[float, float]:
+        if self._lag is None:   # the sums moved since the last look
             self._lag, self._spread = self._most_probable()
-        return self._spread
+        return self._lag, self._spread
 
     def update(self, pressure: float, applied_rate: float) -> None:
         """

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from functools import cached_property
 import itertools
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -149,21 +149,18 @@ class _Profile:
         return abs(1.0 / (self.p_atm + a) - 1.0 / (self.p_atm + b)) / (c or self.c)
 
     @cached_property
-    def _marks(self) -> Tuple[float, ...]:
+    def marks(self) -> Tuple[float, ...]:
+        """Segment boundaries, s from the start."""
         d = (self._ramp_time(self.start, self.first), self.hold1,
              self._ramp_time(self.first, self.second, self.c * self.brake), self.hold2,
              self._ramp_time(self.second, self.final, self.c * self.landing))
         # Summed in order, as numpy's cumsum does (the plans stay bit for bit the same).
         return tuple(itertools.accumulate(d, initial=0.0))
 
-    def marks(self) -> List[float]:
-        """Segment boundaries, s from the start."""
-        return list(self._marks)
-
     @property
     def duration(self) -> float:
         """Time until the last ramp ends, s."""
-        return self._marks[-1]
+        return self.marks[-1]
 
     def _ramp(self, t: np.ndarray, a: float, b: float, c: Optional[float] = None) -> np.ndarray:
         c = c or self.c
@@ -174,7 +171,7 @@ class _Profile:
 
     def pressure(self, t: np.ndarray) -> np.ndarray:
         """Gauge pressure at increasing times ``t`` (s from the start), Pa."""
-        m = self._marks
+        m = self.marks
         out = np.full(t.shape, self.final, dtype=float)
         pieces = ((self.start, self.first), None, (self.first, self.second), None,
                   (self.second, self.final))

@@ -54,14 +54,17 @@ class TimingLog:
     samples: np.ndarray
     arrivals: Dict[str, Dict[float, Tuple[float, float]]] = field(default_factory=dict)
 
+    def _arrival(self, finger: str, sample: float) -> Optional[Tuple[float, float]]:
+        return self.arrivals.get(finger, {}).get(_key(sample))
+
     def latency(self, finger: str, sample: float) -> Optional[float]:
         """Return how long after ``sample`` (s) its command arrived, s (None: none came)."""
-        found = self.arrivals.get(finger, {}).get(_key(sample))
+        found = self._arrival(finger, sample)
         return None if found is None else found[0] - sample
 
     def command(self, finger: str, sample: float) -> float:
         """Return the live command that followed ``sample``, rad/s (nan: none came)."""
-        found = self.arrivals.get(finger, {}).get(_key(sample))
+        found = self._arrival(finger, sample)
         return math.nan if found is None else found[1]
 
 
