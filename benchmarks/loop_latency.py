@@ -42,7 +42,6 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.tools.bringup import stop_processes
-from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parents[1]
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -63,8 +62,8 @@ class LatencyProbe:
         self.pressure = self.node.create_publisher(FluidPressure, 'left/pressure', RELIABLE)
         self.received: List[Tuple[float, float]] = []
         self.node.create_subscription(
-            Float64, 'left/pump_command',
-            lambda m: self.received.append((time.perf_counter(), m.data)),
+            JointState, 'left/pump_command',
+            lambda m: self.received.append((time.perf_counter(), m.velocity[0])),
             QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -5,8 +5,9 @@
 The latency floor: a bare rclpy relay with the controller's topics, QoS and message sizes.
 
 Subscribes ``joint_states`` and ``left/pressure`` (``qos_profile_sensor_data``, as the
-controller does) and publishes one std_msgs/Float64 on ``left/pump_command`` (reliable,
-depth 10) per ``joint_states`` once a pressure has arrived.  No control, no timers.
+controller does) and publishes one pump command (sensor_msgs/JointState, stamped with the
+sample) on ``left/pump_command`` (reliable, depth 10) per ``joint_states`` once a pressure
+has arrived.  No control, no timers.
 Spins the executor ``SPA_GRIPPER_EXECUTOR`` names (``single``: rclpy's SingleThreadedExecutor,
 the default here; ``events``: rclpy.experimental.EventsExecutor), always with a timeout:
 EventsExecutor's ``spin()`` polls at 100 % of a core and never returns to the interpreter,
@@ -21,7 +22,6 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure, JointState
-from std_msgs.msg import Float64
 
 
 class Relay(Node):
@@ -31,7 +31,7 @@ class Relay(Node):
         super().__init__('relay', namespace='/spa_gripper')
         self.pressure = None
         self.pub = self.create_publisher(
-            Float64, 'left/pump_command',
+            JointState, 'left/pump_command',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(JointState, 'joint_states', self._on_joints,
                                  qos_profile_sensor_data)
@@ -43,7 +43,10 @@ class Relay(Node):
 
     def _on_joints(self, msg: JointState) -> None:
         if self.pressure is not None:
-            self.pub.publish(Float64(data=msg.position[0]))
+            # The controller's message: the motor speed (here the echoed angle) answering
+            # the sample's stamp.
+            self.pub.publish(JointState(header=msg.header, name=['left_pump_motor'],
+                                        velocity=[msg.position[0]]))
 
 
 def main() -> None:

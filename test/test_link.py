@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from spa_gripper.core.errors import ConfigError
 from spa_gripper.core.hardware.calibration import fit_flex, FlexCalibration, PressureCalibration
-from spa_gripper.core.hardware.link import DeviceClock, HostLink
+from spa_gripper.core.hardware.link import DeviceClock, HostLink, LinkState
 from spa_gripper.core.hardware.protocol import (
     decode_pump, decode_sensor, encode_frame, encode_pump, encode_sensor, ErrorCode, FrameDecoder,
     FrameType, SensorSample, StatusFlag)
@@ -30,8 +30,14 @@ def _device(designs, pump, seed: int = 0, **kw) -> DeviceModel:
 
 
 def _session(link: HostLink, device: DeviceModel, now: float = 0.0) -> None:
-    """HELLO, and the device's VERSION and STATUS back: the host may stream."""
+    """Open, HELLO, and the device's VERSION and STATUS back: the host may stream."""
+    link.restart()
     link.receive(b''.join(device.receive(link.hello_frame(now), now)), now)
+
+
+def _speeds(pump_frame: bytes) -> tuple:
+    """Return the speeds (rad/s) of one encoded PUMP frame."""
+    return decode_pump(FrameDecoder().feed(pump_frame)[0].payload)
 
 
 def _sensor(device: DeviceModel, now: float, dt: float = 0.01) -> bytes:
@@ -100,6 +106,7 @@ def test_device_watchdog_stops_the_pumps_unless_broken(designs, pump):
     plant = GripperPlant(designs['design1'], pump)
     device = DeviceModel(plant, watchdog=0.2)
     link = _link()
+    _session(link, device)
     link.set_command(0, 20.0, 0.0)
     device.receive(link.pump_frame(0.0), 0.0)
     assert device.applied_speeds(0.19) == [20.0, 0.0]
@@ -109,6 +116,7 @@ def test_device_watchdog_stops_the_pumps_unless_broken(designs, pump):
     sensor = [f for f in frames if f.frame_type == FrameType.SENSOR][0]
     assert decode_sensor(sensor.payload).status & StatusFlag.WATCHDOG
     broken = DeviceModel(GripperPlant(designs['design1'], pump), ignore_watchdog=True)
+    link.set_command(0, 20.0, 0.0)
     broken.receive(link.pump_frame(0.0), 0.0)
     assert broken.applied_speeds(5.0)[0] == 20.0
 
@@ -238,11 +246,112 @@ def test_samples_buffered_during_a_host_stall_are_dropped_not_restamped(designs,
     kept = link.receive(backlog, 0.45, max_age=0.1)
     assert link.counters.stale_dropped + len(kept) == 40 and 5 <= len(kept) <= 7
     assert all(0.45 - r.stamp <= 0.1 + 1e-9 for r in kept)
-    assert kept[-1].stamp == pytest.approx(0.40, abs=1e-4)   # 100 ppm drift allowance
+    assert kept[-1].stamp == pytest.approx(0.40, abs=1e-4)
+
+
+@pytest.mark.parametrize('rate', [0.7, 0.995, 1.0, 1.005, 1.3])
+def test_a_device_clock_slower_or_faster_than_the_host_is_followed(rate):
+    # A resonator 0.5 % off, or a simulated device running behind real time (simavr on a
+    # loaded host ran at about 0.8): every sample stays publishable, stamped within a few
+    # ms of when it was taken, for a minute.
+    rng = np.random.default_rng(1)
+    clock = DeviceClock()
+    errors = []
+    for k in range(6000):
+        taken = 0.01 * k / rate + 5.0                  # host time of the device's k-th sample
+        received = taken + 0.0005 + rng.exponential(0.002)
+        errors.append(clock.stamp(10_000 * k, received) - taken)
+    errors = np.abs(errors[300:])                      # after the first 3 s
+    assert errors.max() < 0.015 and np.median(errors) < 0.003, (errors.max(), np.median(errors))
+
+
+def test_after_a_host_stall_on_a_slow_device_clock_the_backlog_is_dropped_and_the_rest_kept():
+    clock = DeviceClock()
+    rate = 0.8
+    for k in range(300):                               # 3.75 s of a device at 0.8x
+        clock.stamp(10_000 * k, 0.01 * k / rate + 0.001)
+    # The host stalls 0.5 s, then reads the backlog in one burst.
+    burst_at = 0.01 * 340 / rate + 0.001
+    ages = [burst_at - clock.stamp(10_000 * k, burst_at) for k in range(300, 341)]
+    assert ages[0] > 0.45 and ages[-1] < 0.01, (ages[0], ages[-1])
+    assert all(a > b for a, b in zip(ages, ages[1:]))
+
+
+def test_a_device_that_restarts_on_the_open_port_streams_again_with_a_fresh_clock(designs, pump):
+    device = _device(designs, pump)
+    link = _link()
+    _session(link, device)
+    for k in range(300):
+        assert len(link.receive(_sensor(device, 0.01 * k), 0.01 * k + 0.001, 0.1)) == 1
+    # A brown-out at 3 s: sequence from 1 and clock from 0 (the host's alignment is wrong).
+    device.reset(3.0)
+    now = 3.0
+    published = []
+    while now < 4.0 and not published:
+        now += 0.01
+        published = link.receive(_sensor(device, now), now + 0.001, 0.1)
+        if link.hello_due(now):
+            link.receive(b''.join(device.receive(link.hello_frame(now), now)), now + 0.001)
+    assert published and now < 3.0 + 0.5
+    assert link.counters.device_restarts == 1 and link.counters.stale_dropped == 0
+    assert abs(published[0].stamp - now) < 0.01
+    assert link.state(now + 0.001, 0.1) == LinkState.STREAMING
+
+
+def test_a_device_restart_holds_the_pumps_at_zero_until_it_says_version_again(designs, pump):
+    device = _device(designs, pump)
+    link = _link()
+    _session(link, device)
+    link.receive(_sensor(device, 0.0), 0.001, 0.1)
+    link.set_command(0, 20.0, 0.005)
+    assert _speeds(link.pump_frame(0.006))[0] == 20.0
+    device.reset(0.01)
+    link.receive(_sensor(device, 0.02), 0.021, 0.1)
+    link.set_command(0, 20.0, 0.022)
+    assert _speeds(link.pump_frame(0.023)) == (0.0, 0.0)
+
+
+def test_an_incompatible_device_is_sent_only_zero_speeds(designs, pump):
+    device = _device(designs, pump)
+    device.claimed_version = (3, 2)
+    link = _link()
+    _session(link, device)
+    assert link.version_problem
+    for k in range(20):
+        now = 0.01 * k
+        link.receive(_sensor(device, now), now + 0.001, 0.1)
+        link.set_command(0, 30.0, now + 0.002)
+        assert _speeds(link.pump_frame(now + 0.003, 0.1)) == (0.0, 0.0)
+    assert link.state(0.2, 0.1) == LinkState.INCOMPATIBLE
+
+
+def test_frames_that_arrive_but_are_all_dropped_are_not_called_streaming(designs, pump):
+    device = _device(designs, pump)
+    link = _link()
+    _session(link, device)
+    assert len(link.receive(_sensor(device, 0.0), 0.001, 0.1)) == 1
+    assert link.state(0.002, 0.1) == LinkState.STREAMING
+    # From here every frame reaches the host 0.3 s after it was taken: the earlier,
+    # least-delayed samples anchor the clock, so they are too old to publish.
+    for k in range(1, 20):
+        assert link.receive(_sensor(device, 0.01 * k), 0.01 * k + 0.3, 0.1) == []
+    assert link.state(0.19 + 0.3, 0.1) == LinkState.DROPPING
+    assert link.last_dropped_age > 0.1
+
+
+def test_a_command_answering_an_old_sample_is_refused_and_one_in_force_expires():
+    link = _link(command_deadline=0.1)
+    assert link.set_command(0, 10.0, now=1.0, measured_at=0.95) == 10.0
+    assert link.commands(1.04) == [10.0, 0.0]
+    assert link.commands(1.06) == [0.0, 0.0]           # its sample is now 0.11 s old
+    assert link.counters.expired_commands == 1
+    assert link.set_command(1, 10.0, now=2.0, measured_at=1.85) == 0.0   # late on arrival
+    assert link.counters.late_commands_refused == 1 and link.commands(2.0) == [0.0, 0.0]
+    assert link.set_command(1, 0.0, now=2.0, measured_at=math.nan) == 0.0   # zero: always
 
 
 def test_the_device_clock_is_unwrapped_and_aligned_to_the_least_delayed_sample():
-    clock = DeviceClock(drift=0.0)
+    clock = DeviceClock()
     assert clock.stamp(0xFFFF0000, 100.0) == 100.0
     late = clock.stamp(0xFFFF0000 + 10000, 100.05)     # 10 ms later, read 40 ms late
     assert late == pytest.approx(100.01)
@@ -251,7 +360,7 @@ def test_the_device_clock_is_unwrapped_and_aligned_to_the_least_delayed_sample()
 
 
 def test_a_stale_command_is_zeroed_and_counted_once():
-    link = _link(command_timeout=0.2)
+    link = _link(command_timeout=0.2, command_deadline=1.0)
     link.set_command(0, 10.0, 0.0)
     for now in (0.3, 0.4, 0.5, 5.0):
         assert link.commands(now) == [0.0, 0.0]

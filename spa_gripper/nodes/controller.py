@@ -5,7 +5,9 @@
 
 Runs one control step per ``joint_states`` sample (the sensors clock the
 loop), with the latest ``<finger>/pressure``, and publishes
-``<finger>/pump_command``.  Takes a plain setpoint on ``<finger>/setpoint``
+``<finger>/pump_command`` (sensor_msgs/JointState: ``<finger>_pump_motor``,
+velocity[0] rad/s, stamped with the sample it answers, so the plant or driver can
+refuse it once that sample is older than its ``command_deadline``).  Takes a plain setpoint on ``<finger>/setpoint``
 (std_msgs/Float64, rad; a smooth move is planned) or the coordinator's
 streamed reference on ``<finger>/reference`` (trajectory_msgs/
 JointTrajectoryPoint: positions[0] rad, velocities[0] rad/s,
@@ -37,6 +39,7 @@ import math
 import time
 from typing import Any, Deque, Dict, List, Optional, Tuple
 
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -54,8 +57,8 @@ from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
-    gauge_pressure, joint_angles, reference_from_message, spread, state_from_message,
-    state_message, status)
+    gauge_pressure, joint_angles, pump_command_message, reference_from_message, spread,
+    state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -71,7 +74,8 @@ TOPICS = [
     'sub <finger>/reference (trajectory_msgs/JointTrajectoryPoint, rad, rad/s, rad/s^2; '
     'or no position and effort[0] = hold gauge pressure, Pa)',
     'sub state (std_msgs/String, transient_local): FAULT or STOPPED hold the pump at zero',
-    'pub <finger>/pump_command (std_msgs/Float64, rad/s)',
+    'pub <finger>/pump_command (sensor_msgs/JointState: <finger>_pump_motor, velocity rad/s, '
+    'header.stamp = the joint_states sample it answers)',
     'pub <finger>/controller_state (std_msgs/String, transient_local): STARTING, RUNNING, '
     'STALE, HELD_AT_ZERO, TARGET_UNREACHABLE',
     'pub /diagnostics (diagnostic_msgs/DiagnosticArray)',
@@ -117,7 +121,7 @@ class ControllerNode(Node):
             maxlen=max(10, int(self.values['control_rate'])))
         self._last_step = -math.inf
         self.stale_events = 0
-        self.pub = self.create_publisher(Float64, f'{self.finger}/pump_command', RELIABLE)
+        self.pub = self.create_publisher(JointState, f'{self.finger}/pump_command', RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         # The sensor-data profile (best effort, volatile), with a queue of 20 ms of samples
         # at the control rate: depth 5 dropped samples at 1000 Hz when the executor jittered.
@@ -223,6 +227,10 @@ class ControllerNode(Node):
         else:
             self.get_logger().info(f'controller state {state.value}: {why}')
 
+    def _command(self, speed: float, stamp: Optional[TimeMsg] = None) -> None:
+        """Publish a pump command answering the sample stamped ``stamp`` (zero: any)."""
+        self.pub.publish(pump_command_message(self.finger, speed, stamp))
+
     def _on_state(self, msg: String) -> None:
         try:
             gripper = state_from_message(GripperState, msg)
@@ -232,7 +240,7 @@ class ControllerNode(Node):
         stopped = gripper.pumps_stopped
         if stopped and not self.pumps_stopped:
             self.get_logger().warning(f'coordinator state {msg.data}: pump command zero')
-            self.pub.publish(Float64(data=0.0))
+            self._command(0.0)
         elif self.pumps_stopped and not stopped:
             self.get_logger().info(f'coordinator state {msg.data}: control running')
             self.controller.reset()
@@ -271,13 +279,13 @@ class ControllerNode(Node):
             self.stale = False
         self.measure_time = now
         if self.pumps_stopped:
-            self.pub.publish(Float64(data=0.0))
+            self._command(0.0, msg.header.stamp)
             self._set_state(ControllerState.HELD_AT_ZERO, 'the gripper holds the pumps at zero')
             return
         sampled = self._sampled_at(msg, now)
         command = self.controller.step(theta, self.pressure, sampled, late=now - sampled)
         reach = self.controller.unreachable
-        self.pub.publish(Float64(data=float(command)))
+        self._command(command, msg.header.stamp)
         if reach is None:
             self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
         else:
@@ -320,14 +328,14 @@ class ControllerNode(Node):
                 self.get_logger().warning('measurements stale: pump command zero')
                 self.stale = True
                 self.stale_events += 1
-            self.pub.publish(Float64(data=0.0))
+            self._command(0.0)
             if self.control_state != ControllerState.STARTING:
                 self._set_state(ControllerState.STALE, 'measurements stale: pump command zero')
 
     def destroy_node(self) -> None:
         """Command zero and say so before going (the context is still up: see common.run)."""
         try:
-            self.pub.publish(Float64(data=0.0))
+            self._command(0.0)
             self._set_state(ControllerState.HELD_AT_ZERO, 'shutting down: pump command zero')
             # Reliable subscribers (a driver, a recorder) get the zero before we vanish.
             self.pub.wait_for_all_acked(Duration(seconds=0.3))

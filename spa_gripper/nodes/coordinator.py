@@ -117,7 +117,7 @@ class CoordinatorNode(Node):
         for f in FINGERS:
             self.create_subscription(String, f'{f}/controller_state',
                                      lambda m, f=f: self._on_controller_state(f, m), LATCHED)
-            self.create_subscription(Float64, f'{f}/pump_command',
+            self.create_subscription(JointState, f'{f}/pump_command',
                                      lambda m, f=f: self._on_pump_command(f),
                                      qos_profile_sensor_data)
         self.pressures = dict.fromkeys(FINGERS)

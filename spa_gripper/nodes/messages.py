@@ -9,6 +9,9 @@ Every node converts through here, and nothing in the core imports it:
   gauge Pa (:func:`pressure_message`, :func:`gauge_pressure`);
 * angles: one ``sensor_msgs/JointState`` with a ``<finger>_finger_joint`` per finger
   (:func:`joint_name`, :func:`joint_state_message`, :func:`joint_angles`);
+* pump commands: ``sensor_msgs/JointState`` with one joint ``<finger>_pump_motor``,
+  velocity[0] the motor speed (rad/s), header.stamp the stamp of the measurement the
+  command answers (:func:`pump_command_message`, :func:`pump_command_from_message`);
 * references: ``trajectory_msgs/JointTrajectoryPoint`` with positions[0] rad,
   velocities[0] rad/s, accelerations[0] rad/s^2, or, for a pressure hold (force
   control), no position and effort[0] = the gauge pressure to hold, Pa
@@ -41,6 +44,45 @@ E = TypeVar('E', bound=enum.Enum)
 def joint_name(finger: str) -> str:
     """Return the JointState name of ``finger``'s bending joint."""
     return f'{finger}_finger_joint'
+
+
+def pump_joint_name(finger: str) -> str:
+    """Return the JointState name of ``finger``'s pump motor (pump commands)."""
+    return f'{finger}_pump_motor'
+
+
+def pump_command_message(finger: str, speed: float, stamp: Optional[TimeMsg]) -> JointState:
+    """
+    Return ``finger``'s pump command: motor speed ``speed`` (rad/s) answering ``stamp``.
+
+    ``stamp`` is the header stamp of the measurement the command was computed from (None
+    for a zero command that answers none: stopping is always applied).
+    """
+    msg = JointState(name=[pump_joint_name(finger)], velocity=[float(speed)])
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def pump_command_from_message(msg: JointState, finger: str) -> Tuple[float, Optional[int]]:
+    """
+    Return (speed rad/s, stamp ns or None when unstamped) of a pump command for ``finger``.
+
+    Raises
+    ------
+    ValueError
+        Unless the message names ``finger``'s pump motor once with one finite velocity.
+
+    """
+    expected = pump_joint_name(finger)
+    if list(msg.name) != [expected] or len(msg.velocity) != 1:
+        raise ValueError(f'a pump command names [{expected!r}] with one velocity, got names '
+                         f'{list(msg.name)} and {len(msg.velocity)} velocities')
+    speed = float(msg.velocity[0])
+    if not math.isfinite(speed):
+        raise ValueError(f'pump command must be finite, got {speed}')
+    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    return speed, (stamp if stamp > 0 else None)
 
 
 def frame_id(finger: str) -> str:

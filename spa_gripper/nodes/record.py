@@ -30,16 +30,16 @@ from spa_gripper.core.identification.synthetic import default_step_duration, def
 from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
-from spa_gripper.nodes.messages import gauge_pressure, joint_angles
+from spa_gripper.nodes.messages import gauge_pressure, joint_angles, pump_command_message
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
-from std_msgs.msg import Float64
 
 SPEC = NodeParameters('record', RECORD_PARAMETERS[:1] + PRESET_PARAMETERS + RECORD_PARAMETERS[1:])
 """Every parameter of the record node."""
 
 TOPICS = [
     'sub joint_states (sensor_msgs/JointState), <finger>/pressure (sensor_msgs/FluidPressure)',
-    'pub <finger>/pump_command (std_msgs/Float64, rad/s): only when no one else publishes it',
+    'pub <finger>/pump_command (sensor_msgs/JointState, rad/s, stamped with the sample it '
+    'answers): only when no one else publishes it',
 ]
 
 VENT_TIMEOUT = 5.0
@@ -99,7 +99,7 @@ class RecordNode(Node):
     def _fail(self, message: str) -> None:
         self.get_logger().error(message)
         if self.pub is not None:
-            self.pub.publish(Float64(data=0.0))
+            self.pub.publish(pump_command_message(self.finger, 0.0, None))
         self.exit_code = 1
         self.done = True
 
@@ -118,7 +118,7 @@ class RecordNode(Node):
                        'controller first (the experiment drives the pump open loop)')
             return
         if self.pub is None and now - self.first_measurement >= DISCOVERY_TIME:
-            self.pub = self.create_publisher(Float64, self.topic, RELIABLE)
+            self.pub = self.create_publisher(JointState, self.topic, RELIABLE)
             self.get_logger().info(f'taking {self.topic}: experiment starts')
 
     def _on_pressure(self, msg: FluidPressure) -> None:
@@ -139,7 +139,7 @@ class RecordNode(Node):
             return
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         command = self.protocol.sample(stamp, theta, self.pressure)
-        self.pub.publish(Float64(data=float(command)))
+        self.pub.publish(pump_command_message(self.finger, command, msg.header.stamp))
         if self.protocol.phase not in (DONE, ABORTED):
             return
         if self.vent_start is None:
@@ -148,7 +148,7 @@ class RecordNode(Node):
             self._save()
             self.get_logger().info(f'{self.protocol.message}; venting')
         if self.pressure < VENTED_PRESSURE or self._now() - self.vent_start > VENT_TIMEOUT:
-            self.pub.publish(Float64(data=0.0))
+            self.pub.publish(pump_command_message(self.finger, 0.0, None))
             if self.protocol.phase == ABORTED:
                 self._fail(f'experiment {self.protocol.message}')
             else:
@@ -158,7 +158,7 @@ class RecordNode(Node):
     def destroy_node(self) -> None:
         """Leave the pump stopped, then destroy the node."""
         if self.pub is not None:
-            self.pub.publish(Float64(data=0.0))
+            self.pub.publish(pump_command_message(self.finger, 0.0, None))
         super().destroy_node()
 
     def _save(self) -> None:

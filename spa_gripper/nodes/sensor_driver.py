@@ -7,9 +7,14 @@ Opens ``port`` with ``serial.serial_for_url`` (``/dev/ttyACM0``, a pty path,
 ``loop://``, ``socket://host:port``), converts each SENSOR frame with the
 per-finger calibration and publishes ``joint_states`` and ``<finger>/pressure``
 stamped from the device clock; sends the ``<finger>/pump_command`` speeds in PUMP
-frames at ``command_rate``, zero for a finger whose command is older than
-``command_timeout``.  It says HELLO until the device answers VERSION and publishes
-nothing from a device of another protocol version or finger count.  A finger whose
+frames at ``command_rate``, zero for a finger whose command answers a sample older
+than ``command_deadline`` or arrived longer ago than ``command_timeout``.  It says
+HELLO until the device answers VERSION, and publishes nothing from (and sends only
+zero speeds to) a device of another protocol version or finger count.  A device
+that restarts on the open port is taken as a new session: its clock is aligned
+afresh and its VERSION asked again.  Frames that arrive but cannot be published
+(too old by the device clock) put the link in ``dropping``, said in the log and
+on /diagnostics.  A finger whose
 reading is a sensor fault (a pressure outside the sensor's output band, a flex at a
 rail) is left out of what is published, so its controller goes stale.  The device's
 STATUS and ERROR frames and status flags reach /diagnostics and the log.  A serial
@@ -22,7 +27,7 @@ from __future__ import annotations
 import collections
 import math
 import time
-from typing import Any, Deque, List, Optional
+from typing import Any, Deque, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
@@ -31,14 +36,14 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 import serial
 from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
-from spa_gripper.core.hardware.link import DRIVER_PARAMETERS, HostLink, Reading
+from spa_gripper.core.hardware.link import DRIVER_PARAMETERS, HostLink, LinkState, Reading
 from spa_gripper.core.hardware.protocol import describe_flags, StatusFlag
 from spa_gripper.core.model.presets import PUMP_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
-from spa_gripper.nodes.messages import joint_state_message, pressure_message, status
+from spa_gripper.nodes.messages import (
+    joint_state_message, pressure_message, pump_command_from_message, status)
 from spa_gripper.nodes.parameters import declare_node
-from std_msgs.msg import Float64
 
 # The driver's limits are the pump's (one value for the driver's clip and the controllers'
 # model); it needs no design.
@@ -48,7 +53,8 @@ SPEC = NodeParameters('sensor_driver', DRIVER_PARAMETERS + PUMP_PARAMETERS)
 TOPICS = [
     'pub joint_states (sensor_msgs/JointState, rad)',
     'pub <finger>/pressure (sensor_msgs/FluidPressure, Pa absolute)',
-    'sub <finger>/pump_command (std_msgs/Float64, rad/s)',
+    'sub <finger>/pump_command (sensor_msgs/JointState: <finger>_pump_motor, velocity rad/s, '
+    'stamp = the sample it answers; refused past command_deadline)',
     'pub /diagnostics (link state, frame rate, ages, error counters, device version, the '
     "device's STATUS flags and counters, its last ERROR, sensor faults)",
 ]
@@ -78,9 +84,10 @@ class SensorDriver(Node):
             low_fraction=values[f'{f}.pressure_low_fraction'],
             high_fraction=values[f'{f}.pressure_high_fraction']) for f in self.fingers]
         self.link = HostLink(flex, pressure, max_speed, command_timeout,
-                             values['hello_interval'])
+                             values['hello_interval'], values['command_deadline'])
         self.port: Optional[serial.SerialBase] = None
-        self.link_state = 'disconnected'
+        self.link_state = LinkState.DISCONNECTED
+        self._restarts_seen = 0
         self.reconnects = 0
         self.last_error = ''
         self.next_attempt = 0.0
@@ -95,7 +102,7 @@ class SensorDriver(Node):
                               for f in self.fingers}
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         for i, f in enumerate(self.fingers):
-            self.create_subscription(Float64, f'{f}/pump_command',
+            self.create_subscription(JointState, f'{f}/pump_command',
                                      lambda msg, i=i: self._on_command(i, msg),
                                      qos_profile_sensor_data)
         self.create_timer(0.002, self._poll)
@@ -116,7 +123,6 @@ class SensorDriver(Node):
             self._fail(f'cannot open {self.port_url}: {err}')
             return
         self.link.restart()
-        self.link_state = 'connected'
         self._hellos_unanswered = 1
         self.get_logger().info(f'opened {self.port_url}; saying HELLO')
         self._write(self.link.hello_frame(now))
@@ -132,8 +138,8 @@ class SensorDriver(Node):
                 pass
             self.port = None
             self.reconnects += 1
-        self.link_state = 'disconnected'
         self.link.disconnect()
+        self._update_state(time.monotonic())
 
     def _write(self, data: bytes) -> None:
         if self.port is None:
@@ -161,6 +167,12 @@ class SensorDriver(Node):
                 self._frame_times.append(now)
                 self._publish(reading)
             self._device_news()
+        if self.link.counters.device_restarts != self._restarts_seen:
+            self._restarts_seen = self.link.counters.device_restarts
+            self.get_logger().warning(
+                'the device restarted (its sequence or clock went back): aligning its clock '
+                'afresh, pumps at zero, saying HELLO')
+            self._hellos_unanswered = 0
         if self.link.hello_due(now):
             unanswered = self._hellos_unanswered
             if unanswered <= 5 or unanswered % 10 == 0:   # the first few, then every 10th
@@ -172,29 +184,30 @@ class SensorDriver(Node):
         self._update_state(now)
 
     def _update_state(self, now: float) -> None:
-        """Set the link state from what arrived; log each change once."""
-        if self.link.version_problem:
-            state = 'incompatible'
-        elif self.link.age(now) <= self.link_timeout:
-            state = 'streaming' if self.link.compatible else 'connected'
-        elif now - self.link.last_rejected_time <= self.link_timeout:
-            state = 'rejecting'
-        else:
-            state = 'stale' if self.link.last_reading is not None else 'connected'
+        """Take the link state from the core; log each change once."""
+        state = self.link.state(now, self.link_timeout)
         if state == self.link_state:
             return
-        if state == 'streaming':
-            self.get_logger().info(f'SENSOR frames flowing from {self.link.version}: publishing')
+        link = self.link
+        if state == LinkState.STREAMING:
+            self.get_logger().info(f'SENSOR frames flowing from {link.version}: publishing')
             self.last_error = ''
-        elif state == 'incompatible':
-            self.get_logger().error(f'refusing to stream: {self.link.version_problem} '
-                                    f'({self.link.version})')
-        elif state == 'rejecting':
-            self.get_logger().error(f'frames arrive but are rejected: {self.link.last_rejection}'
+        elif state == LinkState.INCOMPATIBLE:
+            self.get_logger().error(f'refusing to stream: {link.version_problem} '
+                                    f'({link.version}); pumps held at zero')
+        elif state == LinkState.REJECTING:
+            self.get_logger().error(f'frames arrive but are rejected: {link.last_rejection}'
                                     '; not publishing')
-        elif state == 'stale' and self.link_state == 'streaming':
+        elif state == LinkState.DROPPING:
+            self.get_logger().error(
+                f'SENSOR frames arrive but are {1e3 * link.last_dropped_age:.0f} ms old by the '
+                f'device clock (limit {1e3 * self.link_timeout:.0f} ms): dropped, not '
+                f'publishing ({link.counters.stale_dropped} dropped so far)')
+        elif state == LinkState.STALE and self.link_state == LinkState.STREAMING:
             self.get_logger().warning(
                 f'no SENSOR frame for {self.link_timeout:g} s: link stale, not publishing')
+        elif self.link_state == LinkState.STREAMING:
+            self.get_logger().warning(f'link {state.value}: not publishing')
         self.link_state = state
 
     def _device_news(self) -> None:
@@ -233,9 +246,14 @@ class SensorDriver(Node):
                 [self.fingers[i] for i in healthy], [reading.angles[i] for i in healthy], stamp))
 
     # -- downstream ----------------------------------------------------------------------
-    def _on_command(self, index: int, msg: Float64) -> None:
+    def _on_command(self, index: int, msg: JointState) -> None:
+        now = time.monotonic()
         try:
-            self.link.set_command(index, msg.data, time.monotonic())
+            speed, stamp = pump_command_from_message(msg, self.fingers[index])
+            # The sample it answers, on this process's monotonic clock (unstamped: none).
+            measured_at = math.nan if stamp is None else \
+                now - (self.get_clock().now().nanoseconds - stamp) * 1e-9
+            self.link.set_command(index, speed, now, measured_at)
         except ValueError as err:
             self.rejected += 1
             self.get_logger().warning(f'rejected pump command for {self.fingers[index]}: {err}',
@@ -256,7 +274,8 @@ class SensorDriver(Node):
         level, message = self._verdict()
         age = link.age(now)
         device = link.device_status
-        values = {'link': self.link_state, 'port': self.port_url, 'frame_rate_hz': rate,
+        values = {'link': self.link_state.value, 'port': self.port_url, 'frame_rate_hz': rate,
+                  'command_deadline_s': link.gate.deadline,
                   'last_frame_age_s': age if math.isfinite(age) else -1.0,
                   'device_version': str(link.version) if link.version else 'unknown',
                   'version_problem': link.version_problem,
@@ -275,19 +294,23 @@ class SensorDriver(Node):
         arr.status = [status('sensor_driver: serial link', level, message, values)]
         self.diag_pub.publish(arr)
 
-    def _verdict(self):
+    def _verdict(self) -> Tuple[bytes, str]:
         """Return the diagnostics level and message: the worst of link, sensors and device."""
-        link = self.link
-        if self.link_state == 'incompatible':
+        link, state = self.link, self.link_state
+        if state == LinkState.INCOMPATIBLE:
             return DiagnosticStatus.ERROR, f'incompatible device: {link.version_problem}'
-        if self.link_state == 'rejecting':
+        if state == LinkState.REJECTING:
             return DiagnosticStatus.ERROR, f'frames rejected: {link.last_rejection}'
-        if self.link_state != 'streaming':
-            level = DiagnosticStatus.WARN if self.link_state == 'connected' else \
+        if state == LinkState.DROPPING:
+            return DiagnosticStatus.ERROR, (
+                f'frames dropped as {1e3 * link.last_dropped_age:.0f} ms old by the device '
+                'clock: not publishing')
+        if not state.publishing:
+            level = DiagnosticStatus.WARN if state == LinkState.CONNECTED else \
                 DiagnosticStatus.ERROR
             waiting = ' (no VERSION yet)' if link.version is None and \
-                self.link_state == 'connected' else ''
-            return level, self.link_state + waiting
+                state == LinkState.CONNECTED else ''
+            return level, state.value + waiting
         faults = [f'{self.fingers[i]}: {f}' for i, f in enumerate(self._faults) if f]
         if faults:
             return DiagnosticStatus.ERROR, 'sensor fault, not publishing ' + '; '.join(faults)

@@ -5,7 +5,9 @@
 
 Publishes ``joint_states`` and ``<finger>/pressure`` at the sensor rate and
 takes ``<finger>/pump_command`` exactly like ``sensor_driver``, so nothing
-upstream can tell simulation from hardware.  The truth model lives in
+upstream can tell simulation from hardware: a non-zero command applies only while
+the sample it answers (its stamp, on the plant's clock) is younger than
+``command_deadline``; otherwise the motor is held at zero and the command counted.  The truth model lives in
 :mod:`spa_gripper.core.sim.plant`.
 """
 
@@ -28,9 +30,9 @@ from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARAMETERS
 from spa_gripper.core.sim.timing_replay import write_timing_log
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
-from spa_gripper.nodes.messages import joint_state_message, pressure_message, spread, status
+from spa_gripper.nodes.messages import (
+    joint_state_message, pressure_message, pump_command_from_message, spread, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
-from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 
 SPEC = NodeParameters('sim_plant', PRESET_PARAMETERS + SIM_PLANT_PARAMETERS)
@@ -39,7 +41,8 @@ SPEC = NodeParameters('sim_plant', PRESET_PARAMETERS + SIM_PLANT_PARAMETERS)
 TOPICS = [
     'pub joint_states (sensor_msgs/JointState, rad)',
     'pub <finger>/pressure (sensor_msgs/FluidPressure, Pa absolute)',
-    'sub <finger>/pump_command (std_msgs/Float64, rad/s)',
+    'sub <finger>/pump_command (sensor_msgs/JointState: <finger>_pump_motor, velocity rad/s, '
+    'stamp = the sample it answers; refused past command_deadline)',
     'pub /diagnostics (diagnostic_msgs/DiagnosticArray; with an object: contact forces, '
     "slide, the hold rule's outcome)",
     'srv sim/lift (std_srvs/SetBool): the arm lifts (true) or puts down (false) the object',
@@ -64,7 +67,9 @@ class SimPlant(Node):
             scales = [1.0] * len(fingers)   # the default, whatever the fingers
         self.plant = GripperPlant(design, pump, fingers, seed=seed,
                                   sensor_model=SensorModel(sample_period=1.0 / rate),
-                                  command_timeout=timeout, static_gain_scales=scales,
+                                  command_timeout=timeout,
+                                  command_deadline=values['command_deadline'],
+                                  static_gain_scales=scales,
                                   motor_time_constant=values['motor_time_constant'])
         self.judge: Optional[GraspJudge] = None
         if object_name:
@@ -78,7 +83,7 @@ class SimPlant(Node):
                               for f in fingers}
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         for f in fingers:
-            self.create_subscription(Float64, f'{f}/pump_command',
+            self.create_subscription(JointState, f'{f}/pump_command',
                                      lambda msg, f=f: self._on_command(f, msg),
                                      qos_profile_sensor_data)
         self.create_service(SetBool, 'sim/lift', self._on_lift)
@@ -105,13 +110,17 @@ class SimPlant(Node):
     def _now(self) -> float:
         return time.monotonic() - self._t0
 
-    def _on_command(self, finger: str, msg: Float64) -> None:
+    def _on_command(self, finger: str, msg: JointState) -> None:
         self._catch_up()
         try:
-            self.plant.set_command(finger, msg.data)
+            speed, stamp = pump_command_from_message(msg, finger)
+            # The sample it answers, on the plant's clock (unstamped: none, so only a zero
+            # command applies).
+            measured_at = math.nan if stamp is None else (stamp - self._stamp_epoch) * 1e-9
+            self.plant.set_command(finger, speed, measured_at)
             self.received += 1
             if self._timing is not None:
-                self._timing.append(('command', finger, self.plant.time, msg.data,
+                self._timing.append(('command', finger, self.plant.time, speed,
                                      math.nan if self._sampled is None else self._sampled))
             if self._sampled is not None:
                 self._latencies.append(self.plant.time - self._sampled)
@@ -178,6 +187,9 @@ class SimPlant(Node):
                  'plunger_m': finger.state.plunger, 'motor_speed_rad_s': finger.state.motor_speed,
                  'command_rad_s': self.plant.command(name), 'commands_received': self.received,
                  'commands_rejected': self.rejected,
+                 'late_commands_refused': self.plant.gate.counters.late_refused,
+                 'expired_commands': self.plant.gate.counters.expired,
+                 'command_deadline_s': self.plant.gate.deadline,
                  'pressure_interlock_pa': self.plant.pressure_limit,
                  'pressure_interlock_trips': finger.interlock_trips,
                  'command_latency_p50_s': latency[0], 'command_latency_p99_s': latency[1],

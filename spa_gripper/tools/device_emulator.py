@@ -19,6 +19,9 @@ switched by lines on standard input:
     pressure_stuck I C    finger index I's pressure ADC reads C counts (0: open wire; -1 clears)
     deaf_hellos N     ignore the next N HELLO frames (a Mega's bootloader after the port opens)
     claim_version P F     answer HELLO with protocol P and F fingers (an incompatible device)
+    reset             restart the device on the open port (a brown-out, a watchdog reset, a
+                      DTR toggle): sequence from 1, clock from 0, pumps stopped, counters cleared
+    clock_rate R      the device clock runs R times as fast as the host's (0.995: 0.5 % slow)
     status            print the counters as one JSON line
 
 Every PUMP frame received is logged to ``--events`` (if given) as a JSON line
@@ -143,6 +146,17 @@ class Emulator:
                 self.device.deaf_hellos = int(args[0])
             elif verb == 'claim_version':
                 self.device.claimed_version = (int(args[0]), int(args[1]))
+            elif verb == 'reset':
+                self.device.reset(now)
+                self.injected['resets'] = self.injected.get('resets', 0) + 1
+            elif verb == 'clock_rate':
+                rate = float(args[0])
+                if not 0.5 <= rate <= 2.0:
+                    raise ValueError('clock rate outside 0.5..2')
+                # The device clock continues from where it is, at the new rate.
+                device_now = (now - self.device.clock_origin) * self.device.clock_rate
+                self.device.clock_rate = rate
+                self.device.clock_origin = now - device_now / rate
             elif verb == 'status':
                 return json.dumps({'device': vars(self.device.counters),
                                    'status': vars(self.device.status()),

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 import os
 from pathlib import Path
 import shutil
@@ -12,12 +13,13 @@ import signal
 import subprocess
 import threading
 import time
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Dict, List, Optional, Tuple
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from spa_gripper.core.model.command_gate import COMMAND_DEADLINE, PumpCommandGate
 from spa_gripper.tools.bringup import stop_processes
 
 REPO = Path(__file__).resolve().parents[2]
@@ -31,6 +33,25 @@ def next_domain_id() -> int:
     """A DDS domain of this test's own: offset from the run's ROS_DOMAIN_ID."""
     base = int(os.environ.get('ROS_DOMAIN_ID', '150'))
     return 1 + (base + next(_domains)) % 100
+
+
+def stamped_command(msg) -> Tuple[float, float]:
+    """Return a pump command's (speed rad/s, monotonic time of the sample it answers)."""
+    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    age = (time.time_ns() - stamp) * 1e-9 if stamp else math.nan
+    return float(msg.velocity[0]), time.monotonic() - age
+
+
+def applied_after(rows, start: float) -> List[Tuple[float, float]]:
+    """
+    Return (arrival, speed) of the non-zero commands a consumer would apply after ``start``.
+
+    ``rows`` are (arrival, speed, measured_at) on the monotonic clock; the rule is the
+    plant's and the driver's own (:class:`PumpCommandGate` with the default deadline).
+    """
+    gate = PumpCommandGate(1, COMMAND_DEADLINE, 1e9)
+    return [(arrived, c) for arrived, c, measured in rows
+            if gate.take(0, c, measured, arrived) != 0.0 and arrived > start]
 
 
 def executable(name: str) -> str:

@@ -12,12 +12,14 @@ import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.finger_controller import SLOW_MOTOR_MARGIN
+from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time
+from spa_gripper.nodes.messages import pump_command_message
 from std_msgs.msg import Float64
 
-from .harness import next_domain_id, Probe, Stack
+from .harness import applied_after, next_domain_id, Probe, Stack, stamped_command
 
 NS = '/spa_gripper'
 DESIGN = load_design('design1')
@@ -46,8 +48,8 @@ class Gripper:
                                               qos_profile_sensor_data,
                                               lambda m: m.fluid_pressure - ATM)
                          for f in FINGERS}
-        self.commands = {f: self.probe.record(Float64, f'{NS}/{f}/pump_command',
-                                              qos_profile_sensor_data, lambda m: m.data)
+        self.commands = {f: self.probe.record(JointState, f'{NS}/{f}/pump_command',
+                                              qos_profile_sensor_data, stamped_command)
                          for f in FINGERS}
         self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
         self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
@@ -84,29 +86,38 @@ def gripper(tmp_path_factory):
     g.close()
 
 
-def test_killing_the_sim_stops_the_controllers_within_200_ms(tmp_path):
+def test_killing_the_sim_stops_the_controllers_within_the_deadline(tmp_path):
     g = Gripper(tmp_path, seed=9)
+
+    def after(f: str, t: float) -> list:
+        with g.probe.lock:
+            return [(arrived, c, measured) for arrived, (c, measured) in g.commands[f]
+                    if arrived > t]
+
     try:
         g.send(math.radians(60.0))
         t_sent = time.monotonic()
         g.probe.wait_for(  # mid-move: commands are non-zero
-            lambda: any(t > t_sent and abs(c) > 0.5 for t, c in g.commands['left']), 5.0,
+            lambda: any(abs(c) > 0.5 for _, c, _ in after('left', t_sent)), 5.0,
             'the move to start')
         time.sleep(0.2)
         t_kill = time.monotonic()
         g.stack.kill('sim_plant', signal.SIGKILL)
-        time.sleep(1.0)
+        # Zeros come (a publish to the dead reader may block about 1 s first), and no
+        # non-zero command could be applied past the deadline: each answers a sample from
+        # before the kill, however late it arrives.
         for f in FINGERS:
-            with g.probe.lock:
-                after = [(t, c) for t, c in g.commands[f] if t > t_kill]
-            nonzero = [t for t, c in after if c != 0.0]
-            last = max(nonzero) - t_kill if nonzero else 0.0
-            assert last <= 0.2, f'{f}: non-zero command {last:.3f} s after the sim died'
-            assert after and after[-1][1] == 0.0, f'{f}: no zero command after the sim died'
+            g.probe.wait_for(lambda f=f: any(c == 0.0 for _, c, _ in after(f, t_kill)), 3.0,
+                             f'a zero command from the {f} controller')
+        time.sleep(0.3)
+        for f in FINGERS:
+            rows = after(f, t_kill)
+            assert not applied_after(rows, t_kill + COMMAND_DEADLINE), (f, rows)
+            assert rows[-1][1] == 0.0, f'{f}: the last command after the sim died is not zero'
         # Control resumes when measurements return.
         g.stack.start('sim_plant_again', 'sim_plant', '-p', 'seed:=9')
         t_back = time.monotonic()
-        g.probe.wait_for(lambda: any(t > t_back and c != 0.0 for t, c in g.commands['left']),
+        g.probe.wait_for(lambda: any(c != 0.0 for _, c, _ in after('left', t_back)),
                          20.0, 'control to resume')
         for f in FINGERS:
             g.probe.wait_for(
@@ -125,10 +136,12 @@ def test_sim_plant_writes_its_timing_log_on_shutdown(tmp_path):
     path = tmp_path / 'timing.csv'
     try:
         stack.start('sim_plant', 'sim_plant', '-p', f'timing_log:={path}')
-        pub = probe.publisher(Float64, '/spa_gripper/left/pump_command')
+        pub = probe.publisher(JointState, '/spa_gripper/left/pump_command')
         started = time.monotonic()
         for _ in range(50):
-            pub.publish(Float64(data=20.0))
+            # Stamped now: the sample it answers is fresh on the plant's clock.
+            now = probe.node.get_clock().now().to_msg()
+            pub.publish(pump_command_message('left', 20.0, now))
             time.sleep(0.02)
     finally:
         probe.close()

@@ -81,7 +81,8 @@ def test_one_process_with_the_nodes_names_and_parameters_of_separate_ones(tmp_pa
 def test_ctrl_c_stops_the_composed_gripper_with_the_pumps_at_zero(tmp_path):
     stack = _composed(tmp_path, '--seed', '5')
     arm = Arm(stack.domain_id)
-    reliable = {f: arm.probe.record(Float64, f'{NS}/{f}/pump_command', 50, lambda m: m.data)
+    reliable = {f: arm.probe.record(JointState, f'{NS}/{f}/pump_command', 50,
+                                    lambda m: m.velocity[0])
                 for f in ('left', 'right')}
     try:
         pid = _pid_of_container(stack)

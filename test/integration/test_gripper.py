@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
-from .harness import next_domain_id, Probe, Stack
+from .harness import applied_after, next_domain_id, Probe, Stack, stamped_command
 
 NS = '/spa_gripper'
 
@@ -35,8 +36,8 @@ class Arm:
                                         qos_profile_sensor_data,
                                         lambda m: dict(zip(m.name, m.position)))
         self.states = self.probe.record(String, f'{NS}/state', _latched(), lambda m: m.data)
-        self.commands = {f: self.probe.record(Float64, f'{NS}/{f}/pump_command',
-                                              qos_profile_sensor_data, lambda m: m.data)
+        self.commands = {f: self.probe.record(JointState, f'{NS}/{f}/pump_command',
+                                              qos_profile_sensor_data, stamped_command)
                          for f in ('left', 'right')}
         self.forces = {f: self.probe.record(Float64, f'{NS}/{f}/contact_force', 50,
                                             lambda m: m.data) for f in ('left', 'right')}
@@ -195,21 +196,27 @@ def test_no_object_and_sensor_loss(tmp_path):
         assert not reply.success and 'FAULT' in reply.message, reply.message
         arm.probe.wait_for(lambda: arm.state() == 'FAULT', 2.0, 'state FAULT')
 
-        def late(f: str) -> list:
+        def after(f: str, t: float) -> list:
             with arm.probe.lock:
-                return [c for t, c in arm.commands[f] if t > t_kill + 0.3]
+                return [(arrived, c, measured) for arrived, (c, measured) in arm.commands[f]
+                        if arrived > t]
 
-        # A controller's publish to the killed plant's reader can block for Fast DDS's
-        # shared-memory port health check (about 1 s; rmw_fastrtps keeps SHM on under
-        # LOCALHOST discovery, so it cannot be switched off here): its zero commands may
-        # then start a second late (seen once in four full runs).  On a rig the firmware's
-        # 200 ms command watchdog stops the pump meanwhile.  What must hold: zeros come,
-        # and nothing but zeros after the kill.
-        arm.probe.wait_for(lambda: late('left') and late('right'), 3.0,
+        # A controller's publish to the killed plant's reader can block (Fast DDS's
+        # shared-memory port check, about 1 s), so a non-zero command computed before the
+        # kill may arrive a second late.  What must hold is that no consumer could apply
+        # it: every command answers a sample taken before the kill, so under the deadline
+        # rule (the plant's and the driver's, PumpCommandGate) nothing non-zero acts from
+        # the kill + the deadline on, however late it arrives; and zeros come.
+        arm.probe.wait_for(lambda: any(c == 0.0 for _, c, _ in after('left', t_kill)) and
+                           any(c == 0.0 for _, c, _ in after('right', t_kill)), 3.0,
                            'zero commands from both controllers')
         time.sleep(0.3)
         for f in ('left', 'right'):
-            assert all(c == 0.0 for c in late(f)), (f, late(f))
+            rows = after(f, t_kill)
+            applied = applied_after(rows, t_kill + COMMAND_DEADLINE)
+            assert not applied, (f, applied)
+            answered = [measured - t_kill for _, c, measured in rows if c != 0.0]
+            assert all(m < 0.05 for m in answered), (f, answered)
         assert stack.alive() == ['controller_left', 'controller_right', 'coordinator']
     finally:
         arm.close()
@@ -286,7 +293,8 @@ def test_a_double_sigint_ends_every_node_cleanly_with_the_pumps_at_zero(tmp_path
     stack = Stack(domain, tmp_path)
     _start_gripper(stack, seed=1)
     arm = Arm(domain)
-    reliable = {f: arm.probe.record(Float64, f'{NS}/{f}/pump_command', 50, lambda m: m.data)
+    reliable = {f: arm.probe.record(JointState, f'{NS}/{f}/pump_command', 50,
+                                    lambda m: m.velocity[0])
                 for f in ('left', 'right')}
     try:
         pub = arm.probe.publisher(Float64, f'{NS}/command')
@@ -407,7 +415,7 @@ def test_command_moves_both_fingers_in_sync_and_stop_holds_at_once(gripper):
     assert arm.state() == 'STOPPED'
     for f in ('left', 'right'):
         with arm.probe.lock:
-            after = [c for t, c in arm.commands[f] if t > t_stop + 0.1]
+            after = [c for t, (c, _) in arm.commands[f] if t > t_stop + 0.1]
         assert after and all(c == 0.0 for c in after), (f, after[:5])
 
 

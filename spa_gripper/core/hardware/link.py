@@ -4,14 +4,18 @@
 The host's side of the serial link (ROS-free): frames in, readings out, pump frames back.
 
 :class:`HostLink` owns the decoder, converts SENSOR frames with the per-finger
-calibrations, tracks sequence gaps and link age, and builds PUMP frames in
-which a finger whose command is older than ``command_timeout`` gets zero.
-The ``sensor_driver`` node only moves bytes and messages around it.
+calibrations, aligns the device clock (again after a device restart), tracks sequence
+gaps, link age and the :class:`LinkState`, and builds PUMP frames in which a finger's
+speed is zero unless its command answers a measurement younger than
+``command_deadline`` (and arrived within ``command_timeout``), and every speed is
+zero while the device is not accepted or not seen.  The ``sensor_driver`` node only
+moves bytes and messages around it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 import math
 import struct
 from typing import List, Optional, Sequence, Tuple
@@ -21,6 +25,7 @@ from spa_gripper.core.hardware.protocol import (
     check_payload_length, decode_error, decode_sensor, decode_status, decode_version,
     DecoderStats, DeviceError, DeviceStatus, DeviceVersion, encode_frame, encode_pump,
     FrameDecoder, FrameType, ProtocolError, VERSION)
+from spa_gripper.core.model.command_gate import COMMAND_DEADLINE, PumpCommandGate
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.parameters import field_specs, ParameterSpec
 
@@ -64,6 +69,9 @@ class LinkCounters:
     hellos_sent: int = 0
     pump_frames_sent: int = 0
     stale_command_zeroed: int = 0
+    late_commands_refused: int = 0
+    expired_commands: int = 0
+    device_restarts: int = 0
 
     def add_decoder(self, stats: DecoderStats) -> None:
         """Fold a finished decoder's counters in."""
@@ -76,35 +84,85 @@ class LinkCounters:
 
 class DeviceClock:
     """
-    Device time (u32 us, wrapping) to host time, aligned once per link.
+    Device time (u32 us, wrapping) to host time, on the lower envelope of the delays.
 
-    The offset is the smallest ``received - device time`` seen (the least-delayed
-    sample), allowed to grow by ``drift`` (fraction of elapsed time, 100 ppm) so a
-    device clock slower than the host's is followed too.
+    Each sample gives ``candidate = received - device time``: the true offset plus that
+    sample's transport delay.  The offset is the line under the smallest candidates of
+    ``bucket``-long slices of the last ``window`` s of host time, its slope fitted to
+    those minima (clipped to +-``max_rate_error``).  A device whose clock runs slower or
+    faster than the host's (a resonator off by 0.5 %, a simulated device behind real
+    time) is followed, while samples the host read late in a burst (a host stall) keep
+    their true, old stamps: the slope is fitted only to finished slices, so a burst
+    cannot tilt the line it is judged by.
     """
 
-    def __init__(self, drift: float = 1e-4) -> None:
-        self.drift = drift
-        self.offset: Optional[float] = None
+    def __init__(self, window: float = 2.0, bucket: float = 0.1,
+                 max_rate_error: float = 0.5) -> None:
+        self.window = window
+        self.bucket = bucket
+        self.max_rate_error = max_rate_error
+        self.offset: Optional[float] = None      # the offset at the last sample, s
+        self.slope = 0.0                         # offset change per device second
         self._last_raw: Optional[int] = None
         self._wraps = 0
-        self._last_received = math.nan
+        # Per slice: [host time it began, device time at its minimum, minimum candidate].
+        self._minima: List[List[float]] = []
 
-    def stamp(self, device_time_us: int, received: float) -> float:
-        """Return the host time (s) at which the device took a sample."""
+    def device_seconds(self, device_time_us: int) -> float:
+        """Return the unwrapped device time of ``device_time_us``, s (call in order)."""
         if self._last_raw is not None and device_time_us < self._last_raw and \
                 self._last_raw - device_time_us > 0x80000000:
             self._wraps += 1
         self._last_raw = device_time_us
-        device = (device_time_us + (self._wraps << 32)) * 1e-6
+        return (device_time_us + (self._wraps << 32)) * 1e-6
+
+    def stamp(self, device_time_us: int, received: float) -> float:
+        """Return the host time (s) at which the device took a sample."""
+        device = self.device_seconds(device_time_us)
         candidate = received - device
-        if self.offset is None:
-            self.offset = candidate
-        else:
-            self.offset = min(self.offset + self.drift * (received - self._last_received),
-                              candidate)
-        self._last_received = received
+        minima = self._minima
+        if not minima or received - minima[-1][0] >= self.bucket:
+            minima.append([received, device, candidate])
+            # Keep the last finished slice whatever its age: after a long host stall it
+            # is what tells the burst's old samples from fresh ones.
+            while len(minima) > 2 and received - minima[0][0] > self.window:
+                minima.pop(0)
+            self.slope = self._fit(minima[:-1])
+        elif candidate < minima[-1][2]:
+            minima[-1][1:] = [device, candidate]
+        # The line of this slope under every slice's minimum, evaluated at this sample.
+        self.offset = min(c + self.slope * (device - d) for _, d, c in minima)
         return device + self.offset
+
+    def _fit(self, points: List[List[float]]) -> float:
+        """Least-squares slope of candidate over device time, clipped; 0 below 2 points."""
+        if len(points) < 2:
+            return 0.0
+        n = len(points)
+        mean_d = sum(p[1] for p in points) / n
+        mean_c = sum(p[2] for p in points) / n
+        var = sum((p[1] - mean_d) ** 2 for p in points)
+        if var <= 0.0:
+            return 0.0
+        slope = sum((p[1] - mean_d) * (p[2] - mean_c) for p in points) / var
+        return min(max(slope, -self.max_rate_error), self.max_rate_error)
+
+
+class LinkState(Enum):
+    """What the serial link is doing, as the driver reports it."""
+
+    DISCONNECTED = 'disconnected'   # no port open
+    CONNECTED = 'connected'         # port open, no compatible VERSION or no frames yet
+    STREAMING = 'streaming'         # readings published within the link timeout
+    DROPPING = 'dropping'           # SENSOR frames arrive, but too old to publish
+    REJECTING = 'rejecting'         # frames arrive, but their payloads are rejected
+    INCOMPATIBLE = 'incompatible'   # the device speaks another protocol or finger count
+    STALE = 'stale'                 # no SENSOR frame for the link timeout
+
+    @property
+    def publishing(self) -> bool:
+        """Whether readings reach the topics in this state."""
+        return self is LinkState.STREAMING
 
 
 class HostLink:
@@ -121,15 +179,19 @@ class HostLink:
         Motor speed limit, rad/s; commands are clipped to it here, the lowest
         layer on the host.
     command_timeout : float
-        A finger whose last command is older than this is sent zero, s.
+        A finger whose last command arrived longer ago than this is sent zero, s.
     hello_interval : float
         HELLO is repeated this often until a VERSION arrives, s.
+    command_deadline : float
+        A finger's non-zero command is sent only while the measurement it answers
+        is younger than this, s.
 
     """
 
     def __init__(self, flex: Sequence[FlexCalibration], pressure: Sequence[PressureCalibration],
                  max_speed: float, command_timeout: float = 0.2,
-                 hello_interval: float = 0.5) -> None:
+                 hello_interval: float = 0.5,
+                 command_deadline: float = COMMAND_DEADLINE) -> None:
         if len(flex) != len(pressure) or not flex:
             raise ValueError('one flex and one pressure calibration per finger')
         if not math.isfinite(max_speed) or max_speed <= 0.0:
@@ -152,8 +214,11 @@ class HostLink:
         self.last_hello = -math.inf
         self._last_sequence: Optional[int] = None
         self._sequence = 0
-        self._commands = [0.0] * len(flex)
-        self._command_times = [-math.inf] * len(flex)
+        self.gate = PumpCommandGate(len(flex), command_deadline, max_speed, command_timeout)
+        self.port_open = False
+        self.last_published = -math.inf          # host time the last reading was returned
+        self.last_dropped_age = math.nan         # the last dropped reading's age, s
+        self._last_device_time: Optional[int] = None
 
     @property
     def fingers(self) -> int:
@@ -166,20 +231,30 @@ class HostLink:
         return self.version is not None and not self.version_problem
 
     def restart(self) -> None:
-        """Start a new connection: fresh decoder, clock and session; counters kept."""
+        """Start a new connection (the port was opened): fresh decoder and session."""
         self.counters.add_decoder(self.decoder.stats)
         self.decoder = FrameDecoder()
         self._last_sequence = None
         self.disconnect()
-        self.clock = DeviceClock()
+        self.port_open = True
         self.last_hello = -math.inf
 
     def disconnect(self) -> None:
-        """Forget what the device said: a closed port has no version and no status."""
+        """The port closed: forget what the device said and hold every pump at zero."""
+        self.port_open = False
+        self._device_restarted()
+
+    def _device_restarted(self) -> None:
+        """A new device session: no version, status or clock alignment; pumps at zero."""
         self.version = None
         self.version_problem = ''
         self.device_status = None
         self.last_reading = None
+        self.last_published = -math.inf
+        self.clock = DeviceClock()
+        self._last_device_time = None
+        self.last_hello = -math.inf
+        self.gate.zero()
 
     def decoder_counters(self) -> LinkCounters:
         """Return the counters including the live decoder's."""
@@ -194,7 +269,10 @@ class HostLink:
 
         Nothing is returned before a compatible VERSION arrived. A reading sampled more
         than ``max_age`` s before ``now`` (by the device clock: the host stalled and the
-        port buffered it) is dropped and counted, not returned with a fresh stamp.
+        port buffered it) is dropped and counted, not returned with a fresh stamp.  A
+        device that restarted (its sequence jumped back, or its clock did without a
+        wrap) starts a new device session: the clock is aligned afresh, the version
+        asked again (HELLO) and the pumps held at zero until it answers.
         """
         readings = []
         for frame in self.decoder.feed(data):
@@ -209,6 +287,7 @@ class HostLink:
                     self.counters.lost_frames += gap
                 else:
                     self.counters.sequence_resets += 1  # the device restarted its count
+                    self._restart_detected()
             self._last_sequence = frame.sequence
             try:
                 reading = self._take(frame, now)
@@ -222,10 +301,17 @@ class HostLink:
             self.last_reading = reading
             if now - reading.stamp > max_age:
                 self.counters.stale_dropped += 1
+                self.last_dropped_age = now - reading.stamp
                 continue
             if self.compatible:
+                self.last_published = now
                 readings.append(reading)
         return readings
+
+    def _restart_detected(self) -> None:
+        """The device restarted on an open port (brown-out, watchdog reset, DTR toggle)."""
+        self.counters.device_restarts += 1
+        self._device_restarted()
 
     def _take(self, frame, now: float) -> Optional[Reading]:
         kind = frame.frame_type
@@ -259,6 +345,13 @@ class HostLink:
         if len(sample.flex_raw) != self.fingers:
             raise ProtocolError(f'SENSOR frame with {len(sample.flex_raw)} fingers, '
                                 f'{self.fingers} configured')
+        last = self._last_device_time
+        if last is not None and sample.device_time_us < last and \
+                last - sample.device_time_us < 0x80000000:
+            # The clock went back without a wrap (and the sequence did not say so): a
+            # restart all the same; this sample is the new session's first.
+            self._restart_detected()
+        self._last_device_time = sample.device_time_us
         faults = []
         for flex, pressure, flex_raw, pressure_raw in zip(
                 self.flex, self.pressure, sample.flex_raw, sample.pressure_raw):
@@ -277,14 +370,38 @@ class HostLink:
         """Seconds since the last SENSOR reading (inf before the first)."""
         return math.inf if self.last_reading is None else now - self.last_reading.received
 
+    def state(self, now: float, link_timeout: float) -> LinkState:
+        """Return what the link is doing at ``now`` (``link_timeout``: the stale limit, s)."""
+        if not self.port_open:
+            return LinkState.DISCONNECTED
+        if self.version_problem:
+            return LinkState.INCOMPATIBLE
+        if now - self.last_published <= link_timeout:
+            return LinkState.STREAMING
+        if self.age(now) <= link_timeout:
+            # Frames arrive: usable once a VERSION came, unless every one is dropped.
+            if self.compatible and self.counters.stale_dropped and \
+                    self.last_reading is not None and \
+                    now - self.last_reading.received <= link_timeout:
+                return LinkState.DROPPING
+            return LinkState.CONNECTED
+        if now - self.last_rejected_time <= link_timeout:
+            return LinkState.REJECTING
+        return LinkState.STALE if self.last_reading is not None else LinkState.CONNECTED
+
     def hello_due(self, now: float) -> bool:
         """Whether to (re)send HELLO now: no VERSION yet and the interval passed."""
         return self.version is None and now - self.last_hello >= self.hello_interval
 
     # -- downstream ----------------------------------------------------------------------
-    def set_command(self, finger: int, speed: float, now: float) -> float:
+    def set_command(self, finger: int, speed: float, now: float,
+                    measured_at: Optional[float] = None) -> float:
         """
-        Take a pump command (rad/s) for finger index ``finger``; return it as clipped.
+        Take a pump command (rad/s) for finger index ``finger``; return the speed in force.
+
+        ``measured_at`` is the host time (s) of the measurement the command answers
+        (default ``now``); past ``command_deadline`` a non-zero command is held at
+        zero and counted.
 
         Raises
         ------
@@ -292,25 +409,19 @@ class HostLink:
             For a non-finite speed or an unknown finger; nothing changes.
 
         """
-        if not 0 <= finger < self.fingers:
-            raise ValueError(f'finger index {finger} outside 0..{self.fingers - 1}')
-        speed = float(speed)
-        if not math.isfinite(speed):
-            raise ValueError(f'pump command must be finite, got {speed}')
-        speed = min(max(speed, -self.max_speed), self.max_speed)
-        self._commands[finger] = speed
-        self._command_times[finger] = now
+        before = self.gate.counters.late_refused
+        speed = self.gate.take(finger, speed, now if measured_at is None else measured_at, now)
+        self.counters.late_commands_refused += self.gate.counters.late_refused - before
         return speed
 
     def commands(self, now: float) -> List[float]:
         """Return the speeds to send now: zero for a finger whose command went stale."""
-        out = []
-        for i, stamp in enumerate(self._command_times):
-            if now - stamp > self.command_timeout and self._commands[i] != 0.0:
-                # Counted once per stale command: the command is forgotten, not re-zeroed.
-                self.counters.stale_command_zeroed += 1
-                self._commands[i] = 0.0
-            out.append(self._commands[i])
+        gate = self.gate.counters
+        expired, timed_out = gate.expired, gate.timed_out
+        out = self.gate.speeds(now)
+        self.counters.expired_commands += gate.expired - expired
+        # Counted once per stale command: the command is forgotten, not re-zeroed.
+        self.counters.stale_command_zeroed += gate.timed_out - timed_out
         return out
 
     def _frame(self, frame_type: int, payload: bytes = b'') -> bytes:
@@ -321,12 +432,14 @@ class HostLink:
         """
         Return the PUMP frame for ``now``.
 
-        With ``link_timeout`` given, every speed is zero while no SENSOR frame
-        came for that long: the host never drives pumps it cannot see.
+        Every speed is zero while the device is not accepted (no VERSION yet, or an
+        incompatible one) and, with ``link_timeout`` given, while no SENSOR frame came
+        for that long: the host never drives pumps it cannot see.
         """
         self.counters.pump_frames_sent += 1
         speeds = self.commands(now)
-        if link_timeout is not None and self.age(now) > link_timeout:
+        if not self.compatible or (link_timeout is not None and self.age(now) > link_timeout):
+            self.gate.zero()
             speeds = [0.0] * len(speeds)
         return self._frame(FrameType.PUMP, encode_pump(speeds))
 
@@ -354,8 +467,12 @@ DRIVER_PARAMETERS = (
                   choices=FINGERS, read_only=True),
     ParameterSpec('command_rate', 'double', 100.0, 'Hz', 'PUMP frame rate.', 1.0, 1000.0,
                   read_only=True),
-    ParameterSpec('command_timeout', 'double', 0.2, 's', 'Pump commands older than this are '
-                  'sent as zero.', 0.01, 5.0, read_only=True),
+    ParameterSpec('command_timeout', 'double', 0.2, 's', 'Pump commands received longer ago '
+                  'than this are sent as zero.', 0.01, 5.0, read_only=True),
+    ParameterSpec('command_deadline', 'double', COMMAND_DEADLINE, 's', 'A non-zero pump command '
+                  'is sent only while the measurement it answers (its stamp) is younger than '
+                  'this; otherwise the pump is held at zero and the command counted.', 0.005,
+                  1.0, read_only=True),
     ParameterSpec('link_timeout', 'double', 0.1, 's', 'No SENSOR frame this long: link stale, '
                   'stop publishing, send zero speeds.', 0.01, 5.0, read_only=True),
     ParameterSpec('reconnect_interval', 'double', 0.5, 's', 'Time between attempts to reopen '

@@ -6,9 +6,11 @@ Step experiments in rosbag2 bags (sqlite3 or mcap), read and written with ``rosb
 No ROS installation is needed: ``rosbags`` carries the Jazzy message definitions.
 The topics are the public contract: ``joint_states`` (sensor_msgs/JointState),
 ``<finger>/pressure`` (sensor_msgs/FluidPressure, *absolute* Pa) and
-``<finger>/pump_command`` (std_msgs/Float64, rad/s), under any namespace.
+``<finger>/pump_command`` (sensor_msgs/JointState velocity, rad/s; std_msgs/Float64 in older
+bags), under any namespace.
 Angle and pressure are aligned on the header stamps; the pump command, which has
-no header, is taken at its log time and held until the next one.
+stamp names the sample it answers, not when it acted, is taken at its log time and held
+until the next one.
 """
 
 from __future__ import annotations
@@ -126,7 +128,9 @@ def load_bag(path: Union[str, Path], finger: str = 'left', name: Optional[str] =
                             msg.position[list(msg.name).index(joint)])))
                 elif conn.topic == wanted['pressure']:
                     pressures.append((_stamp(msg.header.stamp), float(msg.fluid_pressure)))
-                else:
+                elif hasattr(msg, 'velocity'):   # sensor_msgs/JointState, velocity rad/s
+                    commands.append((stamp_ns * 1e-9, float(msg.velocity[0])))
+                else:                            # std_msgs/Float64 (bags before the stamps)
                     commands.append((stamp_ns * 1e-9, float(msg.data)))
     except IdentificationError:
         raise
@@ -171,7 +175,6 @@ def write_bag(path: Union[str, Path], finger: str, joints: Sequence[Tuple[float,
     types = store.types
     JointState = types['sensor_msgs/msg/JointState']
     FluidPressure = types['sensor_msgs/msg/FluidPressure']
-    Float64 = types['std_msgs/msg/Float64']
     Header = types['std_msgs/msg/Header']
     Time = types['builtin_interfaces/msg/Time']
     plugin = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}[storage]
@@ -194,11 +197,15 @@ def write_bag(path: Union[str, Path], finger: str, joints: Sequence[Tuple[float,
                             variance=0.0)
         events.append((int(round(t * 1e9)), f'{finger}/pressure', msg))
     for t, value in commands:
-        events.append((int(round(t * 1e9)), f'{finger}/pump_command', Float64(data=value)))
+        msg = JointState(header=header(t, ''), name=[f'{finger}_pump_motor'],
+                         position=np.array([], dtype=np.float64),
+                         velocity=np.array([value], dtype=np.float64),
+                         effort=np.array([], dtype=np.float64))
+        events.append((int(round(t * 1e9)), f'{finger}/pump_command', msg))
     events.sort(key=lambda e: e[0])
     msgtypes = {'joint_states': JointState.__msgtype__,
                 f'{finger}/pressure': FluidPressure.__msgtype__,
-                f'{finger}/pump_command': Float64.__msgtype__}
+                f'{finger}/pump_command': JointState.__msgtype__}
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         conns: Dict[str, object] = {
             topic: writer.add_connection(f'{namespace}/{topic}', msgtype, typestore=store)

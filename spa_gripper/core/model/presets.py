@@ -62,7 +62,7 @@ def config_dir() -> Path:
     override = os.environ.get('SPA_GRIPPER_CONFIG_DIR')
     if override:
         return Path(override)
-    source = Path(__file__).resolve().parents[2] / 'config'
+    source = Path(__file__).resolve().parents[3] / 'config'
     try:
         from ament_index_python.packages import get_package_share_directory
         share = Path(get_package_share_directory(PACKAGE)) / 'config'

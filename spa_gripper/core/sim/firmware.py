@@ -92,6 +92,30 @@ class DeviceModel:
         # The plant's own command watchdog would hide a broken device watchdog.
         self.plant.command_timeout = math.inf
         self.last_pump_time: Optional[float] = None
+        # The device clock: host time since its last reset, times a rate (a resonator or
+        # crystal off by some parts per million, or more).
+        self.clock_origin = 0.0
+        self.clock_rate = 1.0
+
+    def reset(self, now: float) -> None:
+        """Restart the device as a brown-out or a watchdog reset does: sequence 1, clock 0."""
+        self.decoder = FrameDecoder()
+        self.counters = DeviceCounters()
+        self.speeds = [0.0] * len(self.plant.names)
+        self.last_valid = -math.inf
+        self.tripped = False
+        self.sequence = 0
+        self.status_flags = 0
+        self._last_status = -math.inf
+        self._last_error = {}
+        self._interlock_trips = 0
+        self._interlocking = [False] * len(self.plant.names)
+        self.last_pump_time = None
+        self.clock_origin = now
+
+    def device_time_us(self, now: float) -> int:
+        """Return the device clock at host time ``now``: u32 microseconds since reset."""
+        return int((now - self.clock_origin) * self.clock_rate * 1e6) & 0xFFFFFFFF
 
     @property
     def fingers(self) -> int:
@@ -219,7 +243,7 @@ class DeviceModel:
                 out += self._error(ErrorCode.PRESSURE_SENSOR, i, now)
         flags = self._flags()
         self.status_flags = 0
-        sample = SensorSample(int(now * 1e6) & 0xFFFFFFFF, flags,
+        sample = SensorSample(self.device_time_us(now), flags,
                               tuple(m.flex_raw for m in meas), tuple(pressure_raw))
         self.counters.sensor_frames += 1
         out.append(self._frame(FrameType.SENSOR, encode_sensor(sample)))

@@ -29,6 +29,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from scipy.linalg import expm
 from spa_gripper.core.errors import ModelParameterError
+from spa_gripper.core.model.command_gate import COMMAND_DEADLINE, PumpCommandGate
 from spa_gripper.core.model.finger import ActuatorDesign, bending_rows, FINGERS
 from spa_gripper.core.model.pump import SyringePump
 from spa_gripper.core.model.units import PSI, STANDARD_GRAVITY
@@ -400,6 +401,10 @@ class GripperPlant:
         Sensor characteristics.
     command_timeout : float
         A command older than this stops the motor, s.
+    command_deadline : float
+        A non-zero command applies only while the measurement it answers (its
+        ``measured_at``) is younger than this, s (inf: no deadline, as in-process
+        callers that measure and command in one step).
     substep : float
         Integration sub-step, s.
     pressure_limit : float, optional
@@ -420,6 +425,7 @@ class GripperPlant:
                  truths: Optional[Sequence[FingerTruth]] = None,
                  sensor_model: Optional[SensorModel] = None,
                  command_timeout: float = 0.2, substep: float = 0.001,
+                 command_deadline: float = math.inf,
                  pressure_limit: Optional[float] = None,
                  static_gain_scales: Optional[Sequence[float]] = None,
                  motor_time_constant: Optional[float] = None) -> None:
@@ -454,11 +460,10 @@ class GripperPlant:
         self.names: Tuple[str, ...] = tuple(finger_names)
         self.fingers = [FingerPlant(t, pump, substep) for t in truths]
         self.sensors = Sensors(sensor_model or SensorModel(), rng)
-        self.command_timeout = command_timeout
+        self.gate = PumpCommandGate(len(self.names), command_deadline, pump.max_motor_speed,
+                                    command_timeout)
         self.time = 0.0
         self._unintegrated = 0.0   # with an object: time not yet sub-stepped, s
-        self._commands = [0.0] * len(self.names)
-        self._command_times = [-math.inf] * len(self.names)
         self.obj: Optional[GraspObject] = None
         self.object_offset = 0.0        # m, toward the right finger
         self.lifting = False
@@ -494,9 +499,19 @@ class GripperPlant:
         except ValueError:
             raise KeyError(f'unknown finger {name!r}; fingers are {list(self.names)}') from None
 
-    def set_command(self, name: str, motor_speed: float, stamp: Optional[float] = None) -> None:
+    @property
+    def command_timeout(self) -> float:
+        """A command received longer ago than this stops the motor, s (the watchdog)."""
+        return math.inf if self.gate.timeout is None else self.gate.timeout
+
+    @command_timeout.setter
+    def command_timeout(self, value: float) -> None:
+        self.gate.timeout = None if value == math.inf else value
+
+    def set_command(self, name: str, motor_speed: float,
+                    measured_at: Optional[float] = None) -> float:
         """
-        Take a pump command for finger ``name``.
+        Take a pump command for finger ``name``; return the speed now in force.
 
         Parameters
         ----------
@@ -504,8 +519,9 @@ class GripperPlant:
             Finger name.
         motor_speed : float
             Motor speed, rad/s (positive pressurizes); clipped to the motor limit.
-        stamp : float, optional
-            Plant time the command was received, s (now by default).
+        measured_at : float, optional
+            Plant time of the measurement the command answers, s (now by default).
+            Past ``command_deadline`` a non-zero command holds the motor at zero.
 
         Raises
         ------
@@ -519,20 +535,16 @@ class GripperPlant:
         value = float(motor_speed)
         if not math.isfinite(value):
             raise ValueError(f'pump command for {name} must be finite, got {value}')
-        limit = self.pump.max_motor_speed
-        self._commands[i] = min(max(value, -limit), limit)
-        self._command_times[i] = self.time if stamp is None else stamp
+        return self.gate.take(i, value, self.time if measured_at is None else measured_at,
+                              self.time)
 
     def command(self, name: str) -> float:
-        """Return the command in force for ``name`` (0 when stale), rad/s."""
-        i = self.index(name)
-        if self.time - self._command_times[i] > self.command_timeout:
-            return 0.0
-        return self._commands[i]
+        """Return the command in force for ``name`` (0 when stale or expired), rad/s."""
+        return self.gate.speed(self.index(name), self.time)
 
     def command_is_stale(self, name: str) -> bool:
         """Whether finger ``name``'s last command is older than the timeout."""
-        return self.time - self._command_times[self.index(name)] > self.command_timeout
+        return self.gate.received_age(self.index(name), self.time) > self.command_timeout
 
     def advance(self, duration: float) -> None:
         """Advance every finger by ``duration`` seconds under the commands in force."""
@@ -600,6 +612,10 @@ SIM_PLANT_PARAMETERS = (
                   1000.0, read_only=True),
     ParameterSpec('command_timeout', 'double', 0.2, 's', 'A pump command older than this '
                   'stops the motor (the firmware watchdog).', 0.01, 5.0, read_only=True),
+    ParameterSpec('command_deadline', 'double', COMMAND_DEADLINE, 's', 'A non-zero pump '
+                  'command applies only while the sample it answers (its stamp) is younger '
+                  'than this; otherwise the motor is held at zero and the command counted.',
+                  0.005, 1.0, read_only=True),
     ParameterSpec('fingers', 'string_array', FINGERS, '', 'The simulated fingers.',
                   choices=FINGERS, read_only=True),
     ParameterSpec('object', 'string', '', '', 'Object placed between the fingers (empty: none).',
