@@ -5,7 +5,7 @@
 import math
 
 import pytest
-from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.errors import InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.sim.grasp_trials import run_grasp
@@ -319,3 +319,59 @@ def test_commanded_moves_and_release_are_shaped_and_stay_in_sync(designs, pump):
     assert len(shaped) == 2 and len(smooth) == 2
     assert shaped[0] < smooth[0] and shaped[1] < smooth[1], (shaped, smooth)
     assert sync < math.radians(5.0)
+
+
+def test_a_command_during_a_short_stale_spell_waits_for_it_and_then_runs(designs, pump):
+    c = _fed(designs, pump)
+    for k in range(1, 10):
+        _feed(c, 0.01 * k)
+        c.step(0.01 * k)
+    c.controller_report('left', ControllerState.STALE, 0.1)   # a 0.2 s gap in its samples
+    with pytest.raises(NotReadyYet) as err:
+        c.grasp(0.12)
+    assert err.value.until == pytest.approx(0.1 + c.config.controller_grace)
+    assert c.command(math.radians(30.0), 0.12, wait=True) is False
+    assert c.state == IDLE and c.pending_command is not None
+    c.step(0.2)
+    assert c.state == IDLE
+    _feed(c, 0.3)                                             # running again
+    c.step(0.3)
+    assert c.state == MOVING and c.pending_command is None and not c.refusals
+
+
+def test_a_command_through_a_spell_longer_than_the_grace_is_refused_with_the_reason(
+        designs, pump):
+    c = _fed(designs, pump)
+    _feed(c, 0.1)
+    c.controller_report('right', ControllerState.STALE, 0.1)
+    assert c.command(math.radians(30.0), 0.15, wait=True) is False
+    t = 0.15
+    while c.pending_command is not None and t < 2.0:
+        t += 0.01
+        for f in ('left', 'right'):
+            c.measure(f, 0.0, 0.0, t)
+            c.controller_output(f, t)
+        c.step(t)
+    assert t == pytest.approx(0.1 + c.config.controller_grace, abs=0.011)
+    assert len(c.refusals) == 1 and 'right controller STALE' in c.refusals[0], c.refusals
+    assert c.state == FAULT    # a controller not running past its grace
+
+
+def test_recover_leaves_fault_once_its_causes_are_gone_and_names_those_that_remain(
+        designs, pump):
+    c = _fed(designs, pump)
+    c.grasp(0.0)
+    for k in range(1, 80):   # nothing measured for 0.8 s
+        c.step(k * 0.01)
+    assert c.state == FAULT
+    with pytest.raises(InvalidReferenceError, match='still in FAULT: .*no fresh measurements'):
+        c.recover(0.8)
+    assert c.state == FAULT
+    _feed(c, 0.81)           # measurements back, controllers holding their pumps at zero
+    c.recover(0.81)
+    assert c.state == IDLE and 'recovered from FAULT' in c.message
+    with pytest.raises(InvalidReferenceError, match='not in FAULT'):
+        c.recover(0.82)
+    _feed(c, 0.83)
+    c.command(math.radians(10.0), 0.83)
+    assert c.state == MOVING

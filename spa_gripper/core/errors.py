@@ -27,6 +27,19 @@ class InvalidReferenceError(SpaGripperError, ValueError):
     """A setpoint or reference is not finite or outside the finger's range."""
 
 
+class NotReadyYet(InvalidReferenceError):
+    """
+    Refused for now: a spell shorter than the grace (a controller STALE, a sample gap).
+
+    ``until`` is the time (s, the caller's clock) up to which the request may wait and
+    be tried again; past it the refusal stands.
+    """
+
+    def __init__(self, message: str, until: float) -> None:
+        super().__init__(message)
+        self.until = until
+
+
 class IdentificationError(SpaGripperError, ValueError):
     """Recorded data cannot be identified (malformed, no step, a fit that failed)."""
 

@@ -16,8 +16,13 @@ from the bending deficit, 0 without contact) and /diagnostics.
 It reports STARTING, and refuses ``command`` and ``grasp``, until both
 controllers say RUNNING on ``<finger>/controller_state`` and are seen
 commanding their pumps (``<finger>/pump_command``); afterwards a controller
-that stops running puts the gripper in FAULT.  The logic lives in
-:mod:`spa_gripper.core.grasp.coordinator`.
+that stops running for longer than ``controller_grace`` puts the gripper in
+FAULT, and ``recover`` takes it back to IDLE once the causes are gone (or says
+which remain).  A request that comes during a shorter spell (a controller STALE,
+a gap in the samples) waits for it to pass, up to the grace, and then runs or is
+refused; a refused topic ``command`` is published on ``refusals`` (it has no
+reply), and an action goal that would be refused is rejected with the reason.
+The logic lives in :mod:`spa_gripper.core.grasp.coordinator`.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.trajectory import FingerReference
-from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.errors import InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.actions import GoalReport, GoalStatus, GoalTracker, GripperGoal
 from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
@@ -64,12 +69,15 @@ REPEAT_PERIOD = 1.0
 """s: an unchanged reference is re-sent this often (a restarted controller gets it)."""
 
 TOPICS = [
-    'sub command (std_msgs/Float64, rad); services grasp, release, stop (std_srvs/Trigger)',
+    'sub command (std_msgs/Float64, rad); services grasp, release, stop, recover '
+    '(std_srvs/Trigger); actions gripper_cmd (control_msgs/GripperCommand), '
+    'parallel_gripper_cmd (control_msgs/ParallelGripperCommand)',
     'sub joint_states, <finger>/pressure, <finger>/controller_state, <finger>/pump_command',
     'pub <finger>/reference (trajectory_msgs/JointTrajectoryPoint)',
     'pub state (std_msgs/String, transient_local): STARTING, IDLE, MOVING, CLOSING, HOLDING, '
     'OPENING, NO_OBJECT, FAULT, STOPPED',
     'pub <finger>/contact_force (std_msgs/Float64, N), /diagnostics',
+    'pub refusals (std_msgs/String): each refused topic command, with its reason',
 ]
 
 
@@ -103,6 +111,7 @@ class CoordinatorNode(Node):
         self.ref_pubs = {f: self.create_publisher(JointTrajectoryPoint, f'{f}/reference',
                                                   RELIABLE) for f in FINGERS}
         self.state_pub = self.create_publisher(String, 'state', LATCHED)
+        self.refusal_pub = self.create_publisher(String, 'refusals', RELIABLE)
         self.force_pubs = {f: self.create_publisher(Float64, f'{f}/contact_force', RELIABLE)
                            for f in FINGERS}
         self._last_forces: Dict[str, Tuple[float, float]] = {}
@@ -163,12 +172,37 @@ class CoordinatorNode(Node):
         self.core.controller_output(finger, time.monotonic())
 
     def _on_command(self, msg: Float64) -> None:
+        # A short spell (a controller STALE, a sample gap) defers the command: the loop
+        # starts it once the spell passes, or refuses it then (core.refusals).
         try:
             with self.changed:
-                self.core.command(msg.data, time.monotonic())
+                self.core.command(msg.data, time.monotonic(), wait=True)
         except InvalidReferenceError as err:
-            self.rejected += 1
-            self.get_logger().warning(f'rejected command: {err}')
+            self._refuse(f'command {msg.data!r} rad refused: {err}')
+
+    def _refuse(self, text: str) -> None:
+        """Log a refused topic command and publish it on ``refusals`` (it has no reply)."""
+        self.rejected += 1
+        self.get_logger().warning(f'rejected command: {text}')
+        self.refusal_pub.publish(String(data=text))
+
+    def start_when_ready(self, start, what: str):
+        """
+        Call ``start(now)`` under the lock; through a short spell, wait and try again.
+
+        Call with ``self.changed`` held.  A spell within the grace (NotReadyYet) is waited
+        out on the loop's notifications up to its ``until``; then the refusal stands.
+        """
+        while True:
+            try:
+                return start(time.monotonic())
+            except NotReadyYet as err:
+                left = err.until - time.monotonic()
+                if left <= 0.0:
+                    raise
+                self.get_logger().info(f'{what} waits up to {left:.2f} s: {err}',
+                                       throttle_duration_sec=1.0)
+                self.changed.wait(timeout=min(left, 0.05))
 
     # -- services ------------------------------------------------------------------------
     # -- the loop ------------------------------------------------------------------------
@@ -182,6 +216,8 @@ class CoordinatorNode(Node):
                 for f in FINGERS:
                     self.core.reference_listeners(f, self.ref_pubs[f].get_subscription_count())
             refs = self.core.step(now)
+            while self.core.refusals:
+                self._refuse(self.core.refusals.popleft())
             self._stream(refs, now)
             self._publish_forces(now)
             self._publish_state()
@@ -266,13 +302,14 @@ class CoordinatorServices(Node):
         self.create_service(Trigger, 'grasp', self._grasp)
         self.create_service(Trigger, 'release', self._release)
         self.create_service(Trigger, 'stop', self._stop)
+        self.create_service(Trigger, 'recover', self._recover)
 
     def _run_until_done(self, start, busy: tuple, timeout: float, response):
         """Start an operation and answer when it has left ``busy`` (or at the timeout)."""
         control = self.control
         with control.changed:
             try:
-                start(time.monotonic())
+                control.start_when_ready(start, 'the request')
             except InvalidReferenceError as err:
                 response.success, response.message = False, str(err)
                 return response
@@ -300,6 +337,16 @@ class CoordinatorServices(Node):
         c = self.control
         return self._run_until_done(c.core.release, (GripperState.OPENING,), c.release_timeout,
                                     response)
+
+    def _recover(self, request, response):
+        with self.control.changed:
+            try:
+                self.control.core.recover(time.monotonic())
+                response.success, response.message = True, self.control.core.message
+            except InvalidReferenceError as err:
+                response.success, response.message = False, str(err)
+            self.control.changed.notify_all()
+        return response
 
     def _stop(self, request, response):
         with self.control.changed:
@@ -361,10 +408,10 @@ class CoordinatorActions(Node):
         except InvalidReferenceError as err:
             self.get_logger().warning(f'{kind} goal rejected: {err}')
             return GoalResponse.REJECT
-        state = self.control.core.state
-        if state in (GripperState.STARTING, GripperState.FAULT):
-            self.get_logger().warning(f'{kind} goal rejected: the gripper is {state.value} '
-                                      f'({self.control.core.message})')
+        with self.control.changed:
+            why = self.control.core.readiness(time.monotonic())
+        if why:
+            self.get_logger().warning(f'{kind} goal rejected: {why}')
             return GoalResponse.REJECT
         self.get_logger().info(f'{kind} goal accepted: {math.degrees(goal.position):.1f} deg, '
                                f'max effort {goal.max_effort:g} N')
@@ -377,8 +424,9 @@ class CoordinatorActions(Node):
             if self.active is not None:
                 self.active.preempt()
             try:
-                tracker = GoalTracker(goal, c.core, time.monotonic(), c.action_timeout,
-                                      c.allow_stalling)
+                tracker = c.start_when_ready(
+                    lambda now: GoalTracker(goal, c.core, now, c.action_timeout,
+                                            c.allow_stalling), f'the {kind} goal')
             except InvalidReferenceError as err:
                 goal_handle.abort()
                 return self._result(kind, None, str(err))

@@ -311,6 +311,9 @@ def test_an_incompatible_device_is_refused_with_a_reason(rig):
     t1 = time.monotonic()
     time.sleep(0.5)
     assert rig.joint_times(t1) == []
+    # A device that is not accepted is never told to move a pump.
+    told = rig.device_speeds(t0 + 0.4)
+    assert told and all(v == 0.0 for _, speeds in told for v in speeds), told[:5]
     rig.fault('claim_version 2 2')
     rig.fault('close 0.3')
     _driver_status(rig, time.monotonic() + 0.4, timeout=10.0,
@@ -349,3 +352,37 @@ def test_stopped_controllers_zero_the_pumps_even_if_the_device_ignores_its_watch
     assert late, 'the driver stopped sending PUMP frames'
     assert all(v == 0.0 for s in late for v in s)
     assert rig.stack.procs['driver'].poll() is None
+
+
+def test_a_device_that_resets_on_the_open_port_streams_again_within_half_a_second(rig):
+    # A brown-out, a watchdog reset or a DTR toggle: sequence from 1, clock from 0.
+    before = _values(_driver_status(rig, time.monotonic()))
+    rig.send(math.radians(20.0))
+    time.sleep(0.5)
+    t_reset = time.monotonic()
+    rig.fault('reset')
+    rig.probe.wait_for(lambda: rig.joint_times(t_reset + 0.05), 5.0,
+                       'joint_states after the device reset')
+    resumed = rig.joint_times(t_reset + 0.05)[0] - t_reset
+    assert resumed < 0.5, resumed
+    after = _values(_driver_status(rig, time.monotonic() + 0.5,
+                                   until=lambda s: _values(s)['link'] == 'streaming'))
+    assert int(after['device_restarts']) == int(before['device_restarts']) + 1
+    # Nothing dropped as stale: the clock was aligned afresh, not judged by the old one.
+    assert int(after['stale_dropped']) - int(before['stale_dropped']) < 5
+    assert 'the device restarted' in rig.stack.log('driver')
+    rig.probe.wait_running(rig.controller_states)
+
+
+def test_a_device_clock_slower_than_the_host_is_followed_without_dropping(rig):
+    # A resonator far off (or a simulated device behind real time): 10 % slow.
+    before = _values(_driver_status(rig, time.monotonic()))
+    rig.fault('clock_rate 0.9')
+    t0 = time.monotonic()
+    time.sleep(4.0)
+    status = _driver_status(rig, time.monotonic())
+    rig.fault('clock_rate 1.0')
+    after = _values(status)
+    assert after['link'] == 'streaming' and status.level == DiagnosticStatus.OK, after
+    assert int(after['stale_dropped']) - int(before['stale_dropped']) < 5
+    assert len(rig.joint_times(t0 + 1.0)) > 250     # 100 Hz kept: about 300 in 3 s

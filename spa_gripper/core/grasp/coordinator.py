@@ -38,15 +38,16 @@ The references it returns per finger are either a position point
 
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass, field, fields
 import math
-from typing import Dict, List, Optional, Union
+from typing import Deque, Dict, List, Optional, Tuple, Union
 
 from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
 from spa_gripper.core.control.shaped_move import plan_shaped_move, ShapedMove
 from spa_gripper.core.control.trajectory import (
     FingerReference, plan_move, ReferencePoint, SmoothMove)
-from spa_gripper.core.errors import ConfigError, InvalidReferenceError
+from spa_gripper.core.errors import ConfigError, InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
@@ -302,6 +303,10 @@ class Coordinator:
         self._judge_ages_from = -math.inf     # age-based verdicts wait after a stall
         self._deferred = False
         self.stalls = 0
+        # A command that came during a short spell (NotReadyYet): (angle, wait until).
+        self.pending_command: Optional[Tuple[float, float]] = None
+        # Refused commands, for the node to publish (a topic command has no reply).
+        self.refusals: Deque[str] = collections.deque(maxlen=20)
         self.longest_stall = 0.0
 
     # -- requests ------------------------------------------------------------------------
@@ -345,9 +350,14 @@ class Coordinator:
         self.outcome = None
         self._held = dict.fromkeys(FINGERS)
 
-    def command(self, angle: float, t: float) -> None:
+    def command(self, angle: float, t: float, wait: bool = False) -> bool:
         """
-        Move both fingers in sync to ``angle`` (rad).
+        Move both fingers in sync to ``angle`` (rad); return whether the move started.
+
+        With ``wait``, a command that comes during a spell shorter than the grace (a
+        controller STALE, a sample gap) is kept and started by :meth:`step` once the
+        spell passes; if it outlasts the grace the command is refused then, and the
+        refusal goes to :attr:`refusals`.
 
         Raises
         ------
@@ -357,10 +367,33 @@ class Coordinator:
 
         """
         angle = check_angle(self.config.design, angle, 'command')
-        self._require_ready(t, allow_fault=False)
+        try:
+            self._require_ready(t, allow_fault=False)
+        except NotReadyYet as err:
+            if not wait:
+                raise
+            self.pending_command = (angle, err.until)
+            return False
+        self.pending_command = None
         self.force_target, self.reached_goal = None, False
         self._plan(angle, self.config.move_rate_fraction, shaped=True)
         self._enter(S.MOVING, f'moving to {math.degrees(angle):.1f} deg')
+        return True
+
+    def _run_pending(self, t: float) -> None:
+        """Start the command kept through a short spell, or refuse it once the grace is out."""
+        angle, until = self.pending_command
+        try:
+            self.command(angle, t)
+        except NotReadyYet as err:
+            if t < until:
+                return
+            self.pending_command = None
+            self.refusals.append(f'command {angle:.4f} rad refused: {err}'.replace(
+                'waiting for them to pass', f'still after {self.config.controller_grace:g} s'))
+        except InvalidReferenceError as err:
+            self.pending_command = None
+            self.refusals.append(f'command {angle:.4f} rad refused: {err}')
 
     def grasp(self, t: float, force: Optional[float] = None,
               close_angle: Optional[float] = None) -> None:
@@ -455,23 +488,108 @@ class Coordinator:
         self.outcome = Outcome(True, 'stopped', self.evidence())
 
     def _require_ready(self, t: float, allow_fault: bool) -> None:
+        """
+        Raise unless a request may start now.
+
+        A spell shorter than ``controller_grace`` (a controller not running, measurements
+        missing) raises :class:`NotReadyYet`: the caller may wait for it to pass, up to
+        its ``until``, and try again; anything longer is a plain refusal.
+        """
         if self.state == S.STARTING:
             # What it waits for now (a call may come before the loop's first step).
             waiting = ', '.join(self._waiting_for(t)) or 'its first loop step'
             raise InvalidReferenceError(f'not ready (STARTING: waiting for {waiting}): refused')
         if self.state == S.FAULT and not allow_fault:
-            raise InvalidReferenceError(f'in FAULT ({self.message}); release first')
-        if not self._fresh(t):
-            stale = [f for f, w in self.watch.items()
-                     if t - w.stamp > self.config.stale_timeout]
-            raise InvalidReferenceError(f'no fresh measurements from {stale}: refused')
-        # Leaving FAULT or STOPPED, a controller holding its pump at zero is expected.
-        problems = self._controller_problems(t, tolerate_held=True, immediate=True)
-        if problems:
-            raise InvalidReferenceError('; '.join(problems) + ': refused')
+            raise InvalidReferenceError(f'in FAULT ({self.message}); release or recover first')
+        lasting, transient = self._readiness_problems(t)
+        if lasting:
+            raise InvalidReferenceError('; '.join(lasting) + ': refused')
+        if transient:
+            raise NotReadyYet('; '.join(transient) + ': waiting for them to pass',
+                              t + self._grace_left(t))
         if self.state.pumps_stopped:
             # The controllers learn of the new state from now on: their grace starts here.
             self._pumps_released_at = t
+
+    def _readiness_problems(self, t: float) -> Tuple[List[str], List[str]]:
+        """Return what stops a request now: (lasting problems, spells within the grace)."""
+        cfg = self.config
+        lasting, transient = [], []
+        for f, w in self.watch.items():
+            age = t - w.stamp
+            if age > cfg.stale_timeout:
+                text = f'no fresh measurements from {f} for {age:.2f} s'
+                (lasting if age > cfg.stale_timeout + cfg.controller_grace else
+                 transient).append(text)
+        # Leaving FAULT or STOPPED, a controller holding its pump at zero is expected.
+        lasting += self._controller_problems(t, tolerate_held=True)
+        if not lasting:
+            transient += self._controller_problems(t, tolerate_held=True, immediate=True)
+        return lasting, transient
+
+    def _grace_left(self, t: float) -> float:
+        """Return how long the present short spells may still last before they count, s."""
+        cfg = self.config
+        left = 0.0
+        for w in self.watch.values():
+            if t - w.stamp > cfg.stale_timeout:
+                left = max(left, w.stamp + cfg.stale_timeout + cfg.controller_grace - t)
+            ok = w.controller is not None and (
+                w.controller.controlling or w.controller == ControllerState.HELD_AT_ZERO)
+            if not ok:
+                since = max(w.controller_since, self._pumps_released_at)
+                left = max(left, since + cfg.controller_grace - t)
+        return max(left, 0.0)
+
+    def readiness(self, t: float) -> str:
+        """
+        Return why a new operation would be refused at ``t`` ('' when it would start).
+
+        A spell within the grace is no refusal: the operation waits for it to pass.
+        """
+        try:
+            self._require_ready_check(t)
+        except NotReadyYet:
+            return ''
+        except InvalidReferenceError as err:
+            return str(err)
+        return ''
+
+    def _require_ready_check(self, t: float) -> None:
+        """:meth:`_require_ready` without its side effect (for the goal callbacks)."""
+        released = self._pumps_released_at
+        try:
+            self._require_ready(t, allow_fault=False)
+        finally:
+            self._pumps_released_at = released
+
+    def recover(self, t: float) -> None:
+        """
+        Leave FAULT for IDLE, holding where the fingers are, once its causes are gone.
+
+        Raises
+        ------
+        InvalidReferenceError
+            Unless in FAULT, or naming the causes that remain; nothing changes.
+
+        """
+        if self.state != S.FAULT:
+            raise InvalidReferenceError(f'not in FAULT (state {self.state.value}): nothing to '
+                                        'recover from')
+        lasting, transient = self._readiness_problems(t)
+        pressures = [f'{f} pressure {w.pressure / 1e3:.1f} kPa above the safe '
+                     f'{self.config.design.safe_pressure / 1e3:.1f} kPa'
+                     for f, w in self.watch.items()
+                     if w.pressure > self.config.design.safe_pressure]
+        remaining = lasting + transient + pressures
+        if remaining:
+            raise InvalidReferenceError('still in FAULT: ' + '; '.join(remaining))
+        cause = self.message
+        self._pumps_released_at = t
+        self.move = None
+        self._rest = {f: self._hold_here(f) for f in FINGERS}
+        self.outcome = Outcome(True, f'recovered from: {cause}', self.evidence())
+        self._enter(S.IDLE, f'recovered from FAULT ({cause}); holding where the fingers are')
 
     def _enter(self, state: GripperState, message: str) -> None:
         self.state = state
@@ -590,6 +708,8 @@ class Coordinator:
             else:
                 self._enter(S.IDLE, 'ready: both controllers running on fresh measurements')
             return dict(self._rest)
+        if self.pending_command is not None:
+            self._run_pending(t)
         if judge_ages and self.state.active and not self._fresh(t):
             self._fault('measurements stale')
         if judge_ages and self.state not in (S.FAULT, S.STOPPED):
