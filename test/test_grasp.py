@@ -353,7 +353,7 @@ def test_a_command_through_a_spell_longer_than_the_grace_is_refused_with_the_rea
             c.controller_output(f, t)
         c.step(t)
     assert t == pytest.approx(0.1 + c.config.controller_grace, abs=0.011)
-    assert len(c.refusals) == 1 and 'right controller STALE' in c.refusals[0], c.refusals
+    assert len(c.refusals) == 1 and 'right controller STALE' in c.refusals[0][1], c.refusals
     assert c.state == FAULT    # a controller not running past its grace
 
 

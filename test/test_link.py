@@ -244,8 +244,9 @@ def test_samples_buffered_during_a_host_stall_are_dropped_not_restamped(designs,
     assert len(link.receive(_sensor(device, 0.0), 0.0, max_age=0.1)) == 1
     backlog = b''.join(_sensor(device, 0.01 * k) for k in range(1, 41))  # 0.01 .. 0.40 s
     kept = link.receive(backlog, 0.45, max_age=0.1)
-    assert link.counters.stale_dropped + len(kept) == 40 and 5 <= len(kept) <= 7
-    assert all(0.45 - r.stamp <= 0.1 + 1e-9 for r in kept)
+    # Judged by the device clock against the newest sample: its last 0.1 s is kept.
+    assert link.counters.stale_dropped + len(kept) == 40 and 10 <= len(kept) <= 11
+    assert all(0.40 - r.stamp <= 0.1 + 1e-9 for r in kept)
     assert kept[-1].stamp == pytest.approx(0.40, abs=1e-4)
 
 
@@ -325,18 +326,20 @@ def test_an_incompatible_device_is_sent_only_zero_speeds(designs, pump):
     assert link.state(0.2, 0.1) == LinkState.INCOMPATIBLE
 
 
-def test_frames_that_arrive_but_are_all_dropped_are_not_called_streaming(designs, pump):
+def test_a_host_that_reads_in_late_bursts_publishes_only_each_bursts_fresh_tail(
+        designs, pump):
     device = _device(designs, pump)
     link = _link()
     _session(link, device)
     assert len(link.receive(_sensor(device, 0.0), 0.001, 0.1)) == 1
-    assert link.state(0.002, 0.1) == LinkState.STREAMING
-    # From here every frame reaches the host 0.3 s after it was taken: the earlier,
-    # least-delayed samples anchor the clock, so they are too old to publish.
-    for k in range(1, 20):
-        assert link.receive(_sensor(device, 0.01 * k), 0.01 * k + 0.3, 0.1) == []
-    assert link.state(0.19 + 0.3, 0.1) == LinkState.DROPPING
-    assert link.last_dropped_age > 0.1
+    kept = []
+    for burst in range(1, 6):                          # the host reads every 0.3 s
+        backlog = b''.join(_sensor(device, 0.01 * k) for k in range(30 * burst - 29,
+                                                                      30 * burst + 1))
+        kept.append(len(link.receive(backlog, 0.3 * burst + 0.001, 0.1)))
+        assert link.state(0.3 * burst + 0.002, 0.1) == LinkState.STREAMING
+    # Each burst's last 0.1 s of samples (10 or 11, as the float times round) are kept.
+    assert all(10 <= k <= 11 for k in kept) and link.counters.stale_dropped == 150 - sum(kept)
 
 
 def test_a_command_answering_an_old_sample_is_refused_and_one_in_force_expires():
@@ -380,3 +383,15 @@ def test_rejected_frames_say_why(designs, pump):
 def test_pump_speeds_round_half_away_from_zero():
     assert decode_pump(encode_pump([0.005, -0.005, 0.015, -0.0149])) == \
         pytest.approx((0.01, -0.01, 0.02, -0.01))
+
+
+def test_a_device_held_up_for_a_while_is_aligned_afresh_within_a_few_slices():
+    # A simulated device starved of CPU (or a clock set back): from 3 s on, its clock has
+    # lost 150 ms against the host's, for good.
+    clock = DeviceClock()
+    errors = []
+    for k in range(600):
+        taken = 0.01 * k + (0.15 if k >= 300 else 0.0)
+        errors.append(clock.stamp(10_000 * k, taken + 0.001) - taken)
+    assert max(abs(e) for e in errors[:300]) < 0.005
+    assert max(abs(e) for e in errors[340:]) < 0.005, max(abs(e) for e in errors[340:])

@@ -178,13 +178,13 @@ class CoordinatorNode(Node):
             with self.changed:
                 self.core.command(msg.data, time.monotonic(), wait=True)
         except InvalidReferenceError as err:
-            self._refuse(f'command {msg.data!r} rad refused: {err}')
+            self._refuse(msg.data, str(err))
 
-    def _refuse(self, text: str) -> None:
+    def _refuse(self, angle: float, reason: str) -> None:
         """Log a refused topic command and publish it on ``refusals`` (it has no reply)."""
         self.rejected += 1
-        self.get_logger().warning(f'rejected command: {text}')
-        self.refusal_pub.publish(String(data=text))
+        self.get_logger().warning(f'rejected command: {reason}')
+        self.refusal_pub.publish(String(data=f'command {angle!r} rad refused: {reason}'))
 
     def start_when_ready(self, start, what: str):
         """
@@ -217,7 +217,7 @@ class CoordinatorNode(Node):
                     self.core.reference_listeners(f, self.ref_pubs[f].get_subscription_count())
             refs = self.core.step(now)
             while self.core.refusals:
-                self._refuse(self.core.refusals.popleft())
+                self._refuse(*self.core.refusals.popleft())
             self._stream(refs, now)
             self._publish_forces(now)
             self._publish_state()

@@ -36,6 +36,7 @@ class Arm:
                                         qos_profile_sensor_data,
                                         lambda m: dict(zip(m.name, m.position)))
         self.states = self.probe.record(String, f'{NS}/state', _latched(), lambda m: m.data)
+        self.refusals = self.probe.record(String, f'{NS}/refusals', 10, lambda m: m.data)
         self.commands = {f: self.probe.record(JointState, f'{NS}/{f}/pump_command',
                                               qos_profile_sensor_data, stamped_command)
                          for f in ('left', 'right')}
@@ -239,6 +240,9 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         pub.publish(Float64(data=0.5))
         arm.probe.wait_for(lambda: 'rejected command: not ready' in stack.log('coordinator'),
                            5.0, 'the command to be rejected')
+        # The arm sees the refusal and its reason (a topic command has no reply).
+        arm.probe.wait_for(lambda: any('command 0.5 rad refused: not ready (STARTING' in r
+                                       for _, r in arm.refusals), 5.0, 'the refusal published')
         assert arm.state() == 'STARTING'
         for f in ('left', 'right'):
             _start_controller(stack, f)

@@ -305,8 +305,9 @@ class Coordinator:
         self.stalls = 0
         # A command that came during a short spell (NotReadyYet): (angle, wait until).
         self.pending_command: Optional[Tuple[float, float]] = None
-        # Refused commands, for the node to publish (a topic command has no reply).
-        self.refusals: Deque[str] = collections.deque(maxlen=20)
+        # Refused commands (angle rad, reason), for the node to publish (a topic command
+        # has no reply).
+        self.refusals: Deque[Tuple[float, str]] = collections.deque(maxlen=20)
         self.longest_stall = 0.0
 
     # -- requests ------------------------------------------------------------------------
@@ -389,11 +390,11 @@ class Coordinator:
             if t < until:
                 return
             self.pending_command = None
-            self.refusals.append(f'command {angle:.4f} rad refused: {err}'.replace(
-                'waiting for them to pass', f'still after {self.config.controller_grace:g} s'))
+            self.refusals.append((angle, str(err).replace(
+                'waiting for them to pass', f'still after {self.config.controller_grace:g} s')))
         except InvalidReferenceError as err:
             self.pending_command = None
-            self.refusals.append(f'command {angle:.4f} rad refused: {err}')
+            self.refusals.append((angle, str(err)))
 
     def grasp(self, t: float, force: Optional[float] = None,
               close_angle: Optional[float] = None) -> None:

@@ -97,10 +97,12 @@ class DeviceClock:
     """
 
     def __init__(self, window: float = 2.0, bucket: float = 0.1,
-                 max_rate_error: float = 0.5) -> None:
+                 max_rate_error: float = 0.5, step: float = 0.02) -> None:
         self.window = window
         self.bucket = bucket
         self.max_rate_error = max_rate_error
+        self.step = step
+        self.last_device = math.nan              # unwrapped device time of the last sample, s
         self.offset: Optional[float] = None      # the offset at the last sample, s
         self.slope = 0.0                         # offset change per device second
         self._last_raw: Optional[int] = None
@@ -114,7 +116,8 @@ class DeviceClock:
                 self._last_raw - device_time_us > 0x80000000:
             self._wraps += 1
         self._last_raw = device_time_us
-        return (device_time_us + (self._wraps << 32)) * 1e-6
+        self.last_device = (device_time_us + (self._wraps << 32)) * 1e-6
+        return self.last_device
 
     def stamp(self, device_time_us: int, received: float) -> float:
         """Return the host time (s) at which the device took a sample."""
@@ -127,12 +130,24 @@ class DeviceClock:
             # is what tells the burst's old samples from fresh ones.
             while len(minima) > 2 and received - minima[0][0] > self.window:
                 minima.pop(0)
+            if len(minima) >= 4 and all(
+                    self._above(minima[:-3], m) > self.step for m in minima[-3:-1]):
+                # Two whole slices, each with its least-delayed sample, above the line:
+                # not a host stall (a burst's newest sample is on time) but a step in the
+                # clock itself (a device held up, a clock set): align afresh from them.
+                del minima[:-3]
             self.slope = self._fit(minima[:-1])
         elif candidate < minima[-1][2]:
             minima[-1][1:] = [device, candidate]
         # The line of this slope under every slice's minimum, evaluated at this sample.
         self.offset = min(c + self.slope * (device - d) for _, d, c in minima)
         return device + self.offset
+
+    def _above(self, points: List[List[float]], point: List[float]) -> float:
+        """How far ``point``'s candidate lies above the line under ``points``, s."""
+        slope = self._fit(points)
+        line = min(c + slope * (point[1] - d) for _, d, c in points)
+        return point[2] - line
 
     def _fit(self, points: List[List[float]]) -> float:
         """Least-squares slope of candidate over device time, clipped; 0 below 2 points."""
@@ -219,6 +234,8 @@ class HostLink:
         self.last_published = -math.inf          # host time the last reading was returned
         self.last_dropped_age = math.nan         # the last dropped reading's age, s
         self._last_device_time: Optional[int] = None
+        self._newest_device = -math.inf          # newest device time seen, s (unwrapped)
+        self._newest_received = -math.inf        # host time it was read, s
 
     @property
     def fingers(self) -> int:
@@ -253,6 +270,8 @@ class HostLink:
         self.last_published = -math.inf
         self.clock = DeviceClock()
         self._last_device_time = None
+        self._newest_device = -math.inf
+        self._newest_received = -math.inf
         self.last_hello = -math.inf
         self.gate.zero()
 
@@ -267,14 +286,16 @@ class HostLink:
         """
         Feed bytes from the device; return the converted SENSOR readings to publish.
 
-        Nothing is returned before a compatible VERSION arrived. A reading sampled more
-        than ``max_age`` s before ``now`` (by the device clock: the host stalled and the
-        port buffered it) is dropped and counted, not returned with a fresh stamp.  A
+        Nothing is returned before a compatible VERSION arrived. A reading more than
+        ``max_age`` s older, by the device clock, than the newest sample the device has
+        sent (a backlog: the host stalled and the port buffered it) is dropped and
+        counted, not returned with a fresh stamp.  A
         device that restarted (its sequence jumped back, or its clock did without a
         wrap) starts a new device session: the clock is aligned afresh, the version
         asked again (HELLO) and the pumps held at zero until it answers.
         """
-        readings = []
+        readings: List[Reading] = []
+        converted: List[Tuple[Reading, float]] = []
         for frame in self.decoder.feed(data):
             if self._last_sequence is not None:
                 if frame.sequence == self._last_sequence:
@@ -299,9 +320,18 @@ class HostLink:
             if reading is None:
                 continue
             self.last_reading = reading
-            if now - reading.stamp > max_age:
+            converted.append((reading, self.clock.last_device))
+        # How old each sample is, by the device clock against the newest one the device
+        # sent (read now, or earlier): a backlog the host read late is told from fresh
+        # samples whatever the device clock's rate or a hold-up of the device itself.
+        for _, device in converted:
+            if not device <= self._newest_device:
+                self._newest_device, self._newest_received = device, now
+        for reading, device in converted:
+            age = (self._newest_device - device) + (now - self._newest_received)
+            if age > max_age:
                 self.counters.stale_dropped += 1
-                self.last_dropped_age = now - reading.stamp
+                self.last_dropped_age = age
                 continue
             if self.compatible:
                 self.last_published = now
