@@ -334,8 +334,8 @@ def test_a_host_that_reads_in_late_bursts_publishes_only_each_bursts_fresh_tail(
     assert len(link.receive(_sensor(device, 0.0), 0.001, 0.1)) == 1
     kept = []
     for burst in range(1, 6):                          # the host reads every 0.3 s
-        backlog = b''.join(_sensor(device, 0.01 * k) for k in range(30 * burst - 29,
-                                                                      30 * burst + 1))
+        first = 30 * burst - 29
+        backlog = b''.join(_sensor(device, 0.01 * k) for k in range(first, first + 30))
         kept.append(len(link.receive(backlog, 0.3 * burst + 0.001, 0.1)))
         assert link.state(0.3 * burst + 0.002, 0.1) == LinkState.STREAMING
     # Each burst's last 0.1 s of samples (10 or 11, as the float times round) are kept.

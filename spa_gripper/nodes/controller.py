@@ -7,8 +7,9 @@ Runs one control step per ``joint_states`` sample (the sensors clock the
 loop), with the latest ``<finger>/pressure``, and publishes
 ``<finger>/pump_command`` (sensor_msgs/JointState: ``<finger>_pump_motor``,
 velocity[0] rad/s, stamped with the sample it answers, so the plant or driver can
-refuse it once that sample is older than its ``command_deadline``).  Takes a plain setpoint on ``<finger>/setpoint``
-(std_msgs/Float64, rad; a smooth move is planned) or the coordinator's
+refuse it once that sample is older than its ``command_deadline``).  Takes a
+plain setpoint on ``<finger>/setpoint`` (std_msgs/Float64, rad; a smooth move is
+planned) or the coordinator's
 streamed reference on ``<finger>/reference`` (trajectory_msgs/
 JointTrajectoryPoint: positions[0] rad, velocities[0] rad/s,
 accelerations[0] rad/s^2; or no position and effort[0] = a gauge pressure to

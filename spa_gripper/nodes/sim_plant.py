@@ -7,8 +7,8 @@ Publishes ``joint_states`` and ``<finger>/pressure`` at the sensor rate and
 takes ``<finger>/pump_command`` exactly like ``sensor_driver``, so nothing
 upstream can tell simulation from hardware: a non-zero command applies only while
 the sample it answers (its stamp, on the plant's clock) is younger than
-``command_deadline``; otherwise the motor is held at zero and the command counted.  The truth model lives in
-:mod:`spa_gripper.core.sim.plant`.
+``command_deadline``; otherwise the motor is held at zero and the command counted.
+The truth model lives in :mod:`spa_gripper.core.sim.plant`.
 """
 
 from __future__ import annotations

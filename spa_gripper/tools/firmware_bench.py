@@ -8,9 +8,10 @@ Runs ``build/firmware/spa_gripper.elf`` (the very binary a Mega would be flashed
 behind ``--link`` (default ``/tmp/spa_gripper_fw_tty``), and steps the project's core plant
 (the same truth model, sensors and objects as ``sim_plant``, with no interlock of its own:
 the firmware's is under test) in lockstep with it, one millisecond of simulated time at a
-time (at nice -15 by default: the device's own CPU must not wait behind the host's work): the firmware's motor outputs (PWM duty from OCRnA, direction pins) become motor
-speeds, the plant's flex and pressure readings become the ADC's input millivolts.  Real
-time by default (``--fast`` runs as fast as it can).  Then ``sensor_driver --ros-args -p
+time (at nice -15 by default: the device's own CPU must not wait behind the host's work):
+the firmware's motor outputs (PWM duty from OCRnA, direction pins) become motor speeds,
+the plant's flex and pressure readings become the ADC's input millivolts.  Real time by
+default (``--fast`` runs as fast as it can).  Then ``sensor_driver --ros-args -p
 port:=LINK`` or ``bringup --hardware --port LINK`` runs the stack against it.
 
 It prints the link path once the pty exists, and on standard input takes ``status``
@@ -202,7 +203,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                         'one setup built, build/firmware/spa_gripper.elf)')
     parser.add_argument('--fast', action='store_true', help='not throttled to real time')
     parser.add_argument('--nice', type=int, default=-15,
-                        help='niceness of the simulated device (default -15, above bringup\'s '
+                        help="niceness of the simulated device (default -15, above bringup's "
                         '-10: a real Mega has a CPU of its own, so the device must not wait '
                         'behind the host stack; needs root or CAP_SYS_NICE, else it stays as '
                         'it is, with a note)')

@@ -257,12 +257,12 @@ class HostLink:
         self.last_hello = -math.inf
 
     def disconnect(self) -> None:
-        """The port closed: forget what the device said and hold every pump at zero."""
+        """Take the port as closed: forget what the device said, hold every pump at zero."""
         self.port_open = False
         self._device_restarted()
 
     def _device_restarted(self) -> None:
-        """A new device session: no version, status or clock alignment; pumps at zero."""
+        """Start a new device session: no version, status or clock alignment; pumps at zero."""
         self.version = None
         self.version_problem = ''
         self.device_status = None
@@ -339,7 +339,7 @@ class HostLink:
         return readings
 
     def _restart_detected(self) -> None:
-        """The device restarted on an open port (brown-out, watchdog reset, DTR toggle)."""
+        """Take the device as restarted on the open port (brown-out, watchdog reset, DTR)."""
         self.counters.device_restarts += 1
         self._device_restarted()
 

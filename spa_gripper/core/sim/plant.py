@@ -501,7 +501,7 @@ class GripperPlant:
 
     @property
     def command_timeout(self) -> float:
-        """A command received longer ago than this stops the motor, s (the watchdog)."""
+        """Return the watchdog: a command received longer ago stops the motor, s."""
         return math.inf if self.gate.timeout is None else self.gate.timeout
 
     @command_timeout.setter
