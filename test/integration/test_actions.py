@@ -107,7 +107,7 @@ def test_a_goal_while_not_ready_is_rejected(tmp_path):
         future = client.send_goal_async(goal)
         probe.wait_for(future.done, 10.0, 'the goal response')
         assert not future.result().accepted
-        assert 'goal rejected: the gripper is STARTING' in stack.log('coordinator')
+        assert 'goal rejected: not ready (STARTING: waiting for' in stack.log('coordinator')
     finally:
         probe.close()
         stack.stop()
