@@ -4,8 +4,9 @@
 Bring up the gripper with a full ROS 2 install: ``ros2 launch spa_gripper gripper.launch.py``.
 
 A thin mirror of the tested ``bringup`` executable (spa_gripper/tools/bringup.py):
-arguments sim (true|false), design (design1..design4), port, namespace, seed, and
-composed (true|false): every node in one ``gripper_container`` process, as
+arguments sim (true|false), design (design1..design4), port, namespace, seed,
+autostart (true|false: the managed sensor_driver configures and activates itself, or waits
+for a lifecycle manager), and composed (true|false): every node in one ``gripper_container`` process, as
 ``bringup --composed`` (the container builds the nodes bringup would start).
 """
 
@@ -37,7 +38,8 @@ def generate_launch_description():
         Node(package='spa_gripper', executable='sim_plant', namespace=namespace,
              parameters=[common, {'seed': seed}], condition=IfCondition(separate)),
         Node(package='spa_gripper', executable='sensor_driver', namespace=namespace,
-             parameters=[hardware_yaml, {'port': port}],
+             parameters=[hardware_yaml, {'port': port,
+                                         'autostart': LaunchConfiguration('autostart')}],
              condition=IfCondition(hardware_separate)),
         Node(package='spa_gripper', executable='coordinator', namespace=namespace,
              parameters=[common], condition=UnlessCondition(composed)),
@@ -61,5 +63,6 @@ def generate_launch_description():
         DeclareLaunchArgument('namespace', default_value='spa_gripper'),
         DeclareLaunchArgument('seed', default_value='0'),
         DeclareLaunchArgument('composed', default_value='false'),
+        DeclareLaunchArgument('autostart', default_value='true'),
         *nodes,
     ])

@@ -3,6 +3,17 @@
 """
 ``sensor_driver``: the Arduino over serial, with the same topics as ``sim_plant``.
 
+A managed (lifecycle) node, driven through the standard lifecycle_msgs services by any
+lifecycle manager, or by itself with ``autostart`` (the default): *configure* opens the
+port and completes the HELLO/VERSION handshake (within ``handshake_timeout``; an absent,
+silent or incompatible device fails it, with the reason in the log); *activate* forwards
+the pump commands; *deactivate* holds the pumps at zero and keeps reading and publishing
+the sensors; *cleanup* (and *shutdown*, and error processing) zero the pumps and close
+the port.  With ``autostart`` a failed configure is tried again every
+``reconnect_interval``.  While configured, a lost port (a pulled cable) is reopened with
+a back-off from 50 ms up to ``reconnect_interval``; the link's state is latched on
+``connection_state``.
+
 Opens ``port`` with ``serial.serial_for_url`` (``/dev/ttyACM0``, a pty path,
 ``loop://``, ``socket://host:port``), converts each SENSOR frame with the
 per-finger calibration and publishes ``joint_states`` and ``<finger>/pressure``
@@ -31,7 +42,7 @@ from typing import Any, Deque, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 import serial
@@ -40,10 +51,11 @@ from spa_gripper.core.hardware.link import DRIVER_PARAMETERS, HostLink, LinkStat
 from spa_gripper.core.hardware.protocol import describe_flags, StatusFlag
 from spa_gripper.core.model.presets import PUMP_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
-from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
     joint_state_message, pressure_message, pump_command_from_message, status)
 from spa_gripper.nodes.parameters import declare_node
+from std_msgs.msg import String
 
 # The driver's limits are the pump's (one value for the driver's clip and the controllers'
 # model); it needs no design.
@@ -57,11 +69,20 @@ TOPICS = [
     'stamp = the sample it answers; refused past command_deadline)',
     'pub /diagnostics (link state, frame rate, ages, error counters, device version, the '
     "device's STATUS flags and counters, its last ERROR, sensor faults)",
+    'pub connection_state (std_msgs/String, transient_local): the link state (disconnected, '
+    'connected, streaming, dropping, rejecting, incompatible, stale)',
+    'srv sensor_driver/change_state, get_state, get_available_transitions, ... '
+    '(lifecycle_msgs): configure, activate, deactivate, cleanup, shutdown',
 ]
 
+FIRST_BACKOFF = 0.05
+"""s: the first wait before reopening a lost port; it doubles up to reconnect_interval."""
 
-class SensorDriver(Node):
-    """Thin node around :class:`spa_gripper.core.hardware.link.HostLink` and a pyserial port."""
+TR = TransitionCallbackReturn
+
+
+class SensorDriver(LifecycleNode):
+    """Managed node around :class:`spa_gripper.core.hardware.link.HostLink` and a pyserial port."""
 
     def __init__(self, **node_options: Any) -> None:
         # node_options (cli_args, use_global_arguments): one node of a composed process.
@@ -86,6 +107,12 @@ class SensorDriver(Node):
         self.link = HostLink(flex, pressure, max_speed, command_timeout,
                              values['hello_interval'], values['command_deadline'])
         self.port: Optional[serial.SerialBase] = None
+        self.handshake_timeout = values['handshake_timeout']
+        self.autostart = values['autostart']
+        self.configured = False      # between configure and cleanup: the port is ours
+        self.forwarding = False      # active: pump commands go to the device
+        self.ignored_commands = 0    # pump commands that came while not active
+        self.backoff = FIRST_BACKOFF
         self.link_state = LinkState.DISCONNECTED
         self._restarts_seen = 0
         self.reconnects = 0
@@ -97,10 +124,13 @@ class SensorDriver(Node):
         self._device_error_count = 0
         self._device_flags = 0
         self._hellos_unanswered = 0
+        self._configure_error = ''
         self.joint_pub = self.create_publisher(JointState, 'joint_states', RELIABLE)
         self.pressure_pubs = {f: self.create_publisher(FluidPressure, f'{f}/pressure', RELIABLE)
                               for f in self.fingers}
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self.state_pub = self.create_publisher(String, 'connection_state', LATCHED)
+        self.state_pub.publish(String(data=self.link_state.value))
         for i, f in enumerate(self.fingers):
             self.create_subscription(JointState, f'{f}/pump_command',
                                      lambda msg, i=i: self._on_command(i, msg),
@@ -108,38 +138,126 @@ class SensorDriver(Node):
         self.create_timer(0.002, self._poll)
         self.create_timer(1.0 / command_rate, self._send_commands)
         self.create_timer(1.0, self._diagnostics)
-        self.get_logger().info(f'driver for {self.fingers} on {self.port_url} @ {self.baudrate}')
+        self.get_logger().info(f'driver for {self.fingers} on {self.port_url} @ {self.baudrate}'
+                               + (' (autostart)' if self.autostart else
+                                  ': unconfigured, waiting for a lifecycle manager'))
+        if self.autostart:
+            self._start_up()
+            self.create_timer(self.reconnect_interval, self._start_up)
+
+    # -- the lifecycle -------------------------------------------------------------------
+    def _start_up(self) -> None:
+        """Autostart: configure and activate (again, while configure fails)."""
+        if self.configured:
+            return
+        if self.trigger_configure() == TR.SUCCESS:
+            self.trigger_activate()
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the port and complete the HELLO/VERSION handshake."""
+        now = time.monotonic()
+        self.next_attempt = 0.0
+        self._connect(now, quiet=True)
+        deadline = now + self.handshake_timeout
+        while self.port is not None and not self.link.compatible and \
+                not self.link.version_problem and time.monotonic() < deadline:
+            self._read(time.monotonic(), publish=False)
+            time.sleep(0.005)
+        problem = self.last_error if self.port is None else self.link.version_problem or (
+            '' if self.link.compatible else
+            f'no VERSION within handshake_timeout {self.handshake_timeout:g} s')
+        if problem:
+            self._close()
+            self._update_state(time.monotonic())
+            if problem != self._configure_error:
+                self.get_logger().error(f'configure failed: {problem}')
+            self._configure_error = problem
+            return TR.FAILURE
+        self._configure_error = ''
+        self.configured = True
+        self.get_logger().info(f'configured: {self.link.version} on {self.port_url}')
+        return TR.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Forward the pump commands from now on."""
+        self.forwarding = True
+        self.get_logger().info('active: forwarding pump commands')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Hold the pumps at zero (at once) and keep reading."""
+        self._stop_pumps()
+        self.get_logger().info('inactive: pumps held at zero, still reading')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Zero the pumps and close the port."""
+        self._release_port()
+        self.get_logger().info(f'cleaned up: {self.port_url} closed')
+        return TR.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Zero the pumps and close the port."""
+        self._release_port()
+        return TR.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Zero the pumps and close the port; back to unconfigured."""
+        self._release_port()
+        self.get_logger().error('error processing: pumps zeroed, port closed')
+        return TR.SUCCESS
+
+    def _stop_pumps(self) -> None:
+        """Stop forwarding and send zero speeds now."""
+        self.forwarding = False
+        self.link.gate.zero()
+        if self.port is not None:
+            self._write(self.link.pump_frame(time.monotonic()))
+
+    def _release_port(self) -> None:
+        self._stop_pumps()
+        self.configured = False
+        self._close()
+        self._update_state(time.monotonic())
 
     # -- the port ------------------------------------------------------------------------
-    def _connect(self, now: float) -> None:
+    def _connect(self, now: float, quiet: bool = False) -> None:
         if now < self.next_attempt:
             return
-        self.next_attempt = now + self.reconnect_interval
         try:
             self.port = serial.serial_for_url(self.port_url, baudrate=self.baudrate, timeout=0,
                                               write_timeout=0)
             self.port.reset_input_buffer()
         except (serial.SerialException, OSError, ValueError) as err:
-            self._fail(f'cannot open {self.port_url}: {err}')
+            self.port = None
+            self._fail(f'cannot open {self.port_url}: {err}', quiet)
             return
         self.link.restart()
         self._hellos_unanswered = 1
         self.get_logger().info(f'opened {self.port_url}; saying HELLO')
         self._write(self.link.hello_frame(now))
 
-    def _fail(self, message: str) -> None:
-        if message != self.last_error:
-            self.get_logger().error(message + f'; retrying every {self.reconnect_interval:g} s')
+    def _fail(self, message: str, quiet: bool = False) -> None:
+        """Close the port after an error; reopen it after the back-off (doubling)."""
+        if message != self.last_error and not quiet:
+            self.get_logger().error(message + f'; retrying in {self.backoff:g} s, then up to '
+                                    f'every {self.reconnect_interval:g} s')
         self.last_error = message
+        if self.port is not None:
+            self.reconnects += 1
+        self._close()
+        self.next_attempt = time.monotonic() + self.backoff
+        self.backoff = min(2.0 * self.backoff, self.reconnect_interval)
+        self._update_state(time.monotonic())
+
+    def _close(self) -> None:
         if self.port is not None:
             try:
                 self.port.close()
             except (serial.SerialException, OSError):
                 pass
             self.port = None
-            self.reconnects += 1
         self.link.disconnect()
-        self._update_state(time.monotonic())
 
     def _write(self, data: bytes) -> None:
         if self.port is None:
@@ -153,10 +271,16 @@ class SensorDriver(Node):
 
     # -- upstream ------------------------------------------------------------------------
     def _poll(self) -> None:
+        if not self.configured:
+            return
         now = time.monotonic()
         if self.port is None:
             self._connect(now)
             return
+        self._read(now, publish=True)
+
+    def _read(self, now: float, publish: bool) -> None:
+        """Read what the port has, publish the readings (if asked), say HELLO when due."""
         try:
             data = self.port.read(self.port.in_waiting or 1)
         except (serial.SerialException, OSError, TypeError) as err:
@@ -164,8 +288,9 @@ class SensorDriver(Node):
             return
         if data:
             for reading in self.link.receive(data, now, self.link_timeout):
-                self._frame_times.append(now)
-                self._publish(reading)
+                if publish:
+                    self._frame_times.append(now)
+                    self._publish(reading)
             self._device_news()
         if self.link.counters.device_restarts != self._restarts_seen:
             self._restarts_seen = self.link.counters.device_restarts
@@ -189,9 +314,11 @@ class SensorDriver(Node):
         if state == self.link_state:
             return
         link = self.link
+        self.state_pub.publish(String(data=state.value))
         if state == LinkState.STREAMING:
             self.get_logger().info(f'SENSOR frames flowing from {link.version}: publishing')
             self.last_error = ''
+            self.backoff = FIRST_BACKOFF
         elif state == LinkState.INCOMPATIBLE:
             self.get_logger().error(f'refusing to stream: {link.version_problem} '
                                     f'({link.version}); pumps held at zero')
@@ -247,6 +374,9 @@ class SensorDriver(Node):
 
     # -- downstream ----------------------------------------------------------------------
     def _on_command(self, index: int, msg: JointState) -> None:
+        if not self.forwarding:
+            self.ignored_commands += 1   # not active: the pumps stay at zero
+            return
         now = time.monotonic()
         try:
             speed, stamp = pump_command_from_message(msg, self.fingers[index])
@@ -275,7 +405,8 @@ class SensorDriver(Node):
         age = link.age(now)
         device = link.device_status
         values = {'link': self.link_state.value, 'port': self.port_url, 'frame_rate_hz': rate,
-                  'command_deadline_s': link.gate.deadline,
+                  'command_deadline_s': link.gate.deadline, 'configured': self.configured,
+                  'active': self.forwarding, 'ignored_commands': self.ignored_commands,
                   'last_frame_age_s': age if math.isfinite(age) else -1.0,
                   'device_version': str(link.version) if link.version else 'unknown',
                   'version_problem': link.version_problem,

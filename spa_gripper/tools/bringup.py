@@ -37,12 +37,14 @@ def _executable(name: str) -> str:
 
 def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
              obj: str = '', offset: float = 0.0, params_files: Sequence[str] = (),
-             control: bool = True) -> Dict[str, List[str]]:
+             control: bool = True, autostart: bool = True) -> Dict[str, List[str]]:
     """
     Return the command line of every process, by label.
 
     ``params_files`` (e.g. what ``identify`` wrote) go to every node after the
-    preset; ``control=False`` starts only the plant or the driver (for ``record``).
+    preset; ``control=False`` starts only the plant or the driver (for ``record``);
+    ``autostart=False`` leaves the (managed) sensor_driver unconfigured for a lifecycle
+    manager.
     """
     common = ['-r', f'__ns:={namespace}', '-p', f'design_preset:={design}']
     for path in params_files:
@@ -57,6 +59,8 @@ def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
         out['sensor_driver'] = [_executable('sensor_driver'), '--ros-args',
                                 '-r', f'__ns:={namespace}', '--params-file',
                                 str(config_dir() / 'hardware.yaml'), '-p', f'port:={port}']
+        if not autostart:
+            out['sensor_driver'] += ['-p', 'autostart:=false']
     if not control:
         return out
     for finger in ('left', 'right'):
@@ -108,6 +112,10 @@ def add_stack_arguments(parser: argparse.ArgumentParser) -> None:
                         '(repeatable), e.g. the output of identify')
     parser.add_argument('--no-control', dest='control', action='store_false',
                         help='start only sim_plant or sensor_driver (to run record)')
+    parser.add_argument('--lifecycle-manager', dest='autostart', action='store_false',
+                        help='leave the managed sensor_driver unconfigured, for a lifecycle '
+                        'manager to configure and activate (hardware; default: it configures '
+                        'and activates itself)')
 
 
 def check_stack_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
@@ -122,7 +130,7 @@ def check_stack_arguments(parser: argparse.ArgumentParser, args: argparse.Namesp
 def stack_commands(args: argparse.Namespace) -> Dict[str, List[str]]:
     """:func:`commands` for what :func:`add_stack_arguments` parsed."""
     return commands(args.sim, args.design, args.port, args.namespace, args.seed, args.object,
-                    args.object_offset, args.params_file, args.control)
+                    args.object_offset, args.params_file, args.control, args.autostart)
 
 
 def stack_argv(args: argparse.Namespace) -> List[str]:
@@ -135,6 +143,8 @@ def stack_argv(args: argparse.Namespace) -> List[str]:
         argv += ['--params-file', str(Path(path).resolve())]
     if not args.control:
         argv.append('--no-control')
+    if not args.autostart:
+        argv.append('--lifecycle-manager')
     return argv
 
 

@@ -505,10 +505,17 @@ DRIVER_PARAMETERS = (
                   1.0, read_only=True),
     ParameterSpec('link_timeout', 'double', 0.1, 's', 'No SENSOR frame this long: link stale, '
                   'stop publishing, send zero speeds.', 0.01, 5.0, read_only=True),
-    ParameterSpec('reconnect_interval', 'double', 0.5, 's', 'Time between attempts to reopen '
-                  'the port.', 0.05, 60.0, read_only=True),
+    ParameterSpec('reconnect_interval', 'double', 0.5, 's', 'Longest wait between attempts to '
+                  'reopen a lost port (the wait starts at 50 ms and doubles up to this).',
+                  0.05, 60.0, read_only=True),
     ParameterSpec('hello_interval', 'double', 0.5, 's', 'HELLO is repeated this often until '
                   'the device answers VERSION (a Mega resets on port open and its bootloader '
                   'swallows the first bytes).', 0.05, 10.0, read_only=True),
+    ParameterSpec('handshake_timeout', 'double', 3.0, 's', 'configure fails unless the device '
+                  'answers VERSION within this (a Mega bootloader takes 1-2 s after the port '
+                  'opens).', 0.1, 60.0, read_only=True),
+    ParameterSpec('autostart', 'bool', True, '', 'Configure and activate at start (and try '
+                  'configure again every reconnect_interval while it fails); false leaves the '
+                  'node unconfigured for a lifecycle manager.', read_only=True),
 ) + _calibration_specs()
 """The sensor_driver node's own parameters; its limits are the ``pump.*`` parameters."""
