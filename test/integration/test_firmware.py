@@ -77,6 +77,7 @@ class Device:
             now = time.monotonic()
             for frame in self.decoder.feed(data):
                 self.frames.append((now, frame))
+            self.host.receive(data, now)   # the raw host hears the device too
             if now >= end:
                 return
             time.sleep(0.002)
@@ -97,6 +98,12 @@ class Device:
                     from spa_gripper.core.hardware.protocol import decode_status
                     return vars(decode_status(frame.payload))
         raise AssertionError(f'{self.kind}: no STATUS after HELLO')
+
+    def accepted_host(self) -> HostLink:
+        """Return the raw host once the device answered HELLO (it drives only what it accepted)."""
+        self.status()
+        assert self.host.compatible, self.host.version_problem or 'no VERSION'
+        return self.host
 
     def errors(self, since: int) -> List[int]:
         return [decode_error(f.payload).code for _, f in self.frames[since:]
@@ -197,7 +204,7 @@ def firmware(tmp_path_factory):
 
 @needs_firmware
 def test_host_silence_stops_the_motors_within_200_ms_of_device_time(firmware):
-    link = firmware.host
+    link = firmware.accepted_host()
     for _ in range(30):
         link.set_command(0, 20.0, time.monotonic())
         firmware.write(link.pump_frame(time.monotonic()))
@@ -220,7 +227,7 @@ def test_host_silence_stops_the_motors_within_200_ms_of_device_time(firmware):
 @needs_firmware
 def test_the_interlock_holds_the_safe_pressure_under_full_speed(firmware):
     safe = 90e3   # design1
-    link = firmware.host
+    link = firmware.accepted_host()
     before = firmware.status()
     t0 = time.monotonic()
     while time.monotonic() - t0 < 3.0:
