@@ -5,9 +5,10 @@ Bring up the gripper with a full ROS 2 install: ``ros2 launch spa_gripper grippe
 
 A thin mirror of the tested ``bringup`` executable (spa_gripper/tools/bringup.py):
 arguments sim (true|false), design (design1..design4), port, namespace, seed,
-autostart (true|false: the managed sensor_driver configures and activates itself, or waits
-for a lifecycle manager), and composed (true|false): every node in one ``gripper_container`` process, as
-``bringup --composed`` (the container builds the nodes bringup would start).
+autostart (true|false: the managed sensor_driver configures and activates itself, or
+waits for a lifecycle manager; separate processes only), and composed (true|false):
+every node in one ``gripper_container`` process, as ``bringup --composed`` (the
+container builds the nodes bringup would start).
 """
 
 import os
