@@ -14,7 +14,9 @@ recovered through ``recover`` (from FAULT) or ``release``.  Reported per victim 
 * time from the fault to the public state that says so (FAULT; for the coordinator, the
   ``state`` topic losing its publisher on SIGKILL; n/a for a stopped coordinator);
 * non-zero pump commands a plant or driver would still apply (their sample younger than
-  the deadline) more than ``command_deadline`` after that state: must be 0;
+  the deadline) arriving more than ``command_deadline`` after that state: a controller
+  still alive that had not yet heard of the FAULT (the deadline itself is enforced by
+  the consumers, so a command whose sample is older is never applied);
 * false successes: a grasp or release reply of success that came after the fault;
 * objects dropped (a fault while lifted, and sim_plant's hold rule says slipped or pushed
   out) and crushed;
