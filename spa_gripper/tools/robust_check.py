@@ -14,6 +14,7 @@ the margin; exit status 0 on PASS, 1 on FAIL, 2 on a usage or configuration erro
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
 from pathlib import Path
 import sys
@@ -47,9 +48,40 @@ def _parse_value(text: str) -> Any:
     return text
 
 
+BUILTIN_PARAMETERS = ('use_sim_time',)
+"""Parameters every ROS 2 node has: a params file may name them."""
+
+
+def check_names(names: List[str], known: List[str], where: str) -> None:
+    """
+    Raise unless every name in ``names`` is one of ``known``, naming the nearest known name.
+
+    A safety check must refuse what it does not understand: a misspelt name would otherwise
+    be ignored and the check run on the defaults.
+    """
+    for name in names:
+        if name in known:
+            continue
+        near = difflib.get_close_matches(name, known, n=1, cutoff=0.5)
+        hint = f'; did you mean {near[0]!r}?' if near else ''
+        raise SpaGripperError(f'{where}: unknown parameter {name!r}{hint}')
+
+
+def _known_names() -> Dict[str, List[str]]:
+    """Return the controller's parameter names and those of every node (params files)."""
+    from spa_gripper.tools.parameter_tables import node_specs
+    specs = node_specs()
+    every = sorted({n for spec in specs.values() for n in spec.names} |
+                   set(BUILTIN_PARAMETERS))
+    return {'controller': list(specs['controller'].names), 'any': every}
+
+
 def build(design_name: str, params_files: List[Path], overrides: List[str]):
     """
     Build the controller config and W_T from a preset, params files and ``name=value`` overrides.
+
+    Every name must be known: a ``--set`` name to the controller, a params file's to some
+    node of the package; otherwise :class:`SpaGripperError` names the nearest known name.
 
     Returns
     -------
@@ -61,12 +93,16 @@ def build(design_name: str, params_files: List[Path], overrides: List[str]):
     preset = load_design(design_name)
     robustness = {f'robustness.{k}': v for k, v in load_robustness(design_name).items()}
     flat.update(robustness)
+    known = _known_names()
     for path in params_files:
-        flat.update(_flatten(read_parameters(path)))
+        values = _flatten(read_parameters(path))
+        check_names(sorted(values), known['any'], f'--params-file {path}')
+        flat.update(values)
     for item in overrides:
         if '=' not in item:
             raise SpaGripperError(f'--set expects name=value, got {item!r}')
         key, value = item.split('=', 1)
+        check_names([key.strip()], known['controller'], f'--set {item}')
         flat[key.strip()] = _parse_value(value.strip())
     design_values = {f.split('.', 1)[1]: v for f, v in flat.items() if f.startswith('design.')}
     if design_values:
