@@ -218,24 +218,15 @@ class HostLink:
         self.hello_interval = hello_interval
         self.counters = LinkCounters()
         self.decoder = FrameDecoder()
-        self.version: Optional[DeviceVersion] = None
-        self.version_problem = ''
-        self.device_status: Optional[DeviceStatus] = None
         self.last_device_error: Optional[DeviceError] = None
         self.last_rejection = ''
-        self.last_reading: Optional[Reading] = None
         self.last_rejected_time = -math.inf
-        self.clock = DeviceClock()
-        self.last_hello = -math.inf
         self._last_sequence: Optional[int] = None
         self._sequence = 0
         self.gate = PumpCommandGate(len(flex), command_deadline, max_speed, command_timeout)
         self.port_open = False
-        self.last_published = -math.inf          # host time the last reading was returned
         self.last_dropped_age = math.nan         # the last dropped reading's age, s
-        self._last_device_time: Optional[int] = None
-        self._newest_device = -math.inf          # newest device time seen, s (unwrapped)
-        self._newest_received = -math.inf        # host time it was read, s
+        self._device_restarted()                 # the device session's state, none yet
 
     @property
     def fingers(self) -> int:
@@ -263,15 +254,15 @@ class HostLink:
 
     def _device_restarted(self) -> None:
         """Start a new device session: no version, status or clock alignment; pumps at zero."""
-        self.version = None
+        self.version: Optional[DeviceVersion] = None
         self.version_problem = ''
-        self.device_status = None
-        self.last_reading = None
-        self.last_published = -math.inf
+        self.device_status: Optional[DeviceStatus] = None
+        self.last_reading: Optional[Reading] = None
+        self.last_published = -math.inf          # host time the last reading was returned
         self.clock = DeviceClock()
-        self._last_device_time = None
-        self._newest_device = -math.inf
-        self._newest_received = -math.inf
+        self._last_device_time: Optional[int] = None
+        self._newest_device = -math.inf          # newest device time seen, s (unwrapped)
+        self._newest_received = -math.inf        # host time it was read, s
         self.last_hello = -math.inf
         self.gate.zero()
 
