@@ -16,6 +16,10 @@
 //   a line fault on the device-to-host side (0 none; 1 garbage: arg random bytes now;
 //   2 silent: the line drops everything for arg ms; 3 close: the port vanishes and comes
 //   back on a new pty behind the same link after arg ms, a pulled cable).
+// The firmware sleeps (idle) whenever it waits; simavr then jumps to the next cycle timer
+// instead of stepping each cycle.  Two timers bound those jumps: one at every millisecond
+// (the plant exchange) and one at every byte time of the host's line (the next byte arrives
+// on time, not at the firmware's next wake-up).
 // simavr 1.6 does not drive the PWM output IRQs of these timers (phase-correct mode), so the
 // duty is read from OCRnA and the COMnA1 bit, the direction and full-on levels from the ports.
 #define _GNU_SOURCE
@@ -33,6 +37,7 @@
 #include <simavr/avr_adc.h>
 #include <simavr/avr_uart.h>
 #include <simavr/sim_avr.h>
+#include <simavr/sim_cycle_timers.h>
 #include <simavr/sim_elf.h>
 
 enum {
@@ -45,6 +50,34 @@ static size_t to_host_size;
 static uint32_t bytes_to_host, bytes_from_host;
 static int uart_xon = 1;
 static volatile sig_atomic_t stop_requested;
+
+// The host's bytes, queued for the firmware's UART at 115200 baud.
+static uint8_t from_host[8192];
+static size_t from_host_head, from_host_size;
+static avr_irq_t* uart_in;
+static avr_cycle_count_t last_rx_cycle;
+
+// simavr's default sleep callback waits in real time; the bench keeps time itself.
+static void sleep_none(avr_t* avr, avr_cycle_count_t how_long) {
+  (void)avr;
+  (void)how_long;
+}
+
+static avr_cycle_count_t on_millisecond(avr_t* avr, avr_cycle_count_t when, void* param) {
+  (void)avr;
+  return when + (avr_cycle_count_t)(uintptr_t)param;
+}
+
+static avr_cycle_count_t on_byte_time(avr_t* avr, avr_cycle_count_t when, void* param) {
+  if (from_host_size && uart_xon && (avr->data[kUCSR0B] & (1 << 4))) {   // RXEN0: it listens
+    avr_raise_irq(uart_in, from_host[from_host_head]);
+    from_host_head = (from_host_head + 1) % sizeof(from_host);
+    --from_host_size;
+    ++bytes_from_host;
+    last_rx_cycle = avr->cycle;
+  }
+  return when + (avr_cycle_count_t)(uintptr_t)param;
+}
 
 static void on_uart_output(struct avr_irq_t* irq, uint32_t value, void* param) {
   (void)irq;
@@ -146,12 +179,13 @@ int main(int argc, char** argv) {
   avr->vcc = avr->avcc = avr->aref = 5000;
   avr->log = LOG_ERROR;
   avr_load_firmware(avr, &firmware);
+  avr->sleep = sleep_none;
 
   uint32_t flags = 0;
   avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
   flags &= ~(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
   avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
-  avr_irq_t* uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+  uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                           on_uart_output, NULL);
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
@@ -168,12 +202,10 @@ int main(int argc, char** argv) {
   }
   fprintf(stderr, "firmware_bench_sim: %s on %s\n", argv[1], argv[2]);
 
-  uint8_t from_host[8192];
-  size_t from_host_head = 0, from_host_size = 0;
   const avr_cycle_count_t per_ms = avr->frequency / 1000;
   const avr_cycle_count_t per_byte = avr->frequency / 11520;   // 10 bits at 115200 baud
-  avr_cycle_count_t next_byte = 0;
-  avr_cycle_count_t last_rx_cycle = 0;
+  avr_cycle_timer_register(avr, per_ms, on_millisecond, (void*)(uintptr_t)per_ms);
+  avr_cycle_timer_register(avr, per_byte, on_byte_time, (void*)(uintptr_t)per_byte);
   uint32_t changes = 0;
   uint16_t latency_us = 0xFFFF;
   uint8_t outputs[5] = {0};
@@ -182,17 +214,8 @@ int main(int argc, char** argv) {
   uint32_t sim_ms = 0;
   int code = 0;
   while (!stop_requested) {
-    const avr_cycle_count_t end = avr->cycle + per_ms;
+    const avr_cycle_count_t end = (avr_cycle_count_t)(sim_ms + 1) * per_ms;
     while (avr->cycle < end) {
-      if (from_host_size && avr->cycle >= next_byte && uart_xon &&
-          (avr->data[kUCSR0B] & (1 << 4))) {   // RXEN0: the firmware listens
-        avr_raise_irq(uart_in, from_host[from_host_head]);
-        from_host_head = (from_host_head + 1) % sizeof(from_host);
-        --from_host_size;
-        ++bytes_from_host;
-        next_byte = avr->cycle + per_byte;
-        last_rx_cycle = avr->cycle;
-      }
       const int state = avr_run(avr);
       // Command-to-output latency: a change of a duty or a direction pin, timed from the
       // last byte the host sent (the end of the PUMP frame that caused it).

@@ -3,6 +3,8 @@
 #include "device.h"
 
 #include <Arduino.h>
+#include <avr/interrupt.h>
+#include <avr/sleep.h>
 
 volatile uint16_t Device::worst_loop_us = 0;
 volatile uint16_t Device::free_ram_bytes = 0;
@@ -12,6 +14,49 @@ namespace {
 void put_u16(uint8_t* out, uint16_t value) {
   out[0] = static_cast<uint8_t>(value & 0xFF);
   out[1] = static_cast<uint8_t>(value >> 8);
+}
+
+// Wakes the CPU when a conversion ends or the loop's next deadline comes (idle sleep keeps
+// the timers, the UART and the ADC running; any interrupt ends it).
+EMPTY_INTERRUPT(ADC_vect);
+EMPTY_INTERRUPT(TIMER5_COMPA_vect);
+
+// Timer5 (no pin of ours uses it) counts freely at 16 MHz / 64 and wakes the loop by compare
+// A; normal mode, so OCR5A takes effect at once (PWM modes would buffer it until TOP).
+constexpr uint8_t kTimer5TickUs = 4;
+constexpr uint16_t kMaxSleepTicks = 2500;   // 10 ms: the longest the loop waits for a deadline
+
+// Sleeps (idle) until `done()` holds, each interrupt giving it another look.  Interrupts
+// are off between the test and SLEEP; `sei` then runs one more instruction (SLEEP) before
+// any interrupt, so a wake-up cannot fall between them and be missed.
+template <typename Done>
+void idle_until(Done done) {
+  set_sleep_mode(SLEEP_MODE_IDLE);
+  for (;;) {
+    cli();
+    if (done()) {
+      sei();
+      return;
+    }
+    sleep_enable();
+    sei();
+    sleep_cpu();
+    sleep_disable();
+  }
+}
+
+// analogRead with the CPU asleep during the 104 us conversion instead of polling ADSC
+// (the same reference, clock and result; quieter, and the simulator skips the wait).
+uint16_t read_adc(uint8_t channel) {
+  ADCSRB = (ADCSRB & ~(1 << MUX5)) | (((channel >> 3) & 0x01) << MUX5);
+  ADMUX = (DEFAULT << 6) | (channel & 0x07);
+  ADCSRA |= (1 << ADIF);                  // a stale completion flag must not fire now
+  ADCSRA |= (1 << ADIE) | (1 << ADSC);
+  idle_until([] { return !(ADCSRA & (1 << ADSC)); });
+  ADCSRA &= ~(1 << ADIE);
+  const uint8_t low = ADCL;               // ADCL first: it locks ADCH until read
+  const uint8_t high = ADCH;
+  return static_cast<uint16_t>(high) << 8 | low;
 }
 
 uint8_t expected_length(uint8_t type) {
@@ -54,6 +99,9 @@ void Device::begin() {
   }
   pinMode(pins::kLed, OUTPUT);
   Serial.begin(115200);
+  TCCR5A = 0;                                 // normal mode (the core set 8-bit PWM)
+  TCCR5B = (1 << CS51) | (1 << CS50);         // 16 MHz / 64: 4 us per tick
+  TIMSK5 = 0;
   const uint32_t now = micros();
   next_sample_us_ = now + config::kSamplePeriodUs;
   next_interlock_us_ = now;
@@ -86,6 +134,31 @@ void Device::poll() {
   }
   const uint32_t took = micros() - start;
   if (took > worst_loop_us) worst_loop_us = took > 0xFFFF ? 0xFFFF : took;
+  idle_until_due();
+}
+
+void Device::idle_until_due() {
+  // Sleep until the interlock or the sample is due (Timer5's compare A) or any interrupt:
+  // a byte in, a byte out, Timer0's millis tick.
+  const uint32_t now = micros();
+  const int32_t to_interlock = static_cast<int32_t>(next_interlock_us_ - now);
+  const int32_t to_sample = static_cast<int32_t>(next_sample_us_ - now);
+  const int32_t wait_us = to_interlock < to_sample ? to_interlock : to_sample;
+  if (wait_us < 3 * kTimer5TickUs) return;
+  const uint32_t ticks = static_cast<uint32_t>(wait_us) / kTimer5TickUs;
+  OCR5A = static_cast<uint16_t>(TCNT5 + (ticks > kMaxSleepTicks ? kMaxSleepTicks : ticks));
+  TIFR5 = (1 << OCF5A);
+  TIMSK5 |= (1 << OCIE5A);
+  set_sleep_mode(SLEEP_MODE_IDLE);
+  cli();
+  if (Serial.available() == 0) {
+    sleep_enable();
+    sei();
+    sleep_cpu();
+    sleep_disable();
+  }
+  sei();
+  TIMSK5 &= ~(1 << OCIE5A);
 }
 
 void Device::read_host() {
@@ -162,14 +235,15 @@ void Device::check_watchdog(uint32_t now_ms) {
 
 void Device::sample_pressures() {
   for (uint8_t i = 0; i < pins::kFingers; ++i) {
-    const uint16_t counts = analogRead(pins::kPressure[i]);
+    const uint16_t counts = read_adc(pins::kPressure[i]);
     pressure_counts_[i] = counts;
     const bool fault = counts < config::kSensorLowCounts || counts > config::kSensorHighCounts;
     if (fault && !pressure_fault_[i]) send_error(protocol::kErrPressureSensor, i);
     pressure_fault_[i] = fault;
     // A dead sensor cannot show the pressure: treat it as at the limit (retract only).
     const int16_t speed = speed_centi_[i] > 0 ? speed_centi_[i] : 0;
-    const uint16_t lead = static_cast<uint16_t>(
+    // (Soft float on an AVR: computed only while the pump pushes.)
+    const uint16_t lead = speed == 0 ? 0 : static_cast<uint16_t>(
         config::kLagMargin * (config::kInterlockCounts - config::kZeroCounts) * speed /
         config::kMaxSpeedCenti);
     const bool over = counts >= config::kInterlockCounts - lead || fault;
@@ -189,6 +263,10 @@ void Device::apply_outputs() {
     if (speed > 0 && digitalRead(pins::kEndFront[i]) == LOW) speed = 0;
     if (speed < 0 && digitalRead(pins::kEndBack[i]) == LOW) speed = 0;
 #endif
+    // Unchanged outputs are not rewritten: the division and analogWrite cost more than a
+    // loop pass otherwise does.
+    if (outputs_set_ && speed == applied_centi_[i]) continue;
+    applied_centi_[i] = speed;
     const uint16_t magnitude = static_cast<uint16_t>(speed < 0 ? -speed : speed);
     const uint8_t duty = static_cast<uint8_t>(
         (static_cast<uint32_t>(magnitude) * 255U + config::kMaxSpeedCenti / 2) /
@@ -196,6 +274,7 @@ void Device::apply_outputs() {
     digitalWrite(pins::kMotorDir[i], speed > 0 ? HIGH : LOW);
     analogWrite(pins::kMotorPwm[i], duty);
   }
+  outputs_set_ = true;
 }
 
 uint8_t Device::flags() const {
@@ -222,7 +301,7 @@ void Device::send_sensor(uint32_t now_us) {
   payload[4] = flags();
   command_rejected_ = false;
   for (uint8_t i = 0; i < pins::kFingers; ++i) {
-    put_u16(payload + 5 + 4 * i, analogRead(pins::kFlex[i]));
+    put_u16(payload + 5 + 4 * i, read_adc(pins::kFlex[i]));
     put_u16(payload + 7 + 4 * i, pressure_counts_[i]);
   }
   send(protocol::kSensor, payload, sizeof(payload));

@@ -34,6 +34,7 @@ class Device {
   void take_pump(const protocol::Frame& frame);
   void sample_pressures();
   void apply_outputs();
+  void idle_until_due();
   void check_watchdog(uint32_t now_ms);
   void send_sensor(uint32_t now_us);
   void send_status();
@@ -48,6 +49,8 @@ class Device {
   DeviceCounters counters_ = {};
   uint16_t sequence_ = 0;
   int16_t speed_centi_[pins::kFingers] = {};   // commanded, 0.01 rad/s
+  int16_t applied_centi_[pins::kFingers] = {};   // what the outputs are set to
+  bool outputs_set_ = false;
   uint16_t pressure_counts_[pins::kFingers] = {};
   bool interlocking_[pins::kFingers] = {};
   bool pressure_fault_[pins::kFingers] = {};
