@@ -31,6 +31,10 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """State topics: late joiners get the last value."""
 
+RECENT = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Event topics (refusals): a subscriber matched late still gets the last 10."""
+
 
 def handle_help(prog: str, description: str, parameters: NodeParameters,
                 topics: Sequence[str], argv: Optional[List[str]] = None) -> None:

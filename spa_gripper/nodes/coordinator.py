@@ -50,7 +50,7 @@ from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
-from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RECENT, RELIABLE, run
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, joint_name, joint_state_message, reference_message,
     state_from_message, state_message, status)
@@ -77,7 +77,8 @@ TOPICS = [
     'pub state (std_msgs/String, transient_local): STARTING, IDLE, MOVING, CLOSING, HOLDING, '
     'OPENING, NO_OBJECT, FAULT, STOPPED',
     'pub <finger>/contact_force (std_msgs/Float64, N), /diagnostics',
-    'pub refusals (std_msgs/String): each refused topic command, with its reason',
+    'pub refusals (std_msgs/String, transient local, last 10): each refused topic command, '
+    'with its reason',
 ]
 
 
@@ -111,7 +112,7 @@ class CoordinatorNode(Node):
         self.ref_pubs = {f: self.create_publisher(JointTrajectoryPoint, f'{f}/reference',
                                                   RELIABLE) for f in FINGERS}
         self.state_pub = self.create_publisher(String, 'state', LATCHED)
-        self.refusal_pub = self.create_publisher(String, 'refusals', RELIABLE)
+        self.refusal_pub = self.create_publisher(String, 'refusals', RECENT)
         self.force_pubs = {f: self.create_publisher(Float64, f'{f}/contact_force', RELIABLE)
                            for f in FINGERS}
         self._last_forces: Dict[str, Tuple[float, float]] = {}

@@ -27,6 +27,12 @@ def _latched():
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def _recent():
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 class Arm:
     """What an arm program has: topics and services of one gripper."""
 
@@ -36,7 +42,8 @@ class Arm:
                                         qos_profile_sensor_data,
                                         lambda m: dict(zip(m.name, m.position)))
         self.states = self.probe.record(String, f'{NS}/state', _latched(), lambda m: m.data)
-        self.refusals = self.probe.record(String, f'{NS}/refusals', 10, lambda m: m.data)
+        # Transient local: a refusal sent before this subscription matched still arrives.
+        self.refusals = self.probe.record(String, f'{NS}/refusals', _recent(), lambda m: m.data)
         self.commands = {f: self.probe.record(JointState, f'{NS}/{f}/pump_command',
                                               qos_profile_sensor_data, stamped_command)
                          for f in ('left', 'right')}
