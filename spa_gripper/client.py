@@ -22,7 +22,9 @@ Every call blocks until it has its answer or its timeout (it spins the client's 
 node meanwhile) and returns a typed result; none raises for a refusal.  Motions go
 through the ``gripper_cmd`` action (control_msgs/action/GripperCommand), ``stop``
 through the ``stop`` service, readiness through the public ``state`` topic: only
-what an arm program sees.
+what an arm program sees.  ``state`` is published with DDS liveliness (lease
+1 s): when the coordinator dies or freezes, :attr:`GripperClient.state` reads
+:data:`UNREACHABLE` within that lease instead of its last word.
 """
 
 from __future__ import annotations
@@ -36,14 +38,22 @@ from action_msgs.msg import GoalStatus
 from control_msgs.action import GripperCommand
 from rclpy.action import ActionClient
 from rclpy.context import Context
+from rclpy.duration import Duration
+from rclpy.event_handler import QoSLivelinessChangedInfo, SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 DEFAULT_CLOSE_ANGLE = math.radians(100.0)
 """rad: where :meth:`GripperClient.grasp` closes to when it meets nothing (the coordinator's)."""
+
+UNREACHABLE = 'UNREACHABLE'
+"""What :attr:`GripperClient.state` reads while the coordinator's liveliness is lost."""
+
+STATE_LIVELINESS_LEASE = 1.0
+"""s: the liveliness lease the coordinator offers on ``state`` (nodes/common.py)."""
 
 _STATUS = {GoalStatus.STATUS_SUCCEEDED: 'succeeded', GoalStatus.STATUS_ABORTED: 'aborted',
            GoalStatus.STATUS_CANCELED: 'canceled'}
@@ -111,24 +121,41 @@ class GripperClient(Node):
         self._executor.add_node(self)
         ns = namespace.rstrip('/')
         self._states: List[str] = []
+        self._alive = True   # until DDS says the state's writer lost its liveliness
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(String, f'{ns}/state', lambda m: self._states.append(m.data),
-                                 latched)
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             liveliness=LivelinessPolicy.AUTOMATIC,
+                             liveliness_lease_duration=Duration(seconds=STATE_LIVELINESS_LEASE))
+        self.create_subscription(
+            String, f'{ns}/state', lambda m: self._states.append(m.data), latched,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness))
         self._action = ActionClient(self, GripperCommand, f'{ns}/gripper_cmd')
         self._stop = self.create_client(Trigger, f'{ns}/stop')
         self.feedback: Optional[GripperCommand.Feedback] = None
         """The latest feedback of the running goal."""
 
     # -- state ---------------------------------------------------------------------------
+    def _on_liveliness(self, info: QoSLivelinessChangedInfo) -> None:
+        self._alive = info.alive_count > 0
+
+    def _latest(self) -> str:
+        if not self._alive:
+            return UNREACHABLE
+        return self._states[-1] if self._states else ''
+
     @property
     def state(self) -> str:
-        """Return the gripper's latest public state, empty before the first message."""
+        """
+        Return the gripper's latest public state.
+
+        Empty before the first message; :data:`UNREACHABLE` while the coordinator's
+        liveliness is lost (killed, frozen or cut off for longer than the lease).
+        """
         # Take what has queued up since the last call (the client spins only in its calls;
         # the action client's status and feedback messages queue up beside the state).
         for _ in range(50):
             self._executor.spin_once(timeout_sec=0.0)
-        return self._states[-1] if self._states else ''
+        return self._latest()
 
     def _spin_for(self, seconds: float, until: Optional[Callable[[], bool]] = None) -> bool:
         deadline = time.monotonic() + seconds
@@ -152,7 +179,7 @@ class GripperClient(Node):
 
         """
         deadline = time.monotonic() + timeout
-        ready = self._spin_for(timeout, lambda: bool(self._states) and self._states[-1] == 'IDLE')
+        ready = self._spin_for(timeout, lambda: self._latest() == 'IDLE')
         left = max(0.0, deadline - time.monotonic())
         return ready and self._action.wait_for_server(timeout_sec=left)
 

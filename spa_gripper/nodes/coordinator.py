@@ -50,7 +50,8 @@ from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
-from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RECENT, RELIABLE, run
+from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, LATCHED_LIVE,
+                                     RECENT, RELIABLE, run)
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, joint_name, joint_state_message, reference_message,
     state_from_message, state_message, status)
@@ -74,8 +75,8 @@ TOPICS = [
     'parallel_gripper_cmd (control_msgs/ParallelGripperCommand)',
     'sub joint_states, <finger>/pressure, <finger>/controller_state, <finger>/pump_command',
     'pub <finger>/reference (trajectory_msgs/JointTrajectoryPoint)',
-    'pub state (std_msgs/String, transient_local): STARTING, IDLE, MOVING, CLOSING, HOLDING, '
-    'OPENING, NO_OBJECT, FAULT, STOPPED',
+    'pub state (std_msgs/String, transient_local, liveliness automatic, lease 1 s): STARTING, '
+    'IDLE, MOVING, CLOSING, HOLDING, OPENING, NO_OBJECT, FAULT, STOPPED',
     'pub <finger>/contact_force (std_msgs/Float64, N), /diagnostics',
     'pub refusals (std_msgs/String, transient local, last 10): each refused topic command, '
     'with its reason',
@@ -111,7 +112,7 @@ class CoordinatorNode(Node):
         self.last_message = ''
         self.ref_pubs = {f: self.create_publisher(JointTrajectoryPoint, f'{f}/reference',
                                                   RELIABLE) for f in FINGERS}
-        self.state_pub = self.create_publisher(String, 'state', LATCHED)
+        self.state_pub = self.create_publisher(String, 'state', LATCHED_LIVE)
         self.refusal_pub = self.create_publisher(String, 'refusals', RECENT)
         self.force_pubs = {f: self.create_publisher(Float64, f'{f}/contact_force', RELIABLE)
                            for f in FINGERS}

@@ -298,6 +298,38 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         stack.stop()
 
 
+def test_a_frozen_or_dead_coordinator_is_seen_within_its_liveliness_lease(tmp_path):
+    from spa_gripper.client import GripperClient, STATE_LIVELINESS_LEASE, UNREACHABLE
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    _start_gripper(stack, seed=5)
+    probe = Probe(domain, 'arm')
+    client = GripperClient(NS, 'arm_client', context=probe.context)
+    try:
+        assert client.wait_until_ready(60.0), client.state
+        # Frozen (SIGSTOP): its last word, IDLE, no longer stands once the lease runs out.
+        stack.procs['coordinator'].send_signal(signal.SIGSTOP)
+        t_stop = time.monotonic()
+        while client.state != UNREACHABLE:
+            assert time.monotonic() - t_stop < STATE_LIVELINESS_LEASE + 1.0, client.state
+            time.sleep(0.02)
+        assert time.monotonic() - t_stop > 0.5 * STATE_LIVELINESS_LEASE
+        assert not client.wait_until_ready(0.5)
+        # Thawed: alive again, with the state it had.
+        stack.procs['coordinator'].send_signal(signal.SIGCONT)
+        assert client.wait_until_ready(10.0), client.state
+        # Killed: unreachable within the lease, not after the participant's 10 s.
+        stack.kill('coordinator')
+        t_kill = time.monotonic()
+        while client.state != UNREACHABLE:
+            assert time.monotonic() - t_kill < STATE_LIVELINESS_LEASE + 1.0, client.state
+            time.sleep(0.02)
+    finally:
+        client.destroy_node()
+        probe.close()
+        stack.stop()
+
+
 def test_a_double_sigint_ends_every_node_cleanly_with_the_pumps_at_zero(tmp_path):
     # ros2 launch and a terminal both deliver SIGINT: every node sees it twice.
     domain = next_domain_id()
