@@ -51,7 +51,7 @@ from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, LATCHED_LIVE,
-                                     RECENT, RELIABLE, run)
+                                      RECENT, RELIABLE, run)
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, joint_name, joint_state_message, reference_message,
     state_from_message, state_message, status)
