@@ -24,15 +24,19 @@ through the ``gripper_cmd`` action (control_msgs/action/GripperCommand), ``stop`
 through the ``stop`` service, readiness through the public ``state`` topic: only
 what an arm program sees.  ``state`` is published with DDS liveliness (lease
 1 s): when the coordinator dies or freezes, :attr:`GripperClient.state` reads
-:data:`UNREACHABLE` within that lease instead of its last word.
+:data:`UNREACHABLE` within that lease instead of its last word.  A rejected goal's
+reason comes from the coordinator's ``refusals`` topic.  Spinning the client's node on
+another executor (``rclpy.spin_until_future_complete(client, future)``) is allowed: the
+client takes its node back into its own executor at its next call.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 import math
 import time
-from typing import Callable, List, Optional
+from typing import Callable, Deque, List, Optional, Tuple
 
 from action_msgs.msg import GoalStatus
 from control_msgs.action import GripperCommand
@@ -43,6 +47,7 @@ from rclpy.event_handler import QoSLivelinessChangedInfo, SubscriptionEventCallb
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from spa_gripper.nodes.messages import goal_summary
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -129,12 +134,25 @@ class GripperClient(Node):
         self.create_subscription(
             String, f'{ns}/state', lambda m: self._states.append(m.data), latched,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness))
+        # The coordinator's refusals, each with its reason (the action's reply has no text).
+        self._refusals: Deque[Tuple[float, str]] = deque(maxlen=50)
+        recent = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(
+            String, f'{ns}/refusals',
+            lambda m: self._refusals.append((time.monotonic(), m.data)), recent)
         self._action = ActionClient(self, GripperCommand, f'{ns}/gripper_cmd')
         self._stop = self.create_client(Trigger, f'{ns}/stop')
         self.feedback: Optional[GripperCommand.Feedback] = None
         """The latest feedback of the running goal."""
 
     # -- state ---------------------------------------------------------------------------
+    def _reclaim(self) -> None:
+        # A caller that spun this node on an executor of its own (rclpy.spin_until_future_
+        # complete(client, ...)) took it from the client's: take it back before spinning.
+        if self.executor is not self._executor:
+            self._executor.add_node(self)
+
     def _on_liveliness(self, info: QoSLivelinessChangedInfo) -> None:
         self._alive = info.alive_count > 0
 
@@ -153,11 +171,13 @@ class GripperClient(Node):
         """
         # Take what has queued up since the last call (the client spins only in its calls;
         # the action client's status and feedback messages queue up beside the state).
+        self._reclaim()
         for _ in range(50):
             self._executor.spin_once(timeout_sec=0.0)
         return self._latest()
 
     def _spin_for(self, seconds: float, until: Optional[Callable[[], bool]] = None) -> bool:
+        self._reclaim()
         deadline = time.monotonic() + seconds
         while True:
             if until is not None and until():
@@ -222,14 +242,15 @@ class GripperClient(Node):
         goal.command.position = float(position)
         goal.command.max_effort = float(max_effort)
         self.feedback = None
+        sent_at = time.monotonic()
         sent = self._action.send_goal_async(
             goal, feedback_callback=lambda m: setattr(self, 'feedback', m.feedback))
         if not self._spin_for(max(0.0, deadline - time.monotonic()), sent.done):
             return GripperResult('timeout', state=self.state, message='goal not answered')
         handle = sent.result()
         if not handle.accepted:
-            return GripperResult('rejected', state=self.state,
-                                 message=f'goal refused in state {self.state or "unknown"}')
+            why = self._refusal_of(goal_summary(goal, 'gripper'), sent_at)
+            return GripperResult('rejected', state=self.state, message=f'rejected: {why}')
         result = handle.get_result_async()
         if not self._spin_for(max(0.0, deadline - time.monotonic()), result.done):
             cancel = handle.cancel_goal_async()
@@ -243,6 +264,18 @@ class GripperClient(Node):
         return GripperResult(status, r.position, r.effort, r.stalled, r.reached_goal,
                              self.state, f'{status}: stalled={r.stalled}, '
                              f'reached_goal={r.reached_goal}')
+
+    def _refusal_of(self, goal: str, since: float, wait: float = 0.5) -> str:
+        """The coordinator's reason for refusing ``goal`` (published beside its reply)."""
+        prefix = f'{goal} refused: '
+
+        def found() -> Optional[str]:
+            for t, text in reversed(self._refusals):
+                if t >= since and text.startswith(prefix):
+                    return text[len(prefix):]
+            return None
+        self._spin_for(wait, lambda: found() is not None)
+        return found() or f'no reason received (state {self.state or "unknown"})'
 
     def destroy_node(self) -> None:
         """Destroy the node and its executor."""

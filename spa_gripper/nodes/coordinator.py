@@ -53,8 +53,8 @@ from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, LATCHED_LIVE,
                                       RECENT, RELIABLE, run)
 from spa_gripper.nodes.messages import (
-    gauge_pressure, joint_angles, joint_name, joint_state_message, reference_message,
-    state_from_message, state_message, status)
+    gauge_pressure, goal_summary, joint_angles, joint_name, joint_state_message,
+    reference_message, state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -404,20 +404,25 @@ class CoordinatorActions(Node):
             c.core.config.goal_tolerance)
 
     def _on_goal(self, request, kind: str) -> GoalResponse:
-        """Refuse invalid goals and any goal while the gripper is not ready."""
+        """Refuse invalid goals and any goal while the gripper is not ready, saying why."""
         try:
             goal = self._goal(request, kind)
         except InvalidReferenceError as err:
-            self.get_logger().warning(f'{kind} goal rejected: {err}')
-            return GoalResponse.REJECT
+            return self._reject(request, kind, str(err))
         with self.control.changed:
             why = self.control.core.readiness(time.monotonic())
         if why:
-            self.get_logger().warning(f'{kind} goal rejected: {why}')
-            return GoalResponse.REJECT
+            return self._reject(request, kind, why)
         self.get_logger().info(f'{kind} goal accepted: {math.degrees(goal.position):.1f} deg, '
                                f'max effort {goal.max_effort:g} N')
         return GoalResponse.ACCEPT
+
+    def _reject(self, request, kind: str, reason: str) -> GoalResponse:
+        """Log a refused goal and publish it on ``refusals`` (the action's reply has no text)."""
+        self.get_logger().warning(f'{kind} goal rejected: {reason}')
+        self.control.refusal_pub.publish(String(data=f'{goal_summary(request, kind)} refused: '
+                                                     f'{reason}'))
+        return GoalResponse.REJECT
 
     def _execute(self, goal_handle, kind: str):
         c = self.control

@@ -180,6 +180,23 @@ def reference_from_message(msg: JointTrajectoryPoint) -> FingerReference:
                                                 acceleration))
 
 
+def goal_summary(goal: Any, kind: str) -> str:
+    """
+    Name a GripperCommand (``kind`` 'gripper') or ParallelGripperCommand goal by its content.
+
+    What the coordinator prefixes to a goal's refusal on ``refusals`` and what a client
+    matches it by (an action's goal callback does not see the goal id); floats as ``repr``.
+    """
+    command = goal.command
+    if kind == 'gripper':
+        return (f'gripper_cmd goal position={float(command.position)!r} '
+                f'max_effort={float(command.max_effort)!r}')
+    positions = ', '.join(repr(float(v)) for v in command.position)
+    efforts = ', '.join(repr(float(v)) for v in command.effort)
+    return (f'parallel_gripper_cmd goal name=[{", ".join(command.name)}] '
+            f'position=[{positions}] effort=[{efforts}]')
+
+
 def state_message(state: enum.Enum) -> String:
     """Return a state as a String (its value)."""
     return String(data=str(state.value))

@@ -195,6 +195,40 @@ def test_invalid_goals_are_rejected_and_change_nothing(empty, position, effort):
     assert arm.client.state == before
 
 
+@pytest.mark.parametrize('position,force,reason', [
+    (math.nan, None, 'goal position nan rad is outside'),
+    (5.0, None, 'goal position 5.0 rad is outside'),
+    (-0.5, None, 'goal position -0.5 rad is outside'),
+    (0.5, -1.0, 'max_effort')])
+def test_a_refused_goal_comes_back_with_its_reason(empty, position, force, reason):
+    _, arm = empty
+    if force is None:
+        result = arm.client.move_to(position)
+    else:
+        result = arm.client.grasp(force=force, position=position)
+    assert result.status == 'rejected' and reason in result.message, result
+    assert result.state == 'IDLE', result
+
+
+def test_the_client_works_after_the_caller_spins_its_node_elsewhere(empty):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rcl_interfaces.srv import GetParameters
+    _, arm = empty
+    # Ordinary rclpy practice on the client's node: a service client of one's own, spun
+    # to completion on another executor (which takes the node from the client's).
+    service = arm.client.create_client(GetParameters, f'{NS}/coordinator/get_parameters')
+    assert service.wait_for_service(timeout_sec=10.0)
+    future = service.call_async(GetParameters.Request(names=['goal_tolerance']))
+    rclpy.spin_until_future_complete(arm.client, future, timeout_sec=10.0,
+                                     executor=SingleThreadedExecutor(context=arm.probe.context))
+    assert future.done() and future.result().values
+    moved = arm.client.move_to(math.radians(20.0))
+    assert moved.succeeded and moved.reached_goal, moved
+    assert arm.client.release().succeeded
+    arm.client.destroy_client(service)
+
+
 def test_feedback_comes_at_10_hz_or_more(empty):
     _, arm = empty
     stamps = []
