@@ -266,7 +266,7 @@ class GripperClient(Node):
                              f'reached_goal={r.reached_goal}')
 
     def _refusal_of(self, goal: str, since: float, wait: float = 0.5) -> str:
-        """The coordinator's reason for refusing ``goal`` (published beside its reply)."""
+        """Return the coordinator's reason for refusing ``goal`` (published beside its reply)."""
         prefix = f'{goal} refused: '
 
         def found() -> Optional[str]:
