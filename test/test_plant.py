@@ -234,3 +234,32 @@ def test_a_finger_lives_exactly_the_time_it_is_given(designs, pump, with_object)
     assert plant.fingers[0].pressure > 0.0
     with pytest.raises(ValueError, match='duration'):
         plant.fingers[0].advance(math.nan, 0.0)
+
+
+def test_reset_world_returns_the_fingers_to_rest_and_the_object_to_its_start(designs, pump):
+    from spa_gripper.core.sim.objects import OBJECTS
+    plant = GripperPlant(designs['design1'], pump, seed=3)
+    plant.place_object(OBJECTS['sponge'], 0.002)
+    for _ in range(200):   # close on it and squeeze: it slides, the fingers bend
+        for name in plant.names:
+            plant.set_command(name, 0.5 * pump.max_motor_speed)
+        plant.advance(0.01)
+    assert max(plant.contact_forces) > 0.0
+    assert all(f.state.theta > 0.1 for f in plant.fingers)
+    t = plant.time
+    plant.reset_world()
+    assert plant.object_offset == 0.002 and plant.contact_forces == [0.0, 0.0]
+    for name, finger in zip(plant.names, plant.fingers):
+        assert finger.state.theta == 0.0 and finger.state.plunger == 0.0
+        assert finger.pressure == pytest.approx(0.0, abs=1e-9)
+        assert plant.command(name) == 0.0
+    assert plant.time == t   # the clock goes on
+    # Placed elsewhere; where it does not fit, refused with nothing changed.
+    plant.reset_world(offset=-0.001)
+    assert plant.object_offset == -0.001
+    with pytest.raises(ModelParameterError, match='does not fit'):
+        plant.reset_world(offset=0.02)
+    assert plant.object_offset == -0.001
+    empty = GripperPlant(designs['design1'], pump)
+    with pytest.raises(ModelParameterError, match='no object'):
+        empty.reset_world(offset=0.0)

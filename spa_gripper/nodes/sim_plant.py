@@ -24,16 +24,18 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure, JointState
+from spa_gripper.core.errors import ModelParameterError
 from spa_gripper.core.model.presets import PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARAMETERS
 from spa_gripper.core.sim.timing_replay import write_timing_log
-from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
+from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
     joint_state_message, pressure_message, pump_command_from_message, spread, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
-from std_srvs.srv import SetBool
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
 
 SPEC = NodeParameters('sim_plant', PRESET_PARAMETERS + SIM_PLANT_PARAMETERS)
 """Every parameter of the sim_plant node."""
@@ -46,6 +48,9 @@ TOPICS = [
     'pub /diagnostics (diagnostic_msgs/DiagnosticArray; with an object: contact forces, '
     "slide, the hold rule's outcome)",
     'srv sim/lift (std_srvs/SetBool): the arm lifts (true) or puts down (false) the object',
+    'srv sim/reset (std_srvs/Trigger): fingers to rest, the object back to object_offset',
+    'pub sim/verdict (std_msgs/String, transient_local): the hold rule on the object: held, '
+    'slipped, crushed, pushed_out, not_lifted',
 ]
 
 
@@ -87,6 +92,9 @@ class SimPlant(Node):
                                      lambda msg, f=f: self._on_command(f, msg),
                                      qos_profile_sensor_data)
         self.create_service(SetBool, 'sim/lift', self._on_lift)
+        self.create_service(Trigger, 'sim/reset', self._on_reset)
+        self.verdict_pub = self.create_publisher(String, 'sim/verdict', LATCHED)
+        self._verdict = ''
         self._t0 = time.monotonic()
         self._epoch = self._t0
         self._stamp_epoch = self.get_clock().now().nanoseconds
@@ -152,11 +160,38 @@ class SimPlant(Node):
         response.message = 'lifting' if request.data else 'on the table'
         return response
 
+    def _on_reset(self, request, response):
+        """Fingers to rest, the object back where ``object_offset`` puts it, a fresh verdict."""
+        offset = self.get_parameter('object_offset').value
+        try:
+            self._catch_up()
+            self.plant.reset_world(offset if self.judge is not None else None)
+        except ModelParameterError as err:
+            response.success, response.message = False, f'not reset: {err}'
+            return response
+        if self.judge is not None:
+            self.judge = GraspJudge(self.judge.obj, start_offset=offset)
+            self._verdict = ''   # a fresh verdict is published even when it reads the same
+            self._publish_verdict()
+        response.success = True
+        response.message = (f'reset: fingers at rest, {self.judge.obj.name} at '
+                            f'{1e3 * offset:.1f} mm' if self.judge is not None
+                            else 'reset: fingers at rest')
+        self.get_logger().info(response.message)
+        return response
+
+    def _publish_verdict(self) -> None:
+        verdict = self.judge.outcome()
+        if verdict != self._verdict:
+            self._verdict = verdict
+            self.verdict_pub.publish(String(data=verdict))
+
     def _tick(self) -> None:
         self._catch_up()
         if self.judge is not None:
             self.judge.update(tuple(self.plant.contact_forces), self.plant.object_offset,
                               self.plant.lifting)
+            self._publish_verdict()
         # Stamped by the device clock (the plant's time), like the firmware's SENSOR frames:
         # a stalled host loses wall time the plant did not live, and data recorded from
         # these stamps keeps the simulated dynamics intact.

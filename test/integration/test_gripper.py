@@ -55,6 +55,8 @@ class Arm:
         self.clients = {n: node.create_client(Trigger, f'{NS}/{n}')
                         for n in ('grasp', 'release', 'stop')}
         self.lift = node.create_client(SetBool, f'{NS}/sim/lift')
+        self.verdicts = self.probe.record(String, f'{NS}/sim/verdict', _latched(),
+                                          lambda m: m.data)
         self.command = None
         for c in self.clients.values():
             assert c.wait_for_service(timeout_sec=30.0)
@@ -392,6 +394,8 @@ def test_grasp_holds_the_object_and_release_opens(gripper):
                        'a diagnostics report while lifted')
     status = arm.object_status(t0 + 0.5)
     assert status['outcome'] == 'held', status
+    # The same verdict on its own latched topic.
+    assert _last(arm.verdicts) and _last(arm.verdicts)[-1] == 'held', arm.verdicts
     future = arm.lift.call_async(SetBool.Request(data=False))
     arm.probe.wait_for(future.done, 10.0, 'put down')
     reply = arm.call('release')
@@ -405,6 +409,48 @@ def test_grasp_holds_the_object_and_release_opens(gripper):
     # Free again: no contact, no force.
     arm.probe.wait_for(lambda: all(_last(arm.forces[f])[-1] == 0.0 for f in ('left', 'right')),
                        2.0, 'contact forces back to 0')
+
+
+def test_sim_reset_puts_the_fingers_and_the_object_back(gripper):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    _, arm = gripper
+    node = arm.probe.node
+    reset = node.create_client(Trigger, f'{NS}/sim/reset')
+    assert reset.wait_for_service(timeout_sec=10.0)
+
+    def call_reset():
+        future = reset.call_async(Trigger.Request())
+        arm.probe.wait_for(future.done, 10.0, 'sim/reset')
+        return future.result()
+
+    reply = arm.call('grasp')
+    assert reply.success and 'holding' in reply.message, reply.message
+    assert arm.call('release').success
+    t0 = time.monotonic()
+    answer = call_reset()
+    assert answer.success and 'sponge at 0.5 mm' in answer.message, answer.message
+    # A fresh verdict (nothing lifted since), and the fingers straight.
+    arm.probe.wait_for(lambda: _last(arm.verdicts, t0) == ['not_lifted'], 5.0,
+                       'the verdict after the reset')
+    time.sleep(0.5)
+    rows = arm.angles(time.monotonic() - 0.3)
+    assert np.all(np.degrees(np.abs(rows[:, 1:])) < 1.0), rows[-1]
+    # Somewhere the sponge does not fit: refused, and the world stays as it is.
+    params = node.create_client(SetParameters, f'{NS}/sim_plant/set_parameters')
+    assert params.wait_for_service(timeout_sec=10.0)
+    value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.02)
+    future = params.call_async(SetParameters.Request(
+        parameters=[Parameter(name='object_offset', value=value)]))
+    arm.probe.wait_for(future.done, 10.0, 'set object_offset')
+    assert future.result().results[0].successful
+    answer = call_reset()
+    assert not answer.success and 'does not fit' in answer.message, answer.message
+    value.double_value = 0.0005
+    future = params.call_async(SetParameters.Request(
+        parameters=[Parameter(name='object_offset', value=value)]))
+    arm.probe.wait_for(future.done, 10.0, 'set object_offset back')
+    assert arm.state() == 'IDLE'
 
 
 def test_nan_and_out_of_range_commands_change_nothing(gripper):

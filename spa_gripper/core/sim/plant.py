@@ -466,6 +466,7 @@ class GripperPlant:
         self._unintegrated = 0.0   # with an object: time not yet sub-stepped, s
         self.obj: Optional[GraspObject] = None
         self.object_offset = 0.0        # m, toward the right finger
+        self.object_start_offset = 0.0
         self.lifting = False
         self.contact_forces = [0.0] * len(self.names)
         self.contact_times: List[Optional[float]] = [None] * len(self.names)
@@ -488,9 +489,35 @@ class GripperPlant:
                 raise ModelParameterError(f'{obj.name} does not fit between the fingers')
         self.obj = obj
         self.object_offset = offset
+        self.object_start_offset = offset   # m: where reset_world puts it back
         self.lifting = False
         self.contact_forces = [0.0] * len(self.names)
         self.contact_times = [None] * len(self.names)
+
+    def reset_world(self, offset: Optional[float] = None) -> None:
+        """
+        Put every finger back at rest and the object back on the table.
+
+        The fingers straight with their syringes retracted at ambient pressure, the motors
+        stopped and the pumps' commands cleared; the object (if any) where it started, or
+        ``offset`` m toward the right finger.  The truths, the clock and the sensor noise
+        stream go on.
+
+        Raises
+        ------
+        ModelParameterError
+            If the object does not fit at ``offset``; nothing changes then.
+
+        """
+        if self.obj is not None:
+            where = self.object_start_offset if offset is None else float(offset)
+            self.place_object(self.obj, where)   # raises before anything changes
+        elif offset is not None:
+            raise ModelParameterError('no object to place')
+        for finger in self.fingers:
+            finger.reset()
+        self.gate.zero()
+        self._unintegrated = 0.0
 
     def index(self, name: str) -> int:
         """Return the index of finger ``name``; raise KeyError for an unknown finger."""
@@ -621,7 +648,7 @@ SIM_PLANT_PARAMETERS = (
     ParameterSpec('object', 'string', '', '', 'Object placed between the fingers (empty: none).',
                   choices=('',) + tuple(sorted(OBJECTS)), read_only=True),
     ParameterSpec('object_offset', 'double', 0.0, 'm', 'Where the object sits, toward the '
-                  'right finger.', -0.04, 0.04, read_only=True),
+                  'right finger (a change takes effect at the next sim/reset).', -0.04, 0.04),
     ParameterSpec('static_gain_scale', 'double_array', [1.0, 1.0], '', 'Per finger (in the '
                   'order of fingers), the drawn true static gain times this: a finger weaker '
                   'or stronger than its design (0.6: a target near the ceiling is out of '
