@@ -69,3 +69,24 @@ def test_an_unknown_executor_is_refused_with_the_choices(monkeypatch):
 def test_realtime_off_needs_no_privilege():
     from spa_gripper.tools.bringup import usable_realtime
     assert usable_realtime(0) == 0
+
+
+def test_bad_stack_arguments_fail_at_once_with_the_reason(capsys):
+    import pytest
+
+    from spa_gripper.tools.bringup import check_stack_arguments
+    cases = [(['--object', 'banana'], "invalid choice: 'banana'"),
+             (['--namespace', '1x'], 'not a ROS namespace'),
+             (['--namespace', '/a//b'], 'not a ROS namespace'),
+             (['--object', 'sponge', '--object-offset', '0.02'], 'fits between the fingers'),
+             (['--object-offset', '0.001'], '--object-offset needs --object')]
+    for argv, reason in cases:
+        parser = _stack_parser()
+        with pytest.raises(SystemExit):
+            check_stack_arguments(parser, parser.parse_args(argv))
+        assert reason in capsys.readouterr().err, argv
+    # The launch file's relative form is taken as absolute.
+    parser = _stack_parser()
+    args = parser.parse_args(['--namespace', 'g1'])
+    check_stack_arguments(parser, args)
+    assert args.namespace == '/g1'

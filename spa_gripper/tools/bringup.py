@@ -27,6 +27,7 @@ import time
 from typing import Callable, Dict, List, Optional, Sequence
 
 from spa_gripper.core.model.presets import config_dir, DESIGN_NAMES
+from spa_gripper.core.sim.objects import FINGER_SPACING, OBJECTS
 
 
 def _executable(name: str) -> str:
@@ -99,12 +100,16 @@ def add_stack_arguments(parser: argparse.ArgumentParser) -> None:
                       help='simulated gripper (default)')
     mode.add_argument('--hardware', dest='sim', action='store_false',
                       help='the real rig through sensor_driver')
-    parser.add_argument('--design', default='design1', choices=DESIGN_NAMES)
+    parser.add_argument('--design', default='design1', choices=DESIGN_NAMES,
+                        help='finger design preset (config/<design>.yaml; default design1)')
     parser.add_argument('--port', default='/dev/ttyACM0', help='serial port (hardware)')
-    parser.add_argument('--namespace', default='/spa_gripper')
+    parser.add_argument('--namespace', default='/spa_gripper',
+                        help='namespace of every node, topic and service (default '
+                        '/spa_gripper; a relative name such as g1 means /g1)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simulated fingers')
-    parser.add_argument('--object', default='', help='simulated object between the fingers '
-                        '(tomato, strawberry, egg, sponge)')
+    parser.add_argument('--object', default='', choices=[''] + sorted(OBJECTS),
+                        metavar='{' + ','.join(sorted(OBJECTS)) + '}',
+                        help='simulated object between the fingers (default: none)')
     parser.add_argument('--object-offset', type=float, default=0.0,
                         help='object offset toward the right finger, m (sim)')
     parser.add_argument('--params-file', action='append', default=[],
@@ -124,7 +129,21 @@ def check_stack_arguments(parser: argparse.ArgumentParser, args: argparse.Namesp
         if not Path(path).is_file():
             parser.error(f'--params-file {path}: no such file')
     if not args.namespace.startswith('/'):
-        parser.error('--namespace must be absolute, e.g. /spa_gripper')
+        args.namespace = '/' + args.namespace   # the launch file's form, g1, means /g1
+    if not args.namespace.rstrip('/') or not all(
+            part and (part[0].isalpha() or part[0] == '_') and
+            all(c.isalnum() or c == '_' for c in part)
+            for part in args.namespace.strip('/').split('/')):
+        parser.error(f'--namespace {args.namespace!r}: not a ROS namespace (names of letters, '
+                     'digits and _ separated by /, each not starting with a digit)')
+    args.namespace = args.namespace.rstrip('/')
+    if args.object:
+        half_room = FINGER_SPACING / 2.0 - OBJECTS[args.object].width / 2.0
+        if not abs(args.object_offset) < half_room:
+            parser.error(f'--object-offset {args.object_offset}: the {args.object} fits between '
+                         f'the fingers only within +-{half_room:.4f} m of the centre')
+    elif args.object_offset:
+        parser.error('--object-offset needs --object')
 
 
 def stack_commands(args: argparse.Namespace) -> Dict[str, List[str]]:

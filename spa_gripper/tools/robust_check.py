@@ -25,7 +25,8 @@ from spa_gripper.core.control.finger_controller import (
 from spa_gripper.core.control.robustness import robust_check, RobustCheck, weight_from_parameters
 from spa_gripper.core.errors import SpaGripperError
 from spa_gripper.core.model.presets import (
-    design_from_parameters, load_design, load_pump, load_robustness, read_parameters)
+    design_from_parameters, DESIGN_NAMES, load_design, load_pump, load_robustness,
+    read_parameters)
 
 
 def _flatten(values: Dict[str, Any], prefix: str = '') -> Dict[str, Any]:
@@ -146,9 +147,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Run ``robust_check``."""
     parser = argparse.ArgumentParser(prog='robust_check',
                                      description=__doc__.strip().splitlines()[0])
-    parser.add_argument('--design', default='design1', help='design preset')
+    parser.add_argument('--design', default='design1', choices=DESIGN_NAMES,
+                        help='finger design preset whose model is checked (default design1)')
     parser.add_argument('--params-file', type=Path, action='append', default=[],
-                        help='ros__parameters YAML (repeatable; later files win)')
+                        help="ros__parameters YAML of the controller's parameters, e.g. "
+                        "identify's output (repeatable; later files win; an unknown name "
+                        'is an error)')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         help='override one parameter, e.g. weights.pressure_rate=1e6')
     parser.add_argument('--figure', type=Path, help='write |T|, 1/|W_T| and |W_T T| here')
