@@ -59,7 +59,7 @@ from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, pump_command_message, reference_from_message, spread,
-    state_from_message, state_message, status)
+    stamp_hardware_id, state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -382,7 +382,7 @@ class ControllerNode(Node):
             'step_period_max_s': periods[2],
             'robust_check': self.robust.summary() if self.robust else 'skipped (no W_T)',
             'robust_peak': self.robust.peak if self.robust else -1.0})]
-        self.diag_pub.publish(arr)
+        self.diag_pub.publish(stamp_hardware_id(arr, self.get_namespace()))
 
 
 def main(args: Optional[List[str]] = None) -> int:

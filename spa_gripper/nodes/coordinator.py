@@ -54,7 +54,7 @@ from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, L
                                       RECENT, RELIABLE, run)
 from spa_gripper.nodes.messages import (
     gauge_pressure, goal_summary, joint_angles, joint_name, joint_state_message,
-    reference_message, state_from_message, state_message, status)
+    reference_message, stamp_hardware_id, state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -285,7 +285,7 @@ class CoordinatorNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status('coordinator', level, c.message, values)]
-        self.diag_pub.publish(arr)
+        self.diag_pub.publish(stamp_hardware_id(arr, self.get_namespace()))
 
 
 class CoordinatorServices(Node):

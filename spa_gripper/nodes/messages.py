@@ -28,7 +28,7 @@ import math
 from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple, Type, TypeVar
 
 from builtin_interfaces.msg import Time as TimeMsg
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.trajectory import FingerReference, ReferencePoint
@@ -222,8 +222,15 @@ def spread(values: Sequence[float]) -> Tuple[float, float, float]:
     return tuple(float(v) for v in np.percentile(values, [50, 99, 100]))
 
 
+def stamp_hardware_id(array: DiagnosticArray, namespace: str) -> DiagnosticArray:
+    """Give every status of ``array`` the gripper's namespace as its hardware_id, in place."""
+    for entry in array.status:
+        entry.hardware_id = namespace   # two grippers on one /diagnostics stay apart
+    return array
+
+
 def status(name: str, level: Any, message: str, values: Mapping[str, Any],
-           hardware_id: str = 'spa_gripper') -> DiagnosticStatus:
+           hardware_id: str = '') -> DiagnosticStatus:
     """Build one DiagnosticStatus with string key/values (floats to 6 significant digits)."""
     if isinstance(level, int):
         level = bytes([level])

@@ -53,7 +53,8 @@ from spa_gripper.core.model.presets import PUMP_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
-    joint_state_message, pressure_message, pump_command_from_message, status)
+    joint_state_message, pressure_message, pump_command_from_message, stamp_hardware_id,
+    status)
 from spa_gripper.nodes.parameters import declare_node
 from std_msgs.msg import String
 
@@ -423,7 +424,7 @@ class SensorDriver(LifecycleNode):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status('sensor_driver: serial link', level, message, values)]
-        self.diag_pub.publish(arr)
+        self.diag_pub.publish(stamp_hardware_id(arr, self.get_namespace()))
 
     def _verdict(self) -> Tuple[bytes, str]:
         """Return the diagnostics level and message: the worst of link, sensors and device."""

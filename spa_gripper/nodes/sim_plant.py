@@ -32,7 +32,8 @@ from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARA
 from spa_gripper.core.sim.timing_replay import write_timing_log
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
-    joint_state_message, pressure_message, pump_command_from_message, spread, status)
+    joint_state_message, pressure_message, pump_command_from_message, spread,
+    stamp_hardware_id, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
@@ -241,7 +242,7 @@ class SimPlant(Node):
                  'left_contact_time': self._stamp(self.plant.contact_times[0]),
                  'right_contact_time': self._stamp(self.plant.contact_times[1])}))
         arr.status = statuses
-        self.diag_pub.publish(arr)
+        self.diag_pub.publish(stamp_hardware_id(arr, self.get_namespace()))
 
     def destroy_node(self) -> None:
         """Write the timing log (if asked for) before going."""

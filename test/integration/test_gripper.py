@@ -446,6 +446,12 @@ def test_sim_reset_puts_the_fingers_and_the_object_back(gripper):
     assert future.result().results[0].successful
     answer = call_reset()
     assert not answer.success and 'does not fit' in answer.message, answer.message
+    # Every node's diagnostics name the gripper they belong to.
+    with arm.probe.lock:
+        ids = {(st.name.split(':')[0], st.hardware_id)
+               for _, a in arm.diagnostics for st in a.status}
+    assert {name for name, _ in ids} >= {'coordinator', 'controller', 'sim_plant'}, ids
+    assert {hw for _, hw in ids} == {NS}, ids
     value.double_value = 0.0005
     future = params.call_async(SetParameters.Request(
         parameters=[Parameter(name='object_offset', value=value)]))
