@@ -46,7 +46,9 @@ from rclpy.duration import Duration
 from rclpy.event_handler import QoSLivelinessChangedInfo, SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (DurabilityPolicy, LivelinessPolicy, qos_profile_sensor_data, QoSProfile,
+                       ReliabilityPolicy)
+from sensor_msgs.msg import JointState
 from spa_gripper.nodes.messages import goal_summary
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -141,6 +143,9 @@ class GripperClient(Node):
         self.create_subscription(
             String, f'{ns}/refusals',
             lambda m: self._refusals.append((time.monotonic(), m.data)), recent)
+        self._angles: Optional[List[float]] = None   # the fingers' latest angles, rad
+        self.create_subscription(JointState, f'{ns}/joint_states', self._on_joints,
+                                 qos_profile_sensor_data)
         self._action = ActionClient(self, GripperCommand, f'{ns}/gripper_cmd')
         self._stop = self.create_client(Trigger, f'{ns}/stop')
         self.feedback: Optional[GripperCommand.Feedback] = None
@@ -152,6 +157,15 @@ class GripperClient(Node):
         # complete(client, ...)) took it from the client's: take it back before spinning.
         if self.executor is not self._executor:
             self._executor.add_node(self)
+
+    def _on_joints(self, msg: JointState) -> None:
+        self._angles = [p for n, p in zip(msg.name, msg.position) if n.endswith('finger_joint')]
+
+    @property
+    def position(self) -> float:
+        """Return the fingers' mean angle on the latest joint_states, rad (nan before one)."""
+        self._take_queued()
+        return math.fsum(self._angles) / len(self._angles) if self._angles else math.nan
 
     def _on_liveliness(self, info: QoSLivelinessChangedInfo) -> None:
         self._alive = info.alive_count > 0
@@ -169,12 +183,15 @@ class GripperClient(Node):
         Empty before the first message; :data:`UNREACHABLE` while the coordinator's
         liveliness is lost (killed, frozen or cut off for longer than the lease).
         """
+        self._take_queued()
+        return self._latest()
+
+    def _take_queued(self) -> None:
         # Take what has queued up since the last call (the client spins only in its calls;
         # the action client's status and feedback messages queue up beside the state).
         self._reclaim()
         for _ in range(50):
             self._executor.spin_once(timeout_sec=0.0)
-        return self._latest()
 
     def _spin_for(self, seconds: float, until: Optional[Callable[[], bool]] = None) -> bool:
         self._reclaim()
@@ -224,15 +241,21 @@ class GripperClient(Node):
         return self._goal(0.0, 0.0, timeout)
 
     def stop(self, timeout: float = 5.0) -> GripperResult:
-        """Stop the pumps now (the syringes hold their air)."""
+        """
+        Stop the pumps now (the syringes hold their air).
+
+        The result's ``position`` is the fingers' mean angle on the latest joint_states
+        when the stop answered; a moving finger then settles on the held air's angle.
+        """
         if not self._stop.wait_for_service(timeout_sec=timeout):
             return GripperResult('timeout', state=self.state, message='no stop service')
         future = self._stop.call_async(Trigger.Request())
         if not self._spin_for(timeout, future.done):
             return GripperResult('timeout', state=self.state, message='stop did not answer')
         reply = future.result()
-        return GripperResult('succeeded' if reply.success else 'aborted', state=self.state,
-                             message=reply.message)
+        self._spin_for(0.05)  # the joint_states of the stop
+        return GripperResult('succeeded' if reply.success else 'aborted', self.position,
+                             state=self.state, message=reply.message)
 
     def _goal(self, position: float, max_effort: float, timeout: float) -> GripperResult:
         deadline = time.monotonic() + timeout

@@ -276,6 +276,22 @@ def test_cancel_stops_the_motion_and_holds(empty):
     assert arm.client.release().succeeded
 
 
+def test_stop_reports_where_the_fingers_stopped(empty):
+    _, arm = empty
+    goal = GripperCommand.Goal()
+    goal.command.position = math.radians(60.0)
+    handle = arm.send(arm.gripper, goal)
+    time.sleep(1.5)
+    stopped = arm.client.stop()
+    assert stopped.succeeded and stopped.state == 'STOPPED', stopped
+    assert math.radians(1.0) < stopped.position < math.radians(60.0), stopped
+    assert arm.result(handle).status == GoalStatus.STATUS_ABORTED
+    # (Afterwards the fingers settle on the air the syringes hold: a few degrees further
+    # on a rising move, as their dynamics lag the pressure.)
+    assert math.isfinite(arm.client.position)
+    assert arm.client.release().succeeded
+
+
 def test_parallel_gripper_command_with_one_and_two_joints(empty):
     _, arm = empty
 
