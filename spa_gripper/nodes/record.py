@@ -48,6 +48,9 @@ VENT_TIMEOUT = 5.0
 DISCOVERY_TIME = 1.0
 """s: how long to listen for other pump_command publishers before taking the pump."""
 
+PROGRESS_PERIOD = 5.0
+"""s: how often a progress line is logged while the runs are recorded."""
+
 
 class RecordNode(Node):
     """Moves messages between the topics and the core's step protocol (``StepProtocol``)."""
@@ -120,6 +123,11 @@ class RecordNode(Node):
         if self.pub is None and now - self.first_measurement >= DISCOVERY_TIME:
             self.pub = self.create_publisher(JointState, self.topic, RELIABLE)
             self.get_logger().info(f'taking {self.topic}: experiment starts')
+        elif self.pub is not None and self.vent_start is None:
+            # A progress line: a whole record lasts minutes.
+            self.get_logger().info(
+                f'{self.protocol.message} ({now - self.first_measurement:.0f} s in)',
+                throttle_duration_sec=PROGRESS_PERIOD)
 
     def _on_pressure(self, msg: FluidPressure) -> None:
         try:

@@ -471,11 +471,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument('--out', type=Path, default=Path('paper_report'),
                         help='directory for report.html, report.md and the figures')
-    parser.add_argument('--runs', type=int, help='identification step runs per design '
+    parser.add_argument('--runs', type=int, default=argparse.SUPPRESS,
+                        help='identification step runs per design '
                         f'(default {Settings.runs}; --quick 3)')
-    parser.add_argument('--trials', type=int, help='step trials per design '
+    parser.add_argument('--trials', type=int, default=argparse.SUPPRESS,
+                        help='step trials per design '
                         f'(default {Settings.trials}; --quick 2)')
-    parser.add_argument('--grasps', type=int, help='grasps per strategy '
+    parser.add_argument('--grasps', type=int, default=argparse.SUPPRESS,
+                        help='grasps per strategy '
                         f'(default {Settings.grasps}; --quick 8)')
     parser.add_argument('--seed', type=int, default=Settings.seed, help='identification seed')
     parser.add_argument('--quick', action='store_true',
@@ -483,9 +486,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     quick = Settings(runs=3, trials=2, grasps=8, bound_dt=0.02) if args.quick else Settings()
     settings = Settings(
-        runs=quick.runs if args.runs is None else args.runs,
-        trials=quick.trials if args.trials is None else args.trials,
-        grasps=quick.grasps if args.grasps is None else args.grasps,
+        runs=getattr(args, 'runs', quick.runs), trials=getattr(args, 'trials', quick.trials),
+        grasps=getattr(args, 'grasps', quick.grasps),
         bound_dt=quick.bound_dt, seed=args.seed)
     if settings.runs < 2 or settings.trials < 1 or settings.grasps < 4:
         parser.error('--runs must be >= 2, --trials >= 1 and --grasps >= 4')
