@@ -297,3 +297,31 @@ def test_identify_warns_when_the_runs_are_one_finger(family, identified):
     one = [fits[0]] * 3
     text = identify.report(one, models[:3], summarize_fits(one), weight, nominal)
     assert 'WARNING: the runs show almost no spread' in text
+
+
+def test_identify_writes_one_fingers_block_or_the_familys(tmp_path, identified):
+    import yaml
+
+    from spa_gripper.core.model.presets import read_parameters
+    from spa_gripper.tools import identify
+    fits, _ = identified
+    summary = summarize_fits(fits)
+    weight = RobustnessWeight((0.05, 0.4, 0.16), (0.012, 1.1, 1.0))
+    # One finger's runs: its controller's block only (bringup's name, any namespace).
+    right = tmp_path / 'right.yaml'
+    identify.write_parameters(right, summary, weight, 'recorded data', ['P1'], 'identified',
+                              identify.parameters_scope('finger', 'right'))
+    document = yaml.safe_load(right.read_text())
+    assert list(document) == ['/**/controller_right']
+    params = document['/**/controller_right']['ros__parameters']
+    assert params['design']['damping_ratio'] == summary.damping_ratio.nominal
+    assert params['robustness']['weight_numerator'] == [0.05, 0.4, 0.16]
+    assert read_parameters(right)['design']['static_gain'] > 0.0   # the tools merge blocks
+    # A family: every node; and without W_T, the preset's stays.
+    family = tmp_path / 'family.yaml'
+    identify.write_parameters(family, summary, None, 'simulated', ['P1'], 'identified',
+                              identify.parameters_scope('all', 'left'))
+    document = yaml.safe_load(family.read_text())
+    assert list(document) == ['/**'] and 'robustness' not in document['/**']['ros__parameters']
+    with pytest.raises(ValueError, match='scope'):
+        identify.parameters_scope('both', 'left')

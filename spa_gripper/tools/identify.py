@@ -101,7 +101,8 @@ def report(fits: Sequence[SecondOrderFit], models: Sequence[SubspaceModel],
             f'{100 * w.perturbation / w.nominal:.2f} %, zeta +- {z.perturbation:.4f}): they look '
             'like one finger, so W_T fits '
             'run-to-run noise and says little about other fingers of the design; record '
-            'several fingers for a W_T to rely on')
+            'several fingers and identify them together (--scope all) for a W_T to rely on, '
+            "or keep the preset's W_T (--keep-preset-weight)")
     return '\n'.join(lines)
 
 
@@ -114,9 +115,25 @@ def _poly(coefficients: Sequence[float]) -> str:
     return ' + '.join(terms)
 
 
-def write_parameters(path: Path, summary: FitSummary, weight: RobustnessWeight,
-                     source: str, runs: Sequence[str], nominal_source: str) -> None:
-    """Write the ``ros__parameters`` YAML the nodes load with ``--params-file``."""
+def parameters_scope(scope: str, finger: str) -> str:
+    """
+    Return the node pattern of the written block: one finger's controller, or every node.
+
+    ``finger`` scope: ``/**/controller_<finger>`` (bringup's name for that finger's
+    controller, in any namespace), so a lab with two different fingers passes one file per
+    finger; ``all``: ``/**`` (a design family, e.g. ``--simulate``).
+    """
+    if scope == 'all':
+        return '/**'
+    if scope != 'finger':
+        raise ValueError(f'scope must be finger or all, got {scope!r}')
+    return f'/**/controller_{finger}'
+
+
+def write_parameters(path: Path, summary: FitSummary, weight: Optional[RobustnessWeight],
+                     source: str, runs: Sequence[str], nominal_source: str,
+                     nodes: str = '/**') -> None:
+    """Write the ``ros__parameters`` YAML the nodes ``nodes`` load with ``--params-file``."""
     z, w, k = summary.damping_ratio, summary.natural_frequency, summary.static_gain
     stamp = datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     lines = [
@@ -127,7 +144,8 @@ def write_parameters(path: Path, summary: FitSummary, weight: RobustnessWeight,
         f'# W_T(s) in descending powers of s, against the {nominal_source} nominal model.',
         '# Use: controller --ros-args --params-file config/designN.yaml --params-file '
         'this.yaml',
-        '/**:',
+        f'# or bringup --params-file this.yaml (it applies to: {nodes})',
+        f'{nodes}:',
         '  ros__parameters:',
     ]
     if nominal_source == 'identified':
@@ -139,11 +157,13 @@ def write_parameters(path: Path, summary: FitSummary, weight: RobustnessWeight,
             f'      damping_ratio_spread: {z.perturbation!r}',
             f'      static_gain: {k.nominal!r}',
         ]
-    lines += [
-        '    robustness:',
-        f'      weight_numerator: [{", ".join(repr(float(c)) for c in weight.numerator)}]',
-        f'      weight_denominator: [{", ".join(repr(float(c)) for c in weight.denominator)}]',
-    ]
+    if weight is not None:
+        lines += [
+            '    robustness:',
+            f'      weight_numerator: [{", ".join(repr(float(c)) for c in weight.numerator)}]',
+            f'      weight_denominator: '
+            f'[{", ".join(repr(float(c)) for c in weight.denominator)}]',
+        ]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text('\n'.join(lines) + '\n')
 
@@ -214,7 +234,16 @@ def main(argv: Optional[List[str]] = None) -> int:
         prog='identify', description=__doc__.strip().splitlines()[0],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument('data', nargs='*', help='CSV files and/or rosbag2 directories')
-    parser.add_argument('--finger', default='left', help='finger to read from bags')
+    parser.add_argument('--finger', default='left', choices=('left', 'right'),
+                        help='the finger the runs are of: read from bags, and the controller '
+                        'the written parameters are for (default left)')
+    parser.add_argument('--scope', choices=('finger', 'all'), default=None,
+                        help="whom the written parameters apply to: 'finger' (that finger's "
+                        "controller only; the default for recorded data) or 'all' (every "
+                        'node; the default for --simulate, a design family)')
+    parser.add_argument('--keep-preset-weight', action='store_true',
+                        help="write no robustness.weight_*: the preset's W_T (from a family "
+                        'of fingers) stays, as it should when the runs are of one finger')
     parser.add_argument('--design', default='design1',
                         help='design preset (nominal model with --nominal preset, sim family)')
     parser.add_argument('--simulate', type=int, default=0, metavar='N',
@@ -267,7 +296,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f'identify: {err}', file=sys.stderr)
         return 1
     print(report(fits, models, summary, weight, nominal))
-    write_parameters(args.out, summary, weight, source, [r.name for r in runs], args.nominal)
+    scope = args.scope or ('all' if args.simulate else 'finger')
+    write_parameters(args.out, summary, None if args.keep_preset_weight else weight, source,
+                     [r.name for r in runs], args.nominal, parameters_scope(scope, args.finger))
     print(f'wrote {args.out}')
     if args.figures:
         for path in write_figures(args.figures, runs, fits, models, omega, deviations, weight):

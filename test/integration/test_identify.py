@@ -44,6 +44,8 @@ def test_record_identify_and_check_a_simulated_finger(tmp_path):
                      '--figures', str(tmp_path / 'fig'))
         assert ident.returncode == 0, ident.stderr
         assert 'zeta = ' in ident.stdout and 'W_T(s) = ' in ident.stdout
+        # Recorded runs of the left finger: the parameters are its controller's alone.
+        assert '\n/**/controller_left:\n' in (tmp_path / 'id.yaml').read_text()
         # Two runs of one simulated finger: the report says W_T then fits noise.
         assert 'WARNING: the runs show almost no spread' in ident.stdout
         for png in ('step_fits.png', 'n4sid_fits.png', 'weight.png'):
