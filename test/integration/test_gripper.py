@@ -411,6 +411,23 @@ def test_grasp_holds_the_object_and_release_opens(gripper):
                        2.0, 'contact forces back to 0')
 
 
+def test_a_repeated_grasp_keeps_the_hold_instead_of_squeezing_again(gripper):
+    _, arm = gripper
+    reply = arm.call('grasp')
+    assert reply.success and 'holding' in reply.message, reply.message
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    again = arm.call('grasp')
+    assert again.success and 'already holding' in again.message, again.message
+    assert time.monotonic() - t0 < 1.0
+    time.sleep(1.0)
+    # Each re-grasp used to close again and add a squeeze to the last one (contact at
+    # 36 -> 59 -> 75 deg on three grasps): now the hold stays, never CLOSING again.
+    assert _last(arm.states, t0) in ([], ['HOLDING']), arm.states
+    assert arm.state() == 'HOLDING'
+    assert arm.call('release').success
+
+
 def test_sim_reset_puts_the_fingers_and_the_object_back(gripper):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters

@@ -437,6 +437,13 @@ class Coordinator:
                 f'grasp force {force:g} N is below min_hold_force {cfg.min_hold_force:g} N: '
                 'such a hold could not be told from no contact')
         self._require_ready(t, allow_fault=False)
+        if self.state == S.HOLDING:
+            # Already holding: closing again would add a second squeeze to the first (and a
+            # third to that), so the hold stays, regulated to the force now asked for.
+            if force > 0.0:
+                self.force_target = force
+            self.outcome = Outcome(True, f'already holding ({self.message})', self.evidence())
+            return
         self.force_target = force if force > 0.0 else None
         self.close_target = target
         self.reached_goal = False
