@@ -202,12 +202,13 @@ def test_invalid_goals_are_rejected_and_change_nothing(empty, position, effort):
     (0.5, -1.0, 'max_effort')])
 def test_a_refused_goal_comes_back_with_its_reason(empty, position, force, reason):
     _, arm = empty
+    before = arm.client.state
     if force is None:
         result = arm.client.move_to(position)
     else:
         result = arm.client.grasp(force=force, position=position)
     assert result.status == 'rejected' and reason in result.message, result
-    assert result.state == 'IDLE', result
+    assert result.state == before, result   # refused: nothing changed
 
 
 def test_the_client_works_after_the_caller_spins_its_node_elsewhere(empty):
