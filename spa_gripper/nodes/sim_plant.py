@@ -35,11 +35,14 @@ from spa_gripper.nodes.messages import (
     joint_state_message, pressure_message, pump_command_from_message, spread,
     stamp_hardware_id, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of
-from std_msgs.msg import String
+from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
 SPEC = NodeParameters('sim_plant', PRESET_PARAMETERS + SIM_PLANT_PARAMETERS)
 """Every parameter of the sim_plant node."""
+
+TRUE_FORCE_DECIMATION = 5
+"""Samples per true contact force message (20 Hz at the default 100 Hz sensor rate)."""
 
 TOPICS = [
     'pub joint_states (sensor_msgs/JointState, rad)',
@@ -52,6 +55,7 @@ TOPICS = [
     'srv sim/reset (std_srvs/Trigger): fingers to rest, the object back to object_offset',
     'pub sim/verdict (std_msgs/String, transient_local): the hold rule on the object: held, '
     'slipped, crushed, pushed_out, not_lifted',
+    'pub sim/<finger>/contact_force (std_msgs/Float64, N, 20 Hz): the true contact force',
 ]
 
 
@@ -95,6 +99,9 @@ class SimPlant(Node):
         self.create_service(SetBool, 'sim/lift', self._on_lift)
         self.create_service(Trigger, 'sim/reset', self._on_reset)
         self.verdict_pub = self.create_publisher(String, 'sim/verdict', LATCHED)
+        self.true_force_pubs = {f: self.create_publisher(Float64, f'sim/{f}/contact_force',
+                                                         RELIABLE) for f in fingers}
+        self._ticks = 0
         self._verdict = ''
         self._t0 = time.monotonic()
         self._epoch = self._t0
@@ -193,6 +200,10 @@ class SimPlant(Node):
             self.judge.update(tuple(self.plant.contact_forces), self.plant.object_offset,
                               self.plant.lifting)
             self._publish_verdict()
+            self._ticks += 1
+            if self._ticks % TRUE_FORCE_DECIMATION == 0:
+                for name, force in zip(self.plant.names, self.plant.contact_forces):
+                    self.true_force_pubs[name].publish(Float64(data=float(force)))
         # Stamped by the device clock (the plant's time), like the firmware's SENSOR frames:
         # a stalled host loses wall time the plant did not live, and data recorded from
         # these stamps keeps the simulated dynamics intact.

@@ -58,7 +58,7 @@ class DemoProbe:
         from spa_gripper.core.model.finger import FINGERS
         from spa_gripper.core.model.presets import load_pump
         from spa_gripper.nodes.common import LATCHED
-        from std_msgs.msg import String
+        from std_msgs.msg import Float64, String
         from std_srvs.srv import SetBool
 
         self.rclpy = rclpy
@@ -69,6 +69,9 @@ class DemoProbe:
         self.atmospheric = load_pump().atmospheric_pressure
         self.joints: List[Tuple[float, Dict[str, float]]] = []
         self.pressures: Dict[str, List[Tuple[float, float]]] = {f: [] for f in FINGERS}
+        # Contact force per finger, N: the coordinator's estimate and the simulator's truth.
+        self.forces: Dict[str, List[Tuple[float, float]]] = {f: [] for f in FINGERS}
+        self.true_forces: Dict[str, List[Tuple[float, float]]] = {f: [] for f in FINGERS}
         self.diag: Dict[str, dict] = {}
         self.states: List[str] = []
         node = self.node
@@ -80,6 +83,11 @@ class DemoProbe:
             node.create_subscription(FluidPressure, f'{f}/pressure',
                                      lambda m, f=f: self._on_pressure(f, m),
                                      qos_profile_sensor_data)
+            node.create_subscription(Float64, f'{f}/contact_force',
+                                     lambda m, f=f: self._record(self.forces[f], m.data), 50)
+            node.create_subscription(Float64, f'sim/{f}/contact_force',
+                                     lambda m, f=f: self._record(self.true_forces[f], m.data),
+                                     50)
         self.lift = node.create_client(SetBool, 'sim/lift')
         self.SetBool = SetBool
         # The arm program's side: the gripper through its action, as GripperClient drives it.
@@ -102,6 +110,10 @@ class DemoProbe:
         from spa_gripper.nodes.messages import joint_angles
         with self.lock:
             self.joints.append((self.now(), joint_angles(msg, self.pressures)))
+
+    def _record(self, rows: List[Tuple[float, float]], value: float) -> None:
+        with self.lock:
+            rows.append((self.now(), value))
 
     def _on_pressure(self, finger: str, msg) -> None:
         from spa_gripper.nodes.messages import gauge_pressure
@@ -157,6 +169,7 @@ class DemoRun:
     t_grasp: float
     t_holding: float
     t_release: float
+    lift: Tuple[float, float]   # when the arm lifted and put down, s (nan: no lift)
     grasped: bool
     outcome: str
     released: bool
@@ -170,17 +183,20 @@ def _grasp_lift_release(probe: DemoProbe, args: argparse.Namespace) -> DemoRun:
     print(f'grasp: {reply.status}, stalled={reply.stalled}, estimated force '
           f'{reply.effort:.2f} N per finger, state {reply.state}')
     outcome = 'not grasped'
+    lift = (math.nan, math.nan)
     if grasped:
         probe.call(probe.lift, probe.SetBool.Request(data=True))
+        t_lift = probe.now()
         time.sleep(args.lift)
         outcome = probe.diagnostics(f'sim_plant: object {args.object}').get('outcome', '?')
         probe.call(probe.lift, probe.SetBool.Request(data=False))
+        lift = (t_lift, probe.now())
     time.sleep(0.5)
     t_release = probe.now()
     released = probe.gripper.release(timeout=30.0)
     print(f'release: {released.status}, reached_goal={released.reached_goal}')
     time.sleep(0.5)
-    return DemoRun(t_grasp, t_holding, t_release, grasped, outcome, released.succeeded)
+    return DemoRun(t_grasp, t_holding, t_release, lift, grasped, outcome, released.succeeded)
 
 
 def _report(probe: DemoProbe, run: DemoRun, args: argparse.Namespace) -> None:
@@ -189,6 +205,8 @@ def _report(probe: DemoProbe, run: DemoRun, args: argparse.Namespace) -> None:
     with probe.lock:
         rows = list(probe.joints)
         pressures = {f: list(v) for f, v in probe.pressures.items()}
+        forces = {f: list(v) for f, v in probe.forces.items()}
+        true_forces = {f: list(v) for f, v in probe.true_forces.items()}
     contact = [float(obj.get(f'{f}_contact_time', -1.0)) for f in ('left', 'right')]
     touched = [c - probe.t0 for c in contact if c > 0]
     first_contact = min(touched) if touched else run.t_holding
@@ -208,7 +226,7 @@ def _report(probe: DemoProbe, run: DemoRun, args: argparse.Namespace) -> None:
     print(f'  peak contact force {float(obj.get("peak_force_n", "nan")):.2f} N, object slide '
           f'{float(obj.get("slide_m", "nan")) * 1e3:.1f} mm')
     print(f'  outcome of the hold rule while lifted: {run.outcome}')
-    _plot(rows, pressures, run.t_grasp, (run.t_holding, run.t_release), args.png)
+    _plot(rows, pressures, (forces, true_forces), run, args.png)
     print(f'figure: {args.png.resolve()}')
 
 
@@ -241,25 +259,40 @@ def main(argv: Optional[List[str]] = None) -> int:
         probe.rclpy.try_shutdown()
 
 
-def _plot(rows, pressures, t_grasp: float, marks, path: Path) -> None:
+def _plot(rows, pressures, forces, run: DemoRun, path: Path) -> None:
+    """Angles, pressures and contact forces (estimated and true) against time, lift shaded."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for f in ('left', 'right'):
-        ax1.plot([t - t_grasp for t, _ in rows], [math.degrees(j[f]) for _, j in rows],
-                 label=f)
-        ax2.plot([t - t_grasp for t, _ in pressures[f]], [p / 1e3 for _, p in pressures[f]],
-                 label=f)
-    for ax in (ax1, ax2):
-        for mark, label in zip(marks, ('holding', 'release')):
-            ax.axvline(mark - t_grasp, color='k', lw=0.7, ls='--')
-            ax.text(mark - t_grasp, ax.get_ylim()[1], label, fontsize=8, va='top')
+    t0 = run.t_grasp
+    estimated, true = forces
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    for f, color in (('left', 'C0'), ('right', 'C1')):
+        ax1.plot([t - t0 for t, _ in rows], [math.degrees(j[f]) for _, j in rows],
+                 color=color, label=f)
+        ax2.plot([t - t0 for t, _ in pressures[f]], [p / 1e3 for _, p in pressures[f]],
+                 color=color, label=f)
+        ax3.plot([t - t0 for t, _ in estimated[f]], [v for _, v in estimated[f]],
+                 color=color, label=f'{f} estimated')
+        ax3.plot([t - t0 for t, _ in true[f]], [v for _, v in true[f]], color=color, ls=':',
+                 label=f'{f} true (simulator)')
+    for ax in (ax1, ax2, ax3):
+        if math.isfinite(run.lift[0]):
+            ax.axvspan(run.lift[0] - t0, run.lift[1] - t0, color='0.9', zorder=0)
+        top = ax.get_ylim()[1]
+        for k, (mark, label) in enumerate(((run.t_holding, 'holding'), (run.lift[0], 'lift'),
+                                           (run.t_release, 'release'))):
+            if math.isfinite(mark):
+                ax.axvline(mark - t0, color='k', lw=0.7, ls='--')
+                # Staggered: HOLDING and the lift come a moment apart.
+                ax.text(mark - t0, top * (1.0 - 0.09 * (k % 2)), f' {label}', fontsize=8,
+                        va='top')
     ax1.set(ylabel='bending angle [deg]', title='sim_demo: grasp, hold, lift, release')
-    ax2.set(ylabel='gauge pressure [kPa]', xlabel='time since the grasp call [s]')
-    ax1.legend()
-    ax2.legend()
+    ax2.set(ylabel='gauge pressure [kPa]')
+    ax3.set(ylabel='contact force [N]', xlabel='time since the grasp call [s]')
+    for ax in (ax1, ax2, ax3):
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
 

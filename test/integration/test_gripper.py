@@ -398,8 +398,14 @@ def test_grasp_holds_the_object_and_release_opens(gripper):
     assert _last(arm.verdicts) and _last(arm.verdicts)[-1] == 'held', arm.verdicts
     future = arm.lift.call_async(SetBool.Request(data=False))
     arm.probe.wait_for(future.done, 10.0, 'put down')
+    t_release = time.monotonic()
     reply = arm.call('release')
     assert reply.success, reply.message
+    # Opening does not free the object at once: its force is still reported at first
+    # (the fingers press it until they have opened past it), then falls to 0.
+    for f in ('left', 'right'):
+        early = _last(arm.forces[f], t_release)[:5]
+        assert early and early[0] > 0.2, (f, early)
     # Open = both within the goal tolerance (2 deg) when release answers; after a hard
     # squeeze the fingers have been seen to rest up to ~3 deg (issue 5 note).
     time.sleep(0.8)

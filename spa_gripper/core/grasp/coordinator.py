@@ -256,6 +256,9 @@ class FingerWatch:
     pressure: float = 0.0
     stamp: float = -math.inf
     contact: bool = False
+    # In contact when the release began: its force is still reported (the object still
+    # presses while the fingers open) until it falls below min_hold_force.
+    releasing_contact: bool = False
     contact_time: Optional[float] = None
     contact_angle: Optional[float] = None
     contact_pressure: Optional[float] = None
@@ -448,7 +451,7 @@ class Coordinator:
         self.close_target = target
         self.reached_goal = False
         for f, w in self.watch.items():
-            w.contact = False
+            w.contact = w.releasing_contact = False
             w.contact_time = w.contact_angle = w.contact_pressure = None
             self.detectors[f].reset_rules()
         self.peak_sync_error = 0.0
@@ -469,6 +472,7 @@ class Coordinator:
         """
         self._require_ready(t, allow_fault=True)
         for w in self.watch.values():
+            w.releasing_contact = w.contact
             w.contact = False
         # Opening is the fingers' own elastic return (the pump cannot pull below ambient):
         # plan as if it could, and let the synchronizing clock wait for the slower finger.
@@ -735,6 +739,10 @@ class Coordinator:
                                 f'{(t - w.over_since) * 1e3:.0f} ms')
             else:
                 w.over_since = None
+        for f, w in self.watch.items():
+            if w.releasing_contact and (self.state != S.OPENING or
+                                        self.detectors[f].force() < cfg.min_hold_force):
+                w.releasing_contact = False
         left, right = self.watch['left'], self.watch['right']
         self.sync_error = abs(left.theta - right.theta)
         if not self.state.active:
@@ -999,8 +1007,14 @@ class Coordinator:
 
     # -- what the measurements say -------------------------------------------------------
     def contact_force(self, finger: str) -> float:
-        """Estimated tip contact force of ``finger``, N (0 when no contact is detected)."""
-        if not self.watch[finger].contact:
+        """
+        Estimated tip contact force of ``finger``, N (0 when no contact is detected).
+
+        Through a release, a finger that was in contact reports its force until the
+        estimate falls below ``min_hold_force``: opening does not free it at once.
+        """
+        w = self.watch[finger]
+        if not (w.contact or w.releasing_contact):
             return 0.0
         return self.detectors[finger].force()
 
