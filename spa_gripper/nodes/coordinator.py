@@ -78,8 +78,8 @@ TOPICS = [
     'pub state (std_msgs/String, transient_local, liveliness automatic, lease 1 s): STARTING, '
     'IDLE, MOVING, CLOSING, HOLDING, OPENING, NO_OBJECT, FAULT, STOPPED',
     'pub <finger>/contact_force (std_msgs/Float64, N), /diagnostics',
-    'pub refusals (std_msgs/String, transient local, last 10): each refused topic command, '
-    'with its reason',
+    'pub refusals (std_msgs/String, transient local, last 10): each refused topic command and '
+    'rejected action goal, with its reason',
 ]
 
 
