@@ -5,7 +5,8 @@ Bring up the gripper with a full ROS 2 install: ``ros2 launch spa_gripper grippe
 
 A thin mirror of the tested ``bringup`` executable (spa_gripper/tools/bringup.py):
 arguments sim (true|false), design (design1..design4), port, namespace, seed,
-object (simulated, '' for none) and object_offset (m), params_file (a ros__parameters
+object (simulated, '' for none) and object_offset (m), prefix (of the joint and frame
+names, as the robot description's macro gives it), params_file (a ros__parameters
 file for every node after the preset, e.g. identify's output; default: none), autostart
 (true|false: the managed sensor_driver configures and activates itself, or waits for a
 lifecycle manager; separate processes only), and composed (true|false): every node in
@@ -32,6 +33,7 @@ def generate_launch_description():
     namespace = LaunchConfiguration('namespace')
     seed = LaunchConfiguration('seed')
     params_file = LaunchConfiguration('params_file')
+    naming = {'prefix': ParameterValue(LaunchConfiguration('prefix'), value_type=str)}
     composed = LaunchConfiguration('composed')
     separate = PythonExpression(["'", sim, "' == 'true' and '", composed, "' != 'true'"])
     hardware_separate = PythonExpression(["'", sim, "' != 'true' and '", composed,
@@ -48,33 +50,33 @@ def generate_launch_description():
                           "' else '--object-offset=0.0'"])]
     nodes = [
         Node(package='spa_gripper', executable='sim_plant', namespace=namespace,
-             parameters=[common, {'seed': seed,
-                                  'object': ParameterValue(LaunchConfiguration('object'),
-                                                           value_type=str),
-                                  'object_offset': ParameterValue(
-                                      LaunchConfiguration('object_offset'), value_type=float)},
-                         params_file],
+             parameters=[common, naming, {
+                 'seed': seed,
+                 'object': ParameterValue(LaunchConfiguration('object'), value_type=str),
+                 'object_offset': ParameterValue(LaunchConfiguration('object_offset'),
+                                                 value_type=float)}, params_file],
              condition=IfCondition(separate)),
         Node(package='spa_gripper', executable='sensor_driver', namespace=namespace,
-             parameters=[hardware_yaml, {'port': port,
-                                         'autostart': LaunchConfiguration('autostart')},
+             parameters=[hardware_yaml, naming,
+                         {'port': port, 'autostart': LaunchConfiguration('autostart')},
                          params_file],
              condition=IfCondition(hardware_separate)),
         Node(package='spa_gripper', executable='coordinator', namespace=namespace,
-             parameters=[common, params_file], condition=UnlessCondition(composed)),
+             parameters=[common, naming, params_file], condition=UnlessCondition(composed)),
         # No name, namespace or parameters here: the container gives each node its own.
         Node(package='spa_gripper', executable='gripper_container', output='screen',
              arguments=[PythonExpression(["'--sim' if '", sim, "' == 'true' else '--hardware'"]),
                         '--design', design, '--port', port, '--namespace',
                         PythonExpression(["'/' + '", namespace, "'.lstrip('/')"]),
                         '--seed', seed, '--params-file', params_file,
+                        PythonExpression(["'--prefix=' + '", LaunchConfiguration('prefix'), "'"]),
                         *object_arguments],
              condition=IfCondition(composed)),
     ]
     for finger in ('left', 'right'):
         nodes.append(Node(package='spa_gripper', executable='controller',
                           name=f'controller_{finger}', namespace=namespace,
-                          parameters=[common, {'finger': finger}, params_file],
+                          parameters=[common, naming, {'finger': finger}, params_file],
                           condition=UnlessCondition(composed)))
     return LaunchDescription([
         DeclareLaunchArgument('sim', default_value='true'),
@@ -86,6 +88,8 @@ def generate_launch_description():
                               description='simulated object: tomato, strawberry, egg, sponge'),
         DeclareLaunchArgument('object_offset', default_value='0.0',
                               description='object offset toward the right finger, m'),
+        DeclareLaunchArgument('prefix', default_value='',
+                              description='prefix of every joint and frame name (e.g. left_)'),
         DeclareLaunchArgument('params_file', default_value=os.path.join(config,
                                                                         'no_overrides.yaml'),
                               description='ros__parameters file for every node'),

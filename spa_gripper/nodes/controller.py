@@ -54,7 +54,7 @@ from spa_gripper.core.control.robustness import (
     RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
 from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
 from spa_gripper.core.grasp.states import ControllerState, GripperState
-from spa_gripper.core.model.presets import PRESET_PARAMETERS
+from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
@@ -105,6 +105,7 @@ class ControllerNode(Node):
             self.get_logger().warning('no robustness.weight_* (W_T): the robust check is '
                                       'skipped; run identify to make one')
         self.on_failure = self.values['robustness.on_failure']
+        self.prefix = check_prefix(self.values['prefix'])
         self.robust: Optional[RobustCheck] = None
         self.controller = self._build(self.values, None)
         self.pressure: Optional[float] = None
@@ -262,7 +263,7 @@ class ControllerNode(Node):
         self.pressure_time = self._now()
 
     def _on_joints(self, msg: JointState) -> None:
-        theta = joint_angles(msg, (self.finger,)).get(self.finger)
+        theta = joint_angles(msg, (self.finger,), self.prefix).get(self.finger)
         if theta is None:
             return  # a joint_states message without this finger
         now = self._now()

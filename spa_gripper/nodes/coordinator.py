@@ -48,7 +48,7 @@ from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
-from spa_gripper.core.model.presets import PRESET_PARAMETERS
+from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, LATCHED_LIVE,
                                       RECENT, RELIABLE, run)
@@ -91,6 +91,7 @@ class CoordinatorNode(Node):
         super().__init__('coordinator', namespace=DEFAULT_NAMESPACE, **node_options)
         values = declare_node(self, SPEC)
         design, pump = design_and_pump_of(values)
+        self.prefix = check_prefix(values['prefix'])
         rate = values['control_rate']
         self.grasp_timeout = values['grasp_timeout']
         self.release_timeout = values['release_timeout']
@@ -155,7 +156,7 @@ class CoordinatorNode(Node):
 
     def _on_joints(self, msg: JointState) -> None:
         now = time.monotonic()
-        for f, theta in joint_angles(msg, FINGERS).items():
+        for f, theta in joint_angles(msg, FINGERS, self.prefix).items():
             if math.isfinite(theta) and self.pressures[f] is not None:
                 with self.changed:
                     self.core.measure(f, theta, self.pressures[f], now)
@@ -376,7 +377,7 @@ class CoordinatorActions(Node):
     def __init__(self, control: CoordinatorNode) -> None:
         super().__init__('coordinator_actions', namespace=control.get_namespace())
         self.control = control
-        self.joints = [joint_name(f) for f in FINGERS]
+        self.joints = [joint_name(f, control.prefix) for f in FINGERS]
         self.active: Optional[GoalTracker] = None
         group = ReentrantCallbackGroup()
         self.servers = [
@@ -461,7 +462,8 @@ class CoordinatorActions(Node):
         return self._result(kind, report)
 
     def _state(self, report: GoalReport) -> JointState:
-        return joint_state_message(FINGERS, report.angles) if report is not None else \
+        return joint_state_message(FINGERS, report.angles, prefix=self.control.prefix) \
+            if report is not None else \
             JointState()
 
     def _feedback(self, kind: str, report: GoalReport):

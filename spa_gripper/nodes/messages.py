@@ -41,9 +41,9 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 E = TypeVar('E', bound=enum.Enum)
 
 
-def joint_name(finger: str) -> str:
-    """Return the JointState name of ``finger``'s bending joint."""
-    return f'{finger}_finger_joint'
+def joint_name(finger: str, prefix: str = '') -> str:
+    """Return the JointState name of ``finger``'s bending joint (the description's)."""
+    return f'{prefix}{finger}_finger_joint'
 
 
 def pump_joint_name(finger: str) -> str:
@@ -85,19 +85,20 @@ def pump_command_from_message(msg: JointState, finger: str) -> Tuple[float, Opti
     return speed, (stamp if stamp > 0 else None)
 
 
-def frame_id(finger: str) -> str:
+def frame_id(finger: str, prefix: str = '') -> str:
     """Return the frame of ``finger``'s sensors."""
-    return f'{finger}_finger_link'
+    return f'{prefix}{finger}_finger_link'
 
 
 def pressure_message(finger: str, gauge: float, atmospheric: float,
-                     stamp: Optional[TimeMsg] = None, variance: float = 0.0) -> FluidPressure:
+                     stamp: Optional[TimeMsg] = None, variance: float = 0.0,
+                     prefix: str = '') -> FluidPressure:
     """Return a FluidPressure (absolute Pa) for a gauge pressure ``gauge`` (Pa)."""
     msg = FluidPressure(fluid_pressure=absolute_from_gauge(gauge, atmospheric),
                         variance=float(variance))
     if stamp is not None:
         msg.header.stamp = stamp
-    msg.header.frame_id = frame_id(finger)
+    msg.header.frame_id = frame_id(finger, prefix)
     return msg
 
 
@@ -118,17 +119,18 @@ def gauge_pressure(msg: FluidPressure, atmospheric: float) -> float:
 
 
 def joint_state_message(fingers: Sequence[str], angles: Sequence[float],
-                        stamp: Optional[TimeMsg] = None) -> JointState:
+                        stamp: Optional[TimeMsg] = None, prefix: str = '') -> JointState:
     """Return the JointState of the fingers' bending angles (rad)."""
     msg = JointState()
     if stamp is not None:
         msg.header.stamp = stamp
-    msg.name = [joint_name(f) for f in fingers]
+    msg.name = [joint_name(f, prefix) for f in fingers]
     msg.position = [float(a) for a in angles]
     return msg
 
 
-def joint_angles(msg: JointState, fingers: Iterable[str]) -> Dict[str, float]:
+def joint_angles(msg: JointState, fingers: Iterable[str],
+                 prefix: str = '') -> Dict[str, float]:
     """
     Return the angle (rad) of each of ``fingers`` that ``msg`` carries.
 
@@ -139,7 +141,7 @@ def joint_angles(msg: JointState, fingers: Iterable[str]) -> Dict[str, float]:
     out: Dict[str, float] = {}
     for f in fingers:
         try:
-            out[f] = float(msg.position[names.index(joint_name(f))])
+            out[f] = float(msg.position[names.index(joint_name(f, prefix))])
         except (ValueError, IndexError):
             continue
     return out

@@ -7,7 +7,7 @@ Works on a running gripper, simulated (``sim_plant``) or real (``sensor_driver``
 it drives ``<finger>/pump_command`` itself with a pressure servo (the paper's
 open-loop step), so the finger's controller must not be running; ``record``
 refuses to start while another node publishes that topic.  Each run is written as
-CSV (``<output_dir>/<prefix>N.csv``) and, with ``write_bag``, as a rosbag2 bag of
+CSV (``<output_dir>/<run_prefix>N.csv``) and, with ``write_bag``, as a rosbag2 bag of
 the same samples (``<output_dir>/<prefix>N_bag``), both ready for ``identify``.
 Exits 0 when every run is recorded, 1 on a refusal or a safety abort.
 """
@@ -27,7 +27,7 @@ from spa_gripper.core.identification.records import save_csv
 from spa_gripper.core.identification.step_protocol import (
     ABORTED, DONE, RECORD_PARAMETERS, StepProtocol, StepProtocolConfig, VENTED_PRESSURE)
 from spa_gripper.core.identification.synthetic import default_step_duration, default_step_pressure
-from spa_gripper.core.model.presets import PRESET_PARAMETERS
+from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, RELIABLE, run
 from spa_gripper.nodes.messages import gauge_pressure, joint_angles, pump_command_message
@@ -60,6 +60,7 @@ class RecordNode(Node):
         super().__init__('record', namespace=DEFAULT_NAMESPACE, **node_options)
         values = declare_node(self, SPEC)
         self.finger = values['finger']
+        self.prefix = check_prefix(values['prefix'])
         self.design, self.pump = design_and_pump_of(values)
         step, settle = values['step_pressure'], values['settle_time']
         duration = values['step_duration']
@@ -73,11 +74,11 @@ class RecordNode(Node):
                 self.design.damping_ratio * natural_frequency),
             repeats=values['repeats'])
         self.output_dir = Path(values['output_dir'])
-        self.prefix = values['prefix']
+        self.run_prefix = values['run_prefix']
         self.write_bag = values['write_bag']
         self.wait_timeout = values['wait_timeout']
         self.protocol = StepProtocol(config, ControllerConfig(self.design, self.pump),
-                                     self.pump.atmospheric_pressure, self.prefix)
+                                     self.pump.atmospheric_pressure, self.run_prefix)
         self.topic = f'{self.finger}/pump_command'
         self.pressure: Optional[float] = None
         self.first_measurement: Optional[float] = None
@@ -138,7 +139,7 @@ class RecordNode(Node):
     def _on_joints(self, msg: JointState) -> None:
         if self.done or self.pressure is None:
             return
-        theta = joint_angles(msg, (self.finger,)).get(self.finger)
+        theta = joint_angles(msg, (self.finger,), self.prefix).get(self.finger)
         if theta is None:
             return
         if self.first_measurement is None:

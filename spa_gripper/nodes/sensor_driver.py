@@ -49,7 +49,7 @@ import serial
 from spa_gripper.core.hardware.calibration import FlexCalibration, PressureCalibration
 from spa_gripper.core.hardware.link import DRIVER_PARAMETERS, HostLink, LinkState, Reading
 from spa_gripper.core.hardware.protocol import describe_flags, StatusFlag
-from spa_gripper.core.model.presets import PUMP_PARAMETERS
+from spa_gripper.core.model.presets import check_prefix, PREFIX_PARAMETER, PUMP_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
 from spa_gripper.nodes.messages import (
@@ -60,7 +60,7 @@ from std_msgs.msg import String
 
 # The driver's limits are the pump's (one value for the driver's clip and the controllers'
 # model); it needs no design.
-SPEC = NodeParameters('sensor_driver', DRIVER_PARAMETERS + PUMP_PARAMETERS)
+SPEC = NodeParameters('sensor_driver', DRIVER_PARAMETERS + PUMP_PARAMETERS + (PREFIX_PARAMETER,))
 """Every parameter of the sensor_driver node."""
 
 TOPICS = [
@@ -89,6 +89,7 @@ class SensorDriver(LifecycleNode):
         # node_options (cli_args, use_global_arguments): one node of a composed process.
         super().__init__('sensor_driver', namespace=DEFAULT_NAMESPACE, **node_options)
         values = declare_node(self, SPEC)
+        self.prefix = check_prefix(values['prefix'])
         self.port_url = values['port']
         self.baudrate = values['baudrate']
         self.fingers = values['fingers']
@@ -368,10 +369,12 @@ class SensorDriver(LifecycleNode):
         healthy = reading.healthy()
         for i in healthy:
             self.pressure_pubs[self.fingers[i]].publish(pressure_message(
-                self.fingers[i], reading.pressures[i], self.atmospheric, stamp))
+                self.fingers[i], reading.pressures[i], self.atmospheric, stamp,
+                prefix=self.prefix))
         if healthy:
             self.joint_pub.publish(joint_state_message(
-                [self.fingers[i] for i in healthy], [reading.angles[i] for i in healthy], stamp))
+                [self.fingers[i] for i in healthy], [reading.angles[i] for i in healthy], stamp,
+                self.prefix))
 
     # -- downstream ----------------------------------------------------------------------
     def _on_command(self, index: int, msg: JointState) -> None:

@@ -25,7 +25,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.errors import ModelParameterError
-from spa_gripper.core.model.presets import PRESET_PARAMETERS
+from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.core.sim.objects import GraspJudge, OBJECTS
 from spa_gripper.core.sim.plant import GripperPlant, SensorModel, SIM_PLANT_PARAMETERS
@@ -70,6 +70,7 @@ class SimPlant(Node):
         seed, rate = values['seed'], values['sensor_rate']
         timeout, fingers = values['command_timeout'], values['fingers']
         object_name, offset = values['object'], values['object_offset']
+        self.prefix = check_prefix(values['prefix'])
         if not fingers or len(set(fingers)) != len(fingers):
             raise ValueError(f'fingers must be distinct and at least one, got {fingers}')
         scales = list(values['static_gain_scale'])
@@ -215,9 +216,10 @@ class SimPlant(Node):
         variance = self.plant.sensors.model.pressure_noise_std ** 2
         for name, m in zip(self.plant.names, meas):
             self.pressure_pubs[name].publish(
-                pressure_message(name, m.pressure, self.atmospheric, stamp, variance))
+                pressure_message(name, m.pressure, self.atmospheric, stamp, variance,
+                                 self.prefix))
         self.joint_pub.publish(joint_state_message(self.plant.names, [m.theta for m in meas],
-                                                   stamp))
+                                                   stamp, self.prefix))
 
     def _diagnostics(self) -> None:
         arr = DiagnosticArray()

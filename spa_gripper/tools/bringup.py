@@ -26,7 +26,8 @@ import sys
 import time
 from typing import Callable, Dict, List, Optional, Sequence
 
-from spa_gripper.core.model.presets import config_dir, DESIGN_NAMES
+from spa_gripper.core.errors import ConfigError
+from spa_gripper.core.model.presets import check_prefix, config_dir, DESIGN_NAMES
 from spa_gripper.core.sim.objects import FINGER_SPACING, OBJECTS
 
 
@@ -38,16 +39,18 @@ def _executable(name: str) -> str:
 
 def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
              obj: str = '', offset: float = 0.0, params_files: Sequence[str] = (),
-             control: bool = True, autostart: bool = True) -> Dict[str, List[str]]:
+             control: bool = True, autostart: bool = True,
+             prefix: str = '') -> Dict[str, List[str]]:
     """
     Return the command line of every process, by label.
 
     ``params_files`` (e.g. what ``identify`` wrote) go to every node after the
     preset; ``control=False`` starts only the plant or the driver (for ``record``);
     ``autostart=False`` leaves the (managed) sensor_driver unconfigured for a lifecycle
-    manager.
+    manager; ``prefix`` starts every joint and frame name (two grippers on one robot).
     """
-    common = ['-r', f'__ns:={namespace}', '-p', f'design_preset:={design}']
+    naming = ['-p', f'prefix:={prefix}'] if prefix else []
+    common = ['-r', f'__ns:={namespace}', '-p', f'design_preset:={design}', *naming]
     for path in params_files:
         common += ['--params-file', str(path)]
     out: Dict[str, List[str]] = {}
@@ -59,7 +62,8 @@ def commands(sim: bool, design: str, port: str, namespace: str, seed: int,
     else:
         out['sensor_driver'] = [_executable('sensor_driver'), '--ros-args',
                                 '-r', f'__ns:={namespace}', '--params-file',
-                                str(config_dir() / 'hardware.yaml'), '-p', f'port:={port}']
+                                str(config_dir() / 'hardware.yaml'), '-p', f'port:={port}',
+                                *naming]
         if not autostart:
             out['sensor_driver'] += ['-p', 'autostart:=false']
     if not control:
@@ -107,6 +111,9 @@ def add_stack_arguments(parser: argparse.ArgumentParser) -> None:
                         help='namespace of every node, topic and service (default '
                         '/spa_gripper; a relative name such as g1 means /g1)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the simulated fingers')
+    parser.add_argument('--prefix', default='',
+                        help='prefix of every joint and frame name, as the robot description '
+                        'gives it (e.g. left_ for <prefix>left_finger_joint; default none)')
     parser.add_argument('--object', default='', choices=[''] + sorted(OBJECTS),
                         metavar='{' + ','.join(sorted(OBJECTS)) + '}',
                         help='simulated object between the fingers (default: none)')
@@ -137,6 +144,10 @@ def check_stack_arguments(parser: argparse.ArgumentParser, args: argparse.Namesp
         parser.error(f'--namespace {args.namespace!r}: not a ROS namespace (names of letters, '
                      'digits and _ separated by /, each not starting with a digit)')
     args.namespace = args.namespace.rstrip('/')
+    try:
+        check_prefix(args.prefix)
+    except ConfigError as err:
+        parser.error(f'--prefix: {err}')
     if args.object:
         half_room = FINGER_SPACING / 2.0 - OBJECTS[args.object].width / 2.0
         if not abs(args.object_offset) < half_room:
@@ -149,13 +160,14 @@ def check_stack_arguments(parser: argparse.ArgumentParser, args: argparse.Namesp
 def stack_commands(args: argparse.Namespace) -> Dict[str, List[str]]:
     """:func:`commands` for what :func:`add_stack_arguments` parsed."""
     return commands(args.sim, args.design, args.port, args.namespace, args.seed, args.object,
-                    args.object_offset, args.params_file, args.control, args.autostart)
+                    args.object_offset, args.params_file, args.control, args.autostart,
+                    args.prefix)
 
 
 def stack_argv(args: argparse.Namespace) -> List[str]:
     """Return the command-line form of what :func:`add_stack_arguments` parsed."""
     argv = ['--sim' if args.sim else '--hardware', '--design', args.design, '--port', args.port,
-            '--namespace', args.namespace, '--seed', str(args.seed)]
+            '--namespace', args.namespace, '--seed', str(args.seed), '--prefix', args.prefix]
     if args.object:
         argv += ['--object', args.object, '--object-offset', repr(args.object_offset)]
     for path in args.params_file:

@@ -316,3 +316,45 @@ def test_parallel_gripper_command_with_one_and_two_joints(empty):
     assert arm.send(arm.parallel, goal(['thumb_joint'], [0.3])) is None
     assert arm.send(arm.parallel, goal(['left_finger_joint'] * 2, [0.3, 0.3])) is None
     assert arm.client.release().succeeded
+
+
+def test_a_prefix_names_the_joints_and_frames_in_another_namespace(tmp_path_factory):
+    # What two grippers on one robot need: their own namespace and joint names.
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import FluidPressure, JointState
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path_factory.mktemp('prefixed'))
+    stack.start_plain('bringup', 'bringup', '--namespace', 'g1', '--prefix', 'g1_', '--seed', '5')
+    probe = Probe(domain, 'arm')
+    try:
+        client = GripperClient('/g1', 'g1_client', context=probe.context)
+        assert client.wait_until_ready(60.0), client.state
+        joints = probe.record(JointState, '/g1/joint_states', qos_profile_sensor_data,
+                              lambda m: list(m.name))
+        frames = probe.record(FluidPressure, '/g1/left/pressure', qos_profile_sensor_data,
+                              lambda m: m.header.frame_id)
+        probe.wait_for(lambda: joints and frames, 10.0, 'joint_states and pressure')
+        assert joints[-1][1] == ['g1_left_finger_joint', 'g1_right_finger_joint']
+        assert frames[-1][1] == 'g1_left_finger_link'
+        parallel = ActionClient(probe.node, ParallelGripperCommand, '/g1/parallel_gripper_cmd')
+        assert parallel.wait_for_server(timeout_sec=10.0)
+
+        def send(names):
+            goal = ParallelGripperCommand.Goal()
+            goal.command.name, goal.command.position = names, [0.3] * len(names)
+            future = parallel.send_goal_async(goal)
+            probe.wait_for(future.done, 10.0, 'the goal response')
+            return future.result()
+        assert not send(['left_finger_joint']).accepted      # the unprefixed name is unknown
+        handle = send(['g1_left_finger_joint'])
+        assert handle.accepted
+        result = handle.get_result_async()
+        probe.wait_for(result.done, 30.0, 'the result')
+        answer = result.result()
+        assert answer.status == GoalStatus.STATUS_SUCCEEDED, answer
+        assert list(answer.result.state.name) == ['g1_left_finger_joint', 'g1_right_finger_joint']
+        assert client.release().succeeded
+        client.destroy_node()
+    finally:
+        probe.close()
+        stack.stop()

@@ -137,11 +137,17 @@ def test_sim_plant_writes_its_timing_log_on_shutdown(tmp_path):
     try:
         stack.start('sim_plant', 'sim_plant', '-p', f'timing_log:={path}')
         pub = probe.publisher(JointState, '/spa_gripper/left/pump_command')
+        samples = probe.record(JointState, '/spa_gripper/joint_states', qos_profile_sensor_data)
         started = time.monotonic()
-        for _ in range(50):
+        # Until the plant has published 100 samples (on a busy machine that takes longer
+        # than 1 s: the plant does not jump ahead after a stall), and at least 50 commands.
+        sent = 0
+        while sent < 50 or len(samples) < 100:
+            assert time.monotonic() - started < 20.0, (sent, len(samples))
             # Stamped now: the sample it answers is fresh on the plant's clock.
             now = probe.node.get_clock().now().to_msg()
             pub.publish(pump_command_message('left', 20.0, now))
+            sent += 1
             time.sleep(0.02)
     finally:
         probe.close()

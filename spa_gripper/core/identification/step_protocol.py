@@ -211,9 +211,10 @@ RECORD_PARAMETERS = (
                   read_only=True),
     ParameterSpec('output_dir', 'string', 'experiments', '', 'Folder of the recorded runs.',
                   read_only=True),
-    ParameterSpec('prefix', 'string', 'P', '', 'Runs are written as <prefix>N.csv.',
+    ParameterSpec('run_prefix', 'string', 'P', '', 'Runs are written as <run_prefix>N.csv.',
                   read_only=True),
-    ParameterSpec('write_bag', 'bool', True, '', 'Also write <prefix>N_bag (rosbag2, sqlite3).',
+    ParameterSpec('write_bag', 'bool', True, '', 'Also write <run_prefix>N_bag (rosbag2, '
+                  'sqlite3).',
                   read_only=True),
     ParameterSpec('wait_timeout', 'double', 5.0, 's', 'Give up when no measurements arrive '
                   'this long.', 0.1, 600.0, read_only=True),

@@ -40,8 +40,32 @@ DESIGN_PARAMETERS = tuple(field_specs(ActuatorDesign, 'design.', 'design_preset'
                   'E, I, M, L (a units slip shows here).', 1.0e-3, 1.0e3, read_only=True,
                   optional=True, preset='design_preset'),)
 PUMP_PARAMETERS = tuple(field_specs(SyringePump, 'pump.', 'config/pump.yaml'))
-PRESET_PARAMETERS = (DESIGN_PRESET,) + DESIGN_PARAMETERS + PUMP_PARAMETERS
-"""Every node's design and pump parameters: ``design_preset``, ``design.*``, ``pump.*``."""
+PREFIX_PARAMETER = ParameterSpec(
+    'prefix', 'string', '', description='Prefix of the joint and frame names '
+    '(<prefix>left_finger_joint, as the robot description names them): two grippers on one '
+    'robot differ by it; letters, digits and _ only.', read_only=True)
+
+
+def check_prefix(prefix: str) -> str:
+    """
+    Return ``prefix`` if it can start a joint or frame name (letters, digits, _), else raise.
+
+    Raises
+    ------
+    ConfigError
+        For any other character, or a leading digit.
+
+    """
+    if prefix and not (prefix[0].isalpha() or prefix[0] == '_') or \
+            not all(c.isascii() and (c.isalnum() or c == '_') for c in prefix):
+        raise ConfigError(f'prefix {prefix!r}: letters, digits and _ only, not starting with '
+                          'a digit (e.g. left_)')
+    return prefix
+
+
+PRESET_PARAMETERS = (DESIGN_PRESET,) + DESIGN_PARAMETERS + PUMP_PARAMETERS + (PREFIX_PARAMETER,)
+"""Every node's design, pump and naming parameters: ``design_preset``, ``design.*``,
+``pump.*`` and ``prefix``."""
 
 _TYPES = {'double': float, 'string': str}
 _DESIGN_KEYS = {s.name.split('.', 1)[1]: _TYPES[s.kind] for s in DESIGN_PARAMETERS}
