@@ -70,7 +70,9 @@ REPEAT_PERIOD = 1.0
 """s: an unchanged reference is re-sent this often (a restarted controller gets it)."""
 
 TOPICS = [
-    'sub command (std_msgs/Float64, rad); services grasp, release, stop, recover '
+    'sub command (std_msgs/Float64, rad), joint_commands (sensor_msgs/JointState: a position '
+    'per actuated joint, as the actions; a repeat of the last position changes nothing); '
+    'services grasp, release, stop, recover '
     '(std_srvs/Trigger); actions gripper_cmd (control_msgs/GripperCommand), '
     'parallel_gripper_cmd (control_msgs/ParallelGripperCommand)',
     'sub joint_states, <finger>/pressure, <finger>/controller_state, <finger>/pump_command',
@@ -126,6 +128,9 @@ class CoordinatorNode(Node):
                                      lambda m, f=f: self._on_pressure(f, m),
                                      qos_profile_sensor_data)
         self.create_subscription(Float64, 'command', self._on_command, RELIABLE)
+        self.create_subscription(JointState, 'joint_commands', self._on_joint_commands, RELIABLE)
+        self.actions: Optional['CoordinatorActions'] = None   # set by the actions helper
+        self._joint_goal: Optional[float] = None    # the last joint_commands position started
         for f in FINGERS:
             self.create_subscription(String, f'{f}/controller_state',
                                      lambda m, f=f: self._on_controller_state(f, m), LATCHED)
@@ -182,6 +187,47 @@ class CoordinatorNode(Node):
                 self.core.command(msg.data, time.monotonic(), wait=True)
         except InvalidReferenceError as err:
             self._refuse(msg.data, str(err))
+
+    def _on_joint_commands(self, msg: JointState) -> None:
+        """
+        A position per actuated joint (topic_based_ros2_control): a goal, as on the actions.
+
+        Such an interface repeats its command every cycle, so only a new position (beyond
+        the goal tolerance from the last one started) starts a goal; a refused one is
+        published on ``refusals`` and tried again when it comes again.
+        """
+        joints = [joint_name(f, self.prefix) for f in FINGERS]
+        try:
+            goal = GripperGoal.from_joint_command(
+                msg.name, msg.position, msg.effort, joints, self.core.config.design.max_angle,
+                self.core.config.goal_tolerance)
+        except InvalidReferenceError as err:
+            self._refuse_joints(msg, str(err))
+            return
+        if self._joint_goal is not None and \
+                abs(goal.position - self._joint_goal) <= self.core.config.goal_tolerance:
+            return
+        with self.changed:
+            try:
+                GoalTracker(goal, self.core, time.monotonic(), self.action_timeout,
+                            self.allow_stalling)
+            except InvalidReferenceError as err:   # not ready (NotReadyYet too): next time
+                self._joint_goal = None
+                self._refuse_joints(msg, str(err))
+                return
+            self._joint_goal = goal.position
+            if self.actions is not None and self.actions.active is not None:
+                self.actions.active.preempt()
+            self.changed.notify_all()
+        self.get_logger().info(f'joint_commands goal: {math.degrees(goal.position):.1f} deg, '
+                               f'max effort {goal.max_effort:g} N')
+
+    def _refuse_joints(self, msg: JointState, reason: str) -> None:
+        self.rejected += 1
+        self.get_logger().warning(f'rejected joint_commands: {reason}', throttle_duration_sec=1.0)
+        positions = ', '.join(repr(float(v)) for v in msg.position)
+        self.refusal_pub.publish(String(data=f'joint_commands name=[{", ".join(msg.name)}] '
+                                             f'position=[{positions}] refused: {reason}'))
 
     def _refuse(self, angle: float, reason: str) -> None:
         """Log a refused topic command and publish it on ``refusals`` (it has no reply)."""
@@ -377,6 +423,7 @@ class CoordinatorActions(Node):
     def __init__(self, control: CoordinatorNode) -> None:
         super().__init__('coordinator_actions', namespace=control.get_namespace())
         self.control = control
+        control.actions = self
         self.joints = [joint_name(f, control.prefix) for f in FINGERS]
         self.active: Optional[GoalTracker] = None
         group = ReentrantCallbackGroup()

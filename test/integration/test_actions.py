@@ -293,6 +293,34 @@ def test_stop_reports_where_the_fingers_stopped(empty):
     assert arm.client.release().succeeded
 
 
+def test_joint_commands_streamed_as_topic_based_ros2_control_does(empty):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    stack, arm = empty
+    refusals = arm.probe.record(String, f'{NS}/refusals', 10, lambda m: m.data)
+    pub = arm.probe.publisher(JointState, f'{NS}/joint_commands')
+    joints = arm.probe.record(JointState, f'{NS}/joint_states', 10,
+                              lambda m: dict(zip(m.name, m.position)))
+    target = math.radians(25.0)
+    # The same command every 20 ms for 4 s: one goal, not a restart per message.
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 4.0:
+        pub.publish(JointState(name=['left_finger_joint', 'right_finger_joint'],
+                               position=[target, target]))
+        time.sleep(0.02)
+    assert stack.log('bringup').count('joint_commands goal: 25.0 deg') == 1
+    with arm.probe.lock:
+        last = joints[-1][1]
+    for name in ('left_finger_joint', 'right_finger_joint'):
+        assert abs(last[name] - target) < math.radians(2.5), last
+    # What the actions refuse is refused here too, with the reason where the arm sees it.
+    pub.publish(JointState(name=['thumb_joint'], position=[0.3]))
+    arm.probe.wait_for(lambda: any('joint_commands name=[thumb_joint]' in r and
+                                   'unknown joints' in r for _, r in refusals), 5.0,
+                       'the refusal')
+    assert arm.client.release().succeeded
+
+
 def test_parallel_gripper_command_with_one_and_two_joints(empty):
     _, arm = empty
 
