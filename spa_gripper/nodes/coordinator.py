@@ -190,7 +190,7 @@ class CoordinatorNode(Node):
 
     def _on_joint_commands(self, msg: JointState) -> None:
         """
-        A position per actuated joint (topic_based_ros2_control): a goal, as on the actions.
+        Take a position per actuated joint (topic_based_ros2_control) as an action goal.
 
         Such an interface repeats its command every cycle, so only a new position (beyond
         the goal tolerance from the last one started) starts a goal; a refused one is
