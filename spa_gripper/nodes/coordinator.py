@@ -177,7 +177,8 @@ class CoordinatorNode(Node):
 
     def _on_pump_command(self, finger: str) -> None:
         # Only the fact matters: the controller is alive and acting on samples.
-        self.core.controller_output(finger, time.monotonic())
+        with self.changed:   # every access to the core holds the lock (services, actions)
+            self.core.controller_output(finger, time.monotonic())
 
     def _on_command(self, msg: Float64) -> None:
         # A short spell (a controller STALE, a sample gap) defers the command: the loop
@@ -310,6 +311,11 @@ class CoordinatorNode(Node):
                 self.get_logger().info(text)
 
     def _diagnostics(self) -> None:
+        with self.changed:   # a consistent snapshot: the services' threads write the core too
+            arr = self._diagnostics_snapshot()
+        self.diag_pub.publish(stamp_hardware_id(arr, self.get_namespace()))
+
+    def _diagnostics_snapshot(self) -> DiagnosticArray:
         c = self.core
         if c.state == GripperState.FAULT:
             level = DiagnosticStatus.ERROR
@@ -332,7 +338,7 @@ class CoordinatorNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status('coordinator', level, c.message, values)]
-        self.diag_pub.publish(stamp_hardware_id(arr, self.get_namespace()))
+        return arr
 
 
 class CoordinatorServices(Node):
