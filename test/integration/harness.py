@@ -29,6 +29,17 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 _domains = itertools.count()
 
 
+def _end_with_parent() -> None:
+    """In the child, before exec: SIGTERM it when the test process dies (Linux prctl).
+
+    A test run killed mid-way (a timeout, ^C, a CI job cancelled) otherwise leaves its
+    gripper running on a domain that a later run reuses: seen here, a stray composed
+    gripper on domain 58 fed references to another run's controllers and ruined a demo.
+    """
+    import ctypes
+    ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+
+
 def next_domain_id() -> int:
     """A DDS domain of this test's own: offset from the run's ROS_DOMAIN_ID."""
     base = int(os.environ.get('ROS_DOMAIN_ID', '150'))
@@ -87,7 +98,7 @@ class Stack:
         log = open(self.log_dir / f'{label}.log', 'w')
         proc = subprocess.Popen([executable(name), *args], stdout=log, stderr=subprocess.STDOUT,
                                 stdin=stdin, env=self.env, cwd=self.log_dir,
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=_end_with_parent)
         self.procs[label] = proc
         return proc
 
