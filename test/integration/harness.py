@@ -135,13 +135,18 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.lock = threading.Lock()
+        # Held around each spin: an action goal sent from the test thread must not race
+        # the executor completing it (rclpy's ActionClient then removes its pending
+        # request twice: "list.remove(x): x not in list", seen beside two CPU hogs).
+        self.spin_lock = threading.Lock()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._running = True
         self._thread.start()
 
     def _spin(self) -> None:
         while self._running and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
+            with self.spin_lock:
+                self.executor.spin_once(timeout_sec=0.05)
 
     def record(self, msg_type, topic: str, qos=10,
                transform: Optional[Callable] = None) -> List:

@@ -42,13 +42,15 @@ class Handle:
     def send(self, client: ActionClient, goal, feedback=None):
         """Send a goal; return its handle (None when rejected)."""
         assert client.wait_for_server(timeout_sec=10.0)
-        future = client.send_goal_async(goal, feedback_callback=feedback)
+        with self.probe.spin_lock:   # not while the probe's executor runs (see Probe)
+            future = client.send_goal_async(goal, feedback_callback=feedback)
         self.probe.wait_for(future.done, 10.0, 'the goal response')
         handle = future.result()
         return handle if handle.accepted else None
 
     def result(self, handle, timeout: float = 30.0):
-        future = handle.get_result_async()
+        with self.probe.spin_lock:
+            future = handle.get_result_async()
         self.probe.wait_for(future.done, timeout, 'the goal result')
         return future.result()
 
@@ -104,7 +106,8 @@ def test_a_goal_while_not_ready_is_rejected(tmp_path):
         assert client.wait_for_server(timeout_sec=30.0)
         goal = GripperCommand.Goal()
         goal.command.position = 0.5
-        future = client.send_goal_async(goal)
+        with probe.spin_lock:
+            future = client.send_goal_async(goal)
         probe.wait_for(future.done, 10.0, 'the goal response')
         assert not future.result().accepted
         assert 'goal rejected: not ready (STARTING: waiting for' in stack.log('coordinator')
@@ -263,7 +266,8 @@ def test_cancel_stops_the_motion_and_holds(empty):
     goal.command.position = math.radians(90.0)
     handle = arm.send(arm.gripper, goal)
     time.sleep(2.0)  # a fifth into the gentle approach: about 15 deg
-    cancel = handle.cancel_goal_async()
+    with arm.probe.spin_lock:
+        cancel = handle.cancel_goal_async()
     arm.probe.wait_for(cancel.done, 5.0, 'the cancel response')
     result = arm.result(handle)
     assert result.status == GoalStatus.STATUS_CANCELED
@@ -370,13 +374,15 @@ def test_a_prefix_names_the_joints_and_frames_in_another_namespace(tmp_path_fact
         def send(names):
             goal = ParallelGripperCommand.Goal()
             goal.command.name, goal.command.position = names, [0.3] * len(names)
-            future = parallel.send_goal_async(goal)
+            with probe.spin_lock:
+                future = parallel.send_goal_async(goal)
             probe.wait_for(future.done, 10.0, 'the goal response')
             return future.result()
         assert not send(['left_finger_joint']).accepted      # the unprefixed name is unknown
         handle = send(['g1_left_finger_joint'])
         assert handle.accepted
-        result = handle.get_result_async()
+        with probe.spin_lock:
+            result = handle.get_result_async()
         probe.wait_for(result.done, 30.0, 'the result')
         answer = result.result()
         assert answer.status == GoalStatus.STATUS_SUCCEEDED, answer
