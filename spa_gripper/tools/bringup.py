@@ -137,10 +137,14 @@ def check_stack_arguments(parser: argparse.ArgumentParser, args: argparse.Namesp
             parser.error(f'--params-file {path}: no such file')
     if not args.namespace.startswith('/'):
         args.namespace = '/' + args.namespace   # the launch file's form, g1, means /g1
-    if not args.namespace.rstrip('/') or not all(
-            part and (part[0].isalpha() or part[0] == '_') and
-            all(c.isalnum() or c == '_' for c in part)
-            for part in args.namespace.strip('/').split('/')):
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+    try:   # the root alone is no gripper's namespace
+        valid = bool(args.namespace.rstrip('/')) and validate_namespace(
+            args.namespace.rstrip('/'))
+    except InvalidNamespaceException:
+        valid = False
+    if not valid:
         parser.error(f'--namespace {args.namespace!r}: not a ROS namespace (names of letters, '
                      'digits and _ separated by /, each not starting with a digit)')
     args.namespace = args.namespace.rstrip('/')
