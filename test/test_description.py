@@ -100,14 +100,21 @@ def test_the_srdf_and_the_moveit_entries_name_what_exists(tmp_path):
     pairs = [(d.get('link1'), d.get('link2')) for d in srdf.iter('disable_collisions')]
     assert pairs and all(a in links and b in links for a, b in pairs)
     assert srdf.find('end_effector').get('parent_link') in links
-    # MoveIt's controller entry: the coordinator's action, under its namespace, on these joints.
-    config = yaml.safe_load((REPO / 'config' / 'moveit' / 'moveit_controllers.yaml').read_text())
-    manager = config['moveit_simple_controller_manager']
-    for name in manager['controller_names']:
-        entry = manager[name]
-        assert f'/{name}/{entry["action_ns"]}' == f'/{DEFAULT_NAMESPACE}/gripper_cmd'
-        assert entry['type'] == 'GripperCommand'
-        assert set(entry['joints']) <= joints and entry['command_joint'] in entry['joints']
+    # MoveIt's controller entries: the coordinator's actions, under its namespace, on the
+    # group's joints (MoveIt picks a controller only if it covers every joint it plans).
+    servers = {'GripperCommand': 'gripper_cmd', 'ParallelGripperCommand': 'parallel_gripper_cmd'}
+    seen = set()
+    for path in sorted((REPO / 'config' / 'moveit').glob('moveit*controllers.yaml')):
+        manager = yaml.safe_load(path.read_text())['moveit_simple_controller_manager']
+        for name in manager['controller_names']:
+            entry = manager[name]
+            seen.add(entry['type'])
+            assert f'/{name}/{entry["action_ns"]}' == \
+                f'/{DEFAULT_NAMESPACE}/{servers[entry["type"]]}', path.name
+            assert set(entry['joints']) == {joint_name('left'), joint_name('right')}, path.name
+            if entry['type'] == 'GripperCommand':
+                assert entry['command_joint'] in entry['joints']
+    assert seen == set(servers)
 
 
 def test_the_installed_macro_finds_its_presets():
