@@ -112,6 +112,7 @@ def test_the_srdf_and_the_moveit_entries_name_what_exists(tmp_path):
             assert f'/{name}/{entry["action_ns"]}' == \
                 f'/{DEFAULT_NAMESPACE}/{servers[entry["type"]]}', path.name
             assert set(entry['joints']) == {joint_name('left'), joint_name('right')}, path.name
+            assert set(entry['joints']) <= joints
             if entry['type'] == 'GripperCommand':
                 assert entry['command_joint'] in entry['joints']
     assert seen == set(servers)

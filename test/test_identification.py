@@ -297,6 +297,9 @@ def test_identify_warns_when_the_runs_are_one_finger(family, identified):
     one = [fits[0]] * 3
     text = identify.report(one, models[:3], summarize_fits(one), weight, nominal)
     assert 'WARNING: the runs show almost no spread' in text
+    # ... and then the fitted W_T is not written unless asked for (identify's main).
+    assert identify.one_finger(summarize_fits(one))
+    assert not identify.one_finger(summarize_fits(fits))
 
 
 def test_identify_writes_one_fingers_block_or_the_familys(tmp_path, identified):

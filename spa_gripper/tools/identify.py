@@ -93,17 +93,22 @@ def report(fits: Sequence[SecondOrderFit], models: Sequence[SubspaceModel],
         f'W_T(s) = ({_poly(weight.numerator)}) / ({_poly(weight.denominator)}); '
         f'|W_T(0)| = {weight.dc_gain:.3f}, |W_T(j inf)| = {weight.high_frequency_gain:.3f}',
     ]
-    if w.perturbation < NO_SPREAD * w.nominal and z.perturbation < NO_SPREAD * z.nominal:
-        # Runs of one finger: W_T then fits run-to-run noise (between live runs of one
-        # simulated finger its high-frequency gain varied by a factor of 2.7).
+    if one_finger(summary):
+        # Runs of one finger: W_T then fits run-to-run noise (five live identifications of
+        # one simulated finger gave ||W_T T|| from 0.35 to 1.02 for the same loop).
         lines.append(
             'WARNING: the runs show almost no spread (wn +- '
             f'{100 * w.perturbation / w.nominal:.2f} %, zeta +- {z.perturbation:.4f}): they look '
-            'like one finger, so W_T fits '
-            'run-to-run noise and says little about other fingers of the design; record '
-            'several fingers and identify them together (--scope all) for a W_T to rely on, '
-            "or keep the preset's W_T (--keep-preset-weight)")
+            'like one finger, so a W_T fitted to them fits run-to-run noise and says nothing '
+            'about other fingers of the design. Record several fingers and identify them '
+            'together (--scope all) for a W_T to rely on.')
     return '\n'.join(lines)
+
+
+def one_finger(summary: FitSummary) -> bool:
+    """Whether the runs' wn and zeta spreads are both below :data:`NO_SPREAD`."""
+    w, z = summary.natural_frequency, summary.damping_ratio
+    return w.perturbation < NO_SPREAD * w.nominal and z.perturbation < NO_SPREAD * z.nominal
 
 
 def _poly(coefficients: Sequence[float]) -> str:
@@ -140,8 +145,11 @@ def write_parameters(path: Path, summary: FitSummary, weight: Optional[Robustnes
         f'# Identified by spa_gripper identify, {stamp}, from {len(runs)} runs: '
         f'{", ".join(runs)}',
         f'# ({source}). design.* are the identified nominal values (means over runs);',
-        '# *_spread are the half-widths of the observed ranges.  robustness.weight_* is',
-        f'# W_T(s) in descending powers of s, against the {nominal_source} nominal model.',
+        '# *_spread are the half-widths of the observed ranges.  ' + (
+            'robustness.weight_* is' if weight is not None else
+            "No robustness.weight_*: the preset's W_T"),
+        f'# W_T(s) in descending powers of s, against the {nominal_source} nominal model.'
+        if weight is not None else '# stays (it describes a family of fingers).',
         '# Use: controller --ros-args --params-file config/designN.yaml --params-file '
         'this.yaml',
         f'# or bringup --params-file this.yaml (it applies to: {nodes})',
@@ -241,9 +249,14 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help="whom the written parameters apply to: 'finger' (that finger's "
                         "controller only; the default for recorded data) or 'all' (every "
                         'node; the default for --simulate, a design family)')
-    parser.add_argument('--keep-preset-weight', action='store_true',
-                        help="write no robustness.weight_*: the preset's W_T (from a family "
-                        'of fingers) stays, as it should when the runs are of one finger')
+    weights = parser.add_mutually_exclusive_group()
+    weights.add_argument('--keep-preset-weight', action='store_true',
+                         help="write no robustness.weight_*: the preset's W_T (from a family "
+                         'of fingers) stays (what happens anyway when the runs are of one '
+                         'finger)')
+    weights.add_argument('--write-weight', action='store_true',
+                         help='write the fitted W_T even when the runs show almost no spread '
+                         '(it then fits run-to-run noise)')
     parser.add_argument('--design', default='design1',
                         help='design preset (nominal model with --nominal preset, sim family)')
     parser.add_argument('--simulate', type=int, default=0, metavar='N',
@@ -296,8 +309,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f'identify: {err}', file=sys.stderr)
         return 1
     print(report(fits, models, summary, weight, nominal))
+    keep_preset = args.keep_preset_weight or (one_finger(summary) and not args.write_weight)
+    if keep_preset and not args.keep_preset_weight:
+        print("W_T not written: the preset's W_T stays (--write-weight writes the fitted one)")
     scope = args.scope or ('all' if args.simulate else 'finger')
-    write_parameters(args.out, summary, None if args.keep_preset_weight else weight, source,
+    write_parameters(args.out, summary, None if keep_preset else weight, source,
                      [r.name for r in runs], args.nominal, parameters_scope(scope, args.finger))
     print(f'wrote {args.out}')
     if args.figures:

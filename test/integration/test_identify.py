@@ -46,8 +46,11 @@ def test_record_identify_and_check_a_simulated_finger(tmp_path):
         assert 'zeta = ' in ident.stdout and 'W_T(s) = ' in ident.stdout
         # Recorded runs of the left finger: the parameters are its controller's alone.
         assert '\n/**/controller_left:\n' in (tmp_path / 'id.yaml').read_text()
-        # Two runs of one simulated finger: the report says W_T then fits noise.
+        # Two runs of one simulated finger: the report says W_T would fit noise and the
+        # file keeps the preset's (the robust check below is then the family's).
         assert 'WARNING: the runs show almost no spread' in ident.stdout
+        assert "W_T not written: the preset's W_T stays" in ident.stdout
+        assert 'weight_numerator' not in (tmp_path / 'id.yaml').read_text()
         for png in ('step_fits.png', 'n4sid_fits.png', 'weight.png'):
             assert (tmp_path / 'fig' / png).stat().st_size > 10_000
         from_bags = _run(stack, 'identify', *map(str, bags), '--out',
@@ -58,6 +61,10 @@ def test_record_identify_and_check_a_simulated_finger(tmp_path):
         table_bag = [line.split()[1:] for line in from_bags.stdout.splitlines()
                      if line.startswith('P1_bag')]
         assert table == table_bag   # identical numbers, whichever format
+        fitted = _run(stack, 'identify', *map(str, csvs), '--write-weight', '--out',
+                      str(tmp_path / 'id_fitted.yaml'))
+        assert fitted.returncode == 0, fitted.stderr
+        assert 'weight_numerator' in (tmp_path / 'id_fitted.yaml').read_text()
 
         check = _run(stack, 'robust_check', '--params-file', str(tmp_path / 'id.yaml'),
                      '--figure', str(tmp_path / 'fig' / 'robust.png'))
