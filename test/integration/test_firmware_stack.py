@@ -42,8 +42,37 @@ class Rig:
         self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
         self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
                           for f in FINGERS}
+        self.commands = {f: self.probe.record(JointState, f'{NS}/{f}/pump_command',
+                                              qos_profile_sensor_data,
+                                              lambda m: float(m.velocity[0]))
+                         for f in FINGERS}
         self.states = self.probe.controller_states()
         self.probe.wait_running(self.states, 60.0)
+
+    def report(self, finger: str, t0: float, rows: np.ndarray, settled: float) -> str:
+        """Say what a step that did not settle did: its trace and the nodes' counters."""
+        with self.probe.lock:
+            commands = np.array([(t, v) for t, v in self.commands[finger] if t >= t0])
+            statuses = {s.name: {kv.key: kv.value for kv in s.values}
+                        for _, a in self.diagnostics for s in a.status}
+        lines = [f'{finger} settled {settled:.2f} s after the step; every 0.1 s: '
+                 't s, angle deg, pump command rad/s']
+        for t in np.arange(0.0, rows[-1, 0] - t0, 0.1):
+            k = np.searchsorted(rows[:, 0] - t0, t)
+            c = np.searchsorted(commands[:, 0] - t0, t) if len(commands) else 0
+            command = commands[min(c, len(commands) - 1), 1] if len(commands) else math.nan
+            lines.append(f'  {t:4.1f} {math.degrees(rows[min(k, len(rows) - 1), 1]):7.2f} '
+                         f'{command:7.1f}')
+        keys = ('late_commands', 'missed_periods', 'static_gain_ratio', 'motor_lag_estimate_s',
+                'integral_rad_s', 'reference_rad', 'step_period_max_s', 'own_stalls')
+        controller = statuses.get(f'controller: {finger} finger', {})
+        lines.append('controller: ' + ', '.join(f'{k} {controller.get(k)}' for k in keys))
+        driver = statuses.get('sensor_driver: serial link', {})
+        lines.append('driver: ' + ', '.join(
+            f'{k} {driver.get(k)}' for k in ('stale_command_zeroed', 'late_commands_refused',
+                                              'expired_commands', 'stale_dropped', 'lost_frames',
+                                              'device_restarts')))
+        return '\n'.join(lines)
 
     def close(self) -> None:
         self.probe.close()
@@ -65,7 +94,8 @@ def test_a_90_degree_step_through_the_firmware_settles_like_the_simulation(tmp_p
                                  if t >= t0])
             # The tolerance of the step against sim_plant and device_emulator
             # (test_serial_link): settled within 4 s, final within 1 deg.
-            assert settling_time(rows[:, 0] - t0, rows[:, 1], target) < 4.0, f
+            settled = settling_time(rows[:, 0] - t0, rows[:, 1], target)
+            assert settled < 4.0, rig.report(f, t0, rows, settled)
             final = rows[rows[:, 0] > rows[-1, 0] - 0.5, 1].mean()
             assert abs(math.degrees(final - target)) < 1.0, f
         with rig.probe.lock:
