@@ -68,10 +68,9 @@ class Rig:
         controller = statuses.get(f'controller: {finger} finger', {})
         lines.append('controller: ' + ', '.join(f'{k} {controller.get(k)}' for k in keys))
         driver = statuses.get('sensor_driver: serial link', {})
-        lines.append('driver: ' + ', '.join(
-            f'{k} {driver.get(k)}' for k in ('stale_command_zeroed', 'late_commands_refused',
-                                              'expired_commands', 'stale_dropped', 'lost_frames',
-                                              'device_restarts')))
+        counters = ('stale_command_zeroed', 'late_commands_refused', 'expired_commands',
+                    'stale_dropped', 'lost_frames', 'device_restarts')
+        lines.append('driver: ' + ', '.join(f'{k} {driver.get(k)}' for k in counters))
         return '\n'.join(lines)
 
     def close(self) -> None:
