@@ -49,7 +49,7 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, LivelinessPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
 from sensor_msgs.msg import JointState
-from spa_gripper.nodes.messages import goal_summary
+from spa_gripper.nodes.messages import goal_summary, GoalAction
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -272,7 +272,7 @@ class GripperClient(Node):
             return GripperResult('timeout', state=self.state, message='goal not answered')
         handle = sent.result()
         if not handle.accepted:
-            why = self._refusal_of(goal_summary(goal, 'gripper'), sent_at)
+            why = self._refusal_of(goal_summary(goal, GoalAction.GRIPPER), sent_at)
             return GripperResult('rejected', state=self.state, message=f'rejected: {why}')
         result = handle.get_result_async()
         if not self._spin_for(max(0.0, deadline - time.monotonic()), result.done):

@@ -7,7 +7,7 @@ import math
 import pytest
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
 from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.grasp.actions import GoalStatus, GoalTracker, GripperGoal
+from spa_gripper.core.grasp.actions import GoalStatus, GoalTracker, GripperGoal, SUCCESS_MAX_AGE
 from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.grasp.states import ControllerState
 from spa_gripper.core.sim.objects import OBJECTS
@@ -154,3 +154,26 @@ def test_goals_are_refused_while_not_ready(designs, pump):
         GoalTracker(GripperGoal(0.5), core, 0.0, 5.0, True)
     with pytest.raises(InvalidReferenceError, match='below min_hold_force'):
         core.grasp(0.0, force=0.1)
+
+
+def test_a_success_waits_for_fresh_measurements(designs, pump):
+    # A release that ends as the plant stops: the last samples show the fingers open, but
+    # nothing proves it until a fresh one comes (or the stale ones bring a FAULT).
+    loop = Loop(designs, pump)
+    loop.goal(math.radians(60.0))
+    tracker = GoalTracker(GripperGoal(0.0), loop.core, loop.t, 15.0, True)
+    loop.run_until(lambda: loop.core.state == 'IDLE', 10.0)
+    t = loop.t + SUCCESS_MAX_AGE + 0.05    # no measurement since
+    loop.core.step(t)
+    assert tracker.poll(t) is None
+    loop.t = t
+    loop.step()                            # a fresh sample
+    report = tracker.poll(loop.t)
+    assert report.status == GoalStatus.SUCCEEDED and report.reached_goal
+    # A plant that stays silent: no success ever, the goal times out.
+    tracker = GoalTracker(GripperGoal(0.0), loop.core, loop.t, 1.0, True)
+    t = loop.t + SUCCESS_MAX_AGE + 0.01
+    while tracker.poll(t) is None:
+        t += 0.01
+        loop.core.step(t)
+    assert tracker.verdict.status == GoalStatus.ABORTED, tracker.verdict

@@ -312,23 +312,6 @@ class NodeParameters:
         """Parameter names, in order."""
         return tuple(s.name for s in self.specs)
 
-    def defaults(self) -> Dict[str, Any]:
-        """Return the defaults that are plain values (not preset-derived or unset)."""
-        return {s.name: s.default for s in self.specs
-                if s.default is not None and s.default is not FROM_PRESET}
-
-    def validate(self, values: Mapping[str, Any]) -> Dict[str, Any]:
-        """
-        Check every known key of ``values``; return them converted (unknown keys dropped).
-
-        Raises
-        ------
-        ConfigError
-            For the first invalid value.
-
-        """
-        return {k: self[k].check(v) for k, v in values.items() if k in self}
-
     def help_lines(self) -> List[str]:
         """Return the ``--help`` lines, one per parameter."""
         return [s.help_line() for s in self.specs]

@@ -51,7 +51,7 @@ from spa_gripper.core.control.finger_controller import (
     FingerController)
 from spa_gripper.core.control.gain_cache import robust_check_cached
 from spa_gripper.core.control.robustness import (
-    RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
+    OnFailure, RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
 from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
@@ -104,7 +104,7 @@ class ControllerNode(Node):
         if self.weight is None:
             self.get_logger().warning('no robustness.weight_* (W_T): the robust check is '
                                       'skipped; run identify to make one')
-        self.on_failure = self.values['robustness.on_failure']
+        self.on_failure = OnFailure(self.values['robustness.on_failure'])
         self.prefix = check_prefix(self.values['prefix'])
         self.robust: Optional[RobustCheck] = None
         self.controller = self._build(self.values, None)
@@ -165,7 +165,7 @@ class ControllerNode(Node):
             result = robust_check_cached(controller.gains, self.weight)
             if not result.passed:
                 text = f'robust check {result.summary()}'
-                if self.on_failure == 'refuse':
+                if self.on_failure is OnFailure.REFUSE:
                     raise ControllerDesignError(
                         f'{text}; refused (robustness.on_failure = refuse): detune the weights '
                         'or re-identify W_T')

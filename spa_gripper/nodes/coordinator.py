@@ -43,7 +43,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.trajectory import FingerReference
 from spa_gripper.core.errors import InvalidReferenceError, NotReadyYet
-from spa_gripper.core.grasp.actions import GoalReport, GoalStatus, GoalTracker, GripperGoal
+from spa_gripper.core.grasp.actions import (
+    GoalReport, GoalStatus, GoalTracker, GripperGoal, SUCCESS_MAX_AGE)
 from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
@@ -53,7 +54,7 @@ from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, LATCHED_LIVE,
                                       RECENT, RELIABLE, run)
 from spa_gripper.nodes.messages import (
-    gauge_pressure, goal_summary, joint_angles, joint_name, joint_state_message,
+    gauge_pressure, goal_summary, GoalAction, joint_angles, joint_name, joint_state_message,
     reference_message, stamp_hardware_id, state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
@@ -376,6 +377,16 @@ class CoordinatorServices(Node):
                     response.message = f'timed out after {timeout:g} s in {control.core.state}'
                     return response
                 control.changed.wait(timeout=min(left, 0.1))
+            # The answer stands on fresh measurements only (as a goal's verdict does).
+            while control.core.state != GripperState.FAULT and \
+                    not control.core.measured_within(time.monotonic(), SUCCESS_MAX_AGE):
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    response.success = False
+                    response.message = (f'timed out after {timeout:g} s waiting for fresh '
+                                        f'measurements in {control.core.state}')
+                    return response
+                control.changed.wait(timeout=min(left, 0.02))
             outcome = control.core.outcome
             ok, message = (outcome.success, outcome.text()) if outcome else \
                 (False, control.core.message)
@@ -434,21 +445,21 @@ class CoordinatorActions(Node):
         self.active: Optional[GoalTracker] = None
         group = ReentrantCallbackGroup()
         self.servers = [
-            ActionServer(self, GripperCommand, 'gripper_cmd',
-                         execute_callback=lambda g: self._execute(g, 'gripper'),
-                         goal_callback=lambda r: self._on_goal(r, 'gripper'),
+            ActionServer(self, GripperCommand, GoalAction.GRIPPER.value,
+                         execute_callback=lambda g: self._execute(g, GoalAction.GRIPPER),
+                         goal_callback=lambda r: self._on_goal(r, GoalAction.GRIPPER),
                          cancel_callback=lambda g: CancelResponse.ACCEPT,
                          callback_group=group),
-            ActionServer(self, ParallelGripperCommand, 'parallel_gripper_cmd',
-                         execute_callback=lambda g: self._execute(g, 'parallel'),
-                         goal_callback=lambda r: self._on_goal(r, 'parallel'),
+            ActionServer(self, ParallelGripperCommand, GoalAction.PARALLEL.value,
+                         execute_callback=lambda g: self._execute(g, GoalAction.PARALLEL),
+                         goal_callback=lambda r: self._on_goal(r, GoalAction.PARALLEL),
                          cancel_callback=lambda g: CancelResponse.ACCEPT,
                          callback_group=group)]
 
-    def _goal(self, request, kind: str) -> GripperGoal:
+    def _goal(self, request, action: GoalAction) -> GripperGoal:
         c = self.control
         max_angle = c.core.config.design.max_angle
-        if kind == 'gripper':
+        if action is GoalAction.GRIPPER:
             return GripperGoal.from_gripper_command(
                 request.command.position, request.command.max_effort, max_angle,
                 c.parallel_sum)
@@ -457,40 +468,40 @@ class CoordinatorActions(Node):
             command.name, command.position, command.effort, self.joints, max_angle,
             c.core.config.goal_tolerance)
 
-    def _on_goal(self, request, kind: str) -> GoalResponse:
+    def _on_goal(self, request, action: GoalAction) -> GoalResponse:
         """Refuse invalid goals and any goal while the gripper is not ready, saying why."""
         try:
-            goal = self._goal(request, kind)
+            goal = self._goal(request, action)
         except InvalidReferenceError as err:
-            return self._reject(request, kind, str(err))
+            return self._reject(request, action, str(err))
         with self.control.changed:
             why = self.control.core.readiness(time.monotonic())
         if why:
-            return self._reject(request, kind, why)
-        self.get_logger().info(f'{kind} goal accepted: {math.degrees(goal.position):.1f} deg, '
+            return self._reject(request, action, why)
+        self.get_logger().info(f'{action} goal accepted: {math.degrees(goal.position):.1f} deg, '
                                f'max effort {goal.max_effort:g} N')
         return GoalResponse.ACCEPT
 
-    def _reject(self, request, kind: str, reason: str) -> GoalResponse:
+    def _reject(self, request, action: GoalAction, reason: str) -> GoalResponse:
         """Log a refused goal and publish it on ``refusals`` (the action's reply has no text)."""
-        self.get_logger().warning(f'{kind} goal rejected: {reason}')
-        self.control.refusal_pub.publish(String(data=f'{goal_summary(request, kind)} refused: '
+        self.get_logger().warning(f'{action} goal rejected: {reason}')
+        self.control.refusal_pub.publish(String(data=f'{goal_summary(request, action)} refused: '
                                                      f'{reason}'))
         return GoalResponse.REJECT
 
-    def _execute(self, goal_handle, kind: str):
+    def _execute(self, goal_handle, action: GoalAction):
         c = self.control
-        goal = self._goal(goal_handle.request, kind)
+        goal = self._goal(goal_handle.request, action)
         with c.changed:
             if self.active is not None:
                 self.active.preempt()
             try:
                 tracker = c.start_when_ready(
                     lambda now: GoalTracker(goal, c.core, now, c.action_timeout,
-                                            c.allow_stalling), f'the {kind} goal')
+                                            c.allow_stalling), f'the {action} goal')
             except InvalidReferenceError as err:
                 goal_handle.abort()
-                return self._result(kind, None, str(err))
+                return self._result(action, None, str(err))
             self.active = tracker
             c.changed.notify_all()
             next_feedback = 0.0
@@ -504,23 +515,23 @@ class CoordinatorActions(Node):
                     break
                 if now >= next_feedback:
                     goal_handle.publish_feedback(
-                        self._feedback(kind, tracker.report(GoalStatus.ACTIVE)))
+                        self._feedback(action, tracker.report(GoalStatus.ACTIVE)))
                     next_feedback = now + self.FEEDBACK_PERIOD
                 c.changed.wait(timeout=self.FEEDBACK_PERIOD)
             if self.active is tracker:
                 self.active = None
         {GoalStatus.SUCCEEDED: goal_handle.succeed, GoalStatus.CANCELED: goal_handle.canceled}.get(
             report.status, goal_handle.abort)()
-        self.get_logger().info(f'{kind} goal {report.status.value}: {report.message}')
-        return self._result(kind, report)
+        self.get_logger().info(f'{action} goal {report.status.value}: {report.message}')
+        return self._result(action, report)
 
     def _state(self, report: GoalReport) -> JointState:
         return joint_state_message(FINGERS, report.angles, prefix=self.control.prefix) \
             if report is not None else \
             JointState()
 
-    def _feedback(self, kind: str, report: GoalReport):
-        if kind == 'gripper':
+    def _feedback(self, action: GoalAction, report: GoalReport):
+        if action is GoalAction.GRIPPER:
             return GripperCommand.Feedback(position=self._position(report), effort=report.effort,
                                            stalled=report.stalled,
                                            reached_goal=report.reached_goal)
@@ -531,8 +542,8 @@ class CoordinatorActions(Node):
     def _position(self, report: GoalReport) -> float:
         return report.position * (2.0 if self.control.parallel_sum else 1.0)
 
-    def _result(self, kind: str, report: Optional[GoalReport], message: str = ''):
-        if kind == 'gripper':
+    def _result(self, action: GoalAction, report: Optional[GoalReport], message: str = ''):
+        if action is GoalAction.GRIPPER:
             if report is None:
                 return GripperCommand.Result()
             return GripperCommand.Result(position=self._position(report), effort=report.effort,

@@ -182,15 +182,24 @@ def reference_from_message(msg: JointTrajectoryPoint) -> FingerReference:
                                                 acceleration))
 
 
-def goal_summary(goal: Any, kind: str) -> str:
+class GoalAction(enum.StrEnum):
+    """The coordinator's two action servers, by the name they are served under."""
+
+    GRIPPER = 'gripper_cmd'
+    """control_msgs/action/GripperCommand."""
+    PARALLEL = 'parallel_gripper_cmd'
+    """control_msgs/action/ParallelGripperCommand."""
+
+
+def goal_summary(goal: Any, action: GoalAction) -> str:
     """
-    Name a GripperCommand (``kind`` 'gripper') or ParallelGripperCommand goal by its content.
+    Name a GripperCommand or ParallelGripperCommand goal (``action``) by its content.
 
     What the coordinator prefixes to a goal's refusal on ``refusals`` and what a client
     matches it by (an action's goal callback does not see the goal id); floats as ``repr``.
     """
     command = goal.command
-    if kind == 'gripper':
+    if action is GoalAction.GRIPPER:
         return (f'gripper_cmd goal position={float(command.position)!r} '
                 f'max_effort={float(command.max_effort)!r}')
     positions = ', '.join(repr(float(v)) for v in command.position)

@@ -54,11 +54,15 @@ class Handle:
         self.probe.wait_for(future.done, timeout, 'the goal result')
         return future.result()
 
-    def moveit(self, position: float, max_effort: float = 0.0) -> int:
-        """What MoveIt does: send position and max_effort, read the result code."""
+    def start(self, position: float, max_effort: float = 0.0, feedback=None):
+        """Send a GripperCommand goal (position rad, max_effort N); its handle or None."""
         goal = GripperCommand.Goal()
         goal.command.position, goal.command.max_effort = position, max_effort
-        handle = self.send(self.gripper, goal)
+        return self.send(self.gripper, goal, feedback)
+
+    def moveit(self, position: float, max_effort: float = 0.0) -> int:
+        """What MoveIt does: send position and max_effort, read the result code."""
+        handle = self.start(position, max_effort)
         return -1 if handle is None else self.result(handle).status
 
     def object_status(self, name: str, since: float) -> dict:
@@ -236,9 +240,7 @@ def test_the_client_works_after_the_caller_spins_its_node_elsewhere(empty):
 def test_feedback_comes_at_10_hz_or_more(empty):
     _, arm = empty
     stamps = []
-    goal = GripperCommand.Goal()
-    goal.command.position = math.radians(70.0)
-    handle = arm.send(arm.gripper, goal, lambda m: stamps.append(time.monotonic()))
+    handle = arm.start(math.radians(70.0), feedback=lambda m: stamps.append(time.monotonic()))
     result = arm.result(handle)
     assert result.status == GoalStatus.STATUS_SUCCEEDED
     duration = stamps[-1] - stamps[0]
@@ -248,13 +250,9 @@ def test_feedback_comes_at_10_hz_or_more(empty):
 
 def test_a_new_goal_preempts_the_old_one(empty):
     _, arm = empty
-    first = GripperCommand.Goal()
-    first.command.position = math.radians(90.0)
-    old = arm.send(arm.gripper, first)
+    old = arm.start(math.radians(90.0))
     time.sleep(0.4)
-    second = GripperCommand.Goal()
-    second.command.position = 0.0
-    new = arm.send(arm.gripper, second)
+    new = arm.start(0.0)
     assert arm.result(old).status == GoalStatus.STATUS_ABORTED
     final = arm.result(new)
     assert final.status == GoalStatus.STATUS_SUCCEEDED and final.result.reached_goal
@@ -262,9 +260,7 @@ def test_a_new_goal_preempts_the_old_one(empty):
 
 def test_cancel_stops_the_motion_and_holds(empty):
     _, arm = empty
-    goal = GripperCommand.Goal()
-    goal.command.position = math.radians(90.0)
-    handle = arm.send(arm.gripper, goal)
+    handle = arm.start(math.radians(90.0))
     time.sleep(2.0)  # a fifth into the gentle approach: about 15 deg
     with arm.probe.spin_lock:
         cancel = handle.cancel_goal_async()
@@ -283,9 +279,7 @@ def test_cancel_stops_the_motion_and_holds(empty):
 
 def test_stop_reports_where_the_fingers_stopped(empty):
     _, arm = empty
-    goal = GripperCommand.Goal()
-    goal.command.position = math.radians(60.0)
-    handle = arm.send(arm.gripper, goal)
+    handle = arm.start(math.radians(60.0))
     time.sleep(1.5)
     stopped = arm.client.stop()
     assert stopped.succeeded and stopped.state == 'STOPPED', stopped

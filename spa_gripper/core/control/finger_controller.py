@@ -58,6 +58,15 @@ UNREACHABLE_MARGIN = math.radians(1.0)
 inside it)."""
 
 
+class ReplanReason(enum.StrEnum):
+    """Why a move under way is planned again (each at most once per move)."""
+
+    SLOW_MOTOR = 'slow motor'
+    """The motor lags more than the plan assumed."""
+    WEAK_FINGER = 'weak finger'
+    """The finger bends less per pascal than the plan assumed."""
+
+
 class ControlMode(enum.StrEnum):
     """What a :class:`FingerController` follows (one at a time)."""
 
@@ -535,7 +544,7 @@ class FingerController:
             return min(cfg.slow_motor_rate_fraction, cfg.plan_rate_fraction)
         return cfg.plan_rate_fraction
 
-    def _plan(self, angle: float, t: float, replan: Optional[str] = None) -> None:
+    def _plan(self, angle: float, t: float, replan: Optional[ReplanReason] = None) -> None:
         cfg = self.config
         start = self.reference
         fraction = self.plan_rate_fraction
@@ -585,9 +594,9 @@ class FingerController:
         self._planned_peaks = np.maximum.accumulate(pressures[::-1])[::-1]
         self._peak_step = step
 
-    def _mark_replanned(self, reason: str) -> None:
-        """Note that the move is done replanning for ``reason`` ('slow motor', 'weak finger')."""
-        if reason == 'slow motor':
+    def _mark_replanned(self, reason: ReplanReason) -> None:
+        """Note that the move is done replanning for ``reason``."""
+        if reason is ReplanReason.SLOW_MOTOR:
             self._replanned = True
         else:
             self._replanned_weak = True
@@ -610,7 +619,7 @@ class FingerController:
             return
         if not self._replanned and self._planned_fraction is not None and \
                 self.plan_rate_fraction < self._planned_fraction:
-            self._plan(move.target, t, replan='slow motor')
+            self._plan(move.target, t, replan=ReplanReason.SLOW_MOTOR)
             return
         # A finger found weaker than planned for (see WEAK_FINGER_MARGIN).
         peaks = self._planned_peaks
@@ -619,7 +628,7 @@ class FingerController:
         k = min(int(self.move_clock / self._peak_step), peaks.size - 1)
         if peaks[k] > (1.0 + WEAK_FINGER_MARGIN) * self._ratio * \
                 self.config.pressure_ceiling * PLAN_CEILING_SHARE:
-            self._plan(move.target, t, replan='weak finger')
+            self._plan(move.target, t, replan=ReplanReason.WEAK_FINGER)
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
                       t: float) -> None:

@@ -23,6 +23,7 @@ The robustness weight W_T and the robust-stability test (ROS-free), paper sectio
 from __future__ import annotations
 
 from dataclasses import dataclass
+import enum
 import math
 from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
@@ -380,8 +381,17 @@ def robust_check(design: ProductionGains, weight: RobustnessWeight,
                        np.asarray(omega), weighted, t_mag)
 
 
-ON_FAILURE = ('refuse', 'warn')
-"""What a controller does when its robust check fails: refuse to start, or warn and run."""
+class OnFailure(enum.StrEnum):
+    """What a controller does when its robust check fails (``robustness.on_failure``)."""
+
+    REFUSE = 'refuse'
+    """Refuse to start."""
+    WARN = 'warn'
+    """Warn and run."""
+
+
+ON_FAILURE = tuple(p.value for p in OnFailure)
+"""The values ``robustness.on_failure`` takes."""
 
 
 def weight_from_parameters(numerator, denominator) -> Optional[RobustnessWeight]:

@@ -32,6 +32,12 @@ from spa_gripper.core.model.finger import FINGERS
 
 S = GripperState
 
+SUCCESS_MAX_AGE = 0.1
+"""s: a success is declared only on measurements of both fingers at most this old; older
+ones (a plant or driver that just stopped) leave the verdict waiting, for fresh ones or for
+the FAULT that the stale measurements bring (seen: a release answered success just after
+sim_plant was stopped, on its last samples)."""
+
 
 class GoalStatus(enum.StrEnum):
     """Where a goal stands."""
@@ -40,6 +46,17 @@ class GoalStatus(enum.StrEnum):
     SUCCEEDED = 'succeeded'
     ABORTED = 'aborted'
     CANCELED = 'canceled'
+
+
+class GoalMotion(enum.StrEnum):
+    """What a goal does, from where the fingers are when it starts."""
+
+    GRASP = 'grasp'
+    """Closes toward a position above the present angle and holds what it meets."""
+    RELEASE = 'release'
+    """Opens (a goal at 0 within the tolerance)."""
+    MOVE = 'move'
+    """Moves to a position at or below the present angle."""
 
 
 @dataclass(frozen=True)
@@ -189,13 +206,13 @@ class GoalTracker:
         self.closing = goal.position > current + tolerance
         if self.closing:
             coordinator.grasp(t, force=goal.max_effort or None, close_angle=goal.position)
-            self.kind = 'grasp'
+            self.motion = GoalMotion.GRASP
         elif goal.position <= tolerance:
             coordinator.release(t)
-            self.kind = 'release'
+            self.motion = GoalMotion.RELEASE
         else:
             coordinator.command(goal.position, t)
-            self.kind = 'move'
+            self.motion = GoalMotion.MOVE
 
     def _mean_angle(self) -> float:
         return sum(self.core.watch[f].theta for f in FINGERS) / len(FINGERS)
@@ -228,6 +245,21 @@ class GoalTracker:
             return self._end(GoalStatus.ABORTED, f'FAULT: {core.message}')
         if state == S.STOPPED:
             return self._end(GoalStatus.ABORTED, 'stopped by request')
+        if core.measured_within(t, SUCCESS_MAX_AGE):
+            # (Nothing below is proven on older measurements: wait for fresh ones, or the
+            # FAULT that stale ones bring.)
+            verdict = self._settled_verdict(state, outcome)
+            if verdict is not None:
+                return verdict
+        if t > self.deadline:
+            core.hold_here(t)
+            return self._end(GoalStatus.ABORTED, f'timed out after {self.timeout:g} s in '
+                             f'{state.value}; holding where the fingers are')
+        return None
+
+    def _settled_verdict(self, state: GripperState, outcome: str) -> Optional[GoalReport]:
+        """Return the verdict the state gives on fresh measurements (None: none yet)."""
+        core = self.core
         if state == S.HOLDING:
             if self.allow_stalling:
                 return self._end(GoalStatus.SUCCEEDED, f'stalled against an object: {outcome}')
@@ -239,14 +271,10 @@ class GoalTracker:
             return self._end(GoalStatus.ABORTED, outcome)
         if state == S.IDLE and not self.closing:
             report = self.report(GoalStatus.ACTIVE)
-            if report.reached_goal or self.kind == 'release':
+            if report.reached_goal or self.motion is GoalMotion.RELEASE:
                 return self._end(GoalStatus.SUCCEEDED, f'reached the goal: {outcome}')
             return self._end(GoalStatus.ABORTED, f'the move ended short of the goal: '
                              f'{outcome}')
-        if t > self.deadline:
-            core.hold_here(t)
-            return self._end(GoalStatus.ABORTED, f'timed out after {self.timeout:g} s in '
-                             f'{state.value}; holding where the fingers are')
         return None
 
     def cancel(self, t: float) -> GoalReport:

@@ -649,6 +649,10 @@ class Coordinator:
         """Whether both fingers were measured within ``stale_timeout`` of ``t``."""
         return self._fresh(t)
 
+    def measured_within(self, t: float, age: float) -> bool:
+        """Whether both fingers' newest measurements are at most ``age`` s old at ``t``."""
+        return all(t - w.stamp <= age for w in self.watch.values())
+
     def _fresh(self, t: float) -> bool:
         return all(t - w.stamp <= self.config.stale_timeout for w in self.watch.values())
 
