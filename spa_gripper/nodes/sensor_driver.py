@@ -79,6 +79,9 @@ TOPICS = [
 FIRST_BACKOFF = 0.05
 """s: the first wait before reopening a lost port; it doubles up to reconnect_interval."""
 
+POLL_PERIOD = 0.002
+"""s between reads of the port: a 100 Hz stream of SENSOR frames is read within 2 ms."""
+
 TR = TransitionCallbackReturn
 
 
@@ -137,7 +140,7 @@ class SensorDriver(LifecycleNode):
             self.create_subscription(JointState, f'{f}/pump_command',
                                      lambda msg, i=i: self._on_command(i, msg),
                                      qos_profile_sensor_data)
-        self.create_timer(0.002, self._poll)
+        self.create_timer(POLL_PERIOD, self._poll)
         self.create_timer(1.0 / command_rate, self._send_commands)
         self.create_timer(1.0, self._diagnostics)
         self.get_logger().info(f'driver for {self.fingers} on {self.port_url} @ {self.baudrate}'

@@ -57,6 +57,19 @@ UNREACHABLE_MARGIN = math.radians(1.0)
 """rad short of the reference that counts as a miss (noise and the ceiling's approach stay
 inside it)."""
 
+PINNED_SHARE = 0.98
+"""Share of the pressure ceiling at which a finger counts as pinned there (the governor
+holds it just below)."""
+
+SMOOTH_GRID_POINTS = 81
+"""Points a smooth move is sampled at for the replan checks (80 intervals)."""
+
+REFERENCE_SPEED_LIMIT = 50.0
+"""rad/s: the largest streamed reference velocity taken (beyond any finger's reach)."""
+
+REFERENCE_ACCELERATION_LIMIT = 1000.0
+"""rad/s^2: the largest streamed reference acceleration taken."""
+
 
 class ReplanReason(enum.StrEnum):
     """Why a move under way is planned again (each at most once per move)."""
@@ -357,13 +370,13 @@ def _move_profile(model: BendingModel, move: Union[ShapedMove, SmoothMove]
     """
     Return a move's reference angle and feedforward pressure on a grid, and the grid's step.
 
-    (rad, Pa, s): a shaped move's own grid; a smooth move sampled at 81 points.
+    (rad, Pa, s): a shaped move's own grid; a smooth move sampled at :data:`SMOOTH_GRID_POINTS`.
     """
     if isinstance(move, ShapedMove):
         return move.angle, move.pressure, GRID_STEP
-    pos, vel, acc, jerk = move.sample_grid(np.linspace(0.0, 1.0, 81))
+    pos, vel, acc, jerk = move.sample_grid(np.linspace(0.0, 1.0, SMOOTH_GRID_POINTS))
     pressure = feedforward_pressure(model, ReferencePoint(pos, vel, acc, jerk))[0]
-    return pos, pressure, move.duration / 80.0
+    return pos, pressure, move.duration / (SMOOTH_GRID_POINTS - 1)
 
 
 def _swings_past(angles: np.ndarray, start: float, target: float,
@@ -642,8 +655,9 @@ class FingerController:
 
         """
         position = check_angle(self.config.design, position, 'reference position')
-        velocity = check_finite(velocity, 'reference velocity', 50.0)
-        acceleration = check_finite(acceleration, 'reference acceleration', 1000.0)
+        velocity = check_finite(velocity, 'reference velocity', REFERENCE_SPEED_LIMIT)
+        acceleration = check_finite(acceleration, 'reference acceleration',
+                                    REFERENCE_ACCELERATION_LIMIT)
         self._enter(ControlMode.STREAMED,
                     streamed=ReferencePoint(position, velocity, acceleration))
 
@@ -853,7 +867,7 @@ class FingerController:
         """
         short = ref.position - theta > UNREACHABLE_MARGIN
         pinned = short and ref.velocity == 0.0 and \
-            pressure >= 0.98 * self.config.pressure_ceiling
+            pressure >= PINNED_SHARE * self.config.pressure_ceiling
         if not pinned:
             self._pinned_since = None
             if not short:

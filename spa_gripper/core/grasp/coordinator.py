@@ -43,7 +43,8 @@ from dataclasses import dataclass, field, fields
 import math
 from typing import Deque, Dict, List, Optional, Tuple, Union
 
-from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
+from spa_gripper.core.control.finger_controller import (
+    check_angle, ControllerConfig, PLAN_CEILING_SHARE)
 from spa_gripper.core.control.shaped_move import plan_shaped_move, ShapedMove
 from spa_gripper.core.control.trajectory import (
     FingerReference, plan_move, ReferencePoint, SmoothMove)
@@ -59,6 +60,15 @@ S = GripperState
 
 MAX_GRASP_FORCE = 50.0
 """Largest contact force a grasp may ask for, N (far above what a soft finger gives)."""
+
+SEPTIC_PEAK_SPEED_RATIO = 2.1875
+"""Peak over mean speed of a 7th-order rest-to-rest move (its profile's slope at mid-move)."""
+
+SHORTEST_MOVE = 0.05
+"""s: the shortest synchronised move planned."""
+
+SPEED_FILTER_TIME = 0.05
+"""s: time constant of the low-pass on each finger's measured speed."""
 
 _CONTROLLER_FIELDS = {f.name: f for f in fields(ControllerConfig)}
 
@@ -333,15 +343,14 @@ class Coordinator:
             return full_speed * self._pump_gain.gain(gauge)
 
         self.clock = 0.0
-        # A 7th-order rest-to-rest move peaks at 2.1875 x its mean speed.
-        shortest = 0.05 if max_speed is None else max(
-            0.05, 2.1875 * abs(target - start.position) / max_speed)
+        shortest = SHORTEST_MOVE if max_speed is None else max(
+            SHORTEST_MOVE, SEPTIC_PEAK_SPEED_RATIO * abs(target - start.position) / max_speed)
         self.move = None
         if shaped and cfg.move_profile == 'shaped':
             # The profile is the model's response to a feasible pressure: a release needs
             # no negative feedforward to vent fast (the profile drops to ambient at once).
             self.move = plan_shaped_move(
-                self.model, 0.0, start, target, 0.95 * cfg.ceiling_pressure,
+                self.model, 0.0, start, target, PLAN_CEILING_SHARE * cfg.ceiling_pressure,
                 full_speed * self._pump_gain.rate_coefficient,
                 cfg.pump.atmospheric_pressure)
         if self.move is None:
@@ -618,7 +627,7 @@ class Coordinator:
         w = self.watch[finger]
         if w.stamp > -math.inf and t > w.stamp:
             dt = t - w.stamp
-            alpha = min(1.0, dt / 0.05)  # 50 ms low-pass on the speed
+            alpha = min(1.0, dt / SPEED_FILTER_TIME)
             w.speed += alpha * ((theta - w.theta) / dt - w.speed)
         self.detectors[finger].measure(theta, pressure, t)
         w.theta, w.pressure, w.stamp = theta, pressure, t
