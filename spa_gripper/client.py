@@ -49,12 +49,14 @@ from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, LivelinessPolicy, qos_profile_sensor_data, QoSProfile,
                        ReliabilityPolicy)
 from sensor_msgs.msg import JointState
+from spa_gripper.core.grasp.coordinator import DEFAULT_CLOSE_ANGLE as CORE_CLOSE_ANGLE
 from spa_gripper.nodes.messages import goal_summary, GoalAction
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-DEFAULT_CLOSE_ANGLE = math.radians(100.0)
-"""rad: where :meth:`GripperClient.grasp` closes to when it meets nothing (the coordinator's)."""
+DEFAULT_CLOSE_ANGLE = CORE_CLOSE_ANGLE
+"""rad: where :meth:`GripperClient.grasp` closes to when it meets nothing: the coordinator's
+default ``close_angle`` (a gripper configured otherwise is asked with ``position``)."""
 
 UNREACHABLE = 'UNREACHABLE'
 """What :attr:`GripperClient.state` reads while the coordinator's liveliness is lost."""

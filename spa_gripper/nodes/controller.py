@@ -83,6 +83,11 @@ TOPICS = [
 ]
 
 
+def _stale_window(values: dict) -> float:
+    """Return how long without a measurement is stale: ``stale_periods`` control periods, s."""
+    return values['stale_periods'] / values['control_rate']
+
+
 class ControllerNode(Node):
     """Thin node around :class:`spa_gripper.core.control.finger_controller.FingerController`."""
 
@@ -202,8 +207,7 @@ class ControllerNode(Node):
         stamp = msg.header.stamp
         age = (self.get_clock().now().nanoseconds -
                (stamp.sec * 1_000_000_000 + stamp.nanosec)) * 1e-9
-        window = self.values['stale_periods'] / self.values['control_rate']
-        return received - age if 0.0 <= age <= window else received
+        return received - age if 0.0 <= age <= _stale_window(self.values) else received
 
     def _reject(self, what: str, err: Exception) -> None:
         self.rejected += 1
@@ -270,9 +274,7 @@ class ControllerNode(Node):
         if not math.isfinite(theta):
             self._reject('joint_states', ValueError(f'non-finite angle {theta}'))
             return
-        period = 1.0 / self.values['control_rate']
-        if self.pressure is None or now - self.pressure_time > self.values['stale_periods'] * \
-                period:
+        if self.pressure is None or now - self.pressure_time > _stale_window(self.values):
             return
         if self.stale:
             self.get_logger().info('measurements fresh: control running')
@@ -310,10 +312,9 @@ class ControllerNode(Node):
         Checking at every control period would wake the node as often as the sensors
         do (a third of its CPU at 100 Hz) for a decision that needs only the window.
         """
-        return 0.5 * values['stale_periods'] / values['control_rate']
+        return 0.5 * _stale_window(values)
 
     def _check_stale(self) -> None:
-        period = 1.0 / self.values['control_rate']
         now = self._now()
         late = now - self._last_check > 2.0 * self._watchdog_period(self.values)
         self._last_check = now
@@ -325,7 +326,7 @@ class ControllerNode(Node):
             self._skipped = True
             return
         self._skipped = False
-        if now - self.measure_time > self.values['stale_periods'] * period:
+        if now - self.measure_time > _stale_window(self.values):
             if not self.stale:
                 self.get_logger().warning('measurements stale: pump command zero')
                 self.stale = True

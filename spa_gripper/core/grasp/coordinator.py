@@ -61,6 +61,9 @@ S = GripperState
 MAX_GRASP_FORCE = 50.0
 """Largest contact force a grasp may ask for, N (far above what a soft finger gives)."""
 
+DEFAULT_CLOSE_ANGLE = math.radians(100.0)
+"""rad: the default ``close_angle``, where a grasp closes to when it meets nothing."""
+
 SEPTIC_PEAK_SPEED_RATIO = 2.1875
 """Peak over mean speed of a 7th-order rest-to-rest move (its profile's slope at mid-move)."""
 
@@ -155,7 +158,7 @@ class CoordinatorConfig:
 
     design: ActuatorDesign
     pump: SyringePump
-    close_angle: float = field(default=math.radians(100.0), metadata=param(
+    close_angle: float = field(default=DEFAULT_CLOSE_ANGLE, metadata=param(
         'Where a grasp closes to when it meets nothing (at most design.max_angle).', 'rad',
         0.01, math.pi))
     approach_rate_fraction: float = field(default=0.6, metadata=param(
