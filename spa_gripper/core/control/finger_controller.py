@@ -1,26 +1,27 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-Per-finger control laws, ROS-free: production LQI, the paper's LQR, open loop.
+The production per-finger controller, ROS-free (the paper's LQR and open loop: baselines.py).
 
-Every controller has the same interface: ``set_setpoint(angle, t)``,
-``set_reference(position, velocity, acceleration, t)`` and
-``step(theta, pressure, t) -> motor speed (rad/s)``, called once per control
-period with the latest measured angle (rad) and gauge pressure (Pa).
+:class:`FingerController` is called once per sample: ``step(theta, pressure, t)`` returns
+the motor speed (rad/s) for the measured angle (rad) and gauge pressure (Pa).  It follows
+one :class:`ControlMode` at a time: a setpoint (``set_setpoint``: a move planned to it), the
+coordinator's streamed reference (``follow``), or a held pressure (force control).
 
-The production law (:class:`FingerController`):
-
-1. a steady-state Kalman filter estimates ``[theta, theta_dot, P]``;
-2. a reference -- a planned smooth move move for a setpoint, or the streamed
-   position/velocity/acceleration of the coordinator -- gives the desired state
-   and, through the bending model, the feedforward pressure and pressure rate;
-3. the discrete LQI computes the pressure rate ``w = w_ff - K e - Ki z``;
-4. a pressure governor caps ``w`` so that the pressure never heads above the
-   ceiling (a fraction of the safe pressure) or below zero gauge;
-5. the isothermal pump gain at the current pressure turns ``w`` into a motor
-   speed, clipped to the motor limit and to the syringe stroke;
-6. the integrator stops when the output is saturated in its direction
-   (anti-windup).
+1. A steady-state Kalman filter estimates ``[theta, theta_dot, P]``.
+2. A setpoint is planned as a shaped move (the model's response to a feasible pressure) or,
+   where none fits, a smooth one, inside the ceiling share and the pump's rate; the move's
+   clock is paced to the finger (it slows while the finger lags), and a move under way is
+   replanned once for a motor found slow or a finger found weak (:class:`ReplanReason`).
+3. The reference gives the desired state and, through the bending model, the feedforward
+   pressure and pressure rate (led by the learnt motor lag).
+4. The discrete LQI computes the pressure rate ``w = w_ff - K e - Ki z`` (anti-windup: the
+   integrator stops when the output saturates in its direction, and leaks during a move).
+5. A governor caps ``w`` so that the pressure stays between zero gauge and the ceiling; the
+   isothermal pump gain at the present pressure turns it into a motor speed, clipped to the
+   motor limit and to the syringe stroke (plunger dead reckoning).
+6. Online estimates: the finger's static-gain ratio and the motor lag; the reach monitor
+   reports a target beyond what the ceiling bends the finger to.
 """
 
 from __future__ import annotations
@@ -105,72 +106,28 @@ plunger fall a period behind the finger.  Beyond this many the node's stale-data
 restarts estimation anyway.
 """
 LATE_COMMAND = 0.5
-"""
-Share of the period after its sample beyond which a command counts as late.
-
-The motor-lag estimate takes each command as applied from its sample on.  Live, the
-controller's planning in the setpoint callback (21-23 ms for Design 4's 90 deg step) held
-the first commands of a move 25 ms; read as motor lag, the estimate reached 30 ms, the
-move was replanned for a slow motor and its replan held the loop another 66 ms.
-"""
+"""Share of the period after its sample beyond which a command counts as late (the motor-lag
+estimate then does not read its delay as lag; tuning: benchmarks/README.md)."""
 LAG_DEADBAND = 0.0075
 """How far the motor-lag estimate may stray from ``motor_lag`` before the lead follows, s."""
 SLOW_MOTOR_MARGIN = 0.02
-"""
-How far the motor-lag estimate must exceed ``motor_lag`` for the motor to count as slow, s.
-
-Wider than :data:`LAG_DEADBAND`: on a first ramp in closed loop the estimate of a motor
-as identified (10 ms) strays up to 17.6 ms in-process, and the firmware-in-the-loop stack
-(serial link, PWM, the bench's 1 ms lockstep) reads 21-35 ms; a threshold inside that
-spread planned some moves fast and some slow (Design 1's 90 deg step there settled in 1.5
-to 4.3 s).  A 40 ms motor still counts as slow early in its first ramp.  Measured on the
-robustness sweep (192 steps; 384 on eight other seeds): a 10 ms margin failed 1 (5), 20
-ms 1 (4).
-"""
+"""How far the motor-lag estimate must exceed ``motor_lag`` for the motor to count as slow, s
+(wider than :data:`LAG_DEADBAND`: a first ramp's estimate strays; tuning: benchmarks/README.md)."""
 REPLAN_BEFORE = 0.7
-"""
-Share of a planned move's clock before which a motor found slow replans the move, s / s.
-
-A first move on a motor slower than ``motor_lag`` says learns the lag 0.2-0.4 s into its
-first ramp; replanned then at ``slow_motor_rate_fraction``, the rest of the move leaves the
-slow loop its headroom.  Measured on the robustness sweep (192 steps, a 40 ms motor):
-replanning before 0.3 / 0.5 / 0.7 of the clock gave 1 / 1 / 0 overshoots above 5 %.
-"""
+"""Share of a planned move's clock before which a motor found slow replans the move, s / s
+(tuning: benchmarks/README.md)."""
 MOVE_INTEGRAL_LEAK = 0.5
-"""
-Time constant with which the integrator forgets while a planned move runs, s.
-
-A finger damped less than the model runs ahead of the move and charges the integrator;
-after the landing it then sags 1-2 deg short and creeps into the 2 % band as the charge
-unwinds, and a few ms of command latency (the live loop's 2-2.3 ms) move that crossing by
-up to 0.3 s.  Measured on the step benchmark's fingers (seeds 1000-1009, and 1010-1029 in
-brackets), Design 4 on time / with commands 2.5 ms late: no leak 1.21 / 1.30 (1.18 / 1.23)
-x the bound; 0.3 s 1.15 / 1.17, 2.0 % overshoot; 0.5 s 1.16 / 1.21 (1.16 / 1.17), at most
-1.8 % (2.3 %); 1 s 1.16 / 1.24.  Designs 1-3 within 0.015 x (0.5 s); the robustness sweep 0 /
-0 / 0 / 1 of 192 / 384 / 384 / 384 (without: 0 / 0 / 0 / 2).
-"""
+"""Time constant with which the integrator forgets while a planned move runs, s (a finger
+damped less than the model charges it on the way and sags short after the landing;
+tuning: benchmarks/README.md)."""
 PLAN_CEILING_SHARE = 0.95
 """Share of the pressure ceiling a planned move's feedforward may use (the loop keeps the rest)."""
 MAX_REPLAN_ATTEMPTS = 5
 """Most replans of one move refused for swinging past the target before it is left as is."""
 WEAK_FINGER_MARGIN = 0.45
-"""
-How far a planned move's pressure may exceed the ceiling at the gain learnt since, 1.
-
-A move is planned in effective pressure at the gain ratio known then (the model's, on a
-first move).  On a weaker finger the learnt ratio lowers the effective ceiling: a move
-that asks more than that (by more than this share) cannot be followed, its clock is held
-back while the finger builds momentum at the ceiling, and the brake planned for the model
-comes too late (a Design 2 finger 30 % weak, zeta 0.44: 10-15 % overshoot, settled in
-5.3-5.8 s; replanned, 0.3-0.5 % in 2.3-2.5 s).  It is replanned once, from its own
-reference, under the ceiling the finger has.  The margin is wide because a first ramp's
-ratio reads low (by (wn_true / wn_model)^2): measured on the robustness sweep (192 steps;
-384 on eight other seeds), margins of 0.05 / 0.15 / 0.3 / 0.45 / 0.7 / 1 failed 0 / 0 /
-0 / 0 / 0 / 0 (1 / 1 / 1 / 1 / 4 / 4; 0.6: 3) steps; on the step benchmark's fingers
-0.05 / 0.15 / 0.3 slowed Designs 1-3 by 0.05-0.07 / 0.03-0.06 / 0-0.03 x the bound, 0.45
-by none (nor on twenty other fingers per design, where Design 2's largest overshoot fell
-from 3.1 to 1.8 %).
-"""
+"""How far a planned move's pressure may exceed the ceiling at the gain learnt since, 1:
+beyond it the move is replanned once under the ceiling the finger has (tuning:
+benchmarks/README.md)."""
 
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
 """Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
