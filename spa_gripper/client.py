@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import enum
 import math
 import time
 from typing import Callable, Deque, List, Optional, Tuple
@@ -64,8 +65,24 @@ UNREACHABLE = 'UNREACHABLE'
 STATE_LIVELINESS_LEASE = 1.0
 """s: the liveliness lease the coordinator offers on ``state`` (nodes/common.py)."""
 
-_STATUS = {GoalStatus.STATUS_SUCCEEDED: 'succeeded', GoalStatus.STATUS_ABORTED: 'aborted',
-           GoalStatus.STATUS_CANCELED: 'canceled'}
+
+class ResultStatus(enum.StrEnum):
+    """How one call of :class:`GripperClient` ended (compares equal to its text)."""
+
+    SUCCEEDED = 'succeeded'
+    ABORTED = 'aborted'
+    CANCELED = 'canceled'
+    REJECTED = 'rejected'
+    """Refused: not ready, or an invalid goal (the message says why)."""
+    TIMEOUT = 'timeout'
+    """No answer in time (a goal is then canceled)."""
+    UNKNOWN = 'unknown'
+    """The action ended with a status other than the three above (the message names it)."""
+
+
+_STATUS = {GoalStatus.STATUS_SUCCEEDED: ResultStatus.SUCCEEDED,
+           GoalStatus.STATUS_ABORTED: ResultStatus.ABORTED,
+           GoalStatus.STATUS_CANCELED: ResultStatus.CANCELED}
 
 
 @dataclass(frozen=True)
@@ -75,7 +92,7 @@ class GripperResult:
 
     Attributes
     ----------
-    status : str
+    status : ResultStatus
         ``succeeded``, ``aborted``, ``canceled``, ``rejected`` (refused: not ready or
         an invalid goal) or ``timeout`` (no answer in time; the goal is canceled).
     position : float
@@ -93,7 +110,7 @@ class GripperResult:
 
     """
 
-    status: str
+    status: ResultStatus
     position: float = math.nan
     effort: float = 0.0
     stalled: bool = False
@@ -104,7 +121,7 @@ class GripperResult:
     @property
     def succeeded(self) -> bool:
         """Whether the goal succeeded."""
-        return self.status == 'succeeded'
+        return self.status is ResultStatus.SUCCEEDED
 
 
 class GripperClient(Node):
@@ -250,19 +267,22 @@ class GripperClient(Node):
         when the stop answered; a moving finger then settles on the held air's angle.
         """
         if not self._stop.wait_for_service(timeout_sec=timeout):
-            return GripperResult('timeout', state=self.state, message='no stop service')
+            return GripperResult(ResultStatus.TIMEOUT, state=self.state,
+                                 message='no stop service')
         future = self._stop.call_async(Trigger.Request())
         if not self._spin_for(timeout, future.done):
-            return GripperResult('timeout', state=self.state, message='stop did not answer')
+            return GripperResult(ResultStatus.TIMEOUT, state=self.state,
+                                 message='stop did not answer')
         reply = future.result()
         self._spin_for(0.05)  # the joint_states of the stop
-        return GripperResult('succeeded' if reply.success else 'aborted', self.position,
-                             state=self.state, message=reply.message)
+        status = ResultStatus.SUCCEEDED if reply.success else ResultStatus.ABORTED
+        return GripperResult(status, self.position, state=self.state, message=reply.message)
 
     def _goal(self, position: float, max_effort: float, timeout: float) -> GripperResult:
         deadline = time.monotonic() + timeout
         if not self._action.wait_for_server(timeout_sec=timeout):
-            return GripperResult('timeout', state=self.state, message='no gripper_cmd server')
+            return GripperResult(ResultStatus.TIMEOUT, state=self.state,
+                                 message='no gripper_cmd server')
         goal = GripperCommand.Goal()
         goal.command.position = float(position)
         goal.command.max_effort = float(max_effort)
@@ -271,23 +291,27 @@ class GripperClient(Node):
         sent = self._action.send_goal_async(
             goal, feedback_callback=lambda m: setattr(self, 'feedback', m.feedback))
         if not self._spin_for(max(0.0, deadline - time.monotonic()), sent.done):
-            return GripperResult('timeout', state=self.state, message='goal not answered')
+            return GripperResult(ResultStatus.TIMEOUT, state=self.state,
+                                 message='goal not answered')
         handle = sent.result()
         if not handle.accepted:
             why = self._refusal_of(goal_summary(goal, GoalAction.GRIPPER), sent_at)
-            return GripperResult('rejected', state=self.state, message=f'rejected: {why}')
+            return GripperResult(ResultStatus.REJECTED, state=self.state,
+                                 message=f'rejected: {why}')
         result = handle.get_result_async()
         if not self._spin_for(max(0.0, deadline - time.monotonic()), result.done):
             cancel = handle.cancel_goal_async()
             self._spin_for(2.0, cancel.done)
-            return GripperResult('timeout', state=self.state,
+            return GripperResult(ResultStatus.TIMEOUT, state=self.state,
                                  message=f'no result within {timeout:g} s: canceled')
         answer = result.result()
         r = answer.result
-        status = _STATUS.get(answer.status, f'status {answer.status}')
+        status = _STATUS.get(answer.status, ResultStatus.UNKNOWN)
+        said = status.value if status is not ResultStatus.UNKNOWN else \
+            f'status {answer.status}'
         self._spin_for(0.05)  # let the state that came with the result arrive
         return GripperResult(status, r.position, r.effort, r.stalled, r.reached_goal,
-                             self.state, f'{status}: stalled={r.stalled}, '
+                             self.state, f'{said}: stalled={r.stalled}, '
                              f'reached_goal={r.reached_goal}')
 
     def _refusal_of(self, goal: str, since: float, wait: float = 0.5) -> str:

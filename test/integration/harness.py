@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 import itertools
 import math
 import os
@@ -13,7 +14,7 @@ import signal
 import subprocess
 import threading
 import time
-from typing import Callable, Dict, List, Optional, Tuple
+from typing import Callable, Dict, Iterator, List, Optional, Tuple
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -138,15 +139,36 @@ class Probe:
         # Held around each spin: an action goal sent from the test thread must not race
         # the executor completing it (rclpy's ActionClient then removes its pending
         # request twice: "list.remove(x): x not in list", seen beside two CPU hogs).
-        self.spin_lock = threading.Lock()
+        self._spin_lock = threading.Lock()
+        self._waiting = 0   # test threads waiting for _spin_lock (under _count_lock)
+        self._count_lock = threading.Lock()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._running = True
         self._thread.start()
 
+    @contextmanager
+    def paused(self) -> Iterator[None]:
+        """
+        Hold the probe's executor between two spins (for an action request, see above).
+
+        The spinner steps aside while a thread waits: a plain lock it re-takes at once
+        starved the test thread beside two CPU hogs (a cancel sent 2 s late).
+        """
+        with self._count_lock:
+            self._waiting += 1
+        try:
+            with self._spin_lock:
+                yield
+        finally:
+            with self._count_lock:
+                self._waiting -= 1
+
     def _spin(self) -> None:
         while self._running and self.context.ok():
-            with self.spin_lock:
+            with self._spin_lock:
                 self.executor.spin_once(timeout_sec=0.05)
+            while self._waiting and self._running:
+                time.sleep(0.001)   # let the waiting thread take the lock first
 
     def record(self, msg_type, topic: str, qos=10,
                transform: Optional[Callable] = None) -> List:

@@ -42,14 +42,14 @@ class Handle:
     def send(self, client: ActionClient, goal, feedback=None):
         """Send a goal; return its handle (None when rejected)."""
         assert client.wait_for_server(timeout_sec=10.0)
-        with self.probe.spin_lock:   # not while the probe's executor runs (see Probe)
+        with self.probe.paused():   # not while the probe's executor runs (see Probe)
             future = client.send_goal_async(goal, feedback_callback=feedback)
         self.probe.wait_for(future.done, 10.0, 'the goal response')
         handle = future.result()
         return handle if handle.accepted else None
 
     def result(self, handle, timeout: float = 30.0):
-        with self.probe.spin_lock:
+        with self.probe.paused():
             future = handle.get_result_async()
         self.probe.wait_for(future.done, timeout, 'the goal result')
         return future.result()
@@ -110,7 +110,7 @@ def test_a_goal_while_not_ready_is_rejected(tmp_path):
         assert client.wait_for_server(timeout_sec=30.0)
         goal = GripperCommand.Goal()
         goal.command.position = 0.5
-        with probe.spin_lock:
+        with probe.paused():
             future = client.send_goal_async(goal)
         probe.wait_for(future.done, 10.0, 'the goal response')
         assert not future.result().accepted
@@ -261,8 +261,8 @@ def test_a_new_goal_preempts_the_old_one(empty):
 def test_cancel_stops_the_motion_and_holds(empty):
     _, arm = empty
     handle = arm.start(math.radians(90.0))
-    time.sleep(2.0)  # a fifth into the gentle approach: about 15 deg
-    with arm.probe.spin_lock:
+    time.sleep(2.0)  # 0.4 into the 4.9 s approach to 90 deg: about 30 deg
+    with arm.probe.paused():
         cancel = handle.cancel_goal_async()
     arm.probe.wait_for(cancel.done, 5.0, 'the cancel response')
     result = arm.result(handle)
@@ -279,11 +279,11 @@ def test_cancel_stops_the_motion_and_holds(empty):
 
 def test_stop_reports_where_the_fingers_stopped(empty):
     _, arm = empty
-    handle = arm.start(math.radians(60.0))
-    time.sleep(1.5)
+    handle = arm.start(math.radians(90.0))
+    time.sleep(1.5)  # 0.3 into the 4.9 s approach: about 15 deg
     stopped = arm.client.stop()
     assert stopped.succeeded and stopped.state == 'STOPPED', stopped
-    assert math.radians(1.0) < stopped.position < math.radians(60.0), stopped
+    assert math.radians(1.0) < stopped.position < math.radians(85.0), stopped
     assert arm.result(handle).status == GoalStatus.STATUS_ABORTED
     # (Afterwards the fingers settle on the air the syringes hold: a few degrees further
     # on a rising move, as their dynamics lag the pressure.)
@@ -368,14 +368,14 @@ def test_a_prefix_names_the_joints_and_frames_in_another_namespace(tmp_path_fact
         def send(names):
             goal = ParallelGripperCommand.Goal()
             goal.command.name, goal.command.position = names, [0.3] * len(names)
-            with probe.spin_lock:
+            with probe.paused():
                 future = parallel.send_goal_async(goal)
             probe.wait_for(future.done, 10.0, 'the goal response')
             return future.result()
         assert not send(['left_finger_joint']).accepted      # the unprefixed name is unknown
         handle = send(['g1_left_finger_joint'])
         assert handle.accepted
-        with probe.spin_lock:
+        with probe.paused():
             result = handle.get_result_async()
         probe.wait_for(result.done, 30.0, 'the result')
         answer = result.result()
