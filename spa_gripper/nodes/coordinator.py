@@ -370,23 +370,25 @@ class CoordinatorServices(Node):
                 response.success, response.message = False, str(err)
                 return response
             deadline = time.monotonic() + timeout
-            while control.core.state in busy:
+
+            def pending() -> Optional[Tuple[str, float]]:
+                # Still busy; or done, but the answer stands on fresh measurements only (as
+                # a goal's verdict does).
+                state = control.core.state
+                if state in busy:
+                    return f'in {state}', 0.1          # a state change notifies
+                if state != GripperState.FAULT and \
+                        not control.core.measured_within(time.monotonic(), SUCCESS_MAX_AGE):
+                    return f'waiting for fresh measurements in {state}', 0.02
+                return None
+            while (waiting := pending()) is not None:
+                why, period = waiting
                 left = deadline - time.monotonic()
                 if left <= 0.0:
                     response.success = False
-                    response.message = f'timed out after {timeout:g} s in {control.core.state}'
+                    response.message = f'timed out after {timeout:g} s {why}'
                     return response
-                control.changed.wait(timeout=min(left, 0.1))
-            # The answer stands on fresh measurements only (as a goal's verdict does).
-            while control.core.state != GripperState.FAULT and \
-                    not control.core.measured_within(time.monotonic(), SUCCESS_MAX_AGE):
-                left = deadline - time.monotonic()
-                if left <= 0.0:
-                    response.success = False
-                    response.message = (f'timed out after {timeout:g} s waiting for fresh '
-                                        f'measurements in {control.core.state}')
-                    return response
-                control.changed.wait(timeout=min(left, 0.02))
+                control.changed.wait(timeout=min(left, period))
             outcome = control.core.outcome
             ok, message = (outcome.success, outcome.text()) if outcome else \
                 (False, control.core.message)

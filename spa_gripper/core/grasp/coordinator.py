@@ -666,7 +666,7 @@ class Coordinator:
         return all(t - w.stamp <= age for w in self.watch.values())
 
     def _fresh(self, t: float) -> bool:
-        return all(t - w.stamp <= self.config.stale_timeout for w in self.watch.values())
+        return self.measured_within(t, self.config.stale_timeout)
 
     def _controller_problems(self, t: float, tolerate_held: bool,
                              immediate: bool = False) -> List[str]:
