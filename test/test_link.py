@@ -395,3 +395,25 @@ def test_a_device_held_up_for_a_while_is_aligned_afresh_within_a_few_slices():
         errors.append(clock.stamp(10_000 * k, taken + 0.001) - taken)
     assert max(abs(e) for e in errors[:300]) < 0.005
     assert max(abs(e) for e in errors[340:]) < 0.005, max(abs(e) for e in errors[340:])
+
+
+def test_a_restart_inside_one_read_is_not_judged_by_the_old_clock(designs, pump):
+    # The old session's last frame and the new session's first in one read (seen live: every
+    # later frame was dropped as 1918 s old, the old session's newest device time).
+    device = _device(designs, pump)
+    link = _link()
+    _session(link, device)
+    for k in range(300):
+        assert len(link.receive(_sensor(device, 0.01 * k), 0.01 * k + 0.001, 0.1)) == 1
+    last_old = _sensor(device, 3.0)
+    device.reset(3.0)
+    now = 3.01
+    link.receive(last_old + _sensor(device, now), now + 0.001, 0.1)
+    published = []
+    while now < 4.0 and not published:
+        now += 0.01
+        published = link.receive(_sensor(device, now), now + 0.001, 0.1)
+        if link.hello_due(now):
+            link.receive(b''.join(device.receive(link.hello_frame(now), now)), now + 0.001)
+    assert published and now < 3.0 + 0.5, link.counters
+    assert link.counters.device_restarts == 1 and link.counters.stale_dropped == 0

@@ -287,6 +287,7 @@ class HostLink:
         """
         readings: List[Reading] = []
         converted: List[Tuple[Reading, float]] = []
+        restarts = self.counters.device_restarts
         for frame in self.decoder.feed(data):
             if self._last_sequence is not None:
                 if frame.sequence == self._last_sequence:
@@ -308,6 +309,11 @@ class HostLink:
                 self.last_rejection = str(err)
                 self.last_rejected_time = now
                 continue
+            if self.counters.device_restarts != restarts:
+                # This read's earlier samples are the old session's: its clock must not set
+                # the newest device time the new session's samples are aged by.
+                restarts = self.counters.device_restarts
+                converted.clear()
             if reading is None:
                 continue
             self.last_reading = reading
