@@ -167,6 +167,7 @@ class GripperClient(Node):
                                  qos_profile_sensor_data)
         self._action = ActionClient(self, GripperCommand, f'{ns}/gripper_cmd')
         self._stop = self.create_client(Trigger, f'{ns}/stop')
+        self._calibrate = self.create_client(Trigger, f'{ns}/calibrate')
         self.feedback: Optional[GripperCommand.Feedback] = None
         """The latest feedback of the running goal."""
 
@@ -266,15 +267,30 @@ class GripperClient(Node):
         The result's ``position`` is the fingers' mean angle on the latest joint_states
         when the stop answered; a moving finger then settles on the held air's angle.
         """
-        if not self._stop.wait_for_service(timeout_sec=timeout):
+        return self._trigger(self._stop, 'stop', timeout)
+
+    def calibrate(self, timeout: float = 25.0) -> GripperResult:
+        """
+        Measure each finger's static gain on a free move (nothing between the fingers).
+
+        Succeeds once both gains are measured and the fingers are open again; aborted,
+        with the reason in ``message``, when the gripper refused the measurement (a
+        finger held back, gains that disagree) and kept the gains it had.
+        """
+        return self._trigger(self._calibrate, 'calibrate', timeout)
+
+    def _trigger(self, client, name: str, timeout: float) -> GripperResult:
+        """Call the std_srvs/Trigger service ``name`` and return its reply as a result."""
+        deadline = time.monotonic() + timeout
+        if not client.wait_for_service(timeout_sec=timeout):
             return GripperResult(ResultStatus.TIMEOUT, state=self.state,
-                                 message='no stop service')
-        future = self._stop.call_async(Trigger.Request())
-        if not self._spin_for(timeout, future.done):
+                                 message=f'no {name} service')
+        future = client.call_async(Trigger.Request())
+        if not self._spin_for(max(0.0, deadline - time.monotonic()), future.done):
             return GripperResult(ResultStatus.TIMEOUT, state=self.state,
-                                 message='stop did not answer')
+                                 message=f'{name} did not answer')
         reply = future.result()
-        self._spin_for(0.05)  # the joint_states of the stop
+        self._spin_for(0.05)  # the joint_states of the answer
         status = ResultStatus.SUCCEEDED if reply.success else ResultStatus.ABORTED
         return GripperResult(status, self.position, state=self.state, message=reply.message)
 

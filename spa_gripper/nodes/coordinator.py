@@ -4,8 +4,9 @@
 ``coordinator``: the arm-facing gripper API, synchronized motion and grasping.
 
 Takes ``command`` (std_msgs/Float64, rad: both fingers in sync) and the
-``grasp``, ``release`` and ``stop`` services (std_srvs/Trigger; grasp and
-release reply when holding / open or failed, or at their timeout), streams the
+``grasp``, ``release``, ``stop``, ``recover`` and ``calibrate`` services
+(std_srvs/Trigger; grasp, release and calibrate reply when holding / open /
+calibrated or failed, or at their timeout), streams the
 common reference to the controllers on ``<finger>/reference``
 (trajectory_msgs/JointTrajectoryPoint: positions[0] rad, velocities[0] rad/s,
 accelerations[0] rad/s^2; or, in force control, no position and effort[0] =
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 import math
+import os
 import threading
 import time
 from typing import Any, Dict, List, Optional, Tuple
@@ -45,6 +47,7 @@ from spa_gripper.core.control.trajectory import FingerReference
 from spa_gripper.core.errors import InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.actions import (
     GoalReport, GoalStatus, GoalTracker, GripperGoal, SUCCESS_MAX_AGE)
+from spa_gripper.core.grasp.calibration import load_gains, save_gains
 from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
@@ -73,13 +76,13 @@ REPEAT_PERIOD = 1.0
 TOPICS = [
     'sub command (std_msgs/Float64, rad), joint_commands (sensor_msgs/JointState: a position '
     'per actuated joint, as the actions; a repeat of the last position changes nothing); '
-    'services grasp, release, stop, recover '
+    'services grasp, release, stop, recover, calibrate '
     '(std_srvs/Trigger); actions gripper_cmd (control_msgs/GripperCommand), '
     'parallel_gripper_cmd (control_msgs/ParallelGripperCommand)',
     'sub joint_states, <finger>/pressure, <finger>/controller_state, <finger>/pump_command',
     'pub <finger>/reference (trajectory_msgs/JointTrajectoryPoint)',
     'pub state (std_msgs/String, transient_local, liveliness automatic, lease 1 s): STARTING, '
-    'IDLE, MOVING, CLOSING, HOLDING, OPENING, NO_OBJECT, FAULT, STOPPED',
+    'IDLE, MOVING, CLOSING, HOLDING, OPENING, CALIBRATING, NO_OBJECT, FAULT, STOPPED',
     'pub <finger>/contact_force (std_msgs/Float64, N), /diagnostics',
     'pub refusals (std_msgs/String, transient local, last 10): each refused topic command and '
     'rejected action goal, with its reason',
@@ -98,6 +101,7 @@ class CoordinatorNode(Node):
         rate = values['control_rate']
         self.grasp_timeout = values['grasp_timeout']
         self.release_timeout = values['release_timeout']
+        self.calibration_timeout = values['calibration_timeout']
         self.allow_stalling = values['allow_stalling']
         self.action_timeout = values['action_timeout']
         self.parallel_sum = values['gripper_cmd_parallel']
@@ -105,6 +109,17 @@ class CoordinatorNode(Node):
         self.add_on_set_parameters_callback(
             on_set_validator(self, SPEC, values, self._apply_parameters))
         self.core = Coordinator(config, 1.0 / rate)
+        self.calibration_file = values['calibration_file']
+        self._calibrate_pending = values['calibrate_on_start']
+        self._saved_result = None
+        if self.calibration_file and os.path.exists(self.calibration_file):
+            try:
+                self.core.use_static_gains(load_gains(self.calibration_file, design.name))
+                self.get_logger().info(f'static gains from {self.calibration_file}: ' + ', '.join(
+                    f'{f} {k * 1e6:.2f} urad/Pa' for f, k in self.core.static_gains.items()))
+            except ValueError as err:
+                self.get_logger().warning(f'{self.calibration_file} not used ({err}): the '
+                                          "design's static gains until a calibration")
         for f in FINGERS:
             self.core.reference_listeners(f, 0)   # until the transport says otherwise
         self.period = 1.0 / rate
@@ -149,6 +164,7 @@ class CoordinatorNode(Node):
         with self.changed:
             self.grasp_timeout = candidate['grasp_timeout']
             self.release_timeout = candidate['release_timeout']
+            self.calibration_timeout = candidate['calibration_timeout']
             self.allow_stalling = candidate['allow_stalling']
             self.action_timeout = candidate['action_timeout']
 
@@ -266,13 +282,38 @@ class CoordinatorNode(Node):
                 # while starting).
                 for f in FINGERS:
                     self.core.reference_listeners(f, self.ref_pubs[f].get_subscription_count())
+            if self._calibrate_pending and self.core.state == GripperState.IDLE:
+                self._calibrate_pending = False
+                try:
+                    self.core.calibrate(now)
+                except InvalidReferenceError as err:
+                    self.get_logger().warning(f'calibrate_on_start refused: {err}')
             refs = self.core.step(now)
+            self._keep_calibration()
             while self.core.refusals:
                 self._refuse(*self.core.refusals.popleft())
             self._stream(refs, now)
             self._publish_forces(now)
             self._publish_state()
             self.changed.notify_all()
+
+    def _keep_calibration(self) -> None:
+        """Log a calibration's verdict once, and write accepted gains to the file."""
+        result = self.core.calibration_result
+        if result is None or result is self._saved_result or \
+                self.core.state == GripperState.CALIBRATING:
+            return
+        self._saved_result = result
+        log = self.get_logger()
+        if not result.accepted:
+            log.warning(self.core.message)
+            return
+        log.info(self.core.message)
+        if self.calibration_file:
+            try:
+                save_gains(self.calibration_file, self.core.config.design.name, result.gains)
+            except OSError as err:
+                log.error(f'calibrated gains not saved to {self.calibration_file}: {err}')
 
     def _publish_forces(self, now: float) -> None:
         """Publish each finger's contact-force estimate (an unchanged one once a second)."""
@@ -335,6 +376,8 @@ class CoordinatorNode(Node):
             values[f'{f}_contact_angle_rad'] = w.contact_angle if w.contact_angle else -1.0
             values[f'{f}_contact_force_n'] = c.contact_force(f)
             values[f'{f}_deficit_rad'] = c.detectors[f].deficit
+            values[f'{f}_static_gain_rad_per_pa'] = c.detectors[f].static_gain
+            values[f'{f}_calibrated'] = c.detectors[f].calibrated
             values[f'{f}_controller'] = w.controller.value if w.controller else 'none'
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
@@ -359,6 +402,7 @@ class CoordinatorServices(Node):
         self.create_service(Trigger, 'release', self._release)
         self.create_service(Trigger, 'stop', self._stop)
         self.create_service(Trigger, 'recover', self._recover)
+        self.create_service(Trigger, 'calibrate', self._calibrate)
 
     def _run_until_done(self, start, busy: tuple, timeout: float, response):
         """Start an operation and answer when it has left ``busy`` (or at the timeout)."""
@@ -405,6 +449,11 @@ class CoordinatorServices(Node):
         c = self.control
         return self._run_until_done(c.core.release, (GripperState.OPENING,), c.release_timeout,
                                     response)
+
+    def _calibrate(self, request, response):
+        c = self.control
+        return self._run_until_done(c.core.calibrate, (GripperState.CALIBRATING,),
+                                    c.calibration_timeout, response)
 
     def _recover(self, request, response):
         with self.control.changed:

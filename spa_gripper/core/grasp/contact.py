@@ -136,6 +136,8 @@ class ContactDetector:
     def __init__(self, config: ContactConfig, model: BendingModel) -> None:
         self.config = config
         self.model = model
+        self.static_gain = model.static_gain
+        """This finger's static gain, rad/Pa: the model's until :meth:`calibrate` sets it."""
         self.predicted = 0.0        # free bending driven by the measured pressure, rad
         self.predicted_rate = 0.0   # rad/s
         self.theta = 0.0
@@ -155,7 +157,7 @@ class ContactDetector:
         if self.stamp is not None and t > self.stamp:
             dt = t - self.stamp
             m = self.model
-            acc = m.pressure_gain * pressure - m.omega_n ** 2 * self.predicted - \
+            acc = m.omega_n ** 2 * (self.static_gain * pressure - self.predicted) - \
                 2.0 * m.damping_ratio * m.omega_n * self.predicted_rate
             self.predicted_rate += acc * dt
             self.predicted += self.predicted_rate * dt
@@ -163,6 +165,25 @@ class ContactDetector:
             self.predicted = theta
             self.predicted_rate = 0.0
         self.theta, self.pressure, self.stamp = theta, pressure, t
+
+    def calibrate(self, static_gain: float) -> None:
+        """
+        Use ``static_gain`` (rad/Pa, measured on this finger) for prediction and force.
+
+        Raises
+        ------
+        ValueError
+            For a non-finite or non-positive gain; nothing changes.
+
+        """
+        if not math.isfinite(static_gain) or static_gain <= 0.0:
+            raise ValueError(f'static gain must be positive and finite, got {static_gain}')
+        self.static_gain = float(static_gain)
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the gain in use is a measured one, not the model's."""
+        return self.static_gain != self.model.static_gain
 
     @property
     def free_bending(self) -> float:
@@ -183,15 +204,15 @@ class ContactDetector:
     @property
     def static_deficit(self) -> float:
         """Quasi-static bending deficit ``k_s P - theta``, rad (what the force uses)."""
-        return self.model.static_gain * self.pressure - self.theta
+        return self.static_gain * self.pressure - self.theta
 
     def force(self) -> float:
         """Estimated tip contact force, N (``k_tip L max(deficit, 0)``; see the module)."""
         return self.config.tip_stiffness * self.config.length * max(self.static_deficit, 0.0)
 
     def static_pressure(self, angle: float) -> float:
-        """Gauge pressure that holds the free finger at ``angle`` (nominal gain), Pa."""
-        return angle / self.model.static_gain
+        """Gauge pressure that holds the free finger at ``angle`` (this finger's gain), Pa."""
+        return angle / self.static_gain
 
     # -- the rules ----------------------------------------------------------------------
     def reset_rules(self) -> None:

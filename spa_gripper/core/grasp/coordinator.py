@@ -49,6 +49,8 @@ from spa_gripper.core.control.shaped_move import plan_shaped_move, ShapedMove
 from spa_gripper.core.control.trajectory import (
     FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError, NotReadyYet
+from spa_gripper.core.grasp.calibration import (
+    CalibrationConfig, CalibrationResult, CalibrationStep, GainCalibration)
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
@@ -74,6 +76,13 @@ SPEED_FILTER_TIME = 0.05
 """s: time constant of the low-pass on each finger's measured speed."""
 
 _CONTROLLER_FIELDS = {f.name: f for f in fields(ControllerConfig)}
+_CALIBRATION_FIELDS = {f.name: f for f in fields(CalibrationConfig)}
+
+
+def _calibration_field(name: str):
+    """Return a CoordinatorConfig field that is CalibrationConfig's ``name`` (one source)."""
+    spec = _CALIBRATION_FIELDS[name]
+    return field(default=spec.default, metadata=spec.metadata)
 
 
 @dataclass(frozen=True)
@@ -153,6 +162,11 @@ class CoordinatorConfig:
         queued, so stale-measurement and controller-timeout verdicts wait
         ``stall_recovery`` for them to be read (the stall is counted in
         ``stalls`` / ``longest_stall``).
+    calibration_low_angle, calibration_high_angle, calibration_settle : float
+    calibration_window, calibration_linearity, calibration_gain_range : float
+    calibration_blocked_fraction : float
+        The calibration move (:meth:`Coordinator.calibrate`): see
+        :class:`~spa_gripper.core.grasp.calibration.CalibrationConfig`.
 
     """
 
@@ -231,6 +245,14 @@ class CoordinatorConfig:
     stall_recovery: float = field(default=0.1, metadata=param(
         'After such a stall, age-based verdicts wait this long for the queued messages.', 's',
         0.01, 10.0))
+    # The calibration move's settings are CalibrationConfig's (documented there).
+    calibration_low_angle: float = _calibration_field('calibration_low_angle')
+    calibration_high_angle: float = _calibration_field('calibration_high_angle')
+    calibration_settle: float = _calibration_field('calibration_settle')
+    calibration_window: float = _calibration_field('calibration_window')
+    calibration_linearity: float = _calibration_field('calibration_linearity')
+    calibration_gain_range: float = _calibration_field('calibration_gain_range')
+    calibration_blocked_fraction: float = _calibration_field('calibration_blocked_fraction')
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -239,6 +261,13 @@ class CoordinatorConfig:
                               f'{self.design.max_angle:.4f} rad')
         if not self.sync_lag_start < self.sync_lag_stop:
             raise ConfigError('sync_lag_start must be below sync_lag_stop')
+        if self.calibration_high_angle > self.design.max_angle:
+            raise ConfigError(f'calibration_high_angle {self.calibration_high_angle:.4f} rad '
+                              f'exceeds design.max_angle {self.design.max_angle:.4f} rad')
+        try:
+            self.calibration_config()
+        except ValueError as err:
+            raise ConfigError(str(err)) from None
         if self.ceiling_fraction > self.pressure_ceiling_fraction:
             raise ConfigError(
                 f"ceiling_fraction {self.ceiling_fraction:g} exceeds the controllers' "
@@ -249,6 +278,10 @@ class CoordinatorConfig:
     def ceiling_pressure(self) -> float:
         """Highest pressure held or planned, Pa."""
         return self.ceiling_fraction * self.design.safe_pressure
+
+    def calibration_config(self) -> CalibrationConfig:
+        """Return the calibration move's settings."""
+        return CalibrationConfig(**{name: getattr(self, name) for name in _CALIBRATION_FIELDS})
 
     def contact_config(self) -> ContactConfig:
         """Return the per-finger contact rules these settings give."""
@@ -325,6 +358,10 @@ class Coordinator:
         # has no reply).
         self.refusals: Deque[Tuple[float, str]] = collections.deque(maxlen=20)
         self.longest_stall = 0.0
+        self.calibration: Optional[GainCalibration] = None
+        """The calibration under way (None outside CALIBRATING)."""
+        self.calibration_result: Optional[CalibrationResult] = None
+        """The last calibration's verdict (None before any)."""
 
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
@@ -336,7 +373,8 @@ class Coordinator:
         # drive that finger closed (and, far apart, toward the pressure ceiling).
         begin = min(thetas) if from_lowest else sum(thetas) / len(thetas)
         start = ReferencePoint(min(max(begin, 0.0), cfg.design.max_angle))
-        if self.move is not None and self.state in (S.MOVING, S.CLOSING, S.OPENING) and \
+        if self.move is not None and \
+                self.state in (S.MOVING, S.CLOSING, S.OPENING, S.CALIBRATING) and \
                 not from_lowest:
             start = self.move.sample(self.clock)
         full_speed = rate_fraction * cfg.pump.max_motor_speed
@@ -471,6 +509,124 @@ class Coordinator:
         self.hold_since = None
         self.weak_since = None
         self._enter(S.CLOSING, 'closing')
+
+    def calibrate(self, t: float) -> None:
+        """
+        Measure each finger's static gain on a free two-level move, then open.
+
+        Both fingers bend in sync to ``calibration_low_angle``, then
+        ``calibration_high_angle``, settling and averaging at each (see
+        :mod:`~spa_gripper.core.grasp.calibration`); the gripper is CALIBRATING until
+        they are open again, then IDLE.  Accepted gains go to the contact detectors
+        (prediction, force estimate, holds); a refusal (a finger held back, gains
+        that disagree between levels or too far off the design) keeps the gains in use
+        and says why in the outcome.
+
+        Raises
+        ------
+        InvalidReferenceError
+            When not ready (see :meth:`command`) or while something is held; nothing
+            changes.
+
+        """
+        self._require_ready(t, allow_fault=False)
+        if self.state == S.HOLDING or any(w.contact for w in self.watch.values()):
+            raise InvalidReferenceError('holding something: release it before calibrating '
+                                        '(the move must be free)')
+        self.force_target, self.reached_goal, self.pending_command = None, False, None
+        for f, w in self.watch.items():
+            w.contact = w.releasing_contact = False
+            self.detectors[f].reset_rules()
+        self.calibration = GainCalibration(self.config.calibration_config(), self.model,
+                                           FINGERS)
+        self._plan(self.calibration.target, self.config.move_rate_fraction, shaped=True)
+        self._enter(S.CALIBRATING, f'calibrating: bending to '
+                    f'{math.degrees(self.calibration.target):.0f} deg')
+
+    def _calibrating(self, t: float, point: ReferencePoint) -> Dict[str, FingerReference]:
+        """One calibration period: move to a level, hold it, judge; then open."""
+        cfg = self.config
+        cal = self.calibration
+        finished = self.clock >= self.move.duration
+        if finished and self.done_time is None:
+            self.done_time = t
+        close = all(abs(w.theta - self.goal) <= cfg.goal_tolerance for w in self.watch.values())
+        if cal.result is not None:
+            # Opening after the verdict: IDLE once open (or given up on).
+            if finished and (close or t - self.done_time > cfg.settle_timeout):
+                self._end_calibration()
+            return {f: FingerReference(point=point) for f in FINGERS}
+        step = CalibrationStep.WAIT
+        for f, det in self.detectors.items():
+            blocked = cal.check_free(f, det.deficit, det.free_bending)
+            if blocked:
+                step = cal.refuse(blocked)
+                break
+        if step != CalibrationStep.DONE:
+            short = self._out_of_reach()
+            if short or (finished and not close and t - self.done_time > cfg.settle_timeout):
+                step = cal.refuse(
+                    f'{math.degrees(cal.target):.0f} deg not reached '
+                    f'({short or self._angles()}): something is between the fingers')
+            else:
+                step = cal.step(t, finished and close,
+                                {f: (w.theta, w.pressure) for f, w in self.watch.items()})
+        if step == CalibrationStep.NEXT_LEVEL:
+            self.move = None   # from where the fingers are, not from the last plan's end
+            self._plan(cal.target, cfg.move_rate_fraction, shaped=True)
+            self.message = f'calibrating: bending to {math.degrees(cal.target):.0f} deg'
+            return {f: FingerReference(point=self.move.sample(0.0)) for f in FINGERS}
+        if step == CalibrationStep.DONE:
+            result = cal.result
+            if result.accepted:
+                for f, gain in result.gains.items():
+                    self.detectors[f].calibrate(gain)
+            self.calibration_result = result
+            self._plan(0.0, cfg.move_rate_fraction, min_pressure=-math.inf,
+                       from_lowest=True, shaped=True)
+            self.message = 'calibrating: opening'
+            return {f: FingerReference(point=self.move.sample(0.0)) for f in FINGERS}
+        return {f: FingerReference(point=point) for f in FINGERS}
+
+    def _end_calibration(self) -> None:
+        result = self.calibration_result
+        nominal = self.config.design.static_gain
+        if result.accepted:
+            message = 'calibrated: ' + result.describe(nominal)
+        else:
+            kept = ', '.join(f'{f} {d.static_gain * 1e6:.2f} urad/Pa'
+                             for f, d in self.detectors.items())
+            message = f'calibration refused: {result.refusal}; gains kept ({kept})'
+        self.outcome = Outcome(result.accepted, message, self.evidence())
+        self._enter(S.IDLE, message)
+
+    @property
+    def static_gains(self) -> Dict[str, float]:
+        """Each finger's static gain in use, rad/Pa (calibrated, or the design's)."""
+        return {f: d.static_gain for f, d in self.detectors.items()}
+
+    def use_static_gains(self, gains: Dict[str, float]) -> None:
+        """
+        Use each finger's static gain from ``gains`` (rad/Pa: a calibration's, kept).
+
+        Raises
+        ------
+        ValueError
+            Unless every finger has a finite positive gain within
+            ``calibration_gain_range`` of the design's; nothing changes then.
+
+        """
+        nominal = self.config.design.static_gain
+        limit = self.config.calibration_gain_range
+        if set(gains) != set(self.detectors):
+            raise ValueError(f'static gains needed for {sorted(self.detectors)}, got '
+                             f'{sorted(gains)}')
+        for f, gain in gains.items():
+            if not (math.isfinite(gain) and gain > 0.0) or abs(gain / nominal - 1.0) > limit:
+                raise ValueError(f'{f} static gain {gain!r} rad/Pa is not within '
+                                 f"{100 * limit:.0f} % of the design's {nominal:.4g} rad/Pa")
+        for f, gain in gains.items():
+            self.detectors[f].calibrate(gain)
 
     def release(self, t: float) -> None:
         """
@@ -616,6 +772,8 @@ class Coordinator:
         self._enter(S.IDLE, f'recovered from FAULT ({cause}); holding where the fingers are')
 
     def _enter(self, state: GripperState, message: str) -> None:
+        if state != S.CALIBRATING:
+            self.calibration = None   # whatever ends it (a request, a fault) ends the run
         self.state = state
         self.message = message
         if state == S.IDLE and self.move is not None:
@@ -796,6 +954,8 @@ class Coordinator:
         if self.state == S.CLOSING:
             out = self._closing(t, point, direction)
             return out if self.state.active else dict(self._rest)
+        if self.state == S.CALIBRATING:
+            return self._calibrating(t, point)
         return self._moving(t, point)
 
     def _hold_here(self, finger: str) -> FingerReference:
@@ -1063,6 +1223,15 @@ COORDINATOR_NODE_PARAMETERS = (
                   'object (a grasp) succeeds; false: it aborts (ros2_controllers semantics).'),
     ParameterSpec('action_timeout', 'double', 20.0, 's', 'A gripper action goal without a '
                   'verdict by then aborts (the fingers hold where they are).', 0.5, 300.0),
+    ParameterSpec('calibration_timeout', 'double', 20.0, 's', 'A calibrate service call '
+                  'answers by then at the latest.', 0.1, 300.0),
+    ParameterSpec('calibrate_on_start', 'bool', False, '', 'Run the calibration move once, '
+                  'when the gripper is first ready (nothing may be between the fingers).',
+                  read_only=True),
+    ParameterSpec('calibration_file', 'string', '', '', 'JSON file of the per-finger static '
+                  'gains: read at start (when its design is this one), written after each '
+                  "accepted calibration; empty: none (the design's gains until a calibration).",
+                  read_only=True),
     ParameterSpec('gripper_cmd_parallel', 'bool', False, '', "GripperCommand's position is the "
                   "sum of both finger joints (MoveIt's parallel: true): each finger goes to "
                   'half of it.', read_only=True),

@@ -26,6 +26,8 @@ class GripperState(enum.StrEnum):
     CLOSING = 'CLOSING'
     HOLDING = 'HOLDING'
     OPENING = 'OPENING'
+    CALIBRATING = 'CALIBRATING'
+    """Measuring each finger's static gain on a free two-level move (``calibrate``)."""
     NO_OBJECT = 'NO_OBJECT'
     FAULT = 'FAULT'
     STOPPED = 'STOPPED'
@@ -45,7 +47,7 @@ PUMPS_STOPPED = frozenset({GripperState.FAULT, GripperState.STOPPED})
 
 
 ACTIVE = frozenset({GripperState.MOVING, GripperState.CLOSING, GripperState.HOLDING,
-                    GripperState.OPENING})
+                    GripperState.OPENING, GripperState.CALIBRATING})
 
 
 class ControllerState(enum.StrEnum):

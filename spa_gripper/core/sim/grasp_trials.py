@@ -67,7 +67,8 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
               seed: int, offset: float = 0.0, lift_time: float = 5.0,
               lift_duration: float = 1.5, timeout: float = 9.0,
               coordinator_config: Optional[CoordinatorConfig] = None,
-              force: Optional[float] = None) -> GraspResult:
+              force: Optional[float] = None, calibrate: bool = False,
+              gain_error: float = 0.15) -> GraspResult:
     """
     Simulate one grasp of ``obj`` with ``strategy`` on fingers drawn with ``seed``.
 
@@ -92,6 +93,12 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     force : float, optional
         ``force_limited``: the contact force per finger to grasp with, N (default: the
         object's :func:`safe_grasp_force`).
+    calibrate : bool
+        Coordinated strategies: run :meth:`Coordinator.calibrate` on the free fingers
+        first, then place the object and grasp (times stay from the grasp command).
+    gain_error : float
+        Half-width of the fingers' relative static-gain error (see
+        :meth:`~spa_gripper.core.sim.plant.FingerTruth.draw`).
 
     Returns
     -------
@@ -101,8 +108,7 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     """
     if strategy not in STRATEGIES:
         raise ValueError(f'strategy must be one of {STRATEGIES}, got {strategy!r}')
-    plant = GripperPlant(design, pump, ('left', 'right'), seed=seed)
-    plant.place_object(obj, offset)
+    plant = GripperPlant(design, pump, ('left', 'right'), seed=seed, gain_error=gain_error)
     dt = plant.sensors.model.sample_period
     cfg = coordinator_config or CoordinatorConfig(design, pump)
     if obj is None:
@@ -111,23 +117,27 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         nominal = [contact_angle(obj, design.length, 0.0, side) for side in (-1, 1)]
     controllers = _controllers(strategy, plant, ControllerConfig(design, pump), cfg, nominal)
     coordinator = Coordinator(cfg, dt) if strategy in ('coordinated', 'force_limited') else None
+    t0 = 0.0
+    if calibrate and coordinator is not None:
+        t0 = calibrate_free(plant, coordinator, controllers)
+    plant.place_object(obj, offset)
     if strategy == 'force_limited' and force is None:
         force = safe_grasp_force(obj) if obj is not None else 1.0
     grasp_force = force if strategy == 'force_limited' else None
     judge = GraspJudge(obj, start_offset=offset) if obj is not None else None
-    hold = _HoldRecord(lift_start=lift_time)
+    hold = _HoldRecord(lift_start=t0 + lift_time, t0=t0)
     started = False
     peak_sync = 0.0
     peak_pressure = 0.0
     n = int(round((max(lift_time, timeout) + lift_duration) / dt))
     for k in range(n):
-        t = k * dt
+        t = t0 + k * dt
         meas = dict(zip(plant.names, plant.measure()))
         if coordinator is not None:
             started = _coordinate(coordinator, controllers, meas, t, started, grasp_force)
             hold.update(coordinator, plant, t)
             if coordinator.state in (GripperState.NO_OBJECT, GripperState.FAULT) or \
-                    (t > timeout and hold.t_hold == math.inf):
+                    (t - t0 > timeout and hold.t_hold == math.inf):
                 break
         elif strategy == 'independent' and k == 1:
             for f, theta_c in zip(plant.names, nominal):
@@ -148,6 +158,35 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         if t >= hold.lift_start + lift_duration:
             break
     return _result(strategy, obj, plant, coordinator, judge, hold, peak_sync, peak_pressure)
+
+
+def calibrate_free(plant: GripperPlant, coordinator: Coordinator,
+                   controllers: Dict[str, FingerController], timeout: float = 20.0) -> float:
+    """
+    Run the coordinator's calibration move on ``plant``'s free fingers, then let them open.
+
+    Returns
+    -------
+    float
+        The time the gripper is IDLE again, s.
+
+    Raises
+    ------
+    RuntimeError
+        If the calibration does not end within ``timeout`` s.
+
+    """
+    t = plant.time
+    started = False
+    while t < timeout:
+        if not started and coordinator.state == GripperState.IDLE:
+            coordinator.calibrate(t)
+            started = True
+        elif started and coordinator.state != GripperState.CALIBRATING:
+            return t
+        t = coordinated_period(plant, coordinator, controllers, t)
+    raise RuntimeError(f'calibration did not end within {timeout:g} s '
+                       f'({coordinator.state.name}: {coordinator.message})')
 
 
 def _controllers(strategy: str, plant: GripperPlant, config: ControllerConfig,
@@ -224,6 +263,8 @@ class _HoldRecord:
     """When HOLDING came and the true and estimated forces then and at the end."""
 
     lift_start: float
+    t0: float = 0.0
+    """When the grasp command came, s (times in the result are from it)."""
     t_hold: float = math.inf
     holding_forces: tuple = ()
     estimated_forces: tuple = ()
@@ -258,7 +299,7 @@ def _result(strategy: str, obj: Optional[GraspObject], plant: GripperPlant,
     message = coordinator.outcome.text() if coordinator is not None and \
         coordinator.outcome is not None else ''
     return GraspResult(strategy, obj.name if obj else 'none', outcome, outcome == 'held', times,
-                       diff, peak_sync, hold.t_hold, peak_pressure,
+                       diff, peak_sync, hold.t_hold - hold.t0, peak_pressure,
                        judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0,
                        message, hold.holding_forces, hold.estimated_forces, hold.force_error,
                        hold.settled_forces, hold.settled_estimates)

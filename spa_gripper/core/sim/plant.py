@@ -417,6 +417,9 @@ class GripperPlant:
     motor_time_constant : float, optional
         Every motor's lag behind its command, s (default: the truths'); the draw and
         the noise stream stay the seed's.
+    gain_error : float
+        Drawn truths' static gain is the design's times U(1 -+ gain_error) (see
+        :meth:`FingerTruth.draw`); the rest of the draw is the seed's whatever it is.
 
     """
 
@@ -428,7 +431,8 @@ class GripperPlant:
                  command_deadline: float = math.inf,
                  pressure_limit: Optional[float] = None,
                  static_gain_scales: Optional[Sequence[float]] = None,
-                 motor_time_constant: Optional[float] = None) -> None:
+                 motor_time_constant: Optional[float] = None,
+                 gain_error: float = 0.15) -> None:
         if not finger_names or len(set(finger_names)) != len(finger_names):
             raise ModelParameterError(f'finger names must be unique, got {finger_names}')
         if not math.isfinite(command_timeout) or command_timeout <= 0.0:
@@ -440,7 +444,7 @@ class GripperPlant:
         self.pressure_limit = float(pressure_limit)
         rng = np.random.default_rng(seed)
         if truths is None:
-            truths = [FingerTruth.draw(design, rng) for _ in finger_names]
+            truths = [FingerTruth.draw(design, rng, gain_error) for _ in finger_names]
         if len(truths) != len(finger_names):
             raise ModelParameterError('one truth per finger is required')
         if static_gain_scales is not None:

@@ -1,0 +1,185 @@
+# Copyright 2026 spa_gripper contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The calibration move: gains measured on free fingers, refused with an object, kept on file."""
+
+from dataclasses import replace
+import json
+import math
+
+import pytest
+from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
+from spa_gripper.core.errors import ConfigError, InvalidReferenceError
+from spa_gripper.core.grasp.calibration import (
+    CalibrationConfig, GainCalibration, load_gains, save_gains)
+from spa_gripper.core.grasp.contact import ContactDetector
+from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
+from spa_gripper.core.grasp.states import GripperState
+from spa_gripper.core.model.finger import BendingModel, FINGERS
+from spa_gripper.core.model.presets import load_pump
+from spa_gripper.core.sim.grasp_trials import (
+    calibrate_free, coordinated_period, run_grasp, safe_grasp_force)
+from spa_gripper.core.sim.objects import OBJECTS
+from spa_gripper.core.sim.plant import GripperPlant
+
+
+def _gripper(design, pump, seed, gain_error=0.3, obj=None, offset=0.0):
+    plant = GripperPlant(design, pump, seed=seed, gain_error=gain_error)
+    plant.place_object(obj, offset)
+    coordinator = Coordinator(CoordinatorConfig(design, pump), plant.sensors.model.sample_period)
+    controllers = {f: FingerController(ControllerConfig(design, pump)) for f in plant.names}
+    return plant, coordinator, controllers
+
+
+@pytest.mark.parametrize('seed', [0, 3, 8])
+def test_free_fingers_calibrate_to_their_true_gains(designs, pump, seed):
+    design = designs['design1']
+    plant, coordinator, controllers = _gripper(design, pump, seed)
+    calibrate_free(plant, coordinator, controllers)
+    result = coordinator.calibration_result
+    assert coordinator.state == GripperState.IDLE
+    assert result.accepted, result.refusal
+    assert coordinator.outcome.success and 'calibrated:' in coordinator.outcome.message
+    for name, finger in zip(plant.names, plant.fingers):
+        truth = finger.truth.static_gain
+        assert result.gains[name] == pytest.approx(truth, rel=0.05)
+        assert coordinator.static_gains[name] == result.gains[name]
+        assert coordinator.detectors[name].calibrated
+    # Open again afterwards: the fingers are back near 0.
+    assert max(abs(f.state.theta) for f in plant.fingers) < math.radians(3.0)
+
+
+@pytest.mark.parametrize('name', ['sponge', 'tomato', 'egg'])
+def test_an_object_between_the_fingers_refuses_the_calibration(designs, pump, name):
+    design = designs['design1']
+    plant, coordinator, controllers = _gripper(design, pump, 1, obj=OBJECTS[name])
+    calibrate_free(plant, coordinator, controllers)
+    result = coordinator.calibration_result
+    assert not result.accepted
+    assert 'something' in result.refusal   # 'something is between' / 'touched something'
+    assert coordinator.state == GripperState.IDLE
+    assert not coordinator.outcome.success
+    assert 'calibration refused' in coordinator.outcome.message and 'gains kept' in \
+        coordinator.outcome.message
+    assert coordinator.static_gains == {f: design.static_gain for f in FINGERS}
+
+
+def test_calibrated_force_is_the_true_force(designs, pump):
+    # The same wide-family fingers: with the design's gain the settled force misses the
+    # request by more than 10 % somewhere; calibrated, every finger is within 10 %.
+    design, obj = designs['design1'], OBJECTS['tomato']
+    request = safe_grasp_force(obj)
+    errors = {}
+    for calibrate in (False, True):
+        errors[calibrate] = []
+        for seed in (20_000, 20_004, 20_008):
+            r = run_grasp(design, pump, obj, 'force_limited', seed, 0.0, calibrate=calibrate,
+                          gain_error=0.3)
+            assert r.outcome == 'held', r.message
+            errors[calibrate] += [abs(f - request) / request for f in r.settled_forces]
+    assert max(errors[False]) > 0.10
+    assert max(errors[True]) <= 0.10, errors[True]
+
+
+def test_calibration_is_refused_while_holding(designs, pump):
+    design = designs['design1']
+    plant, coordinator, controllers = _gripper(design, pump, 2, gain_error=0.15,
+                                               obj=OBJECTS['tomato'])
+    t = plant.time
+    while coordinator.state != GripperState.IDLE:
+        t = coordinated_period(plant, coordinator, controllers, t)
+    coordinator.grasp(t)
+    while coordinator.state == GripperState.CLOSING:
+        t = coordinated_period(plant, coordinator, controllers, t)
+    assert coordinator.state == GripperState.HOLDING
+    with pytest.raises(InvalidReferenceError, match='release it before calibrating'):
+        coordinator.calibrate(t)
+    assert coordinator.state == GripperState.HOLDING
+
+
+def test_a_request_ends_the_calibration_without_gains(designs, pump):
+    design = designs['design1']
+    plant, coordinator, controllers = _gripper(design, pump, 4)
+    t = plant.time
+    while coordinator.state != GripperState.IDLE:
+        t = coordinated_period(plant, coordinator, controllers, t)
+    coordinator.calibrate(t)
+    for _ in range(50):
+        t = coordinated_period(plant, coordinator, controllers, t)
+    assert coordinator.state == GripperState.CALIBRATING
+    coordinator.command(0.0, t)
+    assert coordinator.state == GripperState.MOVING and coordinator.calibration is None
+    assert coordinator.calibration_result is None
+    assert not any(d.calibrated for d in coordinator.detectors.values())
+
+
+def test_level_gain_takes_out_the_creep_of_a_bending_model(designs):
+    # A finger obeying theta' = (k P - theta) wn / (2 zeta) (the slow mode) under a constant
+    # pressure creeps toward k P; its level gain is k exactly, its plain ratio is not.
+    d = designs['design1']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    cal = GainCalibration(CalibrationConfig(calibration_settle=0.05, calibration_window=0.5),
+                          model, ['left'])
+    k, pressure, theta, dt = 0.9 * model.static_gain, 30e3, 0.2, 0.01
+    rate = model.omega_n / (2.0 * model.damping_ratio)
+    t = 0.0
+    cal.step(t, True, {'left': (theta, pressure)})
+    while t < 0.6:
+        theta += (k * pressure - theta) * rate * dt
+        t += dt
+        cal.step(t, True, {'left': (theta, pressure)})
+    level = cal._sums['left'][0]
+    assert level.gain(model) == pytest.approx(k, rel=0.02)
+    assert level.theta / level.count / pressure < 0.97 * k
+
+
+def test_detector_calibrate_rejects_bad_gains(designs):
+    d = designs['design1']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    det = ContactDetector(CoordinatorConfig(d, load_pump()).contact_config(), model)
+    for bad in (math.nan, math.inf, 0.0, -1e-6):
+        with pytest.raises(ValueError, match='static gain'):
+            det.calibrate(bad)
+        assert det.static_gain == model.static_gain and not det.calibrated
+    det.calibrate(1.1 * model.static_gain)
+    assert det.calibrated
+    assert det.static_pressure(0.5) == pytest.approx(0.5 / (1.1 * model.static_gain))
+
+
+def test_use_static_gains_checks_every_finger_first(designs, pump):
+    design = designs['design1']
+    coordinator = Coordinator(CoordinatorConfig(design, pump), 0.01)
+    k = design.static_gain
+    for bad in ({'left': 1.1 * k}, {'left': 1.1 * k, 'right': 1.9 * k},
+                {'left': 1.1 * k, 'right': math.nan}):
+        with pytest.raises(ValueError):
+            coordinator.use_static_gains(bad)
+        assert coordinator.static_gains == {f: k for f in FINGERS}
+    coordinator.use_static_gains({'left': 1.1 * k, 'right': 0.8 * k})
+    assert coordinator.static_gains == {'left': 1.1 * k, 'right': 0.8 * k}
+
+
+def test_gains_file_round_trip_and_refusals(tmp_path):
+    path = tmp_path / 'sub' / 'gains.json'
+    save_gains(str(path), 'design1', {'left': 3.1e-5, 'right': 2.9e-5})
+    assert load_gains(str(path), 'design1') == {'left': 3.1e-5, 'right': 2.9e-5}
+    assert json.loads(path.read_text())['unit'] == 'rad/Pa'
+    with pytest.raises(ValueError, match="design 'design1'"):
+        load_gains(str(path), 'design2')
+    with pytest.raises(ValueError, match='cannot read'):
+        load_gains(str(tmp_path / 'missing.json'), 'design1')
+    path.write_text('{"design": "design1", "static_gains": {"left": "x"}}')
+    with pytest.raises(ValueError, match='must be a number'):
+        load_gains(str(path), 'design1')
+    path.write_text('not json')
+    with pytest.raises(ValueError, match='not JSON'):
+        load_gains(str(path), 'design1')
+
+
+def test_calibration_settings_are_checked(designs, pump):
+    with pytest.raises(ValueError, match='below calibration_high_angle'):
+        CalibrationConfig(calibration_low_angle=0.5, calibration_high_angle=0.4)
+    with pytest.raises(ConfigError, match='calibration_high_angle'):
+        CoordinatorConfig(replace(designs['design1'], max_angle=0.5), pump, close_angle=0.4,
+                          calibration_high_angle=0.6)
+    with pytest.raises(ConfigError, match='calibration_window'):
+        CoordinatorConfig(designs['design1'], pump, calibration_window=math.nan)
