@@ -40,6 +40,8 @@ def main() -> int:
     parser.add_argument('--design', default='design1', help='preset design name')
     parser.add_argument('--offset-mm', type=float, default=1.0,
                         help='largest object offset from the centre, mm')
+    parser.add_argument('--lift', type=float, default=1.5,
+                        help='lift duration, s (the settled force is read at its end)')
     args = parser.parse_args()
     if args.grasps < len(OBJECTS):
         parser.error(f'--grasps must be >= {len(OBJECTS)}')
@@ -58,13 +60,14 @@ def main() -> int:
         for calibrate in (False, True):
             for obj, seed, offset in trials:
                 r = run_grasp(design, pump, obj, 'force_limited', seed, offset,
-                              calibrate=calibrate, gain_error=family)
+                              calibrate=calibrate, gain_error=family,
+                              lift_duration=args.lift)
                 request = safe_grasp_force(obj)
                 entry = rows.setdefault((family, calibrate, obj.name),
                                         {'errors': [], 'outcomes': [], 'refused': 0})
                 entry['errors'] += [abs(f - request) / request for f in r.settled_forces]
                 entry['outcomes'].append(r.outcome)
-                entry['refused'] += 'calibration refused' in r.message
+                entry['refused'] += r.calibration.startswith('calibration refused')
                 done += 1
                 if done % 10 == 0 or done == total:
                     filled = int(30 * done / total)
@@ -73,8 +76,9 @@ def main() -> int:
     sys.stderr.write('\n')
     elapsed = time.perf_counter() - started
     print(f'{args.grasps} seeded force-limited grasps per family and arm, {args.design} '
-          f'fingers drawn independently, offsets within +-{args.offset_mm:g} mm; error = '
-          '|true settled force - request| / request, per finger.\n')
+          f'fingers drawn independently, offsets within +-{args.offset_mm:g} mm, lift '
+          f'{args.lift:g} s; error = |true force at the end of the lift - request| / '
+          'request, per finger.\n')
     header = (f'{"object":<11} {"gain family":>11} {"nominal p50/p95/max [%]":>24} '
               f'{"calibrated p50/p95/max [%]":>27} {"p95 ratio":>9}  held (nom/cal)')
     print(header)

@@ -52,7 +52,7 @@ class Arm(LiveNode):
         super().__init__(domain, 'live_grasp_arm')
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from std_msgs.msg import String
+        from std_msgs.msg import Float64, String
         from std_srvs.srv import SetBool, Trigger
 
         latched = QoSProfile(depth=LATCHED_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
@@ -64,6 +64,12 @@ class Arm(LiveNode):
         self.clients = {n: self.node.create_client(Trigger, f'/spa_gripper/{n}')
                         for n in ('grasp', 'release')}
         self.lift = self.node.create_client(SetBool, '/spa_gripper/sim/lift')
+        self.place = self.node.create_client(SetBool, '/spa_gripper/sim/place')
+        self.true_forces = {'left': math.nan, 'right': math.nan}
+        for f in self.true_forces:
+            self.node.create_subscription(
+                Float64, f'/spa_gripper/sim/{f}/contact_force',
+                lambda m, f=f: self.true_forces.__setitem__(f, m.data), 10)
         self.Trigger, self.SetBool = Trigger, SetBool
         from spa_gripper.client import GripperClient
         self.gripper = GripperClient('/spa_gripper', 'live_grasp_client', context=self.context)
@@ -110,12 +116,14 @@ class Arm(LiveNode):
 
 def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
               log_dir: Path, nice: Optional[int] = None, force: Optional[float] = None,
-              params_files: Sequence[str] = ()) -> Dict:
+              params_files: Sequence[str] = (), calibrate: bool = False) -> Dict:
     """
     One live grasp through the public contract; returns its figures.
 
     ``force`` None: the grasp service (the squeeze rule); a force: the gripper_cmd action
-    through GripperClient with that max_effort (N per finger).
+    through GripperClient with that max_effort (N per finger).  ``calibrate``: once ready,
+    the object is taken away (sim/place), the gripper calibrated (``calibrate``) and the
+    object put back before the grasp.
     """
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
@@ -135,6 +143,17 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
             out['outcome'] = f'not ready (state {arm.state() or "none"})'
             return out
         out['ready_s'] = time.monotonic() - started
+        if calibrate:
+            arm.call(arm.place, arm.SetBool.Request(data=False))
+            began = time.monotonic()
+            result = arm.gripper.calibrate(timeout=30.0)
+            out['calibration_s'] = time.monotonic() - began
+            out['calibration'] = result.message
+            placed = arm.call(arm.place, arm.SetBool.Request(data=True))
+            if not result.succeeded or not placed.success:
+                out['outcome'] = 'not calibrated: ' + (result.message if not result.succeeded
+                                                       else placed.message)
+                return out
         asked = time.monotonic()
         if force is None:
             reply = arm.call(arm.clients['grasp'], arm.Trigger.Request())
@@ -158,6 +177,8 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
             arm.call(arm.lift, arm.SetBool.Request(data=True))
             t_lift = time.monotonic()
             time.sleep(lift)
+            with arm.lock:
+                out['settled_forces'] = (arm.true_forces['left'], arm.true_forces['right'])
             # A report from inside the lift window judges the hold rule.
             report = arm.object_report(t_lift + 0.3)
             arm.call(arm.lift, arm.SetBool.Request(data=False))
@@ -202,6 +223,9 @@ def main() -> int:
                         "gripper_cmd action with each object's safe force")
     parser.add_argument('--nice', type=int, default=None,
                         help="bringup's --nice for the gripper processes (default: bringup's)")
+    parser.add_argument('--calibrate', action='store_true',
+                        help='calibrate the free fingers before each grasp (sim/place, '
+                        'calibrate), live and in the fast simulation')
     args = parser.parse_args()
     if args.trials < 1:
         parser.error('--trials must be >= 1')
@@ -217,7 +241,8 @@ def main() -> int:
         trials.append((names[k % len(names)], seed,
                        rng.uniform(-args.offset_mm, args.offset_mm) * 1e-3))
     design, pump = load_design('design1'), load_pump()
-    fast = [run_grasp(design, pump, OBJECTS[o], args.strategy, s, x, lift_duration=args.lift)
+    fast = [run_grasp(design, pump, OBJECTS[o], args.strategy, s, x, lift_duration=args.lift,
+                      calibrate=args.calibrate)
             for o, s, x in trials]
     forces = {o: (safe_grasp_force(OBJECTS[o]) if args.strategy == 'force_limited' else None)
               for o in names}
@@ -229,7 +254,7 @@ def main() -> int:
     try:
         for k, (obj, seed, offset) in enumerate(trials):
             r = run_trial(obj, seed, offset, 1 + (base + k) % 100, args.lift, log_dir,
-                          args.nice, forces[obj], args.params_file)
+                          args.nice, forces[obj], args.params_file, args.calibrate)
             results.append(r)
             ok = sum(x['success'] for x in results)
             sys.stderr.write(f'\r[{k + 1}/{len(trials)}] {ok} held, '
@@ -247,8 +272,9 @@ def main() -> int:
     false = sum(r['false_success'] for r in results)
     ready = np.array([r['ready_s'] for r in results if math.isfinite(r['ready_s'])])
     nice = "bringup's default" if args.nice is None else args.nice
-    print(f'live grasps over DDS ({args.strategy}), {n} trials ({args.hogs} CPU hogs beside '
-          'the stack, '
+    calibrated = ', calibrated before each grasp' if args.calibrate else ''
+    print(f'live grasps over DDS ({args.strategy}{calibrated}), {n} trials ({args.hogs} CPU '
+          'hogs beside the stack, '
           f'gripper at nice {nice}), '
           f'objects {", ".join(names)}, offsets up to +-{args.offset_mm:g} mm; '
           f'{time.monotonic() - began:.0f} s; logs in {log_dir}')
@@ -267,16 +293,24 @@ def main() -> int:
               f'(the grasp service answered; the fast simulation: p50 '
               f'{np.percentile([r.time_to_holding for r in fast if r.success], 50):.2f} s)')
     print(f'  bringup exit codes  {dict(Counter(r["exit_code"] for r in results))}')
+    cal = np.array([r['calibration_s'] for r in results if 'calibration_s' in r])
+    if cal.size:
+        print(f'  calibrate           p50 {np.percentile(cal, 50):.2f} s, max {cal.max():.2f} s '
+              f'(the calibrate service answered); e.g. {results[0].get("calibration", "")}')
     if args.strategy == 'force_limited':
         for o in names:
-            rs = [r for r in results if r['object'] == o and 'holding_forces' in r]
+            rs = [r for r in results if r['object'] == o and 'settled_forces' in r]
             if not rs:
                 continue
-            true = [f for r in rs for f in r['holding_forces']]
+            true = [f for r in rs for f in r['settled_forces']]
             errors = [abs(f - forces[o]) / forces[o] for f in true]
+            fast_errors = [abs(f - forces[o]) / forces[o] for r in fast
+                           if r.object_name == o for f in r.settled_forces]
             peak = max(r.get('peak_force', math.nan) for r in rs)
-            print(f'  force {o:<11} request {forces[o]:.2f} N: true {min(true):.2f}-'
-                  f'{max(true):.2f} N, |error| max {100 * max(errors):.0f} %; peak {peak:.2f} N '
+            print(f'  force {o:<11} request {forces[o]:.2f} N: settled {min(true):.2f}-'
+                  f'{max(true):.2f} N, |error| p50 {100 * np.percentile(errors, 50):.0f} % '
+                  f'p95 {100 * np.percentile(errors, 95):.0f} % (fast simulation p95 '
+                  f'{100 * np.percentile(fast_errors, 95):.0f} %); peak {peak:.2f} N '
                   f'(crush {OBJECTS[o].crush_force:g} N)')
     by = Counter((r['object'], r['success']) for r in results)
     print('  per object          ' + ', '.join(

@@ -112,24 +112,32 @@ def test_a_request_ends_the_calibration_without_gains(designs, pump):
     assert not any(d.calibrated for d in coordinator.detectors.values())
 
 
-def test_level_gain_takes_out_the_creep_of_a_bending_model(designs):
-    # A finger obeying theta' = (k P - theta) wn / (2 zeta) (the slow mode) under a constant
-    # pressure creeps toward k P; its level gain is k exactly, its plain ratio is not.
-    d = designs['design1']
+def test_the_level_fit_is_not_fooled_by_a_wandering_pressure(designs):
+    # A slow finger (Design 2) that obeys the bending model with gain k under a pressure
+    # wandering +-25 % at 0.3 Hz: the fit of theta = k y finds k; the ratio of the means
+    # over the same window is several per cent off.
+    d = designs['design2']
     model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
-    cal = GainCalibration(CalibrationConfig(calibration_settle=0.05, calibration_window=0.5),
+    cal = GainCalibration(CalibrationConfig(calibration_settle=0.6, calibration_window=1.0),
                           model, ['left'])
-    k, pressure, theta, dt = 0.9 * model.static_gain, 30e3, 0.2, 0.01
-    rate = model.omega_n / (2.0 * model.damping_ratio)
-    t = 0.0
-    cal.step(t, True, {'left': (theta, pressure)})
-    while t < 0.6:
-        theta += (k * pressure - theta) * rate * dt
+    k, base, dt, sub = 0.8 * model.static_gain, 6e3, 0.01, 10
+    theta, rate, t = k * base, 0.0, 0.0   # at rest at the first pressure, as the fit assumes
+    thetas, pressures = [], []
+    while cal.level == 0:
+        pressure = base * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.3 * t))
+        cal.step(t, t > 4.0, {'left': (theta, pressure)})
+        if t > 4.6:
+            thetas.append(theta)
+            pressures.append(pressure)
+        for _ in range(sub):
+            acc = model.omega_n ** 2 * (k * pressure - theta) - \
+                2.0 * model.damping_ratio * model.omega_n * rate
+            rate += acc * dt / sub
+            theta += rate * dt / sub
         t += dt
-        cal.step(t, True, {'left': (theta, pressure)})
-    level = cal._sums['left'][0]
-    assert level.gain(model) == pytest.approx(k, rel=0.02)
-    assert level.theta / level.count / pressure < 0.97 * k
+    assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
+    ratio = sum(thetas) / sum(pressures)
+    assert abs(ratio / k - 1.0) > 0.03
 
 
 def test_detector_calibrate_rejects_bad_gains(designs):

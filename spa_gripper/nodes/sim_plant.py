@@ -41,6 +41,9 @@ from std_srvs.srv import SetBool, Trigger
 SPEC = NodeParameters('sim_plant', PRESET_PARAMETERS + SIM_PLANT_PARAMETERS)
 """Every parameter of the sim_plant node."""
 
+PLACE_MAX_ANGLE = math.radians(5.0)
+"""rad: sim/place puts the object between the fingers only while both are below this."""
+
 TRUE_FORCE_DECIMATION = 5
 """Samples per true contact force message (20 Hz at the default 100 Hz sensor rate)."""
 
@@ -53,6 +56,8 @@ TOPICS = [
     "slide, the hold rule's outcome)",
     'srv sim/lift (std_srvs/SetBool): the arm lifts (true) or puts down (false) the object',
     'srv sim/reset (std_srvs/Trigger): fingers to rest, the object back to object_offset',
+    'srv sim/place (std_srvs/SetBool): take the object away (false: e.g. to calibrate) or put '
+    'it back at object_offset (true; refused unless both fingers are below 5 deg)',
     'pub sim/verdict (std_msgs/String, transient_local): the hold rule on the object: held, '
     'slipped, crushed, pushed_out, not_lifted',
     'pub sim/<finger>/contact_force (std_msgs/Float64, N, 20 Hz): the true contact force',
@@ -83,6 +88,7 @@ class SimPlant(Node):
                                   static_gain_scales=scales,
                                   motor_time_constant=values['motor_time_constant'])
         self.judge: Optional[GraspJudge] = None
+        self.sim_object = OBJECTS[object_name] if object_name else None
         if object_name:
             self.plant.place_object(OBJECTS[object_name], offset)
             self.judge = GraspJudge(OBJECTS[object_name], start_offset=offset)
@@ -99,6 +105,7 @@ class SimPlant(Node):
                                      qos_profile_sensor_data)
         self.create_service(SetBool, 'sim/lift', self._on_lift)
         self.create_service(Trigger, 'sim/reset', self._on_reset)
+        self.create_service(SetBool, 'sim/place', self._on_place)
         self.verdict_pub = self.create_publisher(String, 'sim/verdict', LATCHED)
         self.true_force_pubs = {f: self.create_publisher(Float64, f'sim/{f}/contact_force',
                                                          RELIABLE) for f in fingers}
@@ -186,6 +193,40 @@ class SimPlant(Node):
         response.message = (f'reset: fingers at rest, {self.judge.obj.name} at '
                             f'{1e3 * offset:.1f} mm' if self.judge is not None
                             else 'reset: fingers at rest')
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_place(self, request, response):
+        """Take the object away (false) or put it back at ``object_offset`` (true)."""
+        if self.sim_object is None:
+            response.success, response.message = False, 'no object in the simulation'
+            return response
+        self._catch_up()
+        if not request.data:
+            self.plant.place_object(None)
+            self.judge = None
+            response.success = True
+            response.message = f'{self.sim_object.name} taken away'
+            return response
+        bent = [f'{n} at {math.degrees(f.state.theta):.1f} deg'
+                for n, f in zip(self.plant.names, self.plant.fingers)
+                if f.state.theta > PLACE_MAX_ANGLE]
+        if bent:
+            response.success = False
+            response.message = (f'not placed: the fingers must be open (below '
+                                f'{math.degrees(PLACE_MAX_ANGLE):.0f} deg): ' + ', '.join(bent))
+            return response
+        offset = self.get_parameter('object_offset').value
+        try:
+            self.plant.place_object(self.sim_object, offset)
+        except ModelParameterError as err:
+            response.success, response.message = False, f'not placed: {err}'
+            return response
+        self.judge = GraspJudge(self.sim_object, start_offset=offset)
+        self._verdict = ''
+        self._publish_verdict()
+        response.success = True
+        response.message = f'{self.sim_object.name} placed at {1e3 * offset:.1f} mm'
         self.get_logger().info(response.message)
         return response
 

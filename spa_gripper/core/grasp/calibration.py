@@ -8,8 +8,13 @@ The contact-force estimate ``F = k_tip L (k_s P - theta)`` (see
 ``k_s``; a finger whose true gain is 15 % off the design's reads a held
 strawberry's force 30-40 % off, because the deficit is a small difference of
 two large angles.  A calibration bends both fingers, in sync, to two angles
-(the *levels*) and holds each; once a level has settled, the finger's mean
-angle over its mean gauge pressure is its gain there.
+(the *levels*) and holds each; once a level has settled, the least-squares fit
+of ``theta = k_s y`` over a window is the finger's gain there, ``y`` being the
+design's bending model with unit gain driven by the finger's measured pressure.
+The plain ratio of mean angle to mean pressure was tried first: under position
+control the pressure wanders by 20-25 % at 15 deg, and a slow finger (Design 2,
+wn 1.1 rad/s) does not average that out in a second (levels 5-26 % apart on
+free fingers, against 2-3 % with the model response).
 
 A free linear finger shows one gain at both levels.  A finger that touched
 something on the way shows a lower gain at the higher level (the object's
@@ -33,6 +38,12 @@ from typing import Dict, Iterable, Optional, Tuple
 
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.parameters import check_fields, param
+
+MAX_RESPONSE_GAP = 0.1
+"""s: a longer gap between samples restarts the model response at rest."""
+
+RESPONSE_SUBSTEP = 0.002
+"""s: integration step of the model response."""
 
 __all__ = ['CalibrationConfig', 'CalibrationResult', 'CalibrationStep', 'GainCalibration',
            'load_gains', 'save_gains']
@@ -67,11 +78,11 @@ class CalibrationConfig:
     calibration_high_angle: float = field(default=math.radians(35.0), metadata=param(
         'Second level of the calibration move (above calibration_low_angle).', 'rad',
         math.radians(4.0), math.radians(120.0)))
-    calibration_settle: float = field(default=0.3, metadata=param(
+    calibration_settle: float = field(default=0.6, metadata=param(
         'Time at a level before its samples count.', 's', 0.05, 10.0))
     calibration_window: float = field(default=1.0, metadata=param(
         "Time a level's angle and pressure are averaged over.", 's', 0.02, 10.0))
-    calibration_linearity: float = field(default=0.05, metadata=param(
+    calibration_linearity: float = field(default=0.06, metadata=param(
         "Largest relative difference of a finger's gains at the two levels (more: it "
         'touched something).', '', 0.005, 0.5))
     calibration_gain_range: float = field(default=0.5, metadata=param(
@@ -135,40 +146,56 @@ class CalibrationResult:
         return ', '.join(parts)
 
 
+class _UnitResponse:
+    """
+    The design's bending model with unit static gain, driven by a finger's measured pressure.
+
+    ``y'' + 2 zeta wn y' + wn^2 y = wn^2 P`` (y in Pa).  A linear finger of gain ``k``
+    follows ``theta = k y`` whatever the pressure does: a least-squares ``k`` over a
+    window is not fooled by the pressure's wander under position control (a slow finger
+    does not average it out in a second).
+    """
+
+    def __init__(self, model: BendingModel) -> None:
+        self.model = model
+        self.y = 0.0        # Pa: the pressure's static equivalent, filtered as the finger
+        self.rate = 0.0     # Pa/s
+        self.stamp: Optional[float] = None
+
+    def update(self, t: float, pressure: float) -> None:
+        m = self.model
+        if self.stamp is None or not 0.0 < t - self.stamp <= MAX_RESPONSE_GAP:
+            # The first sample, or after a gap: start at rest at this pressure.
+            self.y, self.rate = pressure, 0.0
+        else:
+            steps = max(1, int(math.ceil((t - self.stamp) / RESPONSE_SUBSTEP)))
+            dt = (t - self.stamp) / steps
+            for _ in range(steps):   # semi-implicit Euler: stable, no energy drift
+                acc = m.omega_n ** 2 * (pressure - self.y) - \
+                    2.0 * m.damping_ratio * m.omega_n * self.rate
+                self.rate += acc * dt
+                self.y += self.rate * dt
+        self.stamp = t
+
+
 @dataclass
 class _Level:
-    """Sums of one finger's samples at one level, and its first and last sample."""
+    """One finger's sums at one level for the least-squares gain ``theta = k y``."""
 
-    theta: float = 0.0
-    pressure: float = 0.0
+    theta_y: float = 0.0    # rad Pa
+    y_y: float = 0.0        # Pa^2
     count: int = 0
-    first: Tuple[float, float] = (math.nan, math.nan)   # (t s, theta rad)
-    last: Tuple[float, float] = (math.nan, math.nan)
 
-    def add(self, t: float, theta: float, pressure: float) -> None:
-        if self.count == 0:
-            self.first = (t, theta)
-        self.last = (t, theta)
-        self.theta += theta
-        self.pressure += pressure
+    def add(self, theta: float, y: float) -> None:
+        self.theta_y += theta * y
+        self.y_y += y * y
         self.count += 1
 
-    def gain(self, model: BendingModel) -> float:
-        """
-        Return the static gain these samples show, rad/Pa (nan without pressure).
-
-        Averaged over the window, the bending model says ``k_s mean(P) = mean(theta) +
-        (2 zeta / wn) (theta_end - theta_start) / T`` (the acceleration term is left
-        out: the held finger's speed is the same, nil, at both ends): the held angle's
-        creep is taken out, and the pressure's chatter averages away.
-        """
-        if self.count < 2 or self.pressure <= 0.0:
+    def gain(self) -> float:
+        """Return the least-squares static gain of these samples, rad/Pa (nan without any)."""
+        if self.count < 2 or not self.y_y > 0.0:
             return math.nan
-        span = self.last[0] - self.first[0]
-        drift = (self.last[1] - self.first[1]) / span if span > 0.0 else 0.0
-        mean_theta = self.theta / self.count + \
-            2.0 * model.damping_ratio / model.omega_n * drift
-        return mean_theta / (self.pressure / self.count)
+        return self.theta_y / self.y_y
 
 
 class GainCalibration:
@@ -195,6 +222,7 @@ class GainCalibration:
         self.level = 0
         self.arrived_at: Optional[float] = None
         self._sums = {f: [_Level() for _ in config.levels] for f in self.fingers}
+        self._responses = {f: _UnitResponse(model) for f in self.fingers}
         self.result: Optional[CalibrationResult] = None
 
     @property
@@ -239,6 +267,8 @@ class GainCalibration:
         """
         if self.result is not None:
             return CalibrationStep.DONE
+        for f in self.fingers:
+            self._responses[f].update(t, samples[f][1])
         if not at_level:
             self.arrived_at = None
             return CalibrationStep.WAIT
@@ -249,8 +279,7 @@ class GainCalibration:
         if since < cfg.calibration_settle:
             return CalibrationStep.WAIT
         for f in self.fingers:
-            theta, pressure = samples[f]
-            self._sums[f][self.level].add(t, theta, pressure)
+            self._sums[f][self.level].add(samples[f][0], self._responses[f].y)
         if since < cfg.calibration_settle + cfg.calibration_window:
             return CalibrationStep.WAIT
         if self.level + 1 < len(cfg.levels):
@@ -267,7 +296,7 @@ class GainCalibration:
         for f in self.fingers:
             gains = []
             for level, acc in zip(cfg.levels, self._sums[f]):
-                gain = acc.gain(self.model)
+                gain = acc.gain()
                 if not gain > 0.0:
                     problems.append(f'{f} finger held {math.degrees(level):.0f} deg with no '
                                     'gauge pressure (a pressure sensor fault?)')

@@ -36,9 +36,11 @@ every pressure change and under-read the force by 20-30 % (measured; an
 inverse-dynamics estimate low-passed at 2-5 wn was tried and was no better:
 it is noisier and the simulated contact's damping is not the finger's).
 Assumptions: contact at the tip; quasi-static (a soft object still being
-compressed reads high until it settles); a linear finger; the
-nominal static gain (the truth's gain error times the free bending is the
-main error: 15 % of 90 deg is 13 deg, 0.5 N on Design 1); the tip stiffness
+compressed reads high until it settles, and one moving reads low); a linear
+finger; the finger's static gain, the design's until :meth:`ContactDetector.calibrate`
+sets a measured one (see :mod:`spa_gripper.core.grasp.calibration`: the gain error
+times the free bending is the main error otherwise, 15 % of 90 deg is 13 deg, 0.5 N
+on Design 1); the tip stiffness
 is the finger's (an ASSUMPTION to calibrate on a rig with a force gauge).
 Measured against the simulated plant's contact force: see
 ``test/test_contact.py`` and ``benchmarks/grasp_success.py``.

@@ -18,7 +18,7 @@ is reported) for ``lift_duration``; the hold rule of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Dict, List, Optional
 
@@ -60,6 +60,8 @@ class GraspResult:
     """True contact forces at the end of the hold (after the lift), N."""
     settled_estimates: tuple = ()
     """The coordinator's estimates at the same moment, N."""
+    calibration: str = ''
+    """The calibration's verdict before the grasp ('' without one)."""
 
 
 def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObject],
@@ -117,9 +119,10 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         nominal = [contact_angle(obj, design.length, 0.0, side) for side in (-1, 1)]
     controllers = _controllers(strategy, plant, ControllerConfig(design, pump), cfg, nominal)
     coordinator = Coordinator(cfg, dt) if strategy in ('coordinated', 'force_limited') else None
-    t0 = 0.0
+    t0, calibration = 0.0, ''
     if calibrate and coordinator is not None:
         t0 = calibrate_free(plant, coordinator, controllers)
+        calibration = coordinator.outcome.message
     plant.place_object(obj, offset)
     if strategy == 'force_limited' and force is None:
         force = safe_grasp_force(obj) if obj is not None else 1.0
@@ -157,7 +160,8 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         plant.advance(dt)
         if t >= hold.lift_start + lift_duration:
             break
-    return _result(strategy, obj, plant, coordinator, judge, hold, peak_sync, peak_pressure)
+    result = _result(strategy, obj, plant, coordinator, judge, hold, peak_sync, peak_pressure)
+    return replace(result, calibration=calibration)
 
 
 def calibrate_free(plant: GripperPlant, coordinator: Coordinator,
