@@ -482,6 +482,54 @@ def test_sim_reset_puts_the_fingers_and_the_object_back(gripper):
     assert arm.state() == 'IDLE'
 
 
+def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers(gripper):
+    from spa_gripper.core.model.presets import load_design, load_pump
+    from spa_gripper.core.sim.plant import GripperPlant
+    _, arm = gripper
+    node = arm.probe.node
+    calibrate = node.create_client(Trigger, f'{NS}/calibrate')
+    place = node.create_client(SetBool, f'{NS}/sim/place')
+    assert calibrate.wait_for_service(timeout_sec=10.0) and place.wait_for_service(10.0)
+
+    def call(client, request, timeout=30.0):
+        future = client.call_async(request)
+        arm.probe.wait_for(future.done, timeout, client.srv_name)
+        return future.result()
+
+    arm.wait_ready()
+    design = load_design('design1')
+    truth = {f: p.truth.static_gain for f, p in zip(
+        ('left', 'right'), GripperPlant(design, load_pump(), seed=2).fingers)}
+    reply = call(calibrate, Trigger.Request())
+    assert not reply.success and 'calibration refused' in reply.message, reply.message
+    assert 'something' in reply.message, reply.message
+    assert arm.state() == 'IDLE'
+    t0 = time.monotonic()
+    arm.probe.wait_for(lambda: arm.coordinator_status() and arm.diagnostics and
+                       arm.diagnostics[-1][0] > t0 + 0.1, 3.0, 'diagnostics')
+    status = arm.coordinator_status()
+    assert status['left_calibrated'] == 'False' and status['right_calibrated'] == 'False'
+    # The sponge taken away: the free fingers are measured, within 5 % of the plant's truth.
+    assert call(place, SetBool.Request(data=False)).success
+    began = time.monotonic()
+    reply = call(calibrate, Trigger.Request())
+    took = time.monotonic() - began
+    assert reply.success and 'IDLE: calibrated: left' in reply.message, reply.message
+    assert took < 15.0, took
+    t1 = time.monotonic()
+    arm.probe.wait_for(lambda: arm.diagnostics[-1][0] > t1 + 0.1 and
+                       arm.coordinator_status().get('left_calibrated') == 'True', 3.0,
+                       'the calibrated gains on /diagnostics')
+    status = arm.coordinator_status()
+    for f in ('left', 'right'):
+        measured = float(status[f'{f}_static_gain_rad_per_pa'])
+        assert measured == pytest.approx(truth[f], rel=0.05), (f, measured, truth[f])
+    assert call(place, SetBool.Request(data=True)).success
+    reply = arm.call('grasp')
+    assert reply.success and 'holding' in reply.message, reply.message
+    assert arm.call('release').success
+
+
 def test_nan_and_out_of_range_commands_change_nothing(gripper):
     stack, arm = gripper
     pub = arm.probe.publisher(Float64, f'{NS}/command')
