@@ -59,8 +59,17 @@ def main() -> int:
                 sys.stderr.write(f'\r[{"#" * filled}{"." * (30 - filled)}] {done}/{total} '
                                  f'{strategy:<12}')
                 sys.stderr.flush()
+    # The default grasp again on the same trials, after a calibration of the free fingers.
+    calibrated = []
+    for k, (obj, seed, offset) in enumerate(trials):
+        calibrated.append(run_grasp(design, pump, obj, 'coordinated', seed, offset,
+                                    calibrate=True))
+        if (k + 1) % 10 == 0 or k + 1 == len(trials):
+            sys.stderr.write(f'\r{" " * 34} {k + 1}/{len(trials)} calibrated      ')
+            sys.stderr.flush()
     sys.stderr.write('\n')
     elapsed = time.perf_counter() - started
+    total += len(trials)
 
     print(f'{args.grasps} seeded grasps per strategy over {len(objects)} objects '
           f'({", ".join(o.name for o in objects)}), Design 1 fingers drawn independently, '
@@ -103,6 +112,31 @@ def main() -> int:
               f'{max(settled):.2f} N, |error| p50 {100 * percentile(errors, 50):4.1f} % max '
               f'{100 * max(errors):4.1f} %; peak {peak:.2f} N (crush {obj.crush_force:g} N), '
               f'crushed {crushed}/{len(rs)}')
+    print('\nthe default grasp (coordinated: Trigger, or an action without max_effort) per '
+          'object, design gains vs calibrated first (calibrate, then calibrated_grasp_force and '
+          'calibrated_approach_speed): detection = true contact to the coordinator declaring '
+          'it, per finger; peak and settled = the true force against the crush force; slide = '
+          "the object's largest movement from where it was at HOLDING through the hold and "
+          'lift.')
+    head = (f'  {"object":<11} {"gains":<10} {"detection p50/p95 [ms]":>22} '
+            f'{"peak/crush max [%]":>18} {"settled/crush max [%]":>21} '
+            f'{"slide p95/max [mm]":>18} {"HOLDING p50 [s]":>15}  outcomes')
+    print(head)
+    for obj in objects:
+        for label, rs in (('design', results['coordinated']), ('calibrated', calibrated)):
+            rs = [r for r in rs if r.object_name == obj.name]
+            delays = [d for r in rs for d in r.detection_delays]
+            crush = obj.crush_force
+            peak = max(r.peak_force for r in rs) / crush
+            settled = max((max(r.settled_forces) for r in rs if r.settled_forces),
+                          default=math.nan) / crush
+            slides = [1e3 * r.hold_slide for r in rs]
+            holding = percentile([r.time_to_holding for r in rs], 50)
+            print(f'  {obj.name:<11} {label:<10} {1e3 * percentile(delays, 50):10.0f} / '
+                  f'{1e3 * percentile(delays, 95):<9.0f} {100 * peak:18.0f} '
+                  f'{100 * settled:21.0f} {percentile(slides, 95):9.2f} / '
+                  f'{percentile(slides, 100):<6.2f} {holding:15.2f}  '
+                  f'{dict(Counter(r.outcome for r in rs))}')
     c, b = figures['coordinated'], figures['independent']
     print('\nTargets (coordinator): success >= 97 %: '
           f'{100 * c["success"]:.1f} % {"met" if c["success"] >= 0.97 else "MISSED"}; '

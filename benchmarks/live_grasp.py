@@ -170,6 +170,7 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
         else:
             t_hold = time.monotonic()
             report = arm.object_report(t_hold)
+            hold_offset = float(report['offset_m']) if report else math.nan
             forces = (float(report['left_force_n']), float(report['right_force_n'])) \
                 if report else (math.nan, math.nan)
             out['holding_forces'] = forces
@@ -182,6 +183,9 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
             # A report from inside the lift window judges the hold rule.
             report = arm.object_report(t_lift + 0.3)
             arm.call(arm.lift, arm.SetBool.Request(data=False))
+            # Put down, the table's friction keeps the object where the lift left it.
+            after = arm.object_report(time.monotonic())
+            out['slide'] = abs(float(after['offset_m']) - hold_offset) if after else math.nan
             outcome = report['outcome'] if report else 'no report'
             out['outcome'] = outcome
             out['peak_force'] = float(report['peak_force_n']) if report else math.nan
@@ -312,6 +316,29 @@ def main() -> int:
                   f'p95 {100 * np.percentile(errors, 95):.0f} % (fast simulation p95 '
                   f'{100 * np.percentile(fast_errors, 95):.0f} %); peak {peak:.2f} N '
                   f'(crush {OBJECTS[o].crush_force:g} N)')
+    print('  per object (live | fast simulation on the same trials): peak and settled = the '
+          'true force against the crush force (max), slide = object movement from HOLDING to '
+          'the end of the lift (max), time to HOLDING p50')
+    for o in names:
+        rs = [r for r in results if r['object'] == o]
+        fs = [f for r, f in zip(results, fast) if r['object'] == o]
+        crush = OBJECTS[o].crush_force
+        live_peak = max((r.get('peak_force', math.nan) for r in rs), default=math.nan)
+        live_settled = max((max(r['settled_forces']) for r in rs if 'settled_forces' in r),
+                           default=math.nan)
+        live_slide = max((r.get('slide', math.nan) for r in rs), default=math.nan)
+        live_hold = np.median([r['grasp_s'] for r in rs if 'grasp_s' in r] or [math.nan])
+        fast_peak = max(f.peak_force for f in fs)
+        fast_settled = max((max(f.settled_forces) for f in fs if f.settled_forces),
+                           default=math.nan)
+        fast_slide = max(f.hold_slide for f in fs)
+        fast_hold = np.median([f.time_to_holding for f in fs])
+        print(f'    {o:<11} peak {100 * live_peak / crush:3.0f} | {100 * fast_peak / crush:3.0f} '
+              f'%, settled {100 * live_settled / crush:3.0f} | '
+              f'{100 * fast_settled / crush:3.0f} %, slide {1e3 * live_slide:.2f} | '
+              f'{1e3 * fast_slide:.2f} mm, HOLDING {live_hold:.2f} | {fast_hold:.2f} s; '
+              f'held {sum(r["success"] for r in rs)}/{len(rs)} | '
+              f'{sum(f.success for f in fs)}/{len(fs)}')
     by = Counter((r['object'], r['success']) for r in results)
     print('  per object          ' + ', '.join(
         f'{o} {by[(o, True)]}/{by[(o, True)] + by[(o, False)]}' for o in names))

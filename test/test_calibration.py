@@ -191,3 +191,53 @@ def test_calibration_settings_are_checked(designs, pump):
                           calibration_high_angle=0.6)
     with pytest.raises(ConfigError, match='calibration_window'):
         CoordinatorConfig(designs['design1'], pump, calibration_window=math.nan)
+
+
+def test_a_calibrated_finger_sees_contact_with_a_tighter_threshold(designs, pump):
+    d = designs['design1']
+    config = CoordinatorConfig(d, pump)
+    det = ContactDetector(config.contact_config(),
+                          BendingModel(d.identified_natural_frequency, d.damping_ratio,
+                                       d.static_gain))
+    for k in range(500):          # 5 s at 20 kPa: the prediction settles at k_s P
+        det.measure(0.5, 20e3, 0.01 * k)
+    nominal = det.threshold
+    det.calibrate(d.static_gain * 1.001)
+    free = det.free_bending
+    assert nominal == pytest.approx(config.contact_deficit +
+                                    config.contact_deficit_fraction * free, rel=0.01)
+    assert det.threshold == pytest.approx(
+        config.contact_deficit + config.contact_calibrated_deficit_fraction * free, rel=1e-6)
+    assert det.threshold < nominal
+
+
+def test_the_default_grasp_of_a_calibrated_gripper_is_force_limited(designs, pump):
+    design = designs['design1']
+    plant, coordinator, controllers = _gripper(design, pump, 5, gain_error=0.15)
+    t = plant.time
+    while coordinator.state != GripperState.IDLE:
+        t = coordinated_period(plant, coordinator, controllers, t)
+    coordinator.grasp(t)
+    assert coordinator.force_target is None            # the squeeze rule, uncalibrated
+    coordinator.stop(t)
+    coordinator.use_static_gains({f: design.static_gain * 1.05 for f in FINGERS})
+    coordinator.grasp(t)
+    assert coordinator.force_target == coordinator.config.calibrated_grasp_force
+    coordinator.grasp(t, force=2.0)
+    assert coordinator.force_target == 2.0             # an explicit force stays
+
+
+def test_a_calibrated_default_grasp_holds_the_strawberry_gently(designs, pump):
+    # The hold rule's verdict on the plant's true forces: held through the lift, settled at
+    # <= 60 % and peaking at <= 70 % of the crush force; the uncalibrated squeeze rule on the
+    # same fingers squeezes harder.
+    design, obj = designs['design1'], OBJECTS['strawberry']
+    for seed, offset in ((10_001, 0.0008), (10_005, -0.0012)):
+        nominal = run_grasp(design, pump, obj, 'coordinated', seed, offset)
+        gentle = run_grasp(design, pump, obj, 'coordinated', seed, offset, calibrate=True)
+        assert gentle.outcome == 'held', gentle.message
+        assert 'force-limited' in gentle.message and 'requested 1.30 N' in gentle.message
+        assert max(gentle.settled_forces) <= 0.6 * obj.crush_force
+        assert gentle.peak_force <= 0.7 * obj.crush_force
+        assert gentle.hold_slide <= 1e-3
+        assert min(nominal.settled_forces) > 1.1 * max(gentle.settled_forces)

@@ -291,7 +291,8 @@ class SimPlant(Node):
                 'lifted' if self.plant.lifting else 'on the table',
                 {'outcome': j.outcome(), 'left_force_n': self.plant.contact_forces[0],
                  'right_force_n': self.plant.contact_forces[1], 'peak_force_n': j.peak_force,
-                 'slide_m': j.max_slide, 'lifting': self.plant.lifting,
+                 'slide_m': j.max_slide, 'offset_m': self.plant.object_offset,
+                 'lifting': self.plant.lifting,
                  'lift_min_force_n': j.lift_min_force if j.lift_samples else -1.0,
                  'left_contact_time': self._stamp(self.plant.contact_times[0]),
                  'right_contact_time': self._stamp(self.plant.contact_times[1])}))

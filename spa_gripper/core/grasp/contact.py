@@ -80,6 +80,9 @@ class ContactConfig:
     deficit, deficit_fraction, confirm : float
         Contact: deficit over ``deficit`` + ``deficit_fraction`` x the predicted
         bending, for ``confirm`` s.
+    calibrated_deficit_fraction : float
+        ``deficit_fraction`` of a calibrated finger (its prediction has no gain error
+        to cover, so contact is seen sooner).
     tip_stiffness : float
         Finger tip stiffness, N/m (force model).
     ceiling_margin : float
@@ -101,6 +104,7 @@ class ContactConfig:
     ceiling_pressure: float
     deficit: float = math.radians(3.0)
     deficit_fraction: float = 0.2
+    calibrated_deficit_fraction: float = 0.05
     confirm: float = 0.04
     tip_stiffness: float = 25.0
     ceiling_margin: float = 3000.0
@@ -118,8 +122,9 @@ class ContactConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f'{name} must be positive and finite, got {value}')
-        if not 0.0 <= self.deficit_fraction < 1.0:
-            raise ValueError('deficit_fraction must lie in [0, 1)')
+        for name in ('deficit_fraction', 'calibrated_deficit_fraction'):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise ValueError(f'{name} must lie in [0, 1)')
 
 
 class ContactDetector:
@@ -201,7 +206,8 @@ class ContactDetector:
     def threshold(self) -> float:
         """Deficit above which the finger is blocked, rad."""
         cfg = self.config
-        return cfg.deficit + cfg.deficit_fraction * max(self.free_bending, 0.0)
+        fraction = cfg.calibrated_deficit_fraction if self.calibrated else cfg.deficit_fraction
+        return cfg.deficit + fraction * max(self.free_bending, 0.0)
 
     @property
     def static_deficit(self) -> float:

@@ -116,6 +116,11 @@ class CoordinatorConfig:
     contact_deficit, contact_deficit_fraction : float
         Contact by bending deficit: deficit over ``contact_deficit`` plus this
         fraction of the free bending (the static-gain error).
+    contact_calibrated_deficit_fraction : float
+        The fraction for a calibrated finger.
+    calibrated_approach_speed, calibrated_grasp_force : float
+        Once both fingers are calibrated: the approach speed (rad/s) and the default
+        grasp's force per finger (N; 0: the squeeze rule).
     contact_confirm : float
         A deficit must last this long.
     stall_speed : float
@@ -197,6 +202,16 @@ class CoordinatorConfig:
         default=ContactConfig.deficit_fraction, metadata=param(
             'Share of the predicted free bending added to the contact threshold (the '
             'static-gain error).', '', 0.0, 0.99))
+    contact_calibrated_deficit_fraction: float = field(
+        default=ContactConfig.calibrated_deficit_fraction, metadata=param(
+            'contact_deficit_fraction of a calibrated finger (no gain error to cover: '
+            'contact is seen sooner).', '', 0.0, 0.99))
+    calibrated_approach_speed: float = field(default=0.65, metadata=param(
+        'approach_speed once both fingers are calibrated (contact is seen sooner, so a '
+        'gentler approach reaches HOLDING as soon).', 'rad/s', 0.01, 10.0))
+    calibrated_grasp_force: float = field(default=1.3, metadata=param(
+        'grasp_force once both fingers are calibrated, when grasp_force is 0 (the default '
+        'grasp); 0: the squeeze rule then too.', 'N', 0.0, MAX_GRASP_FORCE))
     contact_confirm: float = field(default=ContactConfig.confirm, metadata=param(
         'A deficit must last this long to be contact.', 's', 1.0e-3, 5.0))
     stall_speed: float = field(default=ContactConfig.stall_speed, metadata=param(
@@ -288,6 +303,7 @@ class CoordinatorConfig:
         return ContactConfig(
             length=self.design.length, ceiling_pressure=self.ceiling_pressure,
             deficit=self.contact_deficit, deficit_fraction=self.contact_deficit_fraction,
+            calibrated_deficit_fraction=self.contact_calibrated_deficit_fraction,
             confirm=self.contact_confirm, tip_stiffness=self.tip_stiffness,
             stall_speed=self.stall_speed, ceiling_confirm=self.ceiling_confirm,
             response_lag=self.sync_lag_start, response_timeout=self.response_timeout)
@@ -461,7 +477,8 @@ class Coordinator:
         force : float, optional
             Contact force per finger to regulate to once both touch, N (from the
             deficit-based estimate); None or 0: ``grasp_force``, and with that 0
-            the squeeze rule.
+            ``calibrated_grasp_force`` once both fingers are calibrated, else the
+            squeeze rule.
         close_angle : float, optional
             Where the fingers close to when they meet nothing, rad (default
             ``close_angle``); reaching it without contact sets :attr:`reached_goal`.
@@ -477,7 +494,10 @@ class Coordinator:
         cfg = self.config
         target = cfg.close_angle if close_angle is None else \
             check_angle(cfg.design, close_angle, 'close angle')
-        force = cfg.grasp_force if force is None or force == 0.0 else force
+        calibrated = all(d.calibrated for d in self.detectors.values())
+        if force is None or force == 0.0:
+            force = cfg.calibrated_grasp_force if calibrated and cfg.grasp_force == 0.0 \
+                else cfg.grasp_force
         try:
             force = float(force)
         except (TypeError, ValueError):
@@ -505,7 +525,8 @@ class Coordinator:
             w.contact_time = w.contact_angle = w.contact_pressure = None
             self.detectors[f].reset_rules()
         self.peak_sync_error = 0.0
-        self._plan(target, self.config.approach_rate_fraction, self.config.approach_speed)
+        speed = cfg.calibrated_approach_speed if calibrated else cfg.approach_speed
+        self._plan(target, cfg.approach_rate_fraction, speed)
         self.hold_since = None
         self.weak_since = None
         self._enter(S.CLOSING, 'closing')

@@ -62,6 +62,10 @@ class GraspResult:
     """The coordinator's estimates at the same moment, N."""
     calibration: str = ''
     """The calibration's verdict before the grasp ('' without one)."""
+    hold_slide: float = math.nan
+    """Largest object movement from where it was at HOLDING, through the hold and lift, m."""
+    detection_delays: tuple = ()
+    """Per finger, from the plant's true contact to the coordinator declaring it, s."""
 
 
 def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObject],
@@ -130,6 +134,7 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
     judge = GraspJudge(obj, start_offset=offset) if obj is not None else None
     hold = _HoldRecord(lift_start=t0 + lift_time, t0=t0)
     started = False
+    declared: List[Optional[float]] = [None] * len(plant.names)
     peak_sync = 0.0
     peak_pressure = 0.0
     n = int(round((max(lift_time, timeout) + lift_duration) / dt))
@@ -139,6 +144,9 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         if coordinator is not None:
             started = _coordinate(coordinator, controllers, meas, t, started, grasp_force)
             hold.update(coordinator, plant, t)
+            for i, f in enumerate(plant.names):
+                if declared[i] is None and coordinator.watch[f].contact:
+                    declared[i] = t
             if coordinator.state in (GripperState.NO_OBJECT, GripperState.FAULT) or \
                     (t - t0 > timeout and hold.t_hold == math.inf):
                 break
@@ -161,7 +169,10 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
         if t >= hold.lift_start + lift_duration:
             break
     result = _result(strategy, obj, plant, coordinator, judge, hold, peak_sync, peak_pressure)
-    return replace(result, calibration=calibration)
+    delays = tuple(d - c if d is not None and c is not None else math.nan
+                   for d, c in zip(declared, plant.contact_times))
+    return replace(result, calibration=calibration, hold_slide=hold.hold_slide,
+                   detection_delays=delays)
 
 
 def calibrate_free(plant: GripperPlant, coordinator: Coordinator,
@@ -275,10 +286,15 @@ class _HoldRecord:
     force_error: float = math.nan
     settled_forces: tuple = ()
     settled_estimates: tuple = ()
+    hold_offset: float = math.nan   # m: the object's offset at HOLDING
+    hold_slide: float = math.nan    # m
 
     def update(self, coordinator: Coordinator, plant: GripperPlant, t: float) -> None:
         if coordinator.state != GripperState.HOLDING:
             return
+        if math.isnan(self.hold_offset):
+            self.hold_offset, self.hold_slide = plant.object_offset, 0.0
+        self.hold_slide = max(self.hold_slide, abs(plant.object_offset - self.hold_offset))
         estimate = tuple(coordinator.contact_force(f) for f in plant.names)
         error = max(abs(e - f) for e, f in zip(estimate, plant.contact_forces))
         self.force_error = error if math.isnan(self.force_error) else max(self.force_error,
