@@ -7,10 +7,11 @@ Grasp success in simulation: open loop vs independent controllers vs the coordin
 Every grasp draws both fingers independently from the Design 1 family (true wn
 and spread, zeta 0.6 +- 0.1, static gain +- 15 %: mismatched fingers) and places
 one of the four objects up to ``--offset-mm`` off centre; the same seeds serve
-the three strategies.  The hold rule (spa_gripper/core/objects.py, fixed
-before any tuning) judges the true forces: pushed out, crushed, slipped, held.
+every strategy, and the default grasp once more after a calibration of the free
+fingers.  The hold rule (spa_gripper/core/sim/objects.py, fixed before any
+tuning) judges the true forces: pushed out, crushed, slipped, held.
 
-Usage: python benchmarks/grasp_success.py [--grasps 200] [--offset-mm 1.0]
+Usage: python benchmarks/grasp_success.py [--grasps 200] [--offset-mm 1.0] [--gain-error 0.15]
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ def main() -> int:
     parser.add_argument('--grasps', type=int, default=200, help='grasps per strategy')
     parser.add_argument('--offset-mm', type=float, default=1.0,
                         help='largest object offset from the centre, mm')
+    parser.add_argument('--gain-error', type=float, default=0.15,
+                        help="half-width of the fingers' relative static-gain error")
     args = parser.parse_args()
     if args.grasps < 4:
         parser.error('--grasps must be >= 4')
@@ -52,7 +55,8 @@ def main() -> int:
     done = 0
     for strategy in STRATEGIES:
         for obj, seed, offset in trials:
-            results[strategy].append(run_grasp(design, pump, obj, strategy, seed, offset))
+            results[strategy].append(run_grasp(design, pump, obj, strategy, seed, offset,
+                                               gain_error=args.gain_error))
             done += 1
             if done % 10 == 0 or done == total:
                 filled = int(30 * done / total)
@@ -63,7 +67,7 @@ def main() -> int:
     calibrated = []
     for k, (obj, seed, offset) in enumerate(trials):
         calibrated.append(run_grasp(design, pump, obj, 'coordinated', seed, offset,
-                                    calibrate=True))
+                                    calibrate=True, gain_error=args.gain_error))
         if (k + 1) % 10 == 0 or k + 1 == len(trials):
             sys.stderr.write(f'\r{" " * 34} {k + 1}/{len(trials)} calibrated      ')
             sys.stderr.flush()
