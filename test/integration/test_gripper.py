@@ -104,11 +104,16 @@ def gripper(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('gripper')
     domain = next_domain_id()
     stack = Stack(domain, tmp)
+    # Where the coordinator keeps its calibrated gains (the calibrate test reads it back).
+    params = tmp / 'coordinator.yaml'
+    params.write_text(f'/spa_gripper/coordinator:\n  ros__parameters:\n'
+                      f'    calibration_file: {tmp / "gains.json"}\n')
     # The sponge: live runs with the tomato have slipped on a loaded machine (the hold
     # force came out ~20 % below the fast simulation's); see the issue 5 note.
     stack.start_plain('bringup', 'bringup', '--object', 'sponge', '--object-offset', '0.0005',
-                      '--seed', '2')
+                      '--seed', '2', '--params-file', str(params))
     arm = Arm(domain)
+    arm.gains_file = tmp / 'gains.json'
     yield stack, arm
     arm.close()
     stack.stop()
@@ -366,6 +371,43 @@ def test_a_double_sigint_ends_every_node_cleanly_with_the_pumps_at_zero(tmp_path
         stack.stop()
 
 
+def test_the_coordinator_starts_with_the_gains_kept_in_its_calibration_file(tmp_path):
+    from spa_gripper.core.grasp.calibration import save_gains
+    from spa_gripper.core.model.presets import load_design
+    nominal = load_design('design1').static_gain
+    kept = {'left': 0.9 * nominal, 'right': 1.1 * nominal}
+    save_gains(str(tmp_path / 'gains.json'), 'design1', kept)
+    save_gains(str(tmp_path / 'other.json'), 'design2', kept)
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    probe = Probe(domain, 'diagnostics')
+    diagnostics = probe.record(DiagnosticArray, '/diagnostics', 50)
+    try:
+        stack.start('coordinator', 'coordinator', '-p',
+                    f'calibration_file:={tmp_path / "gains.json"}')
+        # A file of another design is not used, and says so.
+        stack.start('coordinator_other', 'coordinator', '-r', '__ns:=/other', '-p',
+                    f'calibration_file:={tmp_path / "other.json"}')
+
+        def status(hw: str) -> dict:
+            with probe.lock:
+                found = [st for _, a in diagnostics for st in a.status
+                         if st.name == 'coordinator' and st.hardware_id == hw]
+            return {kv.key: kv.value for kv in found[-1].values} if found else {}
+        probe.wait_for(lambda: status(NS) and status('/other'), 20.0, 'both diagnostics')
+        for f, gain in kept.items():
+            shown = float(status(NS)[f'{f}_static_gain_rad_per_pa'])
+            assert shown == pytest.approx(gain, rel=1e-5)
+            assert status(NS)[f'{f}_calibrated'] == 'True'
+            assert float(status('/other')[f'{f}_static_gain_rad_per_pa']) == \
+                pytest.approx(nominal)
+        probe.wait_for(lambda: "holds design 'design2'" in stack.log('coordinator_other'),
+                       5.0, 'the warning about the other design')
+    finally:
+        probe.close()
+        stack.stop()
+
+
 def test_grasp_holds_the_object_and_release_opens(gripper):
     stack, arm = gripper
     # What the operator reads: bringup says ready once it has seen IDLE on the public state
@@ -483,9 +525,11 @@ def test_sim_reset_puts_the_fingers_and_the_object_back(gripper):
 
 
 def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers(gripper):
+    from spa_gripper.core.grasp.calibration import load_gains
     from spa_gripper.core.model.presets import load_design, load_pump
     from spa_gripper.core.sim.plant import GripperPlant
     _, arm = gripper
+    assert not arm.gains_file.exists()   # nothing accepted yet
     node = arm.probe.node
     calibrate = node.create_client(Trigger, f'{NS}/calibrate')
     place = node.create_client(SetBool, f'{NS}/sim/place')
@@ -503,6 +547,7 @@ def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers
     reply = call(calibrate, Trigger.Request())
     assert not reply.success and 'calibration refused' in reply.message, reply.message
     assert 'something' in reply.message, reply.message
+    assert not arm.gains_file.exists()
     assert arm.state() == 'IDLE'
     t0 = time.monotonic()
     arm.probe.wait_for(lambda: arm.coordinator_status() and arm.diagnostics and
@@ -521,9 +566,11 @@ def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers
                        arm.coordinator_status().get('left_calibrated') == 'True', 3.0,
                        'the calibrated gains on /diagnostics')
     status = arm.coordinator_status()
+    kept = load_gains(str(arm.gains_file), 'design1')   # written once accepted
     for f in ('left', 'right'):
         measured = float(status[f'{f}_static_gain_rad_per_pa'])
         assert measured == pytest.approx(truth[f], rel=0.05), (f, measured, truth[f])
+        assert kept[f] == pytest.approx(measured, rel=1e-5)
     assert call(place, SetBool.Request(data=True)).success
     reply = arm.call('grasp')
     assert reply.success and 'holding' in reply.message, reply.message
