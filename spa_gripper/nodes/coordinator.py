@@ -282,13 +282,15 @@ class CoordinatorNode(Node):
                 # while starting).
                 for f in FINGERS:
                     self.core.reference_listeners(f, self.ref_pubs[f].get_subscription_count())
+            refs = self.core.step(now)
             if self._calibrate_pending and self.core.state == GripperState.IDLE:
+                # Before IDLE is ever published: an arm program that waits for IDLE gets a
+                # calibrated gripper (STARTING, CALIBRATING, then IDLE).
                 self._calibrate_pending = False
                 try:
                     self.core.calibrate(now)
                 except InvalidReferenceError as err:
                     self.get_logger().warning(f'calibrate_on_start refused: {err}')
-            refs = self.core.step(now)
             self._keep_calibration()
             while self.core.refusals:
                 self._refuse(*self.core.refusals.popleft())

@@ -408,6 +408,37 @@ def test_the_coordinator_starts_with_the_gains_kept_in_its_calibration_file(tmp_
         stack.stop()
 
 
+def test_calibrate_on_start_calibrates_before_the_first_idle(tmp_path):
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    probe = Probe(domain, 'arm')
+    states = probe.record(String, f'{NS}/state', _latched(), lambda m: m.data)
+    diagnostics = probe.record(DiagnosticArray, '/diagnostics', 50)
+    try:
+        stack.start('sim_plant', 'sim_plant', '-p', 'seed:=4')
+        for f in ('left', 'right'):
+            _start_controller(stack, f)
+        stack.start('coordinator', 'coordinator', '-p', 'calibrate_on_start:=true')
+        probe.wait_for(lambda: 'IDLE' in _last(states), 60.0, 'state IDLE')
+        seen = [s for s in _last(states) if s != 'STARTING']
+        # Never IDLE before the calibration: an arm that waits for IDLE gets it calibrated.
+        assert seen[:2] == ['CALIBRATING', 'IDLE'], seen
+        t0 = time.monotonic()
+
+        def calibrated() -> bool:
+            with probe.lock:
+                found = [st for t, a in diagnostics if t > t0 for st in a.status
+                         if st.name == 'coordinator']
+            values = {kv.key: kv.value for kv in found[-1].values} if found else {}
+            return values.get('left_calibrated') == 'True' and \
+                values.get('right_calibrated') == 'True'
+        probe.wait_for(calibrated, 3.0, 'both fingers calibrated on /diagnostics')
+        assert 'calibrated: left' in stack.log('coordinator')
+    finally:
+        probe.close()
+        stack.stop()
+
+
 def test_grasp_holds_the_object_and_release_opens(gripper):
     stack, arm = gripper
     # What the operator reads: bringup says ready once it has seen IDLE on the public state

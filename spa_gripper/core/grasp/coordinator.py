@@ -1247,8 +1247,8 @@ COORDINATOR_NODE_PARAMETERS = (
     ParameterSpec('calibration_timeout', 'double', 20.0, 's', 'A calibrate service call '
                   'answers by then at the latest.', 0.1, 300.0),
     ParameterSpec('calibrate_on_start', 'bool', False, '', 'Run the calibration move once, '
-                  'when the gripper is first ready (nothing may be between the fingers).',
-                  read_only=True),
+                  'when the gripper is first ready, before it reports IDLE (STARTING, '
+                  'CALIBRATING, IDLE; nothing may be between the fingers).', read_only=True),
     ParameterSpec('calibration_file', 'string', '', '', 'JSON file of the per-finger static '
                   'gains: read at start (when its design is this one), written after each '
                   "accepted calibration; empty: none (the design's gains until a calibration).",
