@@ -144,6 +144,9 @@ class CoordinatorNode(Node):
                                      lambda m, f=f: self._on_pressure(f, m),
                                      qos_profile_sensor_data)
         self.create_subscription(Float64, 'command', self._on_command, RELIABLE)
+        # Here, not beside grasp and release: their waiting callbacks would queue a stop.
+        self.create_service(Trigger, 'stop', self._on_stop)
+        self.create_service(Trigger, 'recover', self._on_recover)
         self.create_subscription(JointState, 'joint_commands', self._on_joint_commands, RELIABLE)
         self.actions: Optional['CoordinatorActions'] = None   # set by the actions helper
         self._joint_goal: Optional[float] = None    # the last joint_commands position started
@@ -196,6 +199,23 @@ class CoordinatorNode(Node):
         # Only the fact matters: the controller is alive and acting on samples.
         with self.changed:   # every access to the core holds the lock (services, actions)
             self.core.controller_output(finger, time.monotonic())
+
+    def _on_stop(self, request, response):
+        with self.changed:
+            self.core.stop(time.monotonic())
+            response.success, response.message = True, self.core.message
+            self.changed.notify_all()
+        return response
+
+    def _on_recover(self, request, response):
+        with self.changed:
+            try:
+                self.core.recover(time.monotonic())
+                response.success, response.message = True, self.core.message
+            except InvalidReferenceError as err:
+                response.success, response.message = False, str(err)
+            self.changed.notify_all()
+        return response
 
     def _on_command(self, msg: Float64) -> None:
         # A short spell (a controller STALE, a sample gap) defers the command: the loop
@@ -389,12 +409,14 @@ class CoordinatorNode(Node):
 
 class CoordinatorServices(Node):
     """
-    The grasp, release and stop services, on a node and an executor thread of their own.
+    The grasp, release and calibrate services, on a node and an executor thread of their own.
 
-    grasp and release answer when the operation is over, so their callbacks wait;
-    waiting in the control node's executor would stall its measurements and loop,
-    and rclpy's MultiThreadedExecutor costs most of a core.  Two single-threaded
-    executors, one per node, cost little; they share the core under one lock.
+    They answer when the operation is over, so their callbacks wait; waiting in the
+    control node's executor would stall its measurements and loop, and rclpy's
+    MultiThreadedExecutor costs most of a core.  Two single-threaded executors, one per
+    node, cost little; they share the core under one lock.  ``stop`` and ``recover``
+    answer at once and live on the control node: here a waiting grasp would hold a stop
+    back until it ended.
     """
 
     def __init__(self, control: CoordinatorNode) -> None:
@@ -402,8 +424,6 @@ class CoordinatorServices(Node):
         self.control = control
         self.create_service(Trigger, 'grasp', self._grasp)
         self.create_service(Trigger, 'release', self._release)
-        self.create_service(Trigger, 'stop', self._stop)
-        self.create_service(Trigger, 'recover', self._recover)
         self.create_service(Trigger, 'calibrate', self._calibrate)
 
     def _run_until_done(self, start, busy: tuple, timeout: float, response):
@@ -454,24 +474,16 @@ class CoordinatorServices(Node):
 
     def _calibrate(self, request, response):
         c = self.control
-        return self._run_until_done(c.core.calibrate, (GripperState.CALIBRATING,),
-                                    c.calibration_timeout, response)
-
-    def _recover(self, request, response):
-        with self.control.changed:
-            try:
-                self.control.core.recover(time.monotonic())
-                response.success, response.message = True, self.control.core.message
-            except InvalidReferenceError as err:
-                response.success, response.message = False, str(err)
-            self.control.changed.notify_all()
-        return response
-
-    def _stop(self, request, response):
-        with self.control.changed:
-            self.control.core.stop(time.monotonic())
-            response.success, response.message = True, self.control.core.message
-            self.control.changed.notify_all()
+        with c.changed:
+            before = c.core.calibration_result
+        response = self._run_until_done(c.core.calibrate, (GripperState.CALIBRATING,),
+                                        c.calibration_timeout, response)
+        with c.changed:
+            result = c.core.calibration_result
+            if response.success and (result is before or not result.accepted):
+                # Ended by something else (a stop, a command): no gains were measured.
+                response.success = False
+                response.message = f'calibration did not finish: {response.message}'
         return response
 
 

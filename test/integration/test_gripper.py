@@ -585,6 +585,18 @@ def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers
                        arm.diagnostics[-1][0] > t0 + 0.1, 3.0, 'diagnostics')
     status = arm.coordinator_status()
     assert status['left_calibrated'] == 'False' and status['right_calibrated'] == 'False'
+    # A stop in the middle ends it: the call fails, no gains.
+    future = calibrate.call_async(Trigger.Request())
+    arm.probe.wait_for(lambda: arm.state() == 'CALIBRATING', 5.0, 'state CALIBRATING')
+    asked = time.monotonic()
+    assert arm.call('stop').success
+    # At once, while the calibrate call still waits (on the service node's executor, a
+    # stop used to queue behind it and answer only when the calibration had ended).
+    assert time.monotonic() - asked < 1.0
+    arm.probe.wait_for(future.done, 10.0, 'the interrupted calibrate to answer')
+    reply = future.result()
+    assert not reply.success and 'did not finish' in reply.message, reply.message
+    assert arm.call('release').success
     # The sponge taken away: the free fingers are measured, within 5 % of the plant's truth.
     assert call(place, SetBool.Request(data=False)).success
     began = time.monotonic()
