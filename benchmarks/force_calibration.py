@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import random
 import sys
 import time
 
 from spa_gripper.core.model.presets import load_design, load_pump
-from spa_gripper.core.sim.grasp_trials import percentile, run_grasp, safe_grasp_force
+from spa_gripper.core.sim.grasp_trials import (
+    percentile, run_grasp, safe_grasp_force, seeded_trials)
 from spa_gripper.core.sim.objects import OBJECTS
 
 FAMILIES = (0.15, 0.30)
@@ -47,11 +47,7 @@ def main() -> int:
         parser.error(f'--grasps must be >= {len(OBJECTS)}')
     design, pump = load_design(args.design), load_pump()
     objects = list(OBJECTS.values())
-    trials = []
-    for k in range(args.grasps):
-        rng = random.Random(20_000 + k)
-        trials.append((objects[k % len(objects)], 20_000 + k,
-                       rng.uniform(-args.offset_mm, args.offset_mm) * 1e-3))
+    trials = seeded_trials(objects, args.grasps, 20_000, args.offset_mm)
     total = len(FAMILIES) * 2 * len(trials)
     done = 0
     started = time.perf_counter()

@@ -19,13 +19,12 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 import math
-import random
 import sys
 import time
 
 from spa_gripper.core.model.presets import load_design, load_pump
 from spa_gripper.core.sim.grasp_trials import (
-    percentile, run_grasp, safe_grasp_force, STRATEGIES, summarize_grasps)
+    percentile, run_grasp, safe_grasp_force, seeded_trials, STRATEGIES, summarize_grasps)
 from spa_gripper.core.sim.objects import OBJECTS
 
 PAPER = {'open_loop': 0.675, 'coordinated': 0.925}
@@ -44,11 +43,7 @@ def main() -> int:
         parser.error('--grasps must be >= 4')
     design, pump = load_design('design1'), load_pump()
     objects = list(OBJECTS.values())
-    trials = []
-    for k in range(args.grasps):
-        rng = random.Random(10_000 + k)
-        trials.append((objects[k % len(objects)], 10_000 + k,
-                       rng.uniform(-args.offset_mm, args.offset_mm) * 1e-3))
+    trials = seeded_trials(objects, args.grasps, 10_000, args.offset_mm)
     results = {s: [] for s in STRATEGIES}
     total = args.grasps * len(STRATEGIES)
     started = time.perf_counter()

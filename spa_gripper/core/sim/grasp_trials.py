@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
+import random
 from typing import Dict, List, Optional
 
 import numpy as np
@@ -323,6 +324,22 @@ def _result(strategy: str, obj: Optional[GraspObject], plant: GripperPlant,
                        judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0,
                        message, hold.holding_forces, hold.estimated_forces, hold.force_error,
                        hold.settled_forces, hold.settled_estimates)
+
+
+def seeded_trials(objects: List[GraspObject], count: int, first_seed: int,
+                  offset_mm: float) -> List[tuple]:
+    """
+    Return ``count`` benchmark trials (object, seed, offset m): the objects in turn.
+
+    Trial k has seed ``first_seed + k`` and an offset uniform within +-``offset_mm`` mm
+    drawn from ``random.Random(seed)``: the same trials in every benchmark that asks.
+    """
+    trials = []
+    for k in range(count):
+        rng = random.Random(first_seed + k)
+        trials.append((objects[k % len(objects)], first_seed + k,
+                       rng.uniform(-offset_mm, offset_mm) * 1e-3))
+    return trials
 
 
 def safe_grasp_force(obj: GraspObject) -> float:
