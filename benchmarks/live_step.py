@@ -188,7 +188,9 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
             d = loops.get(f, {})
             print(f'    [{design_name} {seed} {f}] loop {d.get("loop_rate_hz")} Hz, steps '
                   f'+{int(d.get("steps", 0)) - steps0[f]} in ~{RECORD + 1.1:.1f} s, step period '
-                  f'p99 {d.get("step_period_p99_s")} max {d.get("step_period_max_s")} s; '
+                  f'p99 {d.get("step_period_p99_s")} max {d.get("step_period_max_s")} s, '
+                  f'late commands {d.get("late_commands")}, plans off the loop '
+                  f'{d.get("plans_off_loop")} (longest wait {d.get("plan_wait_max_s")} s); '
                   f'joint_states received {len(rows)}', file=sys.stderr)
         d = loops.get('sim_plant', {})
         print(f'    [{design_name} {seed}] sim_plant: command latency after the sample p50 '
@@ -213,13 +215,14 @@ def replay_live(design_name: str, seed: int, timing: Path, sent: float,
     config = controller_config_from_values(load_design(design_name), load_pump(), overrides)
     sent_at = sent - log.epoch   # the setpoint sent, in plant time (one monotonic clock)
     # Which sample each controller first planned on is not logged (DDS delivers the
-    # setpoint a millisecond or two after it is sent, before or after the next sample): of
-    # the first three samples from then, the one whose replayed commands match the live
-    # ones best over the move's first 0.2 s.
+    # setpoint a millisecond or two after it is sent, before or after the next sample, and
+    # a plan made off the loop is adopted one to three periods later): of the first five
+    # samples from then, the one whose replayed commands match the live ones best over the
+    # move's first 0.2 s.
     first = int(np.searchsorted(log.samples, sent_at))
     out: Dict[str, float] = {}
     best: Dict[str, float] = {}
-    for k in range(first, min(first + 3, log.samples.size)):
+    for k in range(first, min(first + 5, log.samples.size)):
         onset = float(log.samples[k])
         plant = twin_plant(design_name, seed, motor_lag, gain_scale)
         controllers = {f: FingerController(config) for f in FINGERS}

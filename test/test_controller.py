@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The production controller against the truth plant, faster than real time."""
 
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 import math
 
 import numpy as np
@@ -409,3 +410,111 @@ def test_lost_samples_are_made_up_for(designs, pump):
         lossy, controller = _step_with_lost_samples(design, pump, seed, 0.1)
         assert controller.missed_periods > 30
         assert lossy <= clean + 0.1
+
+
+class HeldPlanner(Executor):
+    """A planner that finishes its plans when the test says: a thread as slow as wanted."""
+
+    def __init__(self, fail: bool = False) -> None:
+        self.queue = []
+        self.fail = fail
+
+    def submit(self, fn, *args, **kwargs) -> Future:
+        future = Future()
+        self.queue.append((future, fn, args, kwargs))
+        return future
+
+    def finish(self) -> None:
+        for future, fn, args, kwargs in self.queue:
+            if self.fail:
+                future.set_exception(RuntimeError('planner broke'))
+            else:
+                future.set_result(fn(*args, **kwargs))
+        self.queue.clear()
+
+
+def test_a_plan_off_the_loop_never_holds_a_step(designs, pump):
+    # While the planner works, every step returns a command on the reference in force
+    # (at rest at 0 rad); the move starts when a step adopts the plan, and it is the move
+    # that planning inside the call at that time gives.
+    d = designs['design4']
+    planner = HeldPlanner()
+    ctrl = FingerController(ControllerConfig(d, pump), planner)
+    inline = FingerController(ControllerConfig(d, pump))
+    for c in (ctrl, inline):
+        c.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(math.pi / 2, 0.01)
+    assert len(planner.queue) == 1
+    for k in range(2, 6):
+        assert math.isfinite(ctrl.step(0.0, 0.0, 0.01 * k))
+        assert ctrl.mode.name != 'PLANNED_MOVE' and ctrl.reference.position == 0.0
+    planner.finish()
+    inline.set_setpoint(math.pi / 2, 0.06)
+    ctrl.step(0.0, 0.0, 0.06)
+    assert ctrl.mode.name == 'PLANNED_MOVE' and ctrl.move.t0 == pytest.approx(0.06)
+    assert ctrl.move.duration == pytest.approx(inline.move.duration)
+    for s in np.linspace(0.0, ctrl.move.duration, 7):
+        assert ctrl.move.sample(0.06 + s).position == pytest.approx(
+            inline.move.sample(0.06 + s).position, abs=1e-12)
+    assert ctrl.plans_off_loop == 1 and ctrl.plan_wait == pytest.approx(0.05)
+
+
+def test_a_newer_reference_supersedes_a_plan_under_way(designs, pump):
+    d = designs['design1']
+    planner = HeldPlanner()
+    ctrl = FingerController(ControllerConfig(d, pump), planner)
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(math.radians(60.0), 0.01)
+    ctrl.set_setpoint(math.radians(30.0), 0.02)
+    ctrl.set_pressure_hold(10e3, 0.03)
+    planner.finish()
+    ctrl.step(0.0, 0.0, 0.04)
+    assert ctrl.mode.name == 'PRESSURE_HOLD' and ctrl.plans_off_loop == 0
+    ctrl.set_setpoint(math.radians(60.0), 0.05)
+    ctrl.set_setpoint(math.radians(30.0), 0.06)
+    planner.finish()
+    ctrl.step(0.0, 0.0, 0.07)
+    assert ctrl.move.target == pytest.approx(math.radians(30.0))
+
+
+def test_an_outage_plans_a_pending_setpoint_again_from_the_finger(designs, pump):
+    # A setpoint still being planned when the measurements went stale is planned anew at
+    # the first fresh sample, from where the finger is then.
+    d = designs['design1']
+    planner = HeldPlanner()
+    ctrl = FingerController(ControllerConfig(d, pump), planner)
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(math.radians(60.0), 0.01)
+    ctrl.reset()
+    planner.finish()   # the old plan: dropped
+    ctrl.step(math.radians(5.0), 2e3, 1.0)
+    assert ctrl.mode.name == 'PENDING_SETPOINT' and len(planner.queue) == 1
+    planner.finish()
+    ctrl.step(math.radians(5.0), 2e3, 1.01)
+    assert ctrl.mode.name == 'PLANNED_MOVE'
+    assert ctrl.move.sample(ctrl.move.t0).position == pytest.approx(math.radians(5.0))
+    assert ctrl.move.target == pytest.approx(math.radians(60.0))
+
+
+def test_a_plan_that_fails_keeps_the_reference_in_force(designs, pump):
+    planner = HeldPlanner(fail=True)
+    ctrl = FingerController(ControllerConfig(designs['design1'], pump), planner)
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(math.radians(60.0), 0.01)
+    planner.finish()
+    assert math.isfinite(ctrl.step(0.0, 0.0, 0.02))
+    assert ctrl.plan_failures == 1 and 'planner broke' in ctrl.last_plan_failure
+    assert ctrl.reference.position == 0.0
+
+
+def test_a_thread_planned_step_settles_like_one_planned_inline(designs, pump):
+    # The node's planner (a one-thread pool): however many periods the plan takes to be
+    # adopted (the simulation runs faster than the thread), the step lands on 90 deg.
+    d = designs['design1']
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        plant = GripperPlant(d, pump, ('left',), seed=1)
+        ctrl = FingerController(ControllerConfig(d, pump), pool)
+        trace = simulate(plant, {'left': ctrl}, 8.0,
+                         lambda t: 0.0 if t < 0.5 else math.pi / 2)['left']
+    assert ctrl.plans_off_loop == 1
+    assert abs(math.degrees(step_metrics(trace, math.pi / 2, 0.5).final) - 90.0) < 0.5

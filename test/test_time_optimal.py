@@ -2,11 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """The time-optimal step under the pump's isothermal rate limit (ROS-free)."""
 
+from dataclasses import replace
 import math
 
 import numpy as np
 import pytest
-from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
+from spa_gripper.core.control.finger_controller import ControllerConfig
+from spa_gripper.core.control.time_optimal import opening_bound, PumpLimits, time_optimal_step
 from spa_gripper.core.control.trajectory import minimum_settling_time
 from spa_gripper.core.model.pump import PumpGain
 
@@ -98,3 +100,44 @@ def test_bad_arguments_are_refused(design2_step, kwargs):
     target = args.pop('target')
     with pytest.raises(ValueError):
         time_optimal_step(bending, target, limits, **args)
+
+
+def _free_return_entry(model, start: float, band: float) -> float:
+    """When the unforced finger (P = 0 from rest at ``start``) first enters the band, s."""
+    wn, zeta = model.omega_n, model.damping_ratio
+    wd = wn * math.sqrt(1.0 - zeta ** 2)
+    t = np.arange(0.0, 10.0, 1e-4)
+    theta = start * np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    return float(t[np.argmax(np.abs(theta) < band * start)])
+
+
+def test_an_opening_with_no_pump_limit_is_the_passive_return(designs, pump):
+    # With P free in [0, ceiling], nothing opens faster than venting at once (every P >= 0
+    # pushes the finger closed while it falls), and braking with P > 0 then holds it in
+    # the band: the bound is the free response's first entry into the band.
+    for name in ('design1', 'design4'):
+        model = ControllerConfig(designs[name], pump).model.bending
+        bound = opening_bound(model, math.radians(60.0), 0.0, 100e3, dt=0.005)
+        assert bound == pytest.approx(_free_return_entry(model, math.radians(60.0), 0.02),
+                                      abs=0.006)
+
+
+def test_the_pump_and_a_vacuum_move_the_opening_bound_the_right_way(designs, pump):
+    design = designs['design1']
+    model = ControllerConfig(design, pump).model.bending
+    limits = PumpLimits(pump, design.chamber_volume, design.safe_pressure)
+    start = math.radians(60.0)
+    free = opening_bound(model, start, 0.0, 100e3)
+    vent = opening_bound(model, start, 0.0, 100e3, limits)
+    vacuum = opening_bound(model, start, -20e3, 100e3, limits)
+    slow = opening_bound(model, start, 0.0, 100e3, replace(limits, motor_speed_fraction=0.3))
+    assert free < vent < slow      # a rate limit costs time, a slower motor more
+    assert vacuum < vent           # pulling below ambient opens faster
+
+
+def test_opening_bound_refuses_bad_arguments(designs, pump):
+    model = ControllerConfig(designs['design1'], pump).model.bending
+    with pytest.raises(ValueError):
+        opening_bound(model, 0.0, 0.0, 100e3)
+    with pytest.raises(ValueError):
+        opening_bound(model, 1.0, 5e3, 100e3)

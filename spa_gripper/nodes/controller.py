@@ -35,8 +35,10 @@ At start (and on every accepted parameter change) the robust-stability test
 from __future__ import annotations
 
 import collections
+from concurrent.futures import ThreadPoolExecutor
 import copy
 import math
+import sys
 import time
 from typing import Any, Deque, Dict, List, Optional, Tuple
 
@@ -63,6 +65,9 @@ from spa_gripper.nodes.messages import (
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
+
+PLANNER_SWITCH_INTERVAL = 0.001
+"""s: how long the interpreter lets the planner thread run before the loop may take over."""
 
 SPEC = NodeParameters('controller', CONTROLLER_NODE_PARAMETERS[:1] + PRESET_PARAMETERS +
                       CONTROLLER_PARAMETERS + CONTROLLER_NODE_PARAMETERS[1:] +
@@ -112,6 +117,12 @@ class ControllerNode(Node):
         self.on_failure = OnFailure(self.values['robustness.on_failure'])
         self.prefix = check_prefix(self.values['prefix'])
         self.robust: Optional[RobustCheck] = None
+        self.planner: Optional[ThreadPoolExecutor] = None
+        if self.values['plan_off_loop']:
+            self.planner = ThreadPoolExecutor(max_workers=1, thread_name_prefix='planner')
+            # The sample callback waits for the planner thread's GIL at most this long
+            # (Python's default, 5 ms, is half a control period).
+            sys.setswitchinterval(PLANNER_SWITCH_INTERVAL)
         self.controller = self._build(self.values, None)
         self.pressure: Optional[float] = None
         self.pressure_time = -math.inf
@@ -165,7 +176,8 @@ class ControllerNode(Node):
         With ``current`` the new one is ``current.retuned(...)``: every state carries over.
         """
         config = controller_config_from_values(self.design, self.pump, values)
-        controller = FingerController(config) if current is None else current.retuned(config)
+        controller = FingerController(config, self.planner) if current is None else \
+            current.retuned(config)
         if self.weight is not None:
             result = robust_check_cached(controller.gains, self.weight)
             if not result.passed:
@@ -344,6 +356,8 @@ class ControllerNode(Node):
             self.pub.wait_for_all_acked(Duration(seconds=0.3))
         except Exception as err:  # noqa: B902 - a dead context must not hide the teardown
             self.get_logger().warning(f'could not send the final zero command: {err}')
+        if self.planner is not None:
+            self.planner.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
     def _diagnostics(self) -> None:
@@ -375,6 +389,8 @@ class ControllerNode(Node):
             'motor_lag_estimate_std_s': c.lag_estimate.spread,
             'feedforward_lead_s': c.feedforward_lead,
             'late_commands': c.late_commands, 'missed_periods': c.missed_periods,
+            'plans_off_loop': c.plans_off_loop, 'plan_wait_max_s': c.plan_wait,
+            'plan_failures': c.plan_failures, 'last_plan_failure': c.last_plan_failure,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
             'own_stalls': self.own_stalls, 'stale_events': self.stale_events,

@@ -26,6 +26,8 @@ coordinator's streamed reference (``follow``), or a held pressure (force control
 
 from __future__ import annotations
 
+from concurrent.futures import Executor, Future
+import dataclasses
 from dataclasses import dataclass, field
 import enum
 import math
@@ -343,6 +345,78 @@ def _swings_past(angles: np.ndarray, start: float, target: float,
                 angles.min() < min(start, target) - margin)
 
 
+@dataclass(frozen=True)
+class PlanRequest:
+    """
+    What a move is planned from: everything :func:`plan_request` reads of the controller.
+
+    Attributes
+    ----------
+    angle : float
+        Target, rad.
+    t : float
+        When it was asked for (the move's start), s.
+    start : ReferencePoint
+        The reference in force then.
+    replan : ReplanReason or None
+        Why a move under way is planned again (None: a new setpoint).
+    fraction : float
+        Share of the motor's top speed the plan may use.
+    ratio : float
+        The finger's static-gain ratio then (the plan runs in effective pressure).
+    shaped : bool
+        Whether a shaped move is tried first.
+
+    """
+
+    angle: float
+    t: float
+    start: ReferencePoint
+    replan: Optional[ReplanReason]
+    fraction: float
+    ratio: float
+    shaped: bool
+
+
+PlannedProfile = Tuple[Union[ShapedMove, SmoothMove], np.ndarray, np.ndarray, float]
+"""A planned move with its reference angle (rad) and feedforward pressure (Pa) on a grid, and
+the grid's step (s)."""
+
+
+def plan_request(bending: BendingModel, pump_gain: PumpGain, config: ControllerConfig,
+                 request: PlanRequest) -> Optional[PlannedProfile]:
+    """
+    Plan the move ``request`` asks for: shaped where one fits, else smooth.
+
+    Pure (reads nothing but its arguments), so a planner thread may run it while the loop
+    goes on.  Returns None for a replan whose target the learnt gain reads out of reach
+    (the move under way then stands).
+    """
+    g = request.ratio
+    full_speed = request.fraction * config.pump.max_motor_speed
+    # Planned in effective pressure (see FingerController): g P for the ratio g, so the
+    # ceiling is g times the true one and the isothermal rate limit
+    # c (p_atm + P)^2 becomes (c / g) (g p_atm + P_eff)^2.
+
+    def rate(effective: float) -> float:
+        return g * full_speed * pump_gain.gain(effective / g)
+
+    cap = g * config.pressure_ceiling * PLAN_CEILING_SHARE   # the plan's ceiling, effective Pa
+    angle, t, start = request.angle, request.t, request.start
+    move = plan_shaped_move(bending, t, start, angle, cap,
+                            full_speed * pump_gain.rate_coefficient / g,
+                            g * config.pump.atmospheric_pressure) if request.shaped else None
+    if move is None and request.replan is not None and angle / bending.static_gain > cap:
+        # The learnt gain, early in a first move, may read the target out of reach (it
+        # is biased low then): the move under way stands, and a later step, on a gain
+        # learnt further, may try again.  (A smooth move instead crept toward a 90 deg
+        # target for 20 s, unreported: sweep seed 9.)
+        return None
+    if move is None:
+        move = plan_move(bending, t, start, angle, cap, rate, min_pressure=0.0)
+    return (move, *_move_profile(bending, move))
+
+
 class FingerController:
     """
     Production controller of one finger (discrete LQI + Kalman + limits).
@@ -351,6 +425,9 @@ class FingerController:
     ----------
     config : ControllerConfig
         Frozen configuration; the design is checked at construction.
+    planner : concurrent.futures.Executor, optional
+        Where moves are planned (a node passes a one-thread pool, so a plan of 10-20 ms
+        never holds its loop); None plans inside the call that asks (the simulations).
 
     Raises
     ------
@@ -359,8 +436,15 @@ class FingerController:
 
     """
 
-    def __init__(self, config: ControllerConfig) -> None:
+    def __init__(self, config: ControllerConfig, planner: Optional[Executor] = None) -> None:
         self.config = config
+        self.planner = planner
+        # A move being planned off the loop: its request and the planner's future.
+        self._pending_plan: Optional[Tuple[PlanRequest, Future]] = None
+        self.plans_off_loop = 0   # moves planned by the planner and adopted
+        self.plan_wait = 0.0      # the longest a move waited for its plan, s
+        self.plan_failures = 0    # plans that raised in the planner (the move in force stood)
+        self.last_plan_failure = ''
         model = config.model
         self.gains = production_gains_cached(model, config.dt, config.weights, config.noise,
                                              config.min_stability_margin)
@@ -457,9 +541,11 @@ class FingerController:
         """
         if config.design != self.config.design or config.pump != self.config.pump:
             raise ValueError('a retuned controller must keep the design and the pump')
-        new = FingerController(config)
+        new = FingerController(config, self.planner)
         new._enter(self.mode, self.move, self.streamed, self.hold_pressure,
                    self._pending_setpoint)
+        new._pending_plan = self._pending_plan
+        new.plans_off_loop, new.plan_wait = self.plans_off_loop, self.plan_wait
         new._last_stream_pressure = self._last_stream_pressure
         new.reference = self.reference
         new.integral = self.integral
@@ -500,6 +586,7 @@ class FingerController:
 
         """
         angle = check_angle(self.config.design, angle, 'setpoint')
+        self._pending_plan = None   # a plan still under way is for an older setpoint
         if not self.estimator.initialised:
             self._enter(ControlMode.PENDING_SETPOINT, pending=angle)
             return
@@ -515,34 +602,47 @@ class FingerController:
         return cfg.plan_rate_fraction
 
     def _plan(self, angle: float, t: float, replan: Optional[ReplanReason] = None) -> None:
+        """
+        Plan a move from the reference in force to ``angle`` (rad) at ``t`` (s).
+
+        Without a planner the move is adopted at once; with one (a thread, see
+        ``__init__``) it is planned there and adopted by the first :meth:`step` after it
+        is ready, while the loop runs on the reference in force.
+        """
         cfg = self.config
-        start = self.reference
         fraction = self.plan_rate_fraction
-        full_speed = fraction * cfg.pump.max_motor_speed
-        # Planned in effective pressure (see __init__): g P for the ratio g, so the
-        # ceiling is g times the true one and the isothermal rate limit
-        # c (p_atm + P)^2 becomes (c / g) (g p_atm + P_eff)^2.
-        g = self._ratio
-
-        def rate(effective: float) -> float:
-            return g * full_speed * self.pump_gain.gain(effective / g)
-
-        cap = g * cfg.pressure_ceiling * PLAN_CEILING_SHARE   # the plan's ceiling, effective Pa
         shaped = cfg.reference_profile == 'shaped' or (
-            cfg.reference_profile == 'shaped_falls' and angle < start.position)
-        move = plan_shaped_move(self.bending, t, start, angle, cap,
-                                full_speed * self.pump_gain.rate_coefficient / g,
-                                g * cfg.pump.atmospheric_pressure) if shaped else None
-        if move is None and replan is not None and angle / self.bending.static_gain > cap:
-            # The learnt gain, early in a first move, may read the target out of reach (it
-            # is biased low then): the move under way stands, and a later step, on a gain
-            # learnt further, may try again.  (A smooth move instead crept toward a 90 deg
-            # target for 20 s, unreported: sweep seed 9.)
+            cfg.reference_profile == 'shaped_falls' and angle < self.reference.position)
+        request = PlanRequest(angle, t, self.reference, replan, fraction, self._ratio, shaped)
+        if self.planner is None:
+            self._adopt(request, plan_request(self.bending, self.pump_gain, cfg, request), t)
             return
-        if move is None:
-            move = plan_move(self.bending, t, start, angle, cap, rate, min_pressure=0.0)
-        angles, pressures, step = _move_profile(self.bending, move)
-        if replan is not None and _swings_past(angles, start.position, angle):
+        self._pending_plan = (request, self.planner.submit(
+            plan_request, self.bending, self.pump_gain, cfg, request))
+
+    def _take_plan(self, t: float) -> None:
+        """Adopt a plan the planner has finished (its request still the latest)."""
+        request, future = self._pending_plan
+        if not future.done():
+            return
+        self._pending_plan = None
+        self.plans_off_loop += 1
+        self.plan_wait = max(self.plan_wait, t - request.t)
+        try:
+            plan = future.result()
+        except Exception as err:   # noqa: B902 (any planner failure keeps the move in force)
+            self.plan_failures += 1
+            self.last_plan_failure = f'{type(err).__name__}: {err}'
+            return
+        self._adopt(request, plan, t)
+
+    def _adopt(self, request: PlanRequest, plan: Optional[PlannedProfile], t: float) -> None:
+        """Enter the planned move of ``request`` at ``t`` (s), or keep the one under way."""
+        replan = request.replan
+        if plan is None:
+            return   # a replan that found no move: the one under way stands
+        move, angles, pressures, step = plan
+        if replan is not None and _swings_past(angles, request.start.position, request.angle):
             # From a reference moving fast, a slower move may find no shaped profile, and
             # the smooth one that fits swings past the target (robustness sweep seeds 19,
             # 21, 26: a 60 deg move replanned for a slow motor rose to 68-90 deg, 13-49 %
@@ -553,8 +653,11 @@ class FingerController:
             if self._replan_attempts >= MAX_REPLAN_ATTEMPTS:
                 self._mark_replanned(replan)
             return
+        if t > request.t and request.start.at_rest:
+            # Planned from rest while the loop held it: the move starts when adopted.
+            move = dataclasses.replace(move, t0=t)
         self._enter(ControlMode.PLANNED_MOVE, move=move)
-        self._planned_fraction = fraction
+        self._planned_fraction = request.fraction
         if replan is None:
             self._replanned = self._replanned_weak = False
             self._replan_attempts = 0
@@ -585,7 +688,7 @@ class FingerController:
         :data:`REPLAN_BEFORE` of the move's clock (later, the brake is already on).
         """
         move = self.move
-        if self.move_clock >= REPLAN_BEFORE * move.duration:
+        if self.move_clock >= REPLAN_BEFORE * move.duration or self._pending_plan is not None:
             return
         if not self._replanned and self._planned_fraction is not None and \
                 self.plan_rate_fraction < self._planned_fraction:
@@ -615,6 +718,7 @@ class FingerController:
         velocity = check_finite(velocity, 'reference velocity', REFERENCE_SPEED_LIMIT)
         acceleration = check_finite(acceleration, 'reference acceleration',
                                     REFERENCE_ACCELERATION_LIMIT)
+        self._pending_plan = None
         self._enter(ControlMode.STREAMED,
                     streamed=ReferencePoint(position, velocity, acceleration))
 
@@ -631,6 +735,7 @@ class FingerController:
         pressure = check_finite(pressure, 'hold pressure', self.config.pressure_ceiling)
         if pressure < 0.0:
             raise InvalidReferenceError(f'hold pressure must be >= 0 Pa, got {pressure}')
+        self._pending_plan = None
         self._enter(ControlMode.PRESSURE_HOLD, hold_pressure=pressure)
 
     def follow(self, reference: FingerReference, t: float) -> None:
@@ -662,6 +767,13 @@ class FingerController:
     # -- the loop ----------------------------------------------------------------------
     def reset(self) -> None:
         """Restart estimation after a measurement outage (the integrator is kept)."""
+        if self._pending_plan is not None:
+            # Planned from before the outage: a setpoint is planned again, from where the
+            # finger is, at the first step; a replan is dropped (the move under way stands).
+            request, _ = self._pending_plan
+            self._pending_plan = None
+            if request.replan is None:
+                self._enter(ControlMode.PENDING_SETPOINT, pending=request.angle)
         self.estimator.initialised = False
         self.gain_estimate.restart()
         self.lag_estimate.restart()
@@ -717,6 +829,8 @@ class FingerController:
                 self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
             if self.mode == ControlMode.PENDING_SETPOINT:
                 self._plan(self._pending_setpoint, t)
+        if self._pending_plan is not None:
+            self._take_plan(t)
         if self.mode == ControlMode.PRESSURE_HOLD:
             # Force control: a first-order pressure servo (time constant HOLD_TIME_CONSTANT);
             # the reference follows the finger so that leaving the hold is bumpless.
@@ -976,5 +1090,9 @@ CONTROLLER_NODE_PARAMETERS = (
                   choices=FINGERS, read_only=True),
     ParameterSpec('stale_periods', 'int', 5, 'periods', 'Measurements older than this many '
                   'control periods stop the pump (STALE).', 1, 100),
+    ParameterSpec('plan_off_loop', 'bool', True, '', 'Plan setpoint moves in a thread of '
+                  'their own: the loop runs on the reference in force until the plan is '
+                  'ready (false: planned inside the callback, which holds the loop 10-20 ms).',
+                  read_only=True),
 )
 """The controller node's own parameters (besides the config's and the robustness check's)."""

@@ -389,3 +389,124 @@ def time_optimal_step(model: BendingModel, target: float, limits: PumpLimits,
     speed = (1.0 / p_abs[:-1] - 1.0 / p_abs[1:]) / (limits.rate_coefficient * dt)
     ratio = float(np.max(np.abs(speed)) / limits.max_motor_speed)
     return TimeOptimalStep(n * dt, relaxed_n * dt, time, pressure, angle, speed, ratio, rounds)
+
+
+def opening_bound(model: BendingModel, start: float, floor: float, ceiling: float,
+                  limits: Optional[PumpLimits] = None, dt: float = 0.01, band: float = 0.02,
+                  hold: float = 2.0, horizon: float = 8.0) -> float:
+    """
+    Shortest ``band`` settling of an opening from rest at ``start`` to 0.
+
+    The pressure starts at the static pressure of ``start`` and stays in ``[floor,
+    ceiling]``; ``floor`` 0 is venting to ambient, below 0 a bounded vacuum.  Without
+    ``limits`` it may jump anywhere at every step (a bound for every pump); with them its
+    rate is the pump's ``K p_abs**2 omega_max`` with ``p_abs**2`` bounded by its chord
+    over the pressure range (a relaxation: every pump trajectory is in it, so the result
+    is still a lower bound).  The angle must stay within ``band * start`` of 0 for
+    ``hold`` s from the settling time on.
+
+    Parameters
+    ----------
+    model : BendingModel
+        Bending dynamics (the truth, for a bound on that finger).
+    start : float
+        Angle the opening starts from at rest, rad (> 0).
+    floor, ceiling : float
+        Gauge pressure bounds, Pa (``floor <= 0 < ceiling``).
+    limits : PumpLimits, optional
+        The pump whose rate limits the pressure (None: no rate limit).
+    dt : float
+        Time step, s (the pressure is held over each).
+    band : float
+        Relative settling band.
+    hold : float
+        How long the angle must stay in the band, s.
+    horizon : float
+        Longest settling time searched, s.
+
+    Returns
+    -------
+    float
+        The settling time, s (a multiple of ``dt``; ``inf`` beyond ``horizon``).
+
+    Raises
+    ------
+    ValueError
+        For a non-positive ``start`` or bounds that do not contain 0.
+
+    """
+    from scipy import optimize, sparse
+    from scipy.linalg import expm
+
+    if not start > 0.0:
+        raise ValueError(f'start must be positive, got {start}')
+    if not floor <= 0.0 < ceiling:
+        raise ValueError(f'need floor <= 0 < ceiling, got [{floor}, {ceiling}] Pa')
+    big = np.zeros((3, 3))
+    big[:2, :] = model.state_rows()
+    phi = expm(big * dt)
+    a, g = phi[:2, :2], phi[:2, 2]          # x[k+1] = a x[k] + g P[k]
+    hold_steps = int(round(hold / dt))
+    x0 = np.array([start, 0.0])
+    tolerance = band * start
+    p0 = start / model.static_gain
+    if limits is not None:
+        # |P[k] - P[k-1]| <= d p_abs**2 <= d (c1 P + c0) on the chord of p_abs**2 over
+        # [floor, max(ceiling, p0)], taken at the larger of the two pressures.
+        p_atm = limits.pump.atmospheric_pressure
+        lo, hi = p_atm + floor, p_atm + max(ceiling, p0)
+        d = limits.rate_coefficient * limits.max_motor_speed * dt
+        c1, c0 = d * (lo + hi), d * ((lo + hi) * p_atm - lo * hi)
+
+    def feasible(n: int) -> bool:
+        m = n + hold_steps
+        # Variables: theta[1..m], omega[1..m], P[0..m-1]; 2 m dynamics equalities.
+        it, io, ip = 0, m, 2 * m
+        rows, cols, vals, rhs = [], [], [], np.zeros(2 * m)
+        for k in range(m):
+            for s, var0 in ((0, it), (1, io)):
+                row = 2 * k + s
+                rows += [row, row]
+                cols += [var0 + k, ip + k]
+                vals += [1.0, -g[s]]
+                if k == 0:
+                    rhs[row] = a[s] @ x0
+                else:
+                    rows += [row, row]
+                    cols += [it + k - 1, io + k - 1]
+                    vals += [-a[s, 0], -a[s, 1]]
+        eq = sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 3 * m))
+        ub, ub_rhs = None, None
+        if limits is not None:
+            # Falling: P[k-1] - P[k] <= c1 P[k-1] + c0; rising: P[k] - P[k-1] <= c1 P[k] + c0.
+            rows, cols, vals, ub_rhs = [], [], [], np.zeros(2 * m)
+            for k in range(m):
+                rows += [2 * k, 2 * k + 1]
+                cols += [ip + k, ip + k]
+                vals += [-1.0, 1.0 - c1]
+                if k == 0:
+                    ub_rhs[0] = c0 + (c1 - 1.0) * p0
+                    ub_rhs[1] = c0 + p0
+                else:
+                    rows += [2 * k, 2 * k + 1]
+                    cols += [ip + k - 1, ip + k - 1]
+                    vals += [1.0 - c1, -1.0]
+                    ub_rhs[2 * k] = ub_rhs[2 * k + 1] = c0
+            ub = sparse.csr_matrix((vals, (rows, cols)), shape=(2 * m, 3 * m))
+        bounds = [(None, None)] * (2 * m) + [(floor, ceiling)] * m
+        for k in range(max(n, 1), m + 1):
+            bounds[it + k - 1] = (-tolerance, tolerance)
+        result = optimize.linprog(np.zeros(3 * m), A_ub=ub, b_ub=ub_rhs, A_eq=eq, b_eq=rhs,
+                                  bounds=bounds, method='highs')
+        return result.status == 0
+
+    low, high = 0, int(round(horizon / dt))
+    if not feasible(high):
+        return math.inf
+    while high - low > 1:
+        mid = (low + high) // 2
+        if feasible(mid):
+            high = mid
+        else:
+            low = mid
+    return high * dt

@@ -31,6 +31,11 @@ class ReferencePoint:
     acceleration: float = 0.0
     jerk: float = 0.0
 
+    @property
+    def at_rest(self) -> bool:
+        """Return whether the reference stands still (no velocity, acceleration or jerk)."""
+        return self.velocity == 0.0 and self.acceleration == 0.0 and self.jerk == 0.0
+
 
 @dataclass(frozen=True)
 class SmoothMove:
