@@ -10,10 +10,13 @@ DDS domain of its own, with an observer subscribed before any process starts: th
 ``timing_log``).  Reported per start and in total: STALE spells of either controller after
 IDLE (when, how long), the largest gap between two ``joint_states`` the observer received
 and between two samples sim_plant took, both after IDLE.  A gap in sim_plant's schedule is a
-stall of the plant process; one seen only at the observer is the transport.  Target (issue
-27): no STALE spell after IDLE in any start.
+stall of the plant process; one seen only at the observer is the transport.  With ``--arm``
+an arm program joins the moment IDLE is heard, as a new process (a DDS participant of its
+own that subscribes to ``state`` and ``joint_states`` and publishes 90 deg on ``command``),
+the way the start-up gap was first seen.  Target (issue 27): no STALE spell after IDLE in
+any start.
 
-Usage: python benchmarks/startup_gap.py [--starts 20] [--watch 3] [--hogs 0]
+Usage: python benchmarks/startup_gap.py [--starts 20] [--watch 3] [--hogs 0] [--arm]
 """
 
 from __future__ import annotations
@@ -34,6 +37,27 @@ from spa_gripper.tools.bringup import commands, stop_processes
 
 FINGERS = ('left', 'right')
 NAMESPACE = '/spa_gripper'
+
+ARM = f"""
+import math, time, rclpy
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+rclpy.init()
+node = rclpy.create_node('arm_program')
+node.create_subscription(String, '{NAMESPACE}/state', lambda m: None, 10)
+node.create_subscription(JointState, '{NAMESPACE}/joint_states', lambda m: None,
+                         qos_profile_sensor_data)
+pub = node.create_publisher(Float64, '{NAMESPACE}/command', 10)
+deadline = time.monotonic() + 5.0
+while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.01)
+pub.publish(Float64(data=math.pi / 2))
+end = time.monotonic() + 10.0
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+"""
+"""The arm program of ``--arm``: joins, then commands 90 deg (stopped with the stack)."""
 
 
 class Observer(LiveNode):
@@ -96,7 +120,8 @@ def largest_gap(times: np.ndarray, since: float, until: float) -> float:
     return float(np.max(np.diff(inside))) if inside.size > 1 else float('nan')
 
 
-def one_start(domain: int, watch: float, logs: Path, k: int) -> Dict[str, object]:
+def one_start(domain: int, watch: float, logs: Path, k: int,
+              arm: bool = False) -> Dict[str, object]:
     """Start the stack once and return what the first ``watch`` s after IDLE showed."""
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     observer = Observer(domain)
@@ -114,6 +139,11 @@ def one_start(domain: int, watch: float, logs: Path, k: int) -> Dict[str, object
     try:
         observer.wait(lambda: observer.first('IDLE') is not None, 60.0)
         idle = observer.first('IDLE')
+        if idle is not None and arm:
+            procs['arm'] = subprocess.Popen([sys.executable, '-c', ARM], env=env,
+                                            start_new_session=True,
+                                            stdout=open(logs / f'arm_{k}.log', 'w'),
+                                            stderr=subprocess.STDOUT)
         if idle is not None:
             time.sleep(watch)
     finally:
@@ -141,6 +171,8 @@ def main() -> int:
     parser.add_argument('--starts', type=int, default=20)
     parser.add_argument('--watch', type=float, default=3.0, help='seconds watched after IDLE')
     parser.add_argument('--hogs', type=int, default=0, help='busy-loop processes beside it')
+    parser.add_argument('--arm', action='store_true',
+                        help='an arm program joins at IDLE and commands 90 deg')
     args = parser.parse_args()
     logs = Path(tempfile.mkdtemp(prefix='startup_gap_'))
     base = int(os.environ.get('ROS_DOMAIN_ID', '150'))
@@ -149,7 +181,7 @@ def main() -> int:
     results = []
     try:
         for k in range(args.starts):
-            r = one_start(1 + (base + k) % 100, args.watch, logs, k)
+            r = one_start(1 + (base + k) % 100, args.watch, logs, k, args.arm)
             results.append(r)
             spells = [s for f in FINGERS for s in r.get('stale', {}).get(f, [])]
             sys.stderr.write(f'\rstart {k + 1}/{args.starts}: ready '
@@ -160,8 +192,8 @@ def main() -> int:
         for hog in hogs:
             hog.kill()
     sys.stderr.write('\n')
-    print(f'first {args.watch:g} s after IDLE, design1, simulated, {args.hogs} CPU hogs; '
-          f'logs in {logs}')
+    print(f'first {args.watch:g} s after IDLE, design1, simulated, {args.hogs} CPU hogs'
+          f'{", an arm program joins at IDLE" if args.arm else ""}; logs in {logs}')
     print(' start  ready s  STALE spells (finger: s after IDLE, duration s)      '
           'largest gap ms: observer  plant')
     affected = 0
