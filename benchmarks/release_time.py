@@ -133,7 +133,8 @@ def main() -> int:
                         f'({np.median(bounds[:, 0] / bounds[:, j]):.2f}x)'
                         for j in range(1, len(floors)))
         print(f'{name:<8} {np.median(opening):11.2f} {np.max(opening):6.2f} '
-              f'{np.median(verdict):11.2f} {np.median(free):11.2f} {np.median(bounds[:, 0]):16.2f} '
+              f'{np.median(verdict):11.2f} {np.median(free):11.2f} '
+              f'{np.median(bounds[:, 0]):16.2f} '
               f'{np.median(ratio):19.2f} {np.max(ratio):5.2f}{gains}')
     sys.stderr.write('\n')
     print(f'{time.perf_counter() - started:.0f} s wall time')
