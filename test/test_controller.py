@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from spa_gripper.core.control.baselines import OpenLoopController, PaperLqrController
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
-from spa_gripper.core.control.gains import ProductionWeights
+from spa_gripper.core.control.gains import LqiWeights
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, minimum_settling_time, plan_move, ReferencePoint,
     SmoothMove)
@@ -241,7 +241,7 @@ def test_retuning_carries_every_state_over(designs, pump, mode):
     design = designs['design1']
     plant, ctrl, t = _drive_into(mode, design, pump)
     assert ctrl.mode == mode
-    weights = ProductionWeights(angle=math.radians(0.8), pressure_rate=80.0e3)
+    weights = LqiWeights(angle=math.radians(0.8), pressure_rate=80.0e3)
     new = ctrl.retuned(ControllerConfig(design, pump, weights=weights))
     assert new.config.weights == weights and new.gains.K.tolist() != ctrl.gains.K.tolist()
     assert new.mode == ctrl.mode

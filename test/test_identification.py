@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
-from spa_gripper.core.control.gains import ProductionWeights
+from spa_gripper.core.control.gains import LqiWeights
 from spa_gripper.core.control.robustness import (
     bending_response, closed_loop, fit_weight, frequency_grid, multiplicative_deviations,
     robust_check, RobustnessWeight, weight_from_parameters)
@@ -174,7 +174,7 @@ def test_default_designs_pass_with_their_preset_weight(designs, pump, name):
 def test_an_aggressive_design_fails(designs, pump):
     group = load_robustness('design1')
     weight = weight_from_parameters(group['weight_numerator'], group['weight_denominator'])
-    aggressive = ControllerConfig(designs['design1'], pump, weights=ProductionWeights(
+    aggressive = ControllerConfig(designs['design1'], pump, weights=LqiWeights(
         angle=math.radians(0.2), pressure_rate=1.0e6))
     result = robust_check(FingerController(aggressive).gains, weight)
     assert not result.passed

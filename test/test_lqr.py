@@ -7,7 +7,7 @@ import math
 import control
 import numpy as np
 import pytest
-from spa_gripper.core.control.gains import paper_lqr_gains, production_gains, ProductionWeights
+from spa_gripper.core.control.gains import lqi_gains, LqiWeights, paper_lqr_gains
 from spa_gripper.core.errors import ControllerDesignError
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.system import FullSystemModel
@@ -63,7 +63,7 @@ def test_paper_lqr_rejects_a_bad_weight():
 @pytest.mark.parametrize('rate', [100.0, 500.0, 1000.0])
 def test_production_design_is_stable_with_margin(designs, pump, rate):
     for d in designs.values():
-        design = production_gains(FullSystemModel.from_design(d, pump), 1.0 / rate)
+        design = lqi_gains(FullSystemModel.from_design(d, pump), 1.0 / rate)
         assert np.all(np.abs(design.closed_loop_eigenvalues) < 1.0)
         assert np.all(np.abs(design.estimator_eigenvalues) < 1.0)
         assert design.stability_margin > 1e-3
@@ -72,18 +72,18 @@ def test_production_design_is_stable_with_margin(designs, pump, rate):
 def test_production_design_refuses_an_insufficient_margin(designs, pump):
     model = FullSystemModel.from_design(designs['design1'], pump)
     with pytest.raises(ControllerDesignError, match='margin'):
-        production_gains(model, 0.01, min_margin=0.5)
+        lqi_gains(model, 0.01, min_margin=0.5)
     with pytest.raises(ControllerDesignError, match='period'):
-        production_gains(model, 0.0)
+        lqi_gains(model, 0.0)
     with pytest.raises(ControllerDesignError, match='weight'):
-        production_gains(model, 0.01, ProductionWeights(angle=-1.0))
+        lqi_gains(model, 0.01, LqiWeights(angle=-1.0))
 
 
 def test_production_integral_removes_a_constant_gain_error(designs, pump):
     # Linear check: the augmented loop has an integrator, so a constant input
     # disturbance (a model-gain error) leaves no steady-state angle error.
     model = FullSystemModel.from_design(designs['design1'], pump)
-    d = production_gains(model, 0.01)
+    d = lqi_gains(model, 0.01)
     n = 4
     a = np.zeros((n, n))
     a[:3, :3] = d.Ad
@@ -106,22 +106,22 @@ def test_the_gain_cache_returns_the_same_design_and_keys_on_every_input(
     from spa_gripper.core.control.robustness import RobustnessWeight
     monkeypatch.setenv('SPA_GRIPPER_CACHE_DIR', str(tmp_path))
     model = FullSystemModel.from_design(designs['design1'], pump)
-    fresh = production_gains(model, 0.01)
-    first = gain_cache.production_gains_cached(model, 0.01)
-    again = gain_cache.production_gains_cached(model, 0.01)
+    fresh = lqi_gains(model, 0.01)
+    first = gain_cache.lqi_gains_cached(model, 0.01)
+    again = gain_cache.lqi_gains_cached(model, 0.01)
     assert len(list(tmp_path.glob('gains-*.npz'))) == 1
     for name in ('Ad', 'Bd', 'K', 'kalman_gain', 'closed_loop_eigenvalues'):
         np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))
     assert again.Ki == first.Ki == fresh.Ki and again.model is model
     # Any input change designs anew.
-    gain_cache.production_gains_cached(model, 0.01, ProductionWeights(angle=0.02))
-    gain_cache.production_gains_cached(model, 0.005)
-    gain_cache.production_gains_cached(model, 0.01, noise=NoiseModel(pressure_std=500.0))
+    gain_cache.lqi_gains_cached(model, 0.01, LqiWeights(angle=0.02))
+    gain_cache.lqi_gains_cached(model, 0.005)
+    gain_cache.lqi_gains_cached(model, 0.01, noise=NoiseModel(pressure_std=500.0))
     assert len(list(tmp_path.glob('gains-*.npz'))) == 4
     # A damaged entry is ignored and rewritten.
     for path in tmp_path.glob('gains-*.npz'):
         path.write_bytes(b'not a zip')
-    broken = gain_cache.production_gains_cached(model, 0.01)
+    broken = gain_cache.lqi_gains_cached(model, 0.01)
     np.testing.assert_array_equal(broken.K, fresh.K)
     weight = RobustnessWeight((0.05, 0.4, 0.16), (0.012, 1.1, 1.0))
     check = gain_cache.robust_check_cached(fresh, weight)

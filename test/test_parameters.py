@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, CONTROLLER_PARAMETERS, ControllerConfig)
-from spa_gripper.core.control.gains import ProductionWeights
+from spa_gripper.core.control.gains import LqiWeights
 from spa_gripper.core.errors import ConfigError
 from spa_gripper.core.grasp.coordinator import CoordinatorConfig
 from spa_gripper.core.model.presets import PRESET_PARAMETERS, preset_values
@@ -40,13 +40,13 @@ def test_a_spec_checks_type_range_and_choices():
 
 def test_field_specs_follow_the_dataclass_defaults_and_nest():
     specs = {s.name: s for s in field_specs(ControllerConfig)}
-    for f in fields(ProductionWeights):
-        assert specs[f'weights.{f.name}'].default == getattr(ProductionWeights(), f.name)
+    for f in fields(LqiWeights):
+        assert specs[f'weights.{f.name}'].default == getattr(LqiWeights(), f.name)
     assert specs['control_rate'].default == ControllerConfig.control_rate
     assert 'stroke_margin' not in specs  # not a parameter: no metadata
     values = {'weights.angle': 0.01, 'control_rate': 200.0, 'unrelated.key': 1}
     assert values_for(ControllerConfig, values) == {
-        'control_rate': 200.0, 'weights': ProductionWeights(angle=0.01)}
+        'control_rate': 200.0, 'weights': LqiWeights(angle=0.01)}
 
 
 def test_configs_reject_what_their_specs_reject(designs, pump):

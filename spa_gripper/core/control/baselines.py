@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from spa_gripper.core.control.estimator import KalmanEstimator
 from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
-from spa_gripper.core.control.gains import paper_lqr_gains, production_gains
+from spa_gripper.core.control.gains import lqi_gains, paper_lqr_gains
 from spa_gripper.core.model.pump import PumpGain
 
 
@@ -25,7 +25,7 @@ class PaperLqrController:
         self.config = config
         model = config.model
         self.lqr = paper_lqr_gains(model, p)
-        self.production = production_gains(model, config.dt, config.weights, config.noise)
+        self.production = lqi_gains(model, config.dt, config.weights, config.noise)
         self.estimator = KalmanEstimator(self.production)
         self.to_canonical = np.linalg.inv(model.canonical_to_physical())
         self.pump_gain = model.pump_gain

@@ -9,7 +9,7 @@ import math
 from typing import Deque, List, Optional, Tuple
 
 import numpy as np
-from spa_gripper.core.control.gains import ProductionGains
+from spa_gripper.core.control.gains import LqiGains
 from spa_gripper.core.control.shaped_move import small_matrix_exponential
 from spa_gripper.core.model.finger import BendingModel
 
@@ -22,7 +22,7 @@ class KalmanEstimator:
     per-call overhead and temporary arrays cost more than the arithmetic.
     """
 
-    def __init__(self, design: ProductionGains) -> None:
+    def __init__(self, design: LqiGains) -> None:
         self._a = tuple(float(v) for v in np.asarray(design.Ad).ravel())
         self._b = tuple(float(v) for v in np.asarray(design.Bd).ravel())
         self._m = tuple(float(v) for v in np.asarray(design.kalman_gain).ravel())

@@ -36,8 +36,8 @@ from typing import Any, List, Mapping, Optional, Tuple, Union
 import numpy as np
 from spa_gripper.core.control.estimator import (
     KalmanEstimator, MotorLagEstimator, StaticGainEstimator)
-from spa_gripper.core.control.gain_cache import production_gains_cached
-from spa_gripper.core.control.gains import NoiseModel, ProductionWeights
+from spa_gripper.core.control.gain_cache import lqi_gains_cached
+from spa_gripper.core.control.gains import LqiWeights, NoiseModel
 from spa_gripper.core.control.shaped_move import GRID_STEP, plan_shaped_move, ShapedMove
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
@@ -179,7 +179,7 @@ class ControllerConfig:
     motor_lag_allowance : float
         Motor lag the pressure governor allows for, s: it counts the pressure the
         motor will still add while it spins down as already there.
-    weights : ProductionWeights
+    weights : LqiWeights
         LQI tolerances.
     noise : NoiseModel
         Kalman filter noise levels.
@@ -228,7 +228,7 @@ class ControllerConfig:
         'Motor lag the pressure governor allows for: the pressure the pump adds while the '
         'motor spins down counts as already there (covers the lag of a rig not yet '
         'identified).', 's', 0.0, 0.5))
-    weights: ProductionWeights = field(default_factory=ProductionWeights)
+    weights: LqiWeights = field(default_factory=LqiWeights)
     noise: NoiseModel = field(default_factory=NoiseModel)
     min_stability_margin: float = 1.0e-3
     natural_frequency_source: str = field(default='identified', metadata=param(
@@ -446,8 +446,8 @@ class FingerController:
         self.plan_failures = 0    # plans that raised in the planner (the move in force stood)
         self.last_plan_failure = ''
         model = config.model
-        self.gains = production_gains_cached(model, config.dt, config.weights, config.noise,
-                                             config.min_stability_margin)
+        self.gains = lqi_gains_cached(model, config.dt, config.weights, config.noise,
+                                      config.min_stability_margin)
         self.bending = model.bending
         self.pump_gain = PumpGain(config.pump, config.design.chamber_volume)
         self.estimator = KalmanEstimator(self.gains)

@@ -27,7 +27,7 @@ import numpy as np
 from spa_gripper.core.control import gains as gains_module
 from spa_gripper.core.control import robustness as robustness_module
 from spa_gripper.core.control.gains import (
-    NoiseModel, production_gains, ProductionGains, ProductionWeights)
+    lqi_gains, LqiGains, LqiWeights, NoiseModel)
 from spa_gripper.core.control.robustness import robust_check, RobustCheck, RobustnessWeight
 from spa_gripper.core.model.system import FullSystemModel
 
@@ -84,29 +84,29 @@ def _save(path: Path, arrays: dict) -> None:
         pass  # a read-only home: the design is just not cached
 
 
-def production_gains_cached(model: FullSystemModel, dt: float,
-                            weights: ProductionWeights = ProductionWeights(),
-                            noise: NoiseModel = NoiseModel(),
-                            min_margin: float = 1.0e-3) -> ProductionGains:
+def lqi_gains_cached(model: FullSystemModel, dt: float,
+                     weights: LqiWeights = LqiWeights(),
+                     noise: NoiseModel = NoiseModel(),
+                     min_margin: float = 1.0e-3) -> LqiGains:
     """
-    :func:`~spa_gripper.core.control.gains.production_gains`, from the cache when it can.
+    :func:`~spa_gripper.core.control.gains.lqi_gains`, from the cache when it can.
 
     The same arguments, raises and result; a cached design is checked against
     ``min_margin`` again on load.
     """
     folder = cache_dir()
     if folder is None:
-        return production_gains(model, dt, weights, noise, min_margin)
+        return lqi_gains(model, dt, weights, noise, min_margin)
     path = folder / f'gains-{_key("gains", model, dt, weights, noise, min_margin)}.npz'
     entry = _load(path)
     if entry is not None:
-        cached = ProductionGains(float(entry['dt']), entry['Ad'], entry['Bd'], entry['K'],
-                                 float(entry['Ki']), entry['kalman_gain'],
-                                 entry['closed_loop_eigenvalues'],
-                                 entry['estimator_eigenvalues'], model)
+        cached = LqiGains(float(entry['dt']), entry['Ad'], entry['Bd'], entry['K'],
+                          float(entry['Ki']), entry['kalman_gain'],
+                          entry['closed_loop_eigenvalues'],
+                          entry['estimator_eigenvalues'], model)
         if cached.stability_margin >= min_margin:
             return cached
-    result = production_gains(model, dt, weights, noise, min_margin)
+    result = lqi_gains(model, dt, weights, noise, min_margin)
     _save(path, {'dt': result.dt, 'Ad': result.Ad, 'Bd': result.Bd, 'K': result.K,
                  'Ki': result.Ki, 'kalman_gain': result.kalman_gain,
                  'closed_loop_eigenvalues': result.closed_loop_eigenvalues,
@@ -114,14 +114,14 @@ def production_gains_cached(model: FullSystemModel, dt: float,
     return result
 
 
-def robust_check_cached(design: ProductionGains, weight: RobustnessWeight) -> RobustCheck:
+def robust_check_cached(gains: LqiGains, weight: RobustnessWeight) -> RobustCheck:
     """:func:`~spa_gripper.core.control.robustness.robust_check`, from the cache when it can."""
     folder = cache_dir()
     if folder is None:
-        return robust_check(design, weight)
+        return robust_check(gains, weight)
     arrays = tuple(np.asarray(a, dtype=complex).tobytes().hex() for a in (
-        design.Ad, design.Bd, design.K, design.kalman_gain))
-    key = _key('robust', design.dt, design.Ki, arrays, tuple(weight.numerator),
+        gains.Ad, gains.Bd, gains.K, gains.kalman_gain))
+    key = _key('robust', gains.dt, gains.Ki, arrays, tuple(weight.numerator),
                tuple(weight.denominator))
     path = folder / f'robust-{key}.npz'
     entry = _load(path)
@@ -130,7 +130,7 @@ def robust_check_cached(design: ProductionGains, weight: RobustnessWeight) -> Ro
                            float(entry['margin']), float(entry['complementary_peak']),
                            float(entry['closed_loop_radius']), entry['omega'],
                            entry['weighted'], entry['complementary'])
-    result = robust_check(design, weight)
+    result = robust_check(gains, weight)
     _save(path, {name: getattr(result, name) for name in (
         'peak', 'peak_frequency', 'margin', 'complementary_peak', 'closed_loop_radius', 'omega',
         'weighted', 'complementary')})

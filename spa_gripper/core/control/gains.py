@@ -9,7 +9,7 @@ Two designs live here:
   state, ``Q = p diag(1, 0.1, 0)``, ``R = 1``, ``K`` from the continuous
   algebraic Riccati equation, the reference pre-gain
   ``Nbar = -1 / (C (A - B K)^-1 B)`` and the Lyapunov check ``V = x^T Y x``.
-* :func:`production_gains` -- what runs on the hardware: physical state
+* :func:`lqi_gains` -- what runs on the hardware: physical state
   ``[theta, theta_dot, P]`` plus the integral of the angle error, discrete
   time at the control rate, input the pressure rate ``dP/dt`` (the node turns
   it into a motor speed with the isothermal pump gain at the current
@@ -110,7 +110,7 @@ def paper_lqr_gains(model: FullSystemModel, p: float = 2000.0) -> PaperLqr:
 
 
 @dataclass(frozen=True)
-class ProductionWeights:
+class LqiWeights:
     """
     LQI weights, as Bryson-style tolerances (the state or input size that costs 1).
 
@@ -176,7 +176,7 @@ class NoiseModel:
 
 
 @dataclass(frozen=True)
-class ProductionGains:
+class LqiGains:
     """
     Discrete LQI gains and Kalman filter of one finger.
 
@@ -219,10 +219,10 @@ class ProductionGains:
         return 1.0 - float(radius)
 
 
-def production_gains(model: FullSystemModel, dt: float,
-                     weights: ProductionWeights = ProductionWeights(),
-                     noise: NoiseModel = NoiseModel(),
-                     min_margin: float = 1.0e-3) -> ProductionGains:
+def lqi_gains(model: FullSystemModel, dt: float,
+              weights: LqiWeights = LqiWeights(),
+              noise: NoiseModel = NoiseModel(),
+              min_margin: float = 1.0e-3) -> LqiGains:
     """
     Design the production discrete LQI and its steady-state Kalman filter.
 
@@ -232,7 +232,7 @@ def production_gains(model: FullSystemModel, dt: float,
         Design model (nominal wn, zeta and static gain).
     dt : float
         Control period, s.
-    weights : ProductionWeights
+    weights : LqiWeights
         LQI tolerances.
     noise : NoiseModel
         Filter noise levels.
@@ -241,7 +241,7 @@ def production_gains(model: FullSystemModel, dt: float,
 
     Returns
     -------
-    ProductionGains
+    LqiGains
         Gains, filter and the eigenvalues they give.
 
     Raises
@@ -291,8 +291,8 @@ def production_gains(model: FullSystemModel, dt: float,
     p_prior = np.asarray(p_prior, dtype=float)
     m = p_prior @ c.T @ np.linalg.inv(c @ p_prior @ c.T + rn)
     est_eig = np.linalg.eigvals(ad - ad @ m @ c)
-    design = ProductionGains(dt, ad, bd, k_aug[:3], float(k_aug[3]), m,
-                             np.asarray(cl_eig), est_eig, model)
+    design = LqiGains(dt, ad, bd, k_aug[:3], float(k_aug[3]), m,
+                      np.asarray(cl_eig), est_eig, model)
     if design.stability_margin < min_margin:
         raise ControllerDesignError(
             f'discrete design refused: max |eigenvalue| = {1.0 - design.stability_margin:.6f} '

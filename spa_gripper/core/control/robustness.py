@@ -28,7 +28,7 @@ import math
 from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
-from spa_gripper.core.control.gains import ProductionGains
+from spa_gripper.core.control.gains import LqiGains
 from spa_gripper.core.errors import RobustnessError
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.units import python_control
@@ -239,7 +239,7 @@ def fit_weight(omega: np.ndarray, deviations: np.ndarray, order: int = 2,
 
 
 # -- the closed loop as implemented ----------------------------------------------------------
-def closed_loop(design: ProductionGains) -> control.StateSpace:
+def closed_loop(design: LqiGains) -> control.StateSpace:
     """
     Build the discrete closed loop of the production finger controller.
 
@@ -262,7 +262,7 @@ def closed_loop(design: ProductionGains) -> control.StateSpace:
     return python_control().ss(a, b, out, np.zeros((2, 1)), design.dt)
 
 
-def closed_loop_matrices(design: ProductionGains) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def closed_loop_matrices(design: LqiGains) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return (A, B, C) of :func:`closed_loop` as arrays (no python-control needed)."""
     ad, bd = design.Ad, design.Bd.reshape(3, 1)
     m, k, ki, dt = design.kalman_gain, design.K.reshape(1, 3), design.Ki, design.dt
@@ -331,14 +331,14 @@ class RobustCheck:
                 f' margin {self.margin:+.4f}; ||T||_inf = {self.complementary_peak:.3f}{extra}')
 
 
-def robust_check(design: ProductionGains, weight: RobustnessWeight,
+def robust_check(design: LqiGains, weight: RobustnessWeight,
                  omega: Optional[np.ndarray] = None) -> RobustCheck:
     """
     Run the robust-stability test for the implemented discrete loop.
 
     Parameters
     ----------
-    design : ProductionGains
+    design : LqiGains
         The controller's gains, filter and discrete plant.
     weight : RobustnessWeight
         W_T (continuous; evaluated at the same physical frequency).
