@@ -16,7 +16,7 @@ from typing import Sequence, Tuple
 
 import numpy as np
 from spa_gripper.core.errors import ConfigError
-from spa_gripper.core.model.units import PSI
+from spa_gripper.core.model.units import PRESSURE_SENSOR_FULL_SCALE
 from spa_gripper.core.parameters import param
 
 
@@ -80,7 +80,7 @@ class PressureCalibration:
 
     """
 
-    full_scale: float = field(default=80.0 * PSI, metadata=param(
+    full_scale: float = field(default=PRESSURE_SENSOR_FULL_SCALE, metadata=param(
         "Gauge pressure at the sensor's high output.", 'Pa', 1.0e3, 1.0e7))
     low_fraction: float = field(default=0.1, metadata=param(
         'Sensor output at zero pressure, as a fraction of the supply.', '', 0.0, 1.0))

@@ -30,6 +30,9 @@ STANDARD_ATMOSPHERE = 101325.0
 PSI = 6894.757293168
 """One pound per square inch, Pa."""
 
+PRESSURE_SENSOR_FULL_SCALE = 80.0 * PSI
+"""Full scale of the rig's (and the paper's) ratiometric pressure sensor, Pa gauge (0-80 psi)."""
+
 
 def gauge_from_absolute(absolute: float, atmospheric: float) -> float:
     """Return the gauge pressure (Pa) of an absolute pressure (Pa) at ambient ``atmospheric``."""

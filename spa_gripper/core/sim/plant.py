@@ -32,15 +32,15 @@ from spa_gripper.core.errors import ModelParameterError
 from spa_gripper.core.model.command_gate import COMMAND_DEADLINE, PumpCommandGate
 from spa_gripper.core.model.finger import ActuatorDesign, bending_rows, FINGERS
 from spa_gripper.core.model.pump import SyringePump
-from spa_gripper.core.model.units import PSI, STANDARD_GRAVITY
+from spa_gripper.core.model.units import PRESSURE_SENSOR_FULL_SCALE, STANDARD_GRAVITY
 from spa_gripper.core.parameters import ParameterSpec
 from spa_gripper.core.sim.objects import (
     FINGER_SPACING, FINGER_TIP_STIFFNESS, GraspObject, OBJECTS, SLIDE_DAMPING, TABLE_FRICTION,
     tip_travel)
 
 
-PRESSURE_SENSOR_RANGE = 80.0 * PSI
-"""Full scale of the paper's pressure sensor, Pa gauge (0-80 psi)."""
+PRESSURE_SENSOR_RANGE = PRESSURE_SENSOR_FULL_SCALE
+"""Full scale of the simulated pressure sensor, Pa gauge (the rig's: 0-80 psi)."""
 
 
 @dataclass(frozen=True)
