@@ -43,6 +43,8 @@ GOAL = math.radians(60.0)
 REST = 1.5        # s after the close's verdict before the release
 RECORD = 6.0      # s recorded from the release
 BAND = 0.02
+BOUND_HOLD = 1.5      # s the bound's angle must stay in the band
+BOUND_HORIZON = 5.0   # s: the longest bound searched (Design 2's passive return is 2.4 s)
 
 
 def settling(times: np.ndarray, angles: np.ndarray, start: float) -> float:
@@ -92,8 +94,10 @@ def one_seed(design_name: str, seed: int, floors: List[float]) -> List[Dict[str,
         out.append({
             'settling': settling(times_arr, trace, starts[k]), 'verdict': verdict,
             'start': starts[k], 'zeta': truth.damping_ratio,
-            'free': opening_bound(bending, starts[k], 0.0, config.ceiling_pressure),
-            'bounds': [opening_bound(bending, starts[k], floor, config.ceiling_pressure, limits)
+            'free': opening_bound(bending, starts[k], 0.0, config.ceiling_pressure,
+                                  hold=BOUND_HOLD, horizon=BOUND_HORIZON),
+            'bounds': [opening_bound(bending, starts[k], floor, config.ceiling_pressure, limits,
+                                     hold=BOUND_HOLD, horizon=BOUND_HORIZON)
                        for floor in floors]})
     return out
 

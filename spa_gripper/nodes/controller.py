@@ -56,6 +56,7 @@ from spa_gripper.core.control.robustness import (
     OnFailure, RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
 from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
 from spa_gripper.core.grasp.states import ControllerState, GripperState
+from spa_gripper.core.grasp.supervision import CheckVerdict, LoopSupervisor, SampleAction
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
@@ -102,11 +103,13 @@ class ControllerNode(Node):
         self.values: Dict[str, Any] = declare_node(self, SPEC.specs[:1])
         self.finger = self.values['finger']
         # Say STARTING before the (slow) gain design, so nobody takes silence for readiness.
-        self.control_state: Optional[ControllerState] = None
         self.state_pub = self.create_publisher(String, f'{self.finger}/controller_state',
                                                LATCHED)
-        self._set_state(ControllerState.STARTING, 'designing the gains')
+        self.state_pub.publish(state_message(ControllerState.STARTING))
+        self.get_logger().info('controller state STARTING: designing the gains')
         self.values.update(declare_node(self, SPEC.specs[1:]))
+        self.supervisor = LoopSupervisor(_stale_window(self.values),
+                                         self._watchdog_period(self.values))
         self.design, self.pump = design_and_pump_of(self.values)
         self.weight: Optional[RobustnessWeight] = weight_from_parameters(
             self.values['robustness.weight_numerator'],
@@ -125,9 +128,6 @@ class ControllerNode(Node):
             sys.setswitchinterval(PLANNER_SWITCH_INTERVAL)
         self.controller = self._build(self.values, None)
         self.pressure: Optional[float] = None
-        self.pressure_time = -math.inf
-        self.measure_time = -math.inf
-        self.stale = True
         self.steps = 0
         self.rejected = 0
         self.last_reject = ''
@@ -138,7 +138,6 @@ class ControllerNode(Node):
         self._step_intervals: Deque[float] = collections.deque(
             maxlen=max(10, int(self.values['control_rate'])))
         self._last_step = -math.inf
-        self.stale_events = 0
         self.pub = self.create_publisher(JointState, f'{self.finger}/pump_command', RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         # The sensor-data profile (best effort, volatile), with a queue of 20 ms of samples
@@ -156,9 +155,6 @@ class ControllerNode(Node):
         self.create_subscription(String, 'state', self._on_state, LATCHED)
         self.add_on_set_parameters_callback(
             on_set_validator(self, SPEC, self.values, self._apply_parameters))
-        self._last_check = time.monotonic()
-        self.own_stalls = 0
-        self._skipped = False
         self._watchdog = self.create_timer(self._watchdog_period(self.values), self._check_stale)
         self.create_timer(1.0, self._diagnostics)
         d = self.controller.gains
@@ -198,6 +194,8 @@ class ControllerNode(Node):
         controller = self._build(candidate, self.controller)
         rate_changed = self._watchdog_period(candidate) != self._watchdog_period(self.values)
         self.controller = controller
+        self.supervisor.stale_window = _stale_window(candidate)
+        self.supervisor.check_period = self._watchdog_period(candidate)
         if rate_changed:
             self._watchdog.cancel()
             self._watchdog = self.create_timer(self._watchdog_period(candidate),
@@ -234,9 +232,8 @@ class ControllerNode(Node):
 
     def _set_state(self, state: ControllerState, why: str) -> None:
         """Publish ``state`` on ``controller_state`` when it changes, and log why."""
-        if state == self.control_state:
+        if not self.supervisor.enter(state):
             return
-        self.control_state = state
         self.state_pub.publish(state_message(state))
         # Two call sites: rclpy refuses one call site logging at two severities (it raised
         # inside the sample callback and took the controller down, seen live).
@@ -276,7 +273,7 @@ class ControllerNode(Node):
         except ValueError as err:
             self._reject('pressure', err)
             return
-        self.pressure_time = self._now()
+        self.supervisor.pressure(self._now())
 
     def _on_joints(self, msg: JointState) -> None:
         theta = joint_angles(msg, (self.finger,), self.prefix).get(self.finger)
@@ -286,15 +283,16 @@ class ControllerNode(Node):
         if not math.isfinite(theta):
             self._reject('joint_states', ValueError(f'non-finite angle {theta}'))
             return
-        if self.pressure is None or now - self.pressure_time > _stale_window(self.values):
+        if self.pressure is None:
             return
-        if self.stale:
+        verdict = self.supervisor.sample(now, self.pumps_stopped)
+        if verdict.action is SampleAction.WAIT:
+            return
+        if verdict.resumed:
             self.get_logger().info('measurements fresh: control running')
             self._last_step = -math.inf  # the gap while stale is not a control period
             self.controller.reset()
-            self.stale = False
-        self.measure_time = now
-        if self.pumps_stopped:
+        if verdict.action is SampleAction.HOLD_AT_ZERO:
             self._command(0.0, msg.header.stamp)
             self._set_state(ControllerState.HELD_AT_ZERO, 'the gripper holds the pumps at zero')
             return
@@ -302,11 +300,9 @@ class ControllerNode(Node):
         command = self.controller.step(theta, self.pressure, sampled, late=now - sampled)
         reach = self.controller.unreachable
         self._command(command, msg.header.stamp)
-        if reach is None:
-            self._set_state(ControllerState.RUNNING, 'gains built, measurements fresh')
-        else:
-            self._set_state(ControllerState.TARGET_UNREACHABLE,
-                            self.controller.unreachable_text())
+        state = self.supervisor.stepped(reach is not None)
+        self._set_state(state, 'gains built, measurements fresh' if reach is None else
+                        self.controller.unreachable_text())
         self.steps += 1
         if math.isfinite(self._last_step):
             self._step_intervals.append(now - self._last_step)
@@ -327,25 +323,14 @@ class ControllerNode(Node):
         return 0.5 * _stale_window(values)
 
     def _check_stale(self) -> None:
-        now = self._now()
-        late = now - self._last_check > 2.0 * self._watchdog_period(self.values)
-        self._last_check = now
-        if late and not self._skipped:
-            # This process itself was held up: the samples that came meanwhile are still
-            # queued behind this timer. Judge at the next check, once they are read (only
-            # once in a row: a process that is always late still judges every other check).
-            self.own_stalls += 1
-            self._skipped = True
+        verdict = self.supervisor.check(self._now())
+        if verdict in (CheckVerdict.FRESH, CheckVerdict.DEFERRED):
             return
-        self._skipped = False
-        if now - self.measure_time > _stale_window(self.values):
-            if not self.stale:
-                self.get_logger().warning('measurements stale: pump command zero')
-                self.stale = True
-                self.stale_events += 1
-            self._command(0.0)
-            if self.control_state != ControllerState.STARTING:
-                self._set_state(ControllerState.STALE, 'measurements stale: pump command zero')
+        if verdict is CheckVerdict.WENT_STALE:
+            self.get_logger().warning('measurements stale: pump command zero')
+        self._command(0.0)
+        if self.supervisor.state != ControllerState.STARTING:
+            self._set_state(ControllerState.STALE, 'measurements stale: pump command zero')
 
     def destroy_node(self) -> None:
         """Command zero and say so before going (the context is still up: see common.run)."""
@@ -362,9 +347,10 @@ class ControllerNode(Node):
 
     def _diagnostics(self) -> None:
         c = self.controller
-        age = self._now() - self.measure_time
+        watch = self.supervisor
+        age = self._now() - watch.measure_time
         reach = c.unreachable
-        if self.stale:
+        if watch.stale:
             level, message = DiagnosticStatus.ERROR, 'measurements stale: pump stopped'
         elif reach is not None:
             level, message = DiagnosticStatus.WARN, c.unreachable_text()
@@ -378,7 +364,7 @@ class ControllerNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status(f'controller: {self.finger} finger', level, message, {
-            'controller_state': self.control_state.value if self.control_state else 'none',
+            'controller_state': watch.state.value,
             'measurement_age_s': age if math.isfinite(age) else -1.0,
             'loop_rate_hz': self.measured_rate, 'steps': self.steps,
             'reference_rad': ref.position, 'theta_estimate_rad': float(x[0]),
@@ -393,7 +379,7 @@ class ControllerNode(Node):
             'plan_failures': c.plan_failures, 'last_plan_failure': c.last_plan_failure,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
-            'own_stalls': self.own_stalls, 'stale_events': self.stale_events,
+            'own_stalls': watch.own_stalls, 'stale_events': watch.stale_events,
             'unreachable': reach is not None,
             'reachable_angle_rad': reach if reach is not None else -1.0,
             'step_period_p50_s': periods[0], 'step_period_p99_s': periods[1],
