@@ -115,8 +115,8 @@ def test_sensor_driver_takes_its_limits_from_the_pump_parameters():
     assert 'max_motor_speed' not in spec and 'atmospheric_pressure' not in spec
 
 
-def test_readme_parameter_tables_match_the_specs(capsys):
-    code = parameter_tables.main(['--check', str(REPO / 'README.md')])
+def test_the_parameter_tables_match_the_specs(capsys):
+    code = parameter_tables.main(['--check', str(REPO / 'docs' / 'parameters.md')])
     assert code == 0, capsys.readouterr().out + capsys.readouterr().err
 
 

@@ -1,10 +1,10 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-Generate the README's parameter tables from the nodes' parameter specs.
+Generate the parameter tables of docs/parameters.md from the nodes' parameter specs.
 
-``python -m spa_gripper.tools.parameter_tables --check README.md`` exits 1 and
-shows the difference when a table is out of date; ``--write README.md`` rewrites
+``python -m spa_gripper.tools.parameter_tables --check docs/parameters.md`` exits 1 and
+shows the difference when a table is out of date; ``--write docs/parameters.md`` rewrites
 the tables in place; with neither, the tables are printed.  Each table sits
 between ``<!-- BEGIN parameters: NAME -->`` and ``<!-- END parameters: NAME -->``.
 """
