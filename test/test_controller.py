@@ -518,3 +518,23 @@ def test_a_thread_planned_step_settles_like_one_planned_inline(designs, pump):
                          lambda t: 0.0 if t < 0.5 else math.pi / 2)['left']
     assert ctrl.plans_off_loop == 1
     assert abs(math.degrees(step_metrics(trace, math.pi / 2, 0.5).final) - 90.0) < 0.5
+
+
+def test_a_retune_carries_every_field_it_does_not_build_from_the_config(designs, pump):
+    # retuned() copies all but the config-built attributes, so a field added to the
+    # controller later cannot be silently dropped by a retune.
+    from spa_gripper.core.control.finger_controller import BUILT_FROM_CONFIG
+    d = designs['design1']
+    ctrl = FingerController(ControllerConfig(d, pump))
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_setpoint(math.radians(40.0), 0.0)
+    for k in range(1, 30):
+        ctrl.step(math.radians(0.5 * k), 1e3 * k, 0.01 * k)
+    ctrl.newly_added_field = object()
+    new = ctrl.retuned(ControllerConfig(d, pump, weights=LqiWeights(angle=0.02)))
+    assert new.gains is not ctrl.gains
+    for name, value in vars(ctrl).items():
+        if name in BUILT_FROM_CONFIG or name in ('unreachable', '_pinned_since'):
+            continue
+        assert getattr(new, name) is value, name
+    assert new.estimator.x == ctrl.estimator.x and new.estimator.x is not ctrl.estimator.x

@@ -345,6 +345,11 @@ def _swings_past(angles: np.ndarray, start: float, target: float,
                 angles.min() < min(start, target) - margin)
 
 
+BUILT_FROM_CONFIG = frozenset({'config', 'planner', 'gains', 'bending', 'pump_gain', 'estimator',
+                               'lag_estimate', '_move_leak', '_k', '_ki'})
+"""FingerController attributes a retune builds anew from its config; it carries all the others."""
+
+
 @dataclass(frozen=True)
 class PlanRequest:
     """
@@ -542,35 +547,20 @@ class FingerController:
         if config.design != self.config.design or config.pump != self.config.pump:
             raise ValueError('a retuned controller must keep the design and the pump')
         new = FingerController(config, self.planner)
-        new._enter(self.mode, self.move, self.streamed, self.hold_pressure,
-                   self._pending_setpoint)
-        new._pending_plan = self._pending_plan
-        new.plans_off_loop, new.plan_wait = self.plans_off_loop, self.plan_wait
-        new._last_stream_pressure = self._last_stream_pressure
-        new.reference = self.reference
-        new.integral = self.integral
-        new.plunger = self.plunger
-        new.last_rate = self.last_rate
-        new.last_command = self.last_command
-        new.motor_estimate = self.motor_estimate
-        new.filter_rate, new._filter_motor = self.filter_rate, self._filter_motor
-        new._planned_fraction, new._replanned = self._planned_fraction, self._replanned
-        new._planned_peaks, new._peak_step = self._planned_peaks, self._peak_step
-        new._replanned_weak, new._replan_attempts = self._replanned_weak, self._replan_attempts
-        new._last_step_time, new.missed_periods = self._last_step_time, self.missed_periods
-        new.late_commands, new._command_was_late = self.late_commands, self._command_was_late
-        new.move_clock, new._clock_time = self.move_clock, self._clock_time
-        new.saturated = self.saturated
+        # Everything not built from the config goes over as it is: a field added later is
+        # carried without being listed here.
+        vars(new).update({name: value for name, value in vars(self).items()
+                          if name not in BUILT_FROM_CONFIG})
+        # The reach verdict is judged afresh under the new config (its ceiling may differ).
+        new.unreachable, new._pinned_since = None, None
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
-        new.gain_estimate = self.gain_estimate
         if config.motor_lag == self.config.motor_lag:
             # A new motor_lag is a new prior (a re-identified motor): the estimate restarts.
             new.lag_estimate = self.lag_estimate
-        if config.gain_adaptation:
-            new._ratio = self._ratio
-        else:
+        if not config.gain_adaptation:
             # Back on the model: the filter's pressure (effective) becomes gauge again.
+            new._ratio = 1.0
             new.estimator.x[2] /= self._ratio
         return new
 
