@@ -508,16 +508,26 @@ def test_a_plan_that_fails_keeps_the_reference_in_force(designs, pump):
 
 
 def test_a_thread_planned_step_settles_like_one_planned_inline(designs, pump):
-    # The node's planner (a one-thread pool): however many periods the plan takes to be
-    # adopted (the simulation runs faster than the thread), the step lands on 90 deg.
+    # The node's planner (a one-thread pool): the setpoint's plan is made in the thread,
+    # adopted by the next step, and the step lands on 90 deg as the inline one does.
     d = designs['design1']
     with ThreadPoolExecutor(max_workers=1) as pool:
         plant = GripperPlant(d, pump, ('left',), seed=1)
         ctrl = FingerController(ControllerConfig(d, pump), pool)
-        trace = simulate(plant, {'left': ctrl}, 8.0,
-                         lambda t: 0.0 if t < 0.5 else math.pi / 2)['left']
-    assert ctrl.plans_off_loop == 1
-    assert abs(math.degrees(step_metrics(trace, math.pi / 2, 0.5).final) - 90.0) < 0.5
+        inline = FingerController(ControllerConfig(d, pump))
+        for c in (ctrl, inline):
+            c.step(0.0, 0.0, 0.0)
+            c.set_setpoint(math.pi / 2, 0.0)
+        assert ctrl.mode.name != 'PLANNED_MOVE'
+        assert ctrl.wait_for_plan(timeout=30.0)
+        dt = plant.sensors.model.sample_period
+        for _ in range(int(6.0 / dt)):   # the closed loop, as simulate() runs it
+            m = plant.measure()[0]
+            plant.set_command('left', ctrl.step(m.theta, m.pressure, plant.time))
+            plant.advance(dt)
+    assert ctrl.plans_off_loop == 1 and ctrl.move.target == pytest.approx(math.pi / 2)
+    assert ctrl.move.duration == pytest.approx(inline.move.duration)
+    assert abs(math.degrees(plant.fingers[0].state.theta) - 90.0) < 0.5
 
 
 def test_a_retune_carries_every_field_it_does_not_build_from_the_config(designs, pump):

@@ -610,6 +610,21 @@ class FingerController:
         self._pending_plan = (request, self.planner.submit(
             plan_request, self.bending, self.pump_gain, cfg, request))
 
+    def wait_for_plan(self, timeout: float) -> bool:
+        """
+        Wait up to ``timeout`` s for a plan under way; return whether none is left pending.
+
+        The plan is still adopted by the next :meth:`step` (for simulations that run
+        faster than the planner thread and want its plan on a known step).
+        """
+        if self._pending_plan is None:
+            return True
+        try:
+            self._pending_plan[1].exception(timeout=timeout)
+        except TimeoutError:
+            return False
+        return True
+
     def _take_plan(self, t: float) -> None:
         """Adopt a plan the planner has finished (its request still the latest)."""
         request, future = self._pending_plan
