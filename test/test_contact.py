@@ -72,6 +72,17 @@ def test_a_blocked_actuated_finger_is_a_contact_with_its_force(designs):
     assert det.force() == pytest.approx(25.0 * d.length * (free - stop), rel=0.05)
 
 
+def test_a_finger_bent_back_is_never_a_contact(designs):
+    # A syringe below ambient bends the finger back while the gauge sensor reads 0 Pa: a
+    # large deficit, but nothing between the fingers holds a finger behind its rest.
+    d = designs['design1']
+    det = _detector(d)
+    samples = [(math.radians(-10.0), 0.0)] * 100
+    verdicts = _run(det, samples)
+    assert Verdict.CONTACT not in verdicts and Verdict.SUSPECT not in verdicts
+    assert det.deficit > det.threshold   # the deficit is there; it is not taken as a touch
+
+
 def test_one_blocked_sample_is_not_a_contact(designs):
     d = designs['design1']
     det = _detector(d)

@@ -254,7 +254,10 @@ class ContactDetector:
         if self.verdict == Verdict.CONTACT:
             return self.verdict
         cfg = self.config
-        blocked = self.deficit > self.threshold
+        # Only a finger in front of rest can be held back by an object between the fingers:
+        # one bent back (a syringe below ambient, which the gauge sensor reads as 0 Pa) has
+        # a deficit but touches nothing.
+        blocked = self.theta > 0.0 and self.deficit > self.threshold
         if blocked:
             if self.suspect_since is None:
                 self.suspect_since = t

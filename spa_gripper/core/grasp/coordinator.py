@@ -1055,8 +1055,10 @@ class Coordinator:
             w.contact_angle = det.contact_angle
             # Hold the static pressure of the contact angle: the finger rests against the
             # object without pushing (the pressure that moved it there was mostly
-            # accelerating it, and would become force).
-            w.contact_pressure = min(det.static_pressure(w.theta), cfg.ceiling_pressure)
+            # accelerating it, and would become force).  Never below ambient: a finger
+            # touched while bent back (a syringe below ambient) holds at 0 Pa gauge.
+            w.contact_pressure = min(max(det.static_pressure(w.theta), 0.0),
+                                     cfg.ceiling_pressure)
         elif verdict == Verdict.NOT_RESPONDING:
             self._fault(f'{f} controller not responding: it lags the reference by '
                         f'{math.degrees(direction * (point.position - w.theta)):.1f} '
