@@ -12,7 +12,8 @@ in that phase, then the victim is brought back (SIGCONT, or started again) and t
 recovered through ``recover`` (from FAULT) or ``release``.  Reported per victim and fault:
 
 * time from the fault to the public state that says so (FAULT; for the coordinator, the
-  ``state`` topic losing its publisher on SIGKILL; n/a for a stopped coordinator);
+  ``state`` writer losing its liveliness, lease 1 s: what ``GripperClient.state`` reads as
+  UNREACHABLE, for SIGKILL and SIGSTOP alike);
 * non-zero pump commands a plant or driver would still apply (their sample younger than
   the deadline) arriving more than ``command_deadline`` after that state: a controller
   still alive that had not yet heard of the FAULT (the deadline itself is enforced by
@@ -22,7 +23,7 @@ recovered through ``recover`` (from FAULT) or ``release``.  Reported per victim 
   out) and crushed;
 * recoveries: back to IDLE within 15 s of the victim's return.
 
-    python benchmarks/chaos.py --trials 100 [--seed 1]
+    python benchmarks/chaos.py --trials 100 [--seed 1] [--victims coordinator,...]
 """
 
 from __future__ import annotations
@@ -63,12 +64,22 @@ class Observer(LiveNode):
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
         from std_srvs.srv import SetBool, Trigger
+        from rclpy.duration import Duration
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import LivelinessPolicy
+        from spa_gripper.client import STATE_LIVELINESS_LEASE
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             liveliness=LivelinessPolicy.AUTOMATIC,
+                             liveliness_lease_duration=Duration(
+                                 seconds=STATE_LIVELINESS_LEASE))
         self.states: List = []
+        self.liveliness: List = []     # (time, alive count) of the state's writer
         self.commands: List = []       # (arrival, finger, speed, measured_at)
         self.outcomes: List = []
-        self.node.create_subscription(String, f'{NS}/state', self._on_state, latched)
+        self.node.create_subscription(
+            String, f'{NS}/state', self._on_state, latched,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness))
         for f in ('left', 'right'):
             self.node.create_subscription(JointState, f'{NS}/{f}/pump_command',
                                           lambda m, f=f: self._on_command(f, m),
@@ -83,6 +94,15 @@ class Observer(LiveNode):
     def _on_state(self, msg) -> None:
         with self.lock:
             self.states.append((time.monotonic(), msg.data))
+
+    def _on_liveliness(self, info) -> None:
+        with self.lock:
+            self.liveliness.append((time.monotonic(), info.alive_count))
+
+    def lost_since(self, since: float) -> Optional[float]:
+        """Return when the state's writer was first seen not alive after ``since``, or None."""
+        with self.lock:
+            return next((t for t, alive in self.liveliness if t >= since and alive == 0), None)
 
     def _on_command(self, finger: str, msg) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -185,9 +205,10 @@ def reach_phase(obs: Observer, phase: str, rng: random.Random) -> Dict[str, obje
     return pending
 
 
-def run_trial(obs: Observer, stack: Stack, rng: random.Random, deadline: float) -> dict:
+def run_trial(obs: Observer, stack: Stack, rng: random.Random, deadline: float,
+              victims=VICTIMS) -> dict:
     """One fault; return what the arm saw."""
-    victim, fault, phase = rng.choice(VICTIMS), rng.choice(FAULTS), rng.choice(PHASES)
+    victim, fault, phase = rng.choice(victims), rng.choice(FAULTS), rng.choice(PHASES)
     if not obs.wait(lambda: obs.state() == 'IDLE', 30.0):
         obs.call('recover')
         obs.call('release')
@@ -197,11 +218,8 @@ def run_trial(obs: Observer, stack: Stack, rng: random.Random, deadline: float) 
     stack.signal(victim, getattr(signal, fault))
     time.sleep(3.0)
     if victim == 'coordinator':
-        said = None
-        if fault == 'SIGKILL':
-            obs.wait(lambda: obs.node.count_publishers(f'{NS}/state') == 0, 5.0)
-            said = time.monotonic() - t_fault if obs.node.count_publishers(
-                f'{NS}/state') == 0 else math.inf
+        t_lost = obs.lost_since(t_fault)
+        said = (t_lost - t_fault) if t_lost is not None else math.inf
         applied = 0
     else:
         t_state = obs.state_since('FAULT', t_fault)
@@ -241,7 +259,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--trials', type=int, default=100)
     parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--victims', default=','.join(VICTIMS),
+                        help='the nodes a fault may hit (comma-separated)')
     args = parser.parse_args()
+    victims = tuple(v for v in args.victims.split(',') if v)
+    if not victims or any(v not in VICTIMS for v in victims):
+        parser.error(f'--victims: a comma-separated subset of {",".join(VICTIMS)}')
     from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
     rng = random.Random(args.seed)
     domain = 150 + os.getpid() % 50
@@ -254,7 +277,7 @@ def main() -> int:
             print(f'the gripper never became ready (logs in {log_dir})', file=sys.stderr)
             return 1
         for k in range(args.trials):
-            row = run_trial(obs, stack, rng, COMMAND_DEADLINE)
+            row = run_trial(obs, stack, rng, COMMAND_DEADLINE, victims)
             rows.append(row)
             said = 'n/a' if row['said'] is None else f'{row["said"]:.2f} s'
             print(f'trial {k + 1}/{args.trials}: {row["kind"]} while {row["phase"]}: said in '
@@ -269,7 +292,7 @@ def main() -> int:
     for r in rows:
         by_kind[r['kind']].append(r)
     print(f'{len(rows)} faults (seed {args.seed}); state = time from the fault to FAULT (for the '
-          'coordinator: its state topic gone), p50 / max')
+          'coordinator: its state writer not alive), p50 / max')
     print(f'{"fault":28s} {"n":>3s} {"state p50/max s":>16s} {"late non-zero":>13s} '
           f'{"false succ.":>11s} {"dropped":>7s} {"crushed":>7s} {"recovered":>9s}')
     for kind in sorted(by_kind):
