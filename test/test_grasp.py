@@ -279,17 +279,17 @@ def test_a_target_out_of_reach_is_reported_with_the_angle_reached(designs, pump)
     assert t - commanded_at < planned + c.config.settle_timeout
 
 
-def _command_and_release(designs, pump, profile, seed=2001):
+def _command_and_release(designs, pump, profile, seed=2001, design='design1', **config):
     """Close to 60 deg and open again behind the coordinator; the times to each verdict."""
     from dataclasses import replace
 
     from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
     from spa_gripper.core.sim.grasp_trials import coordinated_period
 
-    d = designs['design1']
+    d = designs[design]
     plant = GripperPlant(d, pump, ('left', 'right'), seed=seed)
     controllers = {f: FingerController(ControllerConfig(d, pump)) for f in plant.names}
-    c = Coordinator(replace(CoordinatorConfig(d, pump), move_profile=profile))
+    c = Coordinator(replace(CoordinatorConfig(d, pump), move_profile=profile, **config))
     t = 0.0
     requests = [lambda now: c.command(math.radians(60.0), now), c.release]
     asked_at, times, kinds, peak_sync = None, [], [], 0.0
@@ -375,3 +375,15 @@ def test_recover_leaves_fault_once_its_causes_are_gone_and_names_those_that_rema
     _feed(c, 0.83)
     c.command(math.radians(10.0), 0.83)
     assert c.state == MOVING
+
+
+def test_an_opening_without_a_shaped_fall_uses_the_release_rate(designs, pump):
+    # No shaped fall to 0 deg fits Design 4: its release is a smooth move, planned at
+    # release_smooth_rate_fraction (1.0) rather than the moves' 0.8; it opens sooner.
+    fast, kinds, _ = _command_and_release(designs, pump, 'shaped', design='design4')
+    slow, _, _ = _command_and_release(designs, pump, 'shaped', design='design4',
+                                      release_smooth_rate_fraction=0.8)
+    assert kinds[1] == 'SmoothMove'
+    assert len(fast) == 2 and len(slow) == 2
+    assert fast[0] == pytest.approx(slow[0])       # the close is not a release
+    assert fast[1] < 0.9 * slow[1], (fast, slow)

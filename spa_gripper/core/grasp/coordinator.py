@@ -106,6 +106,9 @@ class CoordinatorConfig:
         must come gently.
     move_rate_fraction : float
         The same for commanded moves and release.
+    release_smooth_rate_fraction : float
+        The fraction an opening's smooth move may use where no shaped fall exists
+        (Design 4's falls to 0 deg): the polynomial asks its peak rate for an instant only.
     move_profile : str
         How commanded moves and release are planned: ``'shaped'`` (the controllers'
         near-time-optimal profile, :mod:`~spa_gripper.core.control.shaped_move`, a smooth
@@ -187,6 +190,9 @@ class CoordinatorConfig:
     move_rate_fraction: float = field(default=0.8, metadata=param(
         "Fraction of the pump's pressure rate commanded moves and release may use.", '',
         0.05, 1.0))
+    release_smooth_rate_fraction: float = field(default=1.0, metadata=param(
+        "Fraction of the pump's pressure rate an opening may use where it falls back on a "
+        'smooth move (no shaped fall fits: Design 4).', '', 0.05, 1.0))
     move_profile: str = field(default='shaped', metadata=param(
         'Commanded moves and release: shaped (near-time-optimal, as the controllers plan) or '
         'smooth (7th-order polynomial); a grasp approach is always smooth and speed-limited.',
@@ -382,7 +388,8 @@ class Coordinator:
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
               max_speed: Optional[float] = None, min_pressure: float = 0.0,
-              from_lowest: bool = False, shaped: bool = False) -> None:
+              from_lowest: bool = False, shaped: bool = False,
+              smooth_rate_fraction: Optional[float] = None) -> None:
         cfg = self.config
         thetas = [w.theta for w in self.watch.values()]
         # Opening starts at the less-closed finger: starting at the mean would first
@@ -411,6 +418,8 @@ class Coordinator:
                 full_speed * self._pump_gain.rate_coefficient,
                 cfg.pump.atmospheric_pressure)
         if self.move is None:
+            if smooth_rate_fraction is not None:
+                full_speed = smooth_rate_fraction * cfg.pump.max_motor_speed
             self.move = plan_move(self.model, 0.0, start, target,
                                   cfg.ceiling_pressure, rate, min_pressure=min_pressure,
                                   min_duration=shortest, max_duration=max(20.0, 2.0 * shortest))
@@ -604,7 +613,8 @@ class Coordinator:
                     self.detectors[f].calibrate(gain)
             self.calibration_result = result
             self._plan(0.0, cfg.move_rate_fraction, min_pressure=-math.inf,
-                       from_lowest=True, shaped=True)
+                       from_lowest=True, shaped=True,
+                       smooth_rate_fraction=cfg.release_smooth_rate_fraction)
             self.message = 'calibrating: opening'
             return {f: FingerReference(point=self.move.sample(0.0)) for f in FINGERS}
         return {f: FingerReference(point=point) for f in FINGERS}
@@ -666,7 +676,8 @@ class Coordinator:
         # Opening is the fingers' own elastic return (the pump cannot pull below ambient):
         # plan as if it could, and let the synchronizing clock wait for the slower finger.
         self._plan(0.0, self.config.move_rate_fraction, min_pressure=-math.inf,
-                   from_lowest=True, shaped=True)
+                   from_lowest=True, shaped=True,
+                   smooth_rate_fraction=self.config.release_smooth_rate_fraction)
         self._enter(S.OPENING, 'opening')
 
     def hold_here(self, t: float) -> None:
