@@ -48,14 +48,16 @@ def test_integral_action_removes_the_gain_error(designs, pump):
 def test_the_integrator_forgets_a_moves_tracking_error(designs, pump, monkeypatch):
     # A finger that runs 1 deg ahead of a planned move charges the integrator at most
     # about MOVE_INTEGRAL_LEAK x 1 deg (a leaky integrator), not the move's length x 1 deg
-    # as without the leak.
+    # as without the leak.  (From 10 deg: at 0 Pa the pressure floor, not the leak, keeps
+    # an error that asks for less pressure out of the integrator.)
     from spa_gripper.core.control import finger_controller
     d = designs['design2']
     ahead = math.radians(1.0)
+    start = math.radians(10.0)
 
     def charge() -> float:
         ctrl = FingerController(ControllerConfig(d, pump))
-        ctrl.step(0.0, 0.0, 0.0)
+        ctrl.step(start, start / d.static_gain, 0.0)
         ctrl.set_setpoint(math.radians(60.0), 0.0)
         duration = ctrl.move.duration
         assert duration > 1.5

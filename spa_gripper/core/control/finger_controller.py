@@ -994,7 +994,13 @@ class FingerController:
         lag = cfg.motor_lag_allowance
         in_flight = gain * max(self.motor_estimate, 0.0) * lag
         w = min(w, (ceiling - max(estimated, measured_pressure) - in_flight) / horizon)
-        w = max(w, (0.0 - estimated) / horizon)
+        floor = (0.0 - estimated) / horizon
+        # Held up at zero gauge: the syringe cannot vent below ambient, so an error that
+        # asks for less pressure there must not charge the integrator (a finger returning
+        # slower than its reference at 0 Pa charged it; the next close then waited for it
+        # to unwind: no progress for 1 s, a FAULT, after a controller was stopped).
+        at_floor = w < floor
+        w = max(w, floor)
         omega = w / gain
         limit = cfg.pump.max_motor_speed
         omega = min(max(omega, -limit), limit)
@@ -1014,7 +1020,8 @@ class FingerController:
         self.saturated = abs(applied - w) > 1e-9 * max(1.0, abs(w))
         if angle_error is not None:
             pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
-            if not (self.saturated and pushes_further):
+            below_floor = at_floor and -self._ki * angle_error < 0.0
+            if not (self.saturated and pushes_further) and not below_floor:
                 self.integral += dt * angle_error
             if self.mode == ControlMode.PLANNED_MOVE and self.move_clock < self.move.duration:
                 # Forget, while the move runs, what its tracking error charged (see
