@@ -550,3 +550,24 @@ def test_a_retune_carries_every_field_it_does_not_build_from_the_config(designs,
             continue
         assert getattr(new, name) is value, name
     assert new.estimator.x == ctrl.estimator.x and new.estimator.x is not ctrl.estimator.x
+
+
+def test_a_finger_above_its_reference_at_zero_gauge_does_not_charge_the_integrator(designs,
+                                                                                     pump):
+    # At 0 Pa the syringe cannot vent further: a finger that returns slower than its
+    # reference there (its own damped return, or after the controller was stopped) must
+    # not wind the integrator, or the next close waits for it to unwind.
+    d = designs['design1']
+    ctrl = FingerController(ControllerConfig(d, pump))
+    ctrl.step(0.0, 0.0, 0.0)
+    ctrl.set_reference(0.0, 0.0, 0.0, 0.0)
+    for k in range(1, 101):
+        ctrl.step(math.radians(5.0), 0.0, 0.01 * k)
+    assert abs(ctrl.integral) < 1e-9
+    # Above the floor an error of the same sign does charge it (the law can vent there).
+    held = FingerController(ControllerConfig(d, pump))
+    held.step(math.radians(20.0), math.radians(20.0) / d.static_gain, 0.0)
+    held.set_reference(math.radians(19.9), 0.0, 0.0, 0.0)
+    for k in range(1, 11):
+        held.step(math.radians(20.0), math.radians(20.0) / d.static_gain, 0.01 * k)
+    assert held.integral > 0.5 * 0.1 * math.radians(0.1)
