@@ -552,8 +552,7 @@ def test_a_retune_carries_every_field_it_does_not_build_from_the_config(designs,
     assert new.estimator.x == ctrl.estimator.x and new.estimator.x is not ctrl.estimator.x
 
 
-def test_a_finger_above_its_reference_at_zero_gauge_does_not_charge_the_integrator(designs,
-                                                                                     pump):
+def test_a_finger_above_its_reference_at_zero_gauge_leaves_the_integrator(designs, pump):
     # At 0 Pa the syringe cannot vent further: a finger that returns slower than its
     # reference there (its own damped return, or after the controller was stopped) must
     # not wind the integrator, or the next close waits for it to unwind.
