@@ -53,7 +53,7 @@ class Arm:
         self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
         node = self.probe.node
         self.clients = {n: node.create_client(Trigger, f'{NS}/{n}')
-                        for n in ('grasp', 'release', 'stop')}
+                        for n in ('grasp', 'release', 'stop', 'recover')}
         self.lift = node.create_client(SetBool, f'{NS}/sim/lift')
         self.verdicts = self.probe.record(String, f'{NS}/sim/verdict', _latched(),
                                           lambda m: m.data)
@@ -300,6 +300,49 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         assert reply.success, reply.message
         arm.probe.wait_for(lambda: arm.state() == 'IDLE', 5.0, 'state IDLE')
         arm.probe.wait_running(arm.controller_states, 5.0)
+    finally:
+        arm.close()
+        stack.stop()
+
+
+def test_a_controller_frozen_while_releasing_leaves_the_next_grasp_alone(tmp_path):
+    # chaos.py trials 18, 54 and 89: a controller SIGSTOPped while the fingers opened came
+    # back with its integrator charged at 0 Pa (the syringe could vent no further), and the
+    # next grasp faulted, "no progress for 1 s".  Recovered, the next grasp must hold.
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=1', '-p', 'object:=tomato')
+    for f in ('left', 'right'):
+        _start_controller(stack, f)
+    stack.start('coordinator', 'coordinator')
+    arm = Arm(domain)
+    frozen = stack.procs['controller_left']
+    try:
+        reply = arm.call('grasp')
+        assert reply.success, reply.message
+        arm.call('lift')
+        time.sleep(0.5)
+        arm.lift.call_async(SetBool.Request(data=False))
+        time.sleep(0.2)
+        since = time.monotonic()
+        release = arm.clients['release'].call_async(Trigger.Request())
+        arm.probe.wait_for(lambda: 'OPENING' in _last(arm.states, since), 5.0, 'OPENING')
+        time.sleep(0.1)
+        frozen.send_signal(signal.SIGSTOP)
+        time.sleep(3.0)
+        frozen.send_signal(signal.SIGCONT)
+        arm.probe.wait_for(release.done, 10.0, 'the release to answer')
+        assert 'FAULT' in _last(arm.states, since)   # no pump command from the frozen one
+        deadline = time.monotonic() + 10.0
+        while arm.state() == 'FAULT':
+            assert time.monotonic() < deadline, stack.log('coordinator')
+            arm.call('recover')
+            time.sleep(0.2)
+        reply = arm.call('release')
+        assert reply.success, reply.message
+        reply = arm.call('grasp')
+        assert reply.success and reply.message.startswith('HOLDING'), \
+            reply.message + '\n' + stack.log('coordinator')[-3000:]
     finally:
         arm.close()
         stack.stop()
