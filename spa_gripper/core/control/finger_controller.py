@@ -16,7 +16,8 @@ coordinator's streamed reference (``follow``), or a held pressure (force control
 3. The reference gives the desired state and, through the bending model, the feedforward
    pressure and pressure rate (led by the learnt motor lag).
 4. The discrete LQI computes the pressure rate ``w = w_ff - K e - Ki z`` (anti-windup: the
-   integrator stops when the output saturates in its direction, and leaks during a move).
+   integrator stops when the output saturates in its direction or asks for less than zero
+   gauge, and leaks during a move).
 5. A governor caps ``w`` so that the pressure stays between zero gauge and the ceiling; the
    isothermal pump gain at the present pressure turns it into a motor speed, clipped to the
    motor limit and to the syringe stroke (plunger dead reckoning).
