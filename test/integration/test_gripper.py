@@ -569,12 +569,17 @@ def test_sim_reset_puts_the_fingers_and_the_object_back(gripper):
     t0 = time.monotonic()
     answer = call_reset()
     assert answer.success and 'sponge at 0.5 mm' in answer.message, answer.message
-    # A fresh verdict (nothing lifted since), and the fingers straight.
+    # A fresh verdict (nothing lifted since), and the fingers straight.  The controllers
+    # see their fingers jump to rest and answer that with a short pressure pulse (a
+    # finger nearly 1 deg up in-process, back within 1.5 s at Design 1's own pace):
+    # straight within 3 s, for 0.3 s on end.
     arm.probe.wait_for(lambda: _last(arm.verdicts, t0) == ['not_lifted'], 5.0,
                        'the verdict after the reset')
-    time.sleep(0.5)
-    rows = arm.angles(time.monotonic() - 0.3)
-    assert np.all(np.degrees(np.abs(rows[:, 1:])) < 1.0), rows[-1]
+
+    def straight() -> bool:
+        rows = arm.angles(time.monotonic() - 0.3)
+        return rows.shape[0] > 10 and bool(np.all(np.degrees(np.abs(rows[:, 1:])) < 1.0))
+    arm.probe.wait_for(straight, 3.0, 'both fingers within 1 deg of straight for 0.3 s')
     # Somewhere the sponge does not fit: refused, and the world stays as it is.
     params = node.create_client(SetParameters, f'{NS}/sim_plant/set_parameters')
     assert params.wait_for_service(timeout_sec=10.0)

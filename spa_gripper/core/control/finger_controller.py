@@ -1021,7 +1021,10 @@ class FingerController:
         self.saturated = abs(applied - w) > 1e-9 * max(1.0, abs(w))
         if angle_error is not None:
             pushes_further = (-self._ki * angle_error) * (w - applied) > 0.0
-            below_floor = at_floor and -self._ki * angle_error < 0.0
+            # Only charging further toward less pressure is held; a charge toward more
+            # pressure (from a finger held below its reference) still drains.
+            below_floor = at_floor and -self._ki * angle_error < 0.0 and \
+                -self._ki * self.integral <= 0.0
             if not (self.saturated and pushes_further) and not below_floor:
                 self.integral += dt * angle_error
             if self.mode == ControlMode.PLANNED_MOVE and self.move_clock < self.move.duration:
