@@ -37,6 +37,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
+from spa_gripper.core.control.trajectory import shortest_feasible
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.pump import PumpGain, SyringePump
 
@@ -300,17 +301,14 @@ class _StepProgram:
 
     def shortest(self, lo: int, hi: int, points: Union[np.ndarray, str]):
         """Smallest n in (lo, hi] with a solution (bisection), and it; (None, None) if none."""
-        best = self.solve(hi, points)
-        if best is None:
-            return None, None
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            sol = self.solve(mid, points)
-            if sol is None:
-                lo = mid
-            else:
-                hi, best = mid, sol
-        return hi, best
+        solutions = {}
+
+        def feasible(n: int) -> bool:
+            solutions[n] = self.solve(n, points)
+            return solutions[n] is not None
+
+        n = shortest_feasible(feasible, lo, hi)
+        return (None, None) if n is None else (n, solutions[n])
 
 
 def time_optimal_step(model: BendingModel, target: float, limits: PumpLimits,
@@ -500,13 +498,5 @@ def opening_bound(model: BendingModel, start: float, floor: float, ceiling: floa
                                   bounds=bounds, method='highs')
         return result.status == 0
 
-    low, high = 0, int(round(horizon / dt))
-    if not feasible(high):
-        return math.inf
-    while high - low > 1:
-        mid = (low + high) // 2
-        if feasible(mid):
-            high = mid
-        else:
-            low = mid
-    return high * dt
+    n = shortest_feasible(feasible, 0, int(round(horizon / dt)))
+    return math.inf if n is None else n * dt

@@ -359,13 +359,23 @@ def minimum_settling_time(model: BendingModel, target: float, max_pressure: floa
                                bounds=[(0.0, max_pressure)] * m, method='highs')
         return res.status == 0
 
-    lo, hi = 1, max_steps
+    n = shortest_feasible(feasible, 1, max_steps)
+    return math.inf if n is None else n * dt
+
+
+def shortest_feasible(feasible: Callable[[int], bool], lo: int, hi: int) -> Optional[int]:
+    """
+    Return the smallest ``n`` in ``(lo, hi]`` with ``feasible(n)``, by bisection.
+
+    ``feasible`` must be monotone (once true, true for every larger ``n``); ``hi`` is
+    tried first, and None comes back when even it is infeasible.
+    """
     if not feasible(hi):
-        return math.inf
+        return None
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if feasible(mid):
             hi = mid
         else:
             lo = mid
-    return hi * dt
+    return hi
