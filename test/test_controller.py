@@ -435,16 +435,22 @@ class HeldPlanner(Executor):
         self.queue.clear()
 
 
+def _held(design, pump, fail: bool = False):
+    """A controller at rest on ``design`` whose plans wait for the test: (it, its planner)."""
+    planner = HeldPlanner(fail)
+    ctrl = FingerController(ControllerConfig(design, pump), planner)
+    ctrl.step(0.0, 0.0, 0.0)
+    return ctrl, planner
+
+
 def test_a_plan_off_the_loop_never_holds_a_step(designs, pump):
     # While the planner works, every step returns a command on the reference in force
     # (at rest at 0 rad); the move starts when a step adopts the plan, and it is the move
     # that planning inside the call at that time gives.
     d = designs['design4']
-    planner = HeldPlanner()
-    ctrl = FingerController(ControllerConfig(d, pump), planner)
+    ctrl, planner = _held(d, pump)
     inline = FingerController(ControllerConfig(d, pump))
-    for c in (ctrl, inline):
-        c.step(0.0, 0.0, 0.0)
+    inline.step(0.0, 0.0, 0.0)
     ctrl.set_setpoint(math.pi / 2, 0.01)
     assert len(planner.queue) == 1
     for k in range(2, 6):
@@ -462,10 +468,7 @@ def test_a_plan_off_the_loop_never_holds_a_step(designs, pump):
 
 
 def test_a_newer_reference_supersedes_a_plan_under_way(designs, pump):
-    d = designs['design1']
-    planner = HeldPlanner()
-    ctrl = FingerController(ControllerConfig(d, pump), planner)
-    ctrl.step(0.0, 0.0, 0.0)
+    ctrl, planner = _held(designs['design1'], pump)
     ctrl.set_setpoint(math.radians(60.0), 0.01)
     ctrl.set_setpoint(math.radians(30.0), 0.02)
     ctrl.set_pressure_hold(10e3, 0.03)
@@ -482,10 +485,7 @@ def test_a_newer_reference_supersedes_a_plan_under_way(designs, pump):
 def test_an_outage_plans_a_pending_setpoint_again_from_the_finger(designs, pump):
     # A setpoint still being planned when the measurements went stale is planned anew at
     # the first fresh sample, from where the finger is then.
-    d = designs['design1']
-    planner = HeldPlanner()
-    ctrl = FingerController(ControllerConfig(d, pump), planner)
-    ctrl.step(0.0, 0.0, 0.0)
+    ctrl, planner = _held(designs['design1'], pump)
     ctrl.set_setpoint(math.radians(60.0), 0.01)
     ctrl.reset()
     planner.finish()   # the old plan: dropped
@@ -499,9 +499,7 @@ def test_an_outage_plans_a_pending_setpoint_again_from_the_finger(designs, pump)
 
 
 def test_a_plan_that_fails_keeps_the_reference_in_force(designs, pump):
-    planner = HeldPlanner(fail=True)
-    ctrl = FingerController(ControllerConfig(designs['design1'], pump), planner)
-    ctrl.step(0.0, 0.0, 0.0)
+    ctrl, planner = _held(designs['design1'], pump, fail=True)
     ctrl.set_setpoint(math.radians(60.0), 0.01)
     planner.finish()
     assert math.isfinite(ctrl.step(0.0, 0.0, 0.02))

@@ -129,9 +129,10 @@ def _start_controller(stack: Stack, finger: str) -> None:
                 f'__node:=controller_{finger}')
 
 
-def _start_gripper(stack: Stack, seed: int, controllers: bool = True) -> None:
-    """sim_plant, the two controllers (unless told not to) and the coordinator, as processes."""
-    stack.start('sim_plant', 'sim_plant', '-p', f'seed:={seed}')
+def _start_gripper(stack: Stack, seed: int, controllers: bool = True,
+                   plant_args: tuple = ()) -> None:
+    """sim_plant (given ``plant_args``), the controllers (unless told not to), the coordinator."""
+    stack.start('sim_plant', 'sim_plant', '-p', f'seed:={seed}', *plant_args)
     if controllers:
         for f in ('left', 'right'):
             _start_controller(stack, f)
@@ -311,10 +312,7 @@ def test_a_controller_frozen_while_releasing_leaves_the_next_grasp_alone(tmp_pat
     # next grasp faulted, "no progress for 1 s".  Recovered, the next grasp must hold.
     domain = next_domain_id()
     stack = Stack(domain, tmp_path)
-    stack.start('sim_plant', 'sim_plant', '-p', 'seed:=1', '-p', 'object:=tomato')
-    for f in ('left', 'right'):
-        _start_controller(stack, f)
-    stack.start('coordinator', 'coordinator')
+    _start_gripper(stack, seed=1, plant_args=('-p', 'object:=tomato'))
     arm = Arm(domain)
     frozen = stack.procs['controller_left']
     try:
