@@ -38,6 +38,7 @@ from typing import Dict, List, Optional, Sequence
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 import numpy as np
+from procstat import start_hogs, stop_hogs
 
 FALSE_SUCCESS_FORCE = 0.2   # N: HOLDING with less than this on a finger is a false success
 LATCHED_DEPTH = 1
@@ -207,11 +208,6 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
     return out
 
 
-def start_hogs(n: int) -> List[subprocess.Popen]:
-    """N processes that spin a core each."""
-    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
-
-
 def main() -> int:
     """Run the live trials and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
@@ -266,9 +262,7 @@ def main() -> int:
                              f'{time.monotonic() - began:.0f} s ')
             sys.stderr.flush()
     finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
+        stop_hogs(hogs)
     sys.stderr.write('\n')
     n = len(results)
     live = sum(r['success'] for r in results) / n

@@ -1,9 +1,12 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
-"""CPU time and resident memory of a process, from /proc (the benchmarks' shared helpers)."""
+"""Process CPU time and memory from /proc, and CPU hogs: the benchmarks' shared helpers."""
 
 import os
 from pathlib import Path
+import subprocess
+import sys
+from typing import List
 
 
 def cpu_seconds(pid: int) -> float:
@@ -18,3 +21,15 @@ def rss_mb(pid: int) -> float:
         if line.startswith('VmRSS:'):
             return int(line.split()[1]) / 1024.0
     return float('nan')
+
+
+def start_hogs(n: int) -> List[subprocess.Popen]:
+    """Start ``n`` processes that spin a core each."""
+    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
+
+
+def stop_hogs(hogs: List[subprocess.Popen]) -> None:
+    """Kill the processes :func:`start_hogs` started and reap them."""
+    for hog in hogs:
+        hog.kill()
+        hog.wait()

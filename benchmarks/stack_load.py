@@ -36,7 +36,7 @@ import time
 from typing import Dict, List, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
-from procstat import cpu_seconds, rss_mb
+from procstat import cpu_seconds, rss_mb, start_hogs, stop_hogs
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -136,8 +136,7 @@ def run(mode: str, hogs: int, seconds: float, domain: int, log: Path, realtime: 
         pids = {label: int(pid) for label, pid in
                 re.findall(r'started (\w+) \(pid (\d+)', log.read_text())}
         pids['bringup'] = bringup.pid
-        hog_procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-                     for _ in range(hogs)]
+        hog_procs = start_hogs(hogs)
         time.sleep(3.0)
         with watch.lock:
             watch.recording = True
@@ -171,9 +170,7 @@ def run(mode: str, hogs: int, seconds: float, domain: int, log: Path, realtime: 
         bringup_cpu = moving.pop('bringup')
         idle.pop('bringup')
     finally:
-        for hog in hog_procs:
-            hog.kill()
-            hog.wait()
+        stop_hogs(hog_procs)
         watch.close()
         stop_processes({'bringup': bringup})
     return {

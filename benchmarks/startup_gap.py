@@ -32,6 +32,7 @@ from typing import Dict, List, Optional, Tuple
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 import numpy as np
+from procstat import start_hogs, stop_hogs
 from spa_gripper.core.sim.timing_replay import read_timing_log
 from spa_gripper.tools.bringup import commands, stop_processes
 
@@ -176,8 +177,7 @@ def main() -> int:
     args = parser.parse_args()
     logs = Path(tempfile.mkdtemp(prefix='startup_gap_'))
     base = int(os.environ.get('ROS_DOMAIN_ID', '150'))
-    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-            for _ in range(args.hogs)]
+    hogs = start_hogs(args.hogs)
     results = []
     try:
         for k in range(args.starts):
@@ -189,8 +189,7 @@ def main() -> int:
                              f'{len(spells)} STALE spells   ')
             sys.stderr.flush()
     finally:
-        for hog in hogs:
-            hog.kill()
+        stop_hogs(hogs)
     sys.stderr.write('\n')
     print(f'first {args.watch:g} s after IDLE, design1, simulated, {args.hogs} CPU hogs'
           f'{", an arm program joins at IDLE" if args.arm else ""}; logs in {logs}')
