@@ -33,4 +33,4 @@ esac
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 # Fast DDS: announce new participants for 2 s and then every 1 s (its defaults, 0.5 s and
 # 3 s, left a process started just after another undiscovered for up to 3 s).
-export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$SPA_GRIPPER_ROOT/config/fastdds_discovery.xml}
+export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$SPA_GRIPPER_ROOT/config/fastdds.xml}

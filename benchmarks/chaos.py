@@ -146,7 +146,7 @@ class Stack:
         self.argv = commands(True, 'design1', '', NS, seed, 'tomato', 0.0)
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-        profile = config_dir() / 'fastdds_discovery.xml'
+        profile = config_dir() / 'fastdds.xml'
         self.env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
         self.log_dir = log_dir
         self.procs: Dict[str, subprocess.Popen] = {}

@@ -16,7 +16,14 @@ own that subscribes to ``state`` and ``joint_states`` and publishes 90 deg on ``
 the way the start-up gap was first seen.  Target (issue 27): no STALE spell after IDLE in
 any start.
 
+``--transport udp`` runs it all again inside a private network namespace (only loopback:
+nothing can leave the machine) with the SUBNET range, where the gripper's UDP-only profile
+applies; the default, ``localhost``, is the LOCALHOST range, where rmw_fastrtps adds shared
+memory (see docs/arm_integration.md).  Each start reports whether sim_plant mapped a
+shared-memory port, so the table says which transport it measured.
+
 Usage: python benchmarks/startup_gap.py [--starts 20] [--watch 3] [--hogs 0] [--arm]
+                                        [--transport localhost|udp]
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
+from netns import (check_private_network, IN_PRIVATE_NETWORK, maps_shared_memory_ports,
+                   private_network_command, udp_only_environment)
 import numpy as np
 from procstat import start_hogs, stop_hogs
 from spa_gripper.core.sim.timing_replay import read_timing_log
@@ -129,8 +138,8 @@ def one_start(domain: int, watch: float, logs: Path, k: int,
     timing = logs / f'timing_{k}.csv'
     cmds = commands(True, 'design1', '', NAMESPACE, 1000 + k)
     cmds['sim_plant'] += ['-p', f'timing_log:={timing}']
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     procs = {}
     started = time.monotonic()
     for label, cmd in cmds.items():
@@ -147,11 +156,13 @@ def one_start(domain: int, watch: float, logs: Path, k: int,
                                             stderr=subprocess.STDOUT)
         if idle is not None:
             time.sleep(watch)
+        shared_memory = maps_shared_memory_ports(procs['sim_plant'].pid)
     finally:
         stop_processes(procs, timeout=20.0)
         end = time.monotonic()
         observer.close()
-    out: Dict[str, object] = {'ready': None if idle is None else idle - started}
+    out: Dict[str, object] = {'ready': None if idle is None else idle - started,
+                              'shared_memory': shared_memory}
     if idle is None:
         return out
     until = idle + watch
@@ -174,7 +185,16 @@ def main() -> int:
     parser.add_argument('--hogs', type=int, default=0, help='busy-loop processes beside it')
     parser.add_argument('--arm', action='store_true',
                         help='an arm program joins at IDLE and commands 90 deg')
+    parser.add_argument('--transport', choices=('localhost', 'udp'), default='localhost',
+                        help='localhost: the LOCALHOST range (rmw adds shared memory); udp: '
+                        'the UDP-only profile, in a private network namespace')
+    parser.add_argument(IN_PRIVATE_NETWORK, action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.transport == 'udp' and not args.in_private_network:
+        return subprocess.call(private_network_command(sys.argv),
+                               env=dict(os.environ, **udp_only_environment()))
+    if args.in_private_network:
+        check_private_network()
     logs = Path(tempfile.mkdtemp(prefix='startup_gap_'))
     base = int(os.environ.get('ROS_DOMAIN_ID', '150'))
     hogs = start_hogs(args.hogs)
@@ -191,8 +211,11 @@ def main() -> int:
     finally:
         stop_hogs(hogs)
     sys.stderr.write('\n')
+    memory = sum(1 for r in results if r.get('shared_memory'))
     print(f'first {args.watch:g} s after IDLE, design1, simulated, {args.hogs} CPU hogs'
-          f'{", an arm program joins at IDLE" if args.arm else ""}; logs in {logs}')
+          f'{", an arm program joins at IDLE" if args.arm else ""}; range '
+          f'{os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")}, sim_plant mapped '
+          f'shared-memory ports in {memory} of {len(results)} starts; logs in {logs}')
     print(' start  ready s  STALE spells (finger: s after IDLE, duration s)      '
           'largest gap ms: observer  plant')
     affected = 0

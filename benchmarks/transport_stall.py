@@ -13,8 +13,11 @@ longest single publish after the kill (Fast DDS waits for a dead shared-memory r
 once its port's ring fills), p50 / p95 / max over the trials, and how many trials
 had one over 50 ms, with the same figures before the kill as the baseline of the same run.
 
-Setups: ``default`` (rmw_fastrtps as the gripper runs it: shared memory and UDP on
-loopback) and ``udp`` (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``: no shared memory).
+Setups: ``default`` (the LOCALHOST range: rmw_fastrtps gives every participant shared memory
+and UDP on loopback, whatever a profile or ``FASTDDS_BUILTIN_TRANSPORTS`` say) and ``udp``
+(the gripper's UDP-only profile, ``config/fastdds.xml``, with the SUBNET range, inside a private
+network namespace whose only interface is loopback; needs root).  The worker reports whether
+it mapped a shared-memory port, so each row says which transport it measured.
 
     python benchmarks/transport_stall.py --kills 50
 """
@@ -29,13 +32,13 @@ import statistics
 import subprocess
 import sys
 import time
-from typing import Dict, List
+from typing import List
 
-SETUPS: Dict[str, Dict[str, str]] = {
-    'default': {},
-    'udp': {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'},
-}
-"""Setup name -> environment it adds."""
+from netns import (check_private_network, IN_PRIVATE_NETWORK, maps_shared_memory_ports,
+                   private_network_command, udp_only_environment)
+
+SETUPS = ('default', 'udp')
+"""The setups: the LOCALHOST range, and the UDP-only profile in a private network."""
 
 TOPIC = '/stall_probe/joint_states'
 
@@ -88,7 +91,8 @@ def worker(kills: int, after: float) -> None:
         sub.send_signal(signal.SIGKILL)
         sub.wait()
         blocked = publish_for(after)
-        print(f'trial {k + 1} before {before:.6f} after {blocked:.6f}', flush=True)
+        print(f'trial {k + 1} before {before:.6f} after {blocked:.6f} shared_memory '
+              f'{int(maps_shared_memory_ports(os.getpid()))}', flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -112,7 +116,10 @@ def main() -> int:
     parser.add_argument('--setups', nargs='+', default=list(SETUPS), choices=list(SETUPS))
     parser.add_argument('--subscriber', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--worker', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument(IN_PRIVATE_NETWORK, action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.in_private_network:
+        check_private_network()
     if args.subscriber:
         subscriber()
         return 0
@@ -121,30 +128,38 @@ def main() -> int:
         return 0
     rows = []
     for name in args.setups:
-        env = dict(os.environ, **SETUPS[name])
+        env = dict(os.environ)
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         env.setdefault('ROS_DOMAIN_ID', str(90 + os.getpid() % 10))
+        argv = [str(Path(__file__).resolve()), '--worker', '--kills', str(args.kills),
+                '--after', str(args.after)]
+        command = [sys.executable, *argv]
+        if name == 'udp':
+            env.update(udp_only_environment())
+            command = private_network_command(argv)
         before: List[float] = []
         after: List[float] = []
-        proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), '--worker',
-                                 '--kills', str(args.kills), '--after', str(args.after)],
-                                stdout=subprocess.PIPE, text=True, env=env)
+        shared_memory = 0
+        proc = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, env=env)
         for line in proc.stdout:
             words = line.split()
             if words[:1] == ['trial']:
                 before.append(float(words[3]))
                 after.append(float(words[5]))
+                shared_memory += int(words[7])
                 print(f'{name}: {line.strip()}', file=sys.stderr, flush=True)
         if proc.wait() != 0 or not after:
             print(f'{name}: the worker failed', file=sys.stderr)
             return 1
-        rows.append((name, before, after))
+        rows.append((name, before, after, shared_memory))
     print(f'longest publish() per trial, p50 / p95 / max ({args.kills} SIGKILLs of a '
           'subscriber per setup)')
-    print(f'{"setup":8s} {"before the kill":>30s} {"after the kill":>30s} {"trials > 50 ms":>15s}')
-    for name, before, after in rows:
+    print(f'{"setup":8s} {"before the kill":>30s} {"after the kill":>30s} {"trials > 50 ms":>15s}'
+          f' {"shared memory mapped":>21s}')
+    for name, before, after, shared_memory in rows:
         over = sum(1 for a in after if a > 0.05)
-        print(f'{name:8s} {spread(before):>30s} {spread(after):>30s} {over:>9d} of {len(after)}')
+        print(f'{name:8s} {spread(before):>30s} {spread(after):>30s} {over:>9d} of {len(after)}'
+              f' {shared_memory:>12d} of {len(after)}')
     return 0
 
 

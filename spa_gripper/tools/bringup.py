@@ -213,9 +213,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     realtime = usable_realtime(args.realtime)
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    # Fast DDS announces new participants for 2 s instead of 0.5 s (then every 1 s, not 3 s):
-    # a process that starts a moment after another is found at once (config/fastdds_discovery.xml).
-    profile = config_dir() / 'fastdds_discovery.xml'
+    # config/fastdds.xml: UDP only (a first send to a new reader over shared memory can sleep
+    # 333 ms in the sending thread; rmw_fastrtps adds shared memory anyway when the range is
+    # LOCALHOST), and new participants announced for 2 s, then every 1 s.
+    profile = config_dir() / 'fastdds.xml'
     if profile.is_file():
         env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
         os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))  # the watcher
