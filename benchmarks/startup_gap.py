@@ -172,8 +172,9 @@ def one_start(domain: int, watch: float, logs: Path, k: int,
     try:
         log = read_timing_log(timing)
         out['plant_gap'] = largest_gap(log.epoch + log.samples, idle, min(until, end))
+        out['plant_stall'] = float(np.max(np.diff(log.samples)))
     except (OSError, ValueError):
-        out['plant_gap'] = float('nan')
+        out['plant_gap'] = out['plant_stall'] = float('nan')
     return out
 
 
@@ -232,6 +233,10 @@ def main() -> int:
               f'{1e3 * r["observer_gap"]:8.1f}  {1e3 * r["plant_gap"]:6.1f}')
     gaps = np.array([r['plant_gap'] for r in results if r['ready'] is not None])
     seen = np.array([r['observer_gap'] for r in results if r['ready'] is not None])
+    stalls = np.array([r['plant_stall'] for r in results if r['ready'] is not None])
+    print(f'starts whose sim_plant schedule has a gap > 50 ms anywhere (from its first sample; '
+          f'capped at its 100 ms catch-up): {int(np.sum(stalls > 0.05))} of {stalls.size}, '
+          f'largest {1e3 * np.nanmax(stalls):.1f} ms')
     print(f'starts with a STALE spell after IDLE (or never ready): {affected} of {len(results)}'
           f' (target 0); largest gap after IDLE, observer p50 {1e3 * np.nanmedian(seen):.1f} '
           f'max {1e3 * np.nanmax(seen):.1f} ms, plant p50 {1e3 * np.nanmedian(gaps):.1f} max '

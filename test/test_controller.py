@@ -414,6 +414,36 @@ def test_lost_samples_are_made_up_for(designs, pump):
         assert lossy <= clean + 0.1
 
 
+def test_a_gap_past_the_command_deadline_restarts_estimation(designs, pump):
+    # A controller process stopped for 3 s mid-move (the plant's deadline stopped the pump
+    # after 0.1 s): the catch-up would replay the last command for 5 periods; instead the
+    # filter and the plunger start again from the measurement.  A gap of 3 periods is
+    # still made up for.
+    design = designs['design1']
+    plant = GripperPlant(design, pump, ('left',), seed=1000)
+    controller = FingerController(ControllerConfig(design, pump))
+    controller.set_setpoint(math.radians(60.0), plant.time)
+    for _ in range(40):
+        m = plant.measure()[0]
+        plant.set_command('left', controller.step(m.theta, m.pressure, plant.time))
+        plant.advance(0.01)
+    plant.advance(0.03)   # three periods with no sample
+    m = plant.measure()[0]
+    controller.step(m.theta, m.pressure, plant.time)
+    assert controller.estimation_restarts == 0 and controller.missed_periods == 3
+    dead_reckoned = controller.plunger
+    plant.advance(3.0)    # the last command ran on: the plunger moved far
+    m = plant.measure()[0]
+    plant.set_command('left', controller.step(m.theta, m.pressure, plant.time))
+    assert controller.estimation_restarts == 1
+    assert controller.missed_periods == 3
+    # From the measured pressure, then the new command's period (the dead reckoning ignores
+    # the motor's 10 ms lag there: about 1 mm), against 13 mm had it caught up 5 periods.
+    plant.advance(0.01)
+    truth = plant.fingers[0].state.plunger
+    assert abs(controller.plunger - truth) < 0.15 * abs(dead_reckoned - truth)
+
+
 class HeldPlanner(Executor):
     """A planner that finishes its plans when the test says: a thread as slow as wanted."""
 

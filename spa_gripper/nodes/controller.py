@@ -375,6 +375,7 @@ class ControllerNode(Node):
             'motor_lag_estimate_std_s': c.lag_estimate.spread,
             'feedforward_lead_s': c.feedforward_lead,
             'late_commands': c.late_commands, 'missed_periods': c.missed_periods,
+            'estimation_restarts': c.estimation_restarts,
             'plans_off_loop': c.plans_off_loop, 'plan_wait_max_s': c.plan_wait,
             'plan_failures': c.plan_failures, 'last_plan_failure': c.last_plan_failure,
             'plunger_estimate_m': c.plunger, 'saturated': c.saturated,

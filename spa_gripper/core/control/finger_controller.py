@@ -43,6 +43,7 @@ from spa_gripper.core.control.shaped_move import GRID_STEP, plan_shaped_move, Sh
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
 from spa_gripper.core.model.pump import PumpGain, SyringePump
 from spa_gripper.core.model.system import FullSystemModel
@@ -488,6 +489,7 @@ class FingerController:
         self._replan_attempts = 0   # replans of this move refused for swinging past its target
         self._last_step_time: Optional[float] = None   # the time of the last step, s
         self.missed_periods = 0                         # periods made up for so far
+        self.estimation_restarts = 0                    # gaps too long to make up for
         self.late_commands = 0    # steps that ran later than LATE_COMMAND after their sample
         self._command_was_late = False
         self.saturated = False
@@ -822,6 +824,15 @@ class FingerController:
         self._command_was_late = late > LATE_COMMAND * dt
         if self._command_was_late:
             self.late_commands += 1
+        if not first and self._last_step_time is not None and \
+                t - self._last_step_time > COMMAND_DEADLINE:
+            # Past the command deadline the pump stopped for part of the gap, which the
+            # catch-up (the last command on) does not model: estimation starts again from
+            # the measurement, as after an outage (a stopped controller process resumes
+            # here, its own stall hidden from its watchdog).
+            self.reset()
+            self.estimation_restarts += 1
+            first = True
         if not first and self._last_step_time is not None:
             missed = min(int(round((t - self._last_step_time) / dt)), MAX_CATCH_UP) - 1
             if missed > 0:
