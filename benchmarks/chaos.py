@@ -89,6 +89,7 @@ class Observer(LiveNode):
         self.clients = {n: self.node.create_client(Trigger, f'{NS}/{n}')
                         for n in ('grasp', 'release', 'recover')}
         self.lift = self.node.create_client(SetBool, f'{NS}/sim/lift')
+        self.reset = self.node.create_client(Trigger, f'{NS}/sim/reset')
         self.start()
 
     def _on_state(self, msg) -> None:
@@ -213,6 +214,12 @@ def run_trial(obs: Observer, stack: Stack, rng: random.Random, deadline: float,
         obs.call('recover')
         obs.call('release')
         obs.wait(lambda: obs.state() == 'IDLE', 15.0)
+    # A fresh object and verdict per trial: the plant's hold rule keeps the least force of
+    # every lift since its last reset, so one drop would read as a drop in every later trial.
+    reset = obs.reset.call_async(obs.Trigger.Request())
+    obs.wait(reset.done, 5.0)
+    with obs.lock:
+        obs.outcomes.clear()
     pending = reach_phase(obs, phase, rng)
     t_fault = time.monotonic()
     stack.signal(victim, getattr(signal, fault))
