@@ -5,7 +5,7 @@
 import pytest
 from spa_gripper.core.grasp.states import ControllerState
 from spa_gripper.core.grasp.supervision import (
-    CheckVerdict, LoopSupervisor, SampleAction, SampleVerdict)
+    CheckVerdict, LoopSupervisor, SampleAction, SampleVerdict, StallDeferral)
 
 WINDOW = 0.05   # 5 periods at 100 Hz
 PERIOD = 0.025  # half the window
@@ -76,3 +76,27 @@ def test_enter_says_whether_the_state_changed():
 def test_bad_windows_are_refused(window, period):
     with pytest.raises(ValueError):
         LoopSupervisor(window, period)
+
+
+def test_a_late_tick_defers_the_judgement_for_the_recovery():
+    stalls = StallDeferral(stall_gap=0.05, recovery=0.1)
+    assert stalls.tick(0.00) and stalls.tick(0.01)
+    assert not stalls.tick(0.41)              # held up 0.4 s
+    assert not any(stalls.tick(t) for t in (0.42, 0.46, 0.50))
+    assert stalls.tick(0.52)                  # the recovery has passed
+    assert (stalls.stalls, stalls.deferrals) == (1, 1)
+    assert stalls.longest_stall == pytest.approx(0.4)
+
+
+def test_a_loop_always_late_still_judges_every_other_tick():
+    stalls = StallDeferral(stall_gap=0.05)
+    verdicts = [stalls.tick(0.1 * k) for k in range(6)]
+    assert verdicts == [True, False, True, False, True, False]
+    assert (stalls.stalls, stalls.deferrals) == (5, 3)
+
+
+def test_a_stall_deferral_refuses_a_meaningless_gap():
+    with pytest.raises(ValueError, match='stall_gap'):
+        StallDeferral(stall_gap=0.0)
+    with pytest.raises(ValueError, match='recovery'):
+        StallDeferral(stall_gap=0.05, recovery=-1.0)

@@ -53,6 +53,7 @@ from spa_gripper.core.grasp.calibration import (
     CalibrationConfig, CalibrationResult, CalibrationStep, GainCalibration)
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
+from spa_gripper.core.grasp.supervision import StallDeferral
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
 from spa_gripper.core.model.pump import PumpGain, SyringePump
 from spa_gripper.core.parameters import check_fields, param, ParameterSpec
@@ -371,15 +372,13 @@ class Coordinator:
         self._held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
         self._rest: Dict[str, FingerReference] = {}
         self._pumps_released_at = -math.inf   # when the gripper last left FAULT / STOPPED
-        self._judge_ages_from = -math.inf     # age-based verdicts wait after a stall
-        self._deferred = False
-        self.stalls = 0
+        # Age-based verdicts wait stall_recovery after the loop itself was held up.
+        self._loop_stalls = StallDeferral(config.stall_gap, config.stall_recovery)
         # A command that came during a short spell (NotReadyYet): (angle, wait until).
         self.pending_command: Optional[Tuple[float, float]] = None
         # Refused commands (angle rad, reason), for the node to publish (a topic command
         # has no reply).
         self.refusals: Deque[Tuple[float, str]] = collections.deque(maxlen=20)
-        self.longest_stall = 0.0
         self.calibration: Optional[GainCalibration] = None
         """The calibration under way (None outside CALIBRATING)."""
         self.calibration_result: Optional[CalibrationResult] = None
@@ -906,19 +905,8 @@ class Coordinator:
         cfg = self.config
         dt = self.dt if self.last_t is None else max(0.0, t - self.last_t)
         self.last_t = t
-        late = dt > cfg.stall_gap
-        if late:
-            self.stalls += 1
-            self.longest_stall = max(self.longest_stall, dt)
-        if late and not self._deferred:
-            # This loop itself was held up (a busy machine): what arrived meanwhile is
-            # still queued behind this step, so ages say nothing yet about the senders.
-            # Only once in a row: a loop that is always late still judges every other step.
-            self._deferred = True
-            self._judge_ages_from = t + cfg.stall_recovery
-        elif t >= self._judge_ages_from:
-            self._deferred = False
-        judge_ages = t >= self._judge_ages_from
+        # A step held up (a busy machine) judges no ages until the queue behind it is read.
+        judge_ages = self._loop_stalls.tick(t)
         if self.state == S.STARTING:
             waiting = self._waiting_for(t)
             if waiting:
@@ -1239,6 +1227,16 @@ class Coordinator:
                 angle=w.theta, pressure=w.pressure, deficit=det.deficit,
                 force=self.contact_force(f))
         return out
+
+    @property
+    def stalls(self) -> int:
+        """Steps that came more than ``stall_gap`` after the previous one."""
+        return self._loop_stalls.stalls
+
+    @property
+    def longest_stall(self) -> float:
+        """The longest gap between two steps, s."""
+        return self._loop_stalls.longest_stall
 
     @property
     def pumps_stopped(self) -> bool:

@@ -9,8 +9,9 @@ or to wait (no fresh pressure to pair the angle with), and, per watchdog check, 
 the measurements have gone stale.  It keeps the state the node publishes
 (:class:`~spa_gripper.core.grasp.states.ControllerState`).  A check that comes late means
 the process itself was held up (the samples that came meanwhile are still queued behind
-the check): it is deferred once instead of judged on them.  ROS-free: the node feeds it
-times and publishes what it decides.
+the check): it is deferred once instead of judged on them (:class:`StallDeferral`, which
+the coordinator's loop uses too).  ROS-free: the node feeds it times and publishes what it
+decides.
 """
 
 from __future__ import annotations
@@ -22,10 +23,59 @@ from typing import Optional
 
 from spa_gripper.core.grasp.states import ControllerState
 
-__all__ = ['CheckVerdict', 'LoopSupervisor', 'SampleAction', 'SampleVerdict']
+__all__ = ['CheckVerdict', 'LoopSupervisor', 'SampleAction', 'SampleVerdict', 'StallDeferral']
 
 OWN_STALL_FACTOR = 2.0
 """A check more than this many check periods after the last one means the process was held up."""
+
+
+class StallDeferral:
+    """
+    Whether a periodic loop may judge the ages of what it receives, tick by tick.
+
+    A tick that comes more than ``stall_gap`` after the previous one means the loop itself
+    was held up: what arrived meanwhile is still queued behind it, so ages say nothing yet
+    about the senders.  The judgement then waits ``recovery`` s (0: only this tick), once in
+    a row: a loop that is always late still judges every other tick.
+
+    Parameters
+    ----------
+    stall_gap : float
+        A gap between ticks longer than this is a stall of the loop, s.
+    recovery : float
+        How long the judgement waits after a stall, s.
+
+    """
+
+    def __init__(self, stall_gap: float, recovery: float = 0.0) -> None:
+        if not (stall_gap > 0.0 and recovery >= 0.0):
+            raise ValueError(f'stall_gap must be positive and recovery not negative, got '
+                             f'{stall_gap} and {recovery}')
+        self.stall_gap = stall_gap
+        self.recovery = recovery
+        self.stalls = 0                 # ticks that came late
+        self.deferrals = 0              # judgements deferred
+        self.longest_stall = 0.0        # the longest gap between ticks, s
+        self._last: Optional[float] = None
+        self._deferred = False
+        self._judge_from = -math.inf
+
+    def tick(self, now: float) -> bool:
+        """Take a tick at ``now`` (s); return whether ages may be judged at it."""
+        gap = 0.0 if self._last is None else now - self._last
+        self._last = now
+        late = gap > self.stall_gap
+        if late:
+            self.stalls += 1
+            self.longest_stall = max(self.longest_stall, gap)
+        if late and not self._deferred:
+            self.deferrals += 1
+            self._deferred = True
+            self._judge_from = now + self.recovery
+            return False
+        if now >= self._judge_from:
+            self._deferred = False
+        return now >= self._judge_from
 
 
 class SampleAction(enum.Enum):
@@ -95,9 +145,12 @@ class LoopSupervisor:
         self.measure_time = -math.inf     # the last sample that was used, s
         self.pressure_time = -math.inf    # the last pressure, s
         self.stale_events = 0             # times the measurements went stale
-        self.own_stalls = 0               # checks deferred because they came late
-        self._last_check: Optional[float] = None
-        self._deferred = False
+        self._stalls = StallDeferral(OWN_STALL_FACTOR * check_period)
+
+    @property
+    def own_stalls(self) -> int:
+        """Checks deferred because they came late."""
+        return self._stalls.deferrals
 
     def enter(self, state: ControllerState) -> bool:
         """Take ``state`` as the one reported; return whether it changed."""
@@ -135,15 +188,8 @@ class LoopSupervisor:
 
     def check(self, now: float) -> CheckVerdict:
         """Run the watchdog check at ``now`` (s)."""
-        late = self._last_check is not None and \
-            now - self._last_check > OWN_STALL_FACTOR * self.check_period
-        self._last_check = now
-        if late and not self._deferred:
-            # Once in a row: a process that is always late still judges every other check.
-            self.own_stalls += 1
-            self._deferred = True
+        if not self._stalls.tick(now):
             return CheckVerdict.DEFERRED
-        self._deferred = False
         if now - self.measure_time <= self.stale_window:
             return CheckVerdict.FRESH
         if self.stale:
