@@ -32,8 +32,8 @@ def _probe(env: dict, private_network: bool = False) -> subprocess.CompletedProc
                  'test "$(tail -n +3 /proc/net/dev | cut -d: -f1 | tr -d \' \')" = lo && '
                  'exec "$0" "$@"')
         command = ['unshare', '--net', 'sh', '-c', setup, *command]
-    return subprocess.run(command, env=dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(PROFILE),
-                                            **env), capture_output=True, text=True, timeout=60)
+    env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(PROFILE), **env)
+    return subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
 
 
 def test_the_profile_parses_without_an_xml_error():

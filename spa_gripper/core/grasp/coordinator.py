@@ -52,6 +52,7 @@ from spa_gripper.core.errors import ConfigError, InvalidReferenceError, NotReady
 from spa_gripper.core.grasp.calibration import (
     CalibrationConfig, CalibrationResult, CalibrationStep, GainCalibration)
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
+from spa_gripper.core.grasp.health import GripperHealth
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
 from spa_gripper.core.grasp.supervision import StallDeferral
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
@@ -318,12 +319,12 @@ class CoordinatorConfig:
 
 @dataclass
 class FingerWatch:
-    """Per-finger observation state (measurements, contact, controller health)."""
+    """Per-finger observation state (measurements, contact; health: ``Coordinator.health``)."""
 
     theta: float = 0.0
     speed: float = 0.0
     pressure: float = 0.0
-    stamp: float = -math.inf
+    stamp: float = -math.inf               # last measurement, s (for the speed filter)
     contact: bool = False
     # In contact when the release began: its force is still reported (the object still
     # presses while the fingers open) until it falls below min_hold_force.
@@ -332,10 +333,6 @@ class FingerWatch:
     contact_angle: Optional[float] = None
     contact_pressure: Optional[float] = None
     over_since: Optional[float] = None
-    controller: Optional[ControllerState] = None
-    controller_since: float = -math.inf    # since when its state is unacceptable
-    output_stamp: float = -math.inf        # last pump command seen
-    listening: bool = True                 # the controller receives our references
 
 
 class Coordinator:
@@ -351,6 +348,8 @@ class Coordinator:
         self.state = S.STARTING
         self.message = 'waiting for both controllers and measurements'
         self.watch = {f: FingerWatch() for f in FINGERS}
+        self.health = GripperHealth(FINGERS, config.stale_timeout, config.controller_grace,
+                                    config.controller_timeout)
         contact = config.contact_config()
         self.detectors = {f: ContactDetector(contact, self.model) for f in FINGERS}
         self.move: Optional[Union[SmoothMove, ShapedMove]] = None
@@ -371,7 +370,6 @@ class Coordinator:
         self.outcome: Optional[Outcome] = None
         self._held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
         self._rest: Dict[str, FingerReference] = {}
-        self._pumps_released_at = -math.inf   # when the gripper last left FAULT / STOPPED
         # Age-based verdicts wait stall_recovery after the loop itself was held up.
         self._loop_stalls = StallDeferral(config.stall_gap, config.stall_recovery)
         # A command that came during a short spell (NotReadyYet): (angle, wait until).
@@ -708,49 +706,19 @@ class Coordinator:
         """
         if self.state == S.STARTING:
             # What it waits for now (a call may come before the loop's first step).
-            waiting = ', '.join(self._waiting_for(t)) or 'its first loop step'
+            waiting = ', '.join(self.health.waiting_for(t)) or 'its first loop step'
             raise InvalidReferenceError(f'not ready (STARTING: waiting for {waiting}): refused')
         if self.state == S.FAULT and not allow_fault:
             raise InvalidReferenceError(f'in FAULT ({self.message}); release or recover first')
-        lasting, transient = self._readiness_problems(t)
+        lasting, transient = self.health.readiness_problems(t)
         if lasting:
             raise InvalidReferenceError('; '.join(lasting) + ': refused')
         if transient:
             raise NotReadyYet('; '.join(transient) + ': waiting for them to pass',
-                              t + self._grace_left(t))
+                              t + self.health.grace_left(t))
         if self.state.pumps_stopped:
             # The controllers learn of the new state from now on: their grace starts here.
-            self._pumps_released_at = t
-
-    def _readiness_problems(self, t: float) -> Tuple[List[str], List[str]]:
-        """Return what stops a request now: (lasting problems, spells within the grace)."""
-        cfg = self.config
-        lasting, transient = [], []
-        for f, w in self.watch.items():
-            age = t - w.stamp
-            if age > cfg.stale_timeout:
-                text = f'no fresh measurements from {f} for {age:.2f} s'
-                (lasting if age > cfg.stale_timeout + cfg.controller_grace else
-                 transient).append(text)
-        # Leaving FAULT or STOPPED, a controller holding its pump at zero is expected.
-        lasting += self._controller_problems(t, tolerate_held=True)
-        if not lasting:
-            transient += self._controller_problems(t, tolerate_held=True, immediate=True)
-        return lasting, transient
-
-    def _grace_left(self, t: float) -> float:
-        """Return how long the present short spells may still last before they count, s."""
-        cfg = self.config
-        left = 0.0
-        for w in self.watch.values():
-            if t - w.stamp > cfg.stale_timeout:
-                left = max(left, w.stamp + cfg.stale_timeout + cfg.controller_grace - t)
-            ok = w.controller is not None and (
-                w.controller.controlling or w.controller == ControllerState.HELD_AT_ZERO)
-            if not ok:
-                since = max(w.controller_since, self._pumps_released_at)
-                left = max(left, since + cfg.controller_grace - t)
-        return max(left, 0.0)
+            self.health.pumps_released_at = t
 
     def readiness(self, t: float) -> str:
         """
@@ -768,11 +736,11 @@ class Coordinator:
 
     def _require_ready_check(self, t: float) -> None:
         """:meth:`_require_ready` without its side effect (for the goal callbacks)."""
-        released = self._pumps_released_at
+        released = self.health.pumps_released_at
         try:
             self._require_ready(t, allow_fault=False)
         finally:
-            self._pumps_released_at = released
+            self.health.pumps_released_at = released
 
     def recover(self, t: float) -> None:
         """
@@ -787,7 +755,7 @@ class Coordinator:
         if self.state != S.FAULT:
             raise InvalidReferenceError(f'not in FAULT (state {self.state.value}): nothing to '
                                         'recover from')
-        lasting, transient = self._readiness_problems(t)
+        lasting, transient = self.health.readiness_problems(t)
         pressures = [f'{f} pressure {w.pressure / 1e3:.1f} kPa above the safe '
                      f'{self.config.design.safe_pressure / 1e3:.1f} kPa'
                      for f, w in self.watch.items()
@@ -796,7 +764,7 @@ class Coordinator:
         if remaining:
             raise InvalidReferenceError('still in FAULT: ' + '; '.join(remaining))
         cause = self.message
-        self._pumps_released_at = t
+        self.health.pumps_released_at = t
         self.move = None
         self._rest = {f: self._hold_here(f) for f in FINGERS}
         self.outcome = Outcome(True, f'recovered from: {cause}', self.evidence())
@@ -823,18 +791,15 @@ class Coordinator:
             w.speed += alpha * ((theta - w.theta) / dt - w.speed)
         self.detectors[finger].measure(theta, pressure, t)
         w.theta, w.pressure, w.stamp = theta, pressure, t
+        self.health.measured(finger, t)
 
     def controller_report(self, finger: str, state: ControllerState, t: float) -> None:
         """Take ``finger``'s controller state (its ``controller_state`` topic) at time ``t``."""
-        w = self.watch[finger]
-        state = ControllerState(state)
-        if state != w.controller:
-            w.controller = state
-            w.controller_since = t
+        self.health.controller_report(finger, state, t)
 
     def controller_output(self, finger: str, t: float) -> None:
         """Note that ``finger``'s controller commanded its pump at time ``t``."""
-        self.watch[finger].output_stamp = t
+        self.health.controller_output(finger, t)
 
     def reference_listeners(self, finger: str, count: int) -> None:
         """
@@ -844,60 +809,15 @@ class Coordinator:
         pump but has not been matched to our references yet would miss the first move (seen
         live: a goal right after IDLE left one finger at 0 deg).
         """
-        self.watch[finger].listening = count > 0
+        self.health.reference_listeners(finger, count)
 
     def measurements_fresh(self, t: float) -> bool:
         """Whether both fingers were measured within ``stale_timeout`` of ``t``."""
-        return self._fresh(t)
+        return self.health.fresh(t)
 
     def measured_within(self, t: float, age: float) -> bool:
         """Whether both fingers' newest measurements are at most ``age`` s old at ``t``."""
-        return all(t - w.stamp <= age for w in self.watch.values())
-
-    def _fresh(self, t: float) -> bool:
-        return self.measured_within(t, self.config.stale_timeout)
-
-    def _controller_problems(self, t: float, tolerate_held: bool,
-                             immediate: bool = False) -> List[str]:
-        """
-        Return what is wrong with the controllers at ``t`` (empty when both run).
-
-        ``tolerate_held`` accepts HELD_AT_ZERO (the gripper is in FAULT or STOPPED);
-        ``immediate`` ignores the grace (a request, not a running operation).
-        """
-        cfg = self.config
-        out = []
-        for f, w in self.watch.items():
-            silent = t - w.output_stamp
-            if silent > cfg.controller_timeout:
-                out.append(f'{f} controller not responding: no pump command '
-                           + ('seen yet' if math.isinf(silent) else f'for {silent:.2f} s'))
-                continue
-            ok = (w.controller is not None and w.controller.controlling) or (
-                tolerate_held and w.controller == ControllerState.HELD_AT_ZERO)
-            if ok:
-                continue
-            held_for = t - max(w.controller_since, self._pumps_released_at)
-            if immediate or held_for >= cfg.controller_grace:
-                name = w.controller.value if w.controller is not None else 'no state'
-                out.append(f'{f} controller {name}' +
-                           ('' if immediate else f' for {held_for:.2f} s'))
-        return out
-
-    def _waiting_for(self, t: float) -> List[str]:
-        cfg = self.config
-        out = []
-        for f, w in self.watch.items():
-            if w.controller is None or not w.controller.controlling:
-                name = w.controller.value if w.controller is not None else 'no report yet'
-                out.append(f'{f} controller ({name})')
-            elif t - w.output_stamp > cfg.controller_timeout:
-                out.append(f'{f} controller pump commands')
-            elif not w.listening:
-                out.append(f'{f} controller to receive {f}/reference')
-            if t - w.stamp > cfg.stale_timeout:
-                out.append(f'{f} measurements')
-        return out
+        return self.health.measured_within(t, age)
 
     # -- the loop ------------------------------------------------------------------------
     def step(self, t: float) -> Dict[str, FingerReference]:
@@ -908,7 +828,7 @@ class Coordinator:
         # A step held up (a busy machine) judges no ages until the queue behind it is read.
         judge_ages = self._loop_stalls.tick(t)
         if self.state == S.STARTING:
-            waiting = self._waiting_for(t)
+            waiting = self.health.waiting_for(t)
             if waiting:
                 self.message = 'waiting for ' + ', '.join(waiting)
             else:
@@ -916,10 +836,10 @@ class Coordinator:
             return dict(self._rest)
         if self.pending_command is not None:
             self._run_pending(t)
-        if judge_ages and self.state.active and not self._fresh(t):
+        if judge_ages and self.state.active and not self.health.fresh(t):
             self._fault('measurements stale')
         if judge_ages and self.state not in (S.FAULT, S.STOPPED):
-            problems = self._controller_problems(t, tolerate_held=False)
+            problems = self.health.controller_problems(t, tolerate_held=False)
             if problems:
                 self._fault('; '.join(problems))
         for f, w in self.watch.items():
@@ -1197,7 +1117,7 @@ class Coordinator:
         Returns '' when none does.  The angle a finger holds is the one it reaches.
         """
         short = [f'{f} reaches {math.degrees(w.theta):.1f} deg' for f, w in self.watch.items()
-                 if w.controller == ControllerState.TARGET_UNREACHABLE]
+                 if self.health.fingers[f].controller == ControllerState.TARGET_UNREACHABLE]
         return ', '.join(short)
 
     def _angles(self) -> str:
@@ -1230,12 +1150,12 @@ class Coordinator:
 
     @property
     def stalls(self) -> int:
-        """Steps that came more than ``stall_gap`` after the previous one."""
+        """Return how many steps came more than ``stall_gap`` after the previous one."""
         return self._loop_stalls.stalls
 
     @property
     def longest_stall(self) -> float:
-        """The longest gap between two steps, s."""
+        """Return the longest gap between two steps, s."""
         return self._loop_stalls.longest_stall
 
     @property

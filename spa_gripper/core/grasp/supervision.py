@@ -149,7 +149,7 @@ class LoopSupervisor:
 
     @property
     def own_stalls(self) -> int:
-        """Checks deferred because they came late."""
+        """Return how many checks were deferred because they came late."""
         return self._stalls.deferrals
 
     def enter(self, state: ControllerState) -> bool:
