@@ -107,7 +107,8 @@ Most control periods a step makes up for, when samples went missing before it.
 A sample lost on the link (or merged by a late read) leaves the last command applied for
 two periods; a step that took it for one would let the filter, the gain model and the
 plunger fall a period behind the finger.  Beyond this many the node's stale-data handling
-restarts estimation anyway.
+restarts estimation anyway, and a step that comes more than the command deadline after the
+last restarts it itself (the node's own stall is hidden from its stale check).
 """
 LATE_COMMAND = 0.5
 """Share of the period after its sample beyond which a command counts as late (the motor-lag
