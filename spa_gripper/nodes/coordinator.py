@@ -400,7 +400,8 @@ class CoordinatorNode(Node):
             values[f'{f}_deficit_rad'] = c.detectors[f].deficit
             values[f'{f}_static_gain_rad_per_pa'] = c.detectors[f].static_gain
             values[f'{f}_calibrated'] = c.detectors[f].calibrated
-            values[f'{f}_controller'] = w.controller.value if w.controller else 'none'
+            reported = c.health.fingers[f].controller
+            values[f'{f}_controller'] = reported.value if reported else 'none'
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [status('coordinator', level, c.message, values)]
