@@ -187,7 +187,9 @@ def test_a_silent_controller_keeps_it_starting(designs, pump):
 
 
 @pytest.mark.parametrize('when', [S.IDLE, S.HOLDING])
-def test_a_controller_that_stops_running_faults_within_half_a_second(designs, pump, when):
+def test_a_controller_that_stops_running_faults_within_its_grace(designs, pump, when):
+    # Holding (an operation runs): within half a second.  At rest: after rest_grace (a spell
+    # that long harms nothing there); a crash (no pump command) faults as fast either way.
     cfg = CoordinatorConfig(designs['design1'], pump)
     c = Coordinator(cfg)
     _feed(c, 0.0)
@@ -199,12 +201,15 @@ def test_a_controller_that_stops_running_faults_within_half_a_second(designs, pu
         c._check_hold = lambda t: None
     t = 0.01
     # Left goes STALE; right is fine.
-    while c.state == when and t < 2.0:
+    while c.state == when and t < 3.0:
         _feed(c, t, (ControllerState.STALE, ControllerState.RUNNING))
         c.step(t)
         t += DT
     assert c.state == S.FAULT and 'left controller STALE' in c.message
-    assert t - 0.01 <= 0.5
+    if when == S.HOLDING:
+        assert t - 0.01 <= 0.5
+    else:
+        assert cfg.rest_grace <= t - 0.01 <= cfg.rest_grace + 0.05
     # A crash: no pump commands at all.
     c2 = Coordinator(cfg)
     _feed(c2, 0.0)

@@ -137,7 +137,7 @@ def test_requests_are_validated(designs, pump):
             c.command(bad, 0.0)
     assert c.state == IDLE and c.move is None
     with pytest.raises(InvalidReferenceError, match='no fresh measurements'):
-        c.grasp(1.0)
+        c.grasp(0.1 + c.config.stale_timeout + c.config.rest_grace)
 
 
 def test_the_common_reference_waits_for_a_lagging_finger(designs, pump):
@@ -332,7 +332,7 @@ def test_a_command_during_a_short_stale_spell_waits_for_it_and_then_runs(designs
     c.controller_report('left', ControllerState.STALE, 0.1)   # a 0.2 s gap in its samples
     with pytest.raises(NotReadyYet) as err:
         c.grasp(0.12)
-    assert err.value.until == pytest.approx(0.1 + c.config.controller_grace)
+    assert err.value.until == pytest.approx(0.1 + c.config.rest_grace)   # at rest
     assert c.command(math.radians(30.0), 0.12, wait=True) is False
     assert c.state == IDLE and c.pending_command is not None
     c.step(0.2)
@@ -349,13 +349,13 @@ def test_a_command_through_a_spell_longer_than_the_grace_is_refused_with_the_rea
     c.controller_report('right', ControllerState.STALE, 0.1)
     assert c.command(math.radians(30.0), 0.15, wait=True) is False
     t = 0.15
-    while c.pending_command is not None and t < 2.0:
+    while c.pending_command is not None and t < 3.0:
         t += 0.01
         for f in ('left', 'right'):
             c.measure(f, 0.0, 0.0, t)
             c.controller_output(f, t)
         c.step(t)
-    assert t == pytest.approx(0.1 + c.config.controller_grace, abs=0.011)
+    assert t == pytest.approx(0.1 + c.config.rest_grace, abs=0.011)   # the grace at rest
     assert len(c.refusals) == 1 and 'right controller STALE' in c.refusals[0][1], c.refusals
     assert c.state == FAULT    # a controller not running past its grace
 

@@ -63,3 +63,22 @@ def test_a_silent_controller_is_not_responding_and_held_at_zero_is_tolerated_whe
     assert health.controller_problems(1.0, tolerate_held=True, immediate=True) == []
     assert health.controller_problems(1.0, tolerate_held=False, immediate=True) == [
         'left controller HELD_AT_ZERO']
+
+
+def test_at_rest_a_controller_spell_has_the_longer_rest_grace_but_a_crash_does_not():
+    health = GripperHealth(('left', 'right'), STALE, GRACE, TIMEOUT, rest_grace=1.5)
+    for f in ('left', 'right'):
+        health.controller_report(f, ControllerState.RUNNING, 0.0)
+    health.controller_report('left', ControllerState.STALE, 1.0)
+    for t in (1.6, 2.4):
+        for f in ('left', 'right'):
+            health.controller_output(f, t)
+            health.measured(f, t)
+        problems = health.controller_problems(t, tolerate_held=False)
+        at_rest = health.controller_problems(t, tolerate_held=False, at_rest=True)
+        assert problems == [f'left controller STALE for {t - 1.0:.2f} s']
+        assert at_rest == ([] if t < 2.5 else problems)
+    assert abs(health.grace_left(2.4, at_rest=True) - 0.1) < 1e-9
+    # Silent for longer than controller_timeout: not responding, at rest too.
+    assert health.controller_problems(2.8, tolerate_held=False, at_rest=True)[0].startswith(
+        'left controller not responding')

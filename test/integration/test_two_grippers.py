@@ -20,10 +20,11 @@ GRIPPERS = (('/left_gripper', 'left_', 'tomato', '3'), ('/right_gripper', 'right
 def test_two_prefixed_grippers_grasp_at_once_and_nothing_crosses(tmp_path, composed):
     domain = next_domain_id()
     stack = Stack(domain, tmp_path)
-    for ns, prefix, obj, seed in GRIPPERS:
-        stack.start_plain(ns.strip('/'), 'bringup', '--namespace', ns, '--prefix', prefix,
-                          '--object', obj, '--object-offset', '0.0005', '--seed', seed,
-                          *(['--composed'] if composed else []))
+    # The arm's participant, its subscriptions and clients exist before the grippers start:
+    # a process's first send to a participant it has just discovered can stall its sending
+    # thread for up to a second under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (Fast DDS's
+    # shared-memory port check; docs/arm_integration.md), and an arm that joined just after
+    # IDLE could so send a gripper to FAULT.  Joined first, the gripper meets it while starting.
     probe = Probe(domain, 'arm')
     clients = {}
     try:
@@ -35,6 +36,10 @@ def test_two_prefixed_grippers_grasp_at_once_and_nothing_crosses(tmp_path, compo
                                    lambda m: {s.hardware_id for s in m.status})
         clients = {ns: GripperClient(ns, f'arm_{prefix}client', context=probe.context)
                    for ns, prefix, *_ in GRIPPERS}
+        for ns, prefix, obj, seed in GRIPPERS:
+            stack.start_plain(ns.strip('/'), 'bringup', '--namespace', ns, '--prefix', prefix,
+                              '--object', obj, '--object-offset', '0.0005', '--seed', seed,
+                              *(['--composed'] if composed else []))
         for ns, client in clients.items():
             assert client.wait_until_ready(90.0), (ns, client.state, stack.log(ns.strip('/')))
         results = {}

@@ -166,6 +166,12 @@ class CoordinatorConfig:
         A controller state other than RUNNING is tolerated this long (a state
         change travelling to the controller and back, a short STALE spell on a
         busy machine).
+    rest_grace : float
+        The same at rest, when no operation runs (nothing moves, the pumps hold): a
+        longer spell harms nothing there, and under
+        ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` a participant joining can hold a
+        publisher up to about 1 s (Fast DDS's shared-memory port check,
+        docs/arm_integration.md).  A request during such a spell waits for it.
     stall_gap, stall_recovery : float
         A step this long after the previous one means the coordinator itself was
         held up (a busy machine): the messages that arrived meanwhile are still
@@ -263,6 +269,9 @@ class CoordinatorConfig:
         0.05, 10.0))
     controller_grace: float = field(default=0.4, metadata=param(
         'A controller state other than RUNNING is tolerated this long.', 's', 0.01, 10.0))
+    rest_grace: float = field(default=1.5, metadata=param(
+        'At rest (no operation running) a controller state other than RUNNING, or a '
+        'measurement gap, is tolerated this long.', 's', 0.01, 10.0))
     stall_gap: float = field(default=0.1, metadata=param(
         'A loop step this late means the coordinator itself was held up.', 's', 0.01, 10.0))
     stall_recovery: float = field(default=0.1, metadata=param(
@@ -349,7 +358,7 @@ class Coordinator:
         self.message = 'waiting for both controllers and measurements'
         self.watch = {f: FingerWatch() for f in FINGERS}
         self.health = GripperHealth(FINGERS, config.stale_timeout, config.controller_grace,
-                                    config.controller_timeout)
+                                    config.controller_timeout, config.rest_grace)
         contact = config.contact_config()
         self.detectors = {f: ContactDetector(contact, self.model) for f in FINGERS}
         self.move: Optional[Union[SmoothMove, ShapedMove]] = None
@@ -466,7 +475,8 @@ class Coordinator:
                 return
             self.pending_command = None
             self.refusals.append((angle, str(err).replace(
-                'waiting for them to pass', f'still after {self.config.controller_grace:g} s')))
+                'waiting for them to pass',
+                f'still after {self.health.grace(not self.state.active):g} s')))
         except InvalidReferenceError as err:
             self.pending_command = None
             self.refusals.append((angle, str(err)))
@@ -710,12 +720,13 @@ class Coordinator:
             raise InvalidReferenceError(f'not ready (STARTING: waiting for {waiting}): refused')
         if self.state == S.FAULT and not allow_fault:
             raise InvalidReferenceError(f'in FAULT ({self.message}); release or recover first')
-        lasting, transient = self.health.readiness_problems(t)
+        at_rest = not self.state.active
+        lasting, transient = self.health.readiness_problems(t, at_rest)
         if lasting:
             raise InvalidReferenceError('; '.join(lasting) + ': refused')
         if transient:
             raise NotReadyYet('; '.join(transient) + ': waiting for them to pass',
-                              t + self.health.grace_left(t))
+                              t + self.health.grace_left(t, at_rest))
         if self.state.pumps_stopped:
             # The controllers learn of the new state from now on: their grace starts here.
             self.health.pumps_released_at = t
@@ -839,7 +850,8 @@ class Coordinator:
         if judge_ages and self.state.active and not self.health.fresh(t):
             self._fault('measurements stale')
         if judge_ages and self.state not in (S.FAULT, S.STOPPED):
-            problems = self.health.controller_problems(t, tolerate_held=False)
+            problems = self.health.controller_problems(t, tolerate_held=False,
+                                                       at_rest=not self.state.active)
             if problems:
                 self._fault('; '.join(problems))
         for f, w in self.watch.items():

@@ -47,15 +47,20 @@ class GripperHealth:
         ``stale_timeout``) before it counts against a request or an operation, s.
     controller_timeout : float
         A controller with no pump command for this long is not responding, s.
+    rest_grace : float, optional
+        The grace while the gripper is at rest (no operation running: nothing moves, the
+        pumps hold), s; default ``controller_grace``.  A crash (no pump command) counts
+        after ``controller_timeout`` either way.
 
     """
 
     def __init__(self, fingers: Sequence[str], stale_timeout: float, controller_grace: float,
-                 controller_timeout: float) -> None:
+                 controller_timeout: float, rest_grace: Optional[float] = None) -> None:
         self.fingers: Dict[str, FingerHealth] = {f: FingerHealth() for f in fingers}
         self.stale_timeout = stale_timeout
         self.controller_grace = controller_grace
         self.controller_timeout = controller_timeout
+        self.rest_grace = controller_grace if rest_grace is None else rest_grace
         self.pumps_released_at = -math.inf
         """When the gripper last left FAULT or STOPPED (the controllers' grace starts there), s."""
 
@@ -89,14 +94,20 @@ class GripperHealth:
         """Whether every finger was measured within ``stale_timeout`` of ``t``."""
         return self.measured_within(t, self.stale_timeout)
 
-    def controller_problems(self, t: float, tolerate_held: bool,
-                            immediate: bool = False) -> List[str]:
+    def grace(self, at_rest: bool) -> float:
+        """Return the grace in force: ``rest_grace`` at rest, else ``controller_grace``, s."""
+        return self.rest_grace if at_rest else self.controller_grace
+
+    def controller_problems(self, t: float, tolerate_held: bool, immediate: bool = False,
+                            at_rest: bool = False) -> List[str]:
         """
         Return what is wrong with the controllers at ``t`` (empty when all run).
 
         ``tolerate_held`` accepts HELD_AT_ZERO (the gripper is in FAULT or STOPPED);
-        ``immediate`` ignores the grace (a request, not a running operation).
+        ``immediate`` ignores the grace (a request, not a running operation); ``at_rest``
+        takes ``rest_grace`` for a controller's state.
         """
+        grace = self.grace(at_rest)
         out = []
         for f, h in self.fingers.items():
             silent = t - h.output_stamp
@@ -109,38 +120,40 @@ class GripperHealth:
             if ok:
                 continue
             held_for = t - max(h.controller_since, self.pumps_released_at)
-            if immediate or held_for >= self.controller_grace:
+            if immediate or held_for >= grace:
                 name = h.controller.value if h.controller is not None else 'no state'
                 out.append(f'{f} controller {name}' +
                            ('' if immediate else f' for {held_for:.2f} s'))
         return out
 
-    def readiness_problems(self, t: float) -> Tuple[List[str], List[str]]:
+    def readiness_problems(self, t: float,
+                           at_rest: bool = False) -> Tuple[List[str], List[str]]:
         """Return what stops a request now: (lasting problems, spells within the grace)."""
+        grace = self.grace(at_rest)
         lasting, transient = [], []
         for f, h in self.fingers.items():
             age = t - h.stamp
             if age > self.stale_timeout:
                 text = f'no fresh measurements from {f} for {age:.2f} s'
-                (lasting if age > self.stale_timeout + self.controller_grace else
-                 transient).append(text)
+                (lasting if age > self.stale_timeout + grace else transient).append(text)
         # Leaving FAULT or STOPPED, a controller holding its pump at zero is expected.
-        lasting += self.controller_problems(t, tolerate_held=True)
+        lasting += self.controller_problems(t, tolerate_held=True, at_rest=at_rest)
         if not lasting:
             transient += self.controller_problems(t, tolerate_held=True, immediate=True)
         return lasting, transient
 
-    def grace_left(self, t: float) -> float:
+    def grace_left(self, t: float, at_rest: bool = False) -> float:
         """Return how long the present short spells may still last before they count, s."""
+        grace = self.grace(at_rest)
         left = 0.0
         for h in self.fingers.values():
             if t - h.stamp > self.stale_timeout:
-                left = max(left, h.stamp + self.stale_timeout + self.controller_grace - t)
+                left = max(left, h.stamp + self.stale_timeout + grace - t)
             ok = h.controller is not None and (
                 h.controller.controlling or h.controller == ControllerState.HELD_AT_ZERO)
             if not ok:
                 since = max(h.controller_since, self.pumps_released_at)
-                left = max(left, since + self.controller_grace - t)
+                left = max(left, since + grace - t)
         return max(left, 0.0)
 
     def waiting_for(self, t: float) -> List[str]:
