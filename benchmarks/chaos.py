@@ -24,6 +24,11 @@ recovered through ``recover`` (from FAULT) or ``release``.  Reported per victim 
 * recoveries: back to IDLE within 15 s of the victim's return.
 
     python benchmarks/chaos.py --trials 100 [--seed 1] [--victims coordinator,...]
+                               [--transport localhost|udp]
+
+``--transport udp`` runs it in a private network namespace (only loopback) with the gripper's
+UDP-only profile and the SUBNET range; the default is the LOCALHOST range, where rmw_fastrtps
+adds shared memory (docs/arm_integration.md).
 """
 
 from __future__ import annotations
@@ -42,6 +47,8 @@ import time
 from typing import Dict, List, Optional
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
+from netns import (check_private_network, IN_PRIVATE_NETWORK, maps_shared_memory_ports,
+                   private_network_command, udp_only_environment)
 
 VICTIMS = ('sim_plant', 'controller_left', 'controller_right', 'coordinator')
 FAULTS = ('SIGKILL', 'SIGSTOP')
@@ -145,8 +152,8 @@ class Stack:
         from spa_gripper.core.model.presets import config_dir
         from spa_gripper.tools.bringup import commands
         self.argv = commands(True, 'design1', '', NS, seed, 'tomato', 0.0)
-        self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
-                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+        self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         profile = config_dir() / 'fastdds.xml'
         self.env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
         self.log_dir = log_dir
@@ -268,7 +275,16 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--victims', default=','.join(VICTIMS),
                         help='the nodes a fault may hit (comma-separated)')
+    parser.add_argument('--transport', choices=('localhost', 'udp'), default='localhost',
+                        help='localhost: the LOCALHOST range (rmw adds shared memory); udp: '
+                        'the UDP-only profile, in a private network namespace (root)')
+    parser.add_argument(IN_PRIVATE_NETWORK, action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.transport == 'udp' and not args.in_private_network:
+        return subprocess.call(private_network_command(sys.argv),
+                               env=dict(os.environ, **udp_only_environment()))
+    if args.in_private_network:
+        check_private_network()
     victims = tuple(v for v in args.victims.split(',') if v)
     if not victims or any(v not in VICTIMS for v in victims):
         parser.error(f'--victims: a comma-separated subset of {",".join(VICTIMS)}')
@@ -283,6 +299,10 @@ def main() -> int:
         if not obs.wait(lambda: obs.state() == 'IDLE', 60.0):
             print(f'the gripper never became ready (logs in {log_dir})', file=sys.stderr)
             return 1
+        memory = maps_shared_memory_ports(stack.procs['sim_plant'].pid)
+        print(f'range {stack.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, sim_plant '
+              f'{"maps" if memory else "does not map"} shared-memory ports; logs in {log_dir}',
+              file=sys.stderr, flush=True)
         for k in range(args.trials):
             row = run_trial(obs, stack, rng, COMMAND_DEADLINE, victims)
             rows.append(row)
