@@ -32,6 +32,9 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """State topics: late joiners get the last value."""
 
+STATE_REPEAT_PERIOD = 1.0
+"""s: a controller publishes its controller_state again this often (besides each change)."""
+
 STATE_LIVELINESS_LEASE = 1.0
 """s: a subscriber to the coordinator's ``state`` hears within this that it died or froze."""
 

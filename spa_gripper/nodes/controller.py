@@ -59,7 +59,8 @@ from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.grasp.supervision import CheckVerdict, LoopSupervisor, SampleAction
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
-from spa_gripper.nodes.common import DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run
+from spa_gripper.nodes.common import (
+    DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run, STATE_REPEAT_PERIOD)
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, pump_command_message, reference_from_message, spread,
     stamp_hardware_id, state_from_message, state_message, status)
@@ -83,8 +84,8 @@ TOPICS = [
     'sub state (std_msgs/String, transient_local): FAULT or STOPPED hold the pump at zero',
     'pub <finger>/pump_command (sensor_msgs/JointState: <finger>_pump_motor, velocity rad/s, '
     'header.stamp = the joint_states sample it answers)',
-    'pub <finger>/controller_state (std_msgs/String, transient_local): STARTING, RUNNING, '
-    'STALE, HELD_AT_ZERO, TARGET_UNREACHABLE',
+    'pub <finger>/controller_state (std_msgs/String, transient_local; at each change and '
+    'again every 1 s): STARTING, RUNNING, STALE, HELD_AT_ZERO, TARGET_UNREACHABLE',
     'pub /diagnostics (diagnostic_msgs/DiagnosticArray)',
 ]
 
@@ -157,6 +158,11 @@ class ControllerNode(Node):
             on_set_validator(self, SPEC, self.values, self._apply_parameters))
         self._watchdog = self.create_timer(self._watchdog_period(self.values), self._check_stale)
         self.create_timer(1.0, self._diagnostics)
+        # The state again each second, beside the latched change: a late joiner that missed
+        # the latched sample (seen live under LOCALHOST, a restarted coordinator waited for
+        # 'left controller (no report yet)' for minutes while that controller's pump commands
+        # reached it) hears it within a second.
+        self.create_timer(STATE_REPEAT_PERIOD, self._repeat_state)
         d = self.controller.gains
         self.get_logger().info(
             f'{self.finger} finger: {self.design.name}, {self.values["control_rate"]:g} Hz, '
@@ -229,6 +235,9 @@ class ControllerNode(Node):
             self.controller.set_setpoint(msg.data, self._now())
         except InvalidReferenceError as err:
             self._reject('setpoint', err)
+
+    def _repeat_state(self) -> None:
+        self.state_pub.publish(state_message(self.supervisor.state))
 
     def _set_state(self, state: ControllerState, why: str) -> None:
         """Publish ``state`` on ``controller_state`` when it changes, and log why."""

@@ -10,7 +10,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
 from std_msgs.msg import Float64, String
@@ -685,6 +685,23 @@ def test_nan_and_out_of_range_commands_change_nothing(gripper):
     assert np.all(np.degrees(np.abs(rows[:, 1:])) < 4.0)
     assert np.all(np.ptp(np.degrees(rows[:, 1:]), axis=0) < 3.0)
     assert stack.log('bringup').count('rejected command') >= 4
+
+
+def test_each_controller_repeats_its_state_for_a_reader_that_missed_the_latched_one(gripper):
+    # A volatile reader gets no latched history: what it hears is the repeat, each second
+    # (a restarted coordinator once never got a controller's latched state, under LOCALHOST).
+    stack, arm = gripper
+    arm.probe.wait_for(lambda: bool(arm.states) and arm.state() == 'IDLE', 60.0, 'IDLE')
+    volatile = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+    heard = {f: arm.probe.record(String, f'{NS}/{f}/controller_state', volatile,
+                                 lambda m: m.data) for f in ('left', 'right')}
+    arm.probe.wait_for(lambda: all(len(heard[f]) >= 2 for f in heard), 5.0,
+                       'two repeats of each controller state')
+    with arm.probe.lock:
+        assert all(s == 'RUNNING' for f in heard for _, s in heard[f]), heard
+        gaps = [b - a for f in heard for (a, _), (b, _) in zip(heard[f], heard[f][1:])]
+    assert all(0.5 < g < 1.5 for g in gaps), gaps
 
 
 def test_command_moves_both_fingers_in_sync_and_stop_holds_at_once(gripper):
