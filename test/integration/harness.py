@@ -202,9 +202,17 @@ class Probe:
 
     def controller_states(self, namespace: str = '/spa_gripper',
                           fingers: tuple = ('left', 'right')) -> Dict[str, List]:
-        """Record each finger's ``controller_state`` (transient_local: the last one arrives)."""
+        """
+        Record each finger's ``controller_state`` (transient_local: the last one arrives).
+
+        A queue of 10: a state can last a few ms (TARGET_UNREACHABLE, then RUNNING 8 ms later
+        as the coordinator ends the move), and a reader of depth 1 that is late to read (beside
+        two CPU hogs) kept only the second.
+        """
         from std_msgs.msg import String
-        return {f: self.record(String, f'{namespace}/{f}/controller_state', LATCHED,
+        queue = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        return {f: self.record(String, f'{namespace}/{f}/controller_state', queue,
                                lambda m: m.data) for f in fingers}
 
     def wait_running(self, states: Dict[str, List], timeout: float = 30.0) -> None:
