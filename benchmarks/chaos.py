@@ -47,8 +47,7 @@ import time
 from typing import Dict, List, Optional
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
-from netns import (check_private_network, IN_PRIVATE_NETWORK, maps_shared_memory_ports,
-                   private_network_command, udp_only_environment)
+from netns import add_transport_option, enter_transport, maps_shared_memory_ports
 
 VICTIMS = ('sim_plant', 'controller_left', 'controller_right', 'coordinator')
 FAULTS = ('SIGKILL', 'SIGSTOP')
@@ -275,16 +274,11 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--victims', default=','.join(VICTIMS),
                         help='the nodes a fault may hit (comma-separated)')
-    parser.add_argument('--transport', choices=('localhost', 'udp'), default='localhost',
-                        help='localhost: the LOCALHOST range (rmw adds shared memory); udp: '
-                        'the UDP-only profile, in a private network namespace (root)')
-    parser.add_argument(IN_PRIVATE_NETWORK, action='store_true', help=argparse.SUPPRESS)
+    add_transport_option(parser)
     args = parser.parse_args()
-    if args.transport == 'udp' and not args.in_private_network:
-        return subprocess.call(private_network_command(sys.argv),
-                               env=dict(os.environ, **udp_only_environment()))
-    if args.in_private_network:
-        check_private_network()
+    code = enter_transport(args)
+    if code is not None:
+        return code
     victims = tuple(v for v in args.victims.split(',') if v)
     if not victims or any(v not in VICTIMS for v in victims):
         parser.error(f'--victims: a comma-separated subset of {",".join(VICTIMS)}')

@@ -11,9 +11,12 @@ or CAP_SYS_ADMIN): its only interface is loopback, so the SUBNET range's discove
 reach any other host.
 """
 
+import argparse
+import os
 from pathlib import Path
+import subprocess
 import sys
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence
 
 from spa_gripper.tools.bringup import config_dir
 
@@ -51,3 +54,26 @@ def maps_shared_memory_ports(pid: int) -> bool:
         return 'fastrtps_port' in Path(f'/proc/{pid}/maps').read_text()
     except OSError:
         return False
+
+
+def add_transport_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--transport localhost|udp`` (and the flag of the re-run) to a benchmark's parser."""
+    parser.add_argument('--transport', choices=('localhost', 'udp'), default='localhost',
+                        help='localhost: the LOCALHOST range (rmw adds shared memory); udp: '
+                        'the UDP-only profile, in a private network namespace (root)')
+    parser.add_argument(IN_PRIVATE_NETWORK, action='store_true', help=argparse.SUPPRESS)
+
+
+def enter_transport(args: argparse.Namespace) -> Optional[int]:
+    """
+    Act on ``--transport``: return the exit code of the re-run in the namespace, or None.
+
+    None means: go on here (the LOCALHOST range, or already inside the private network,
+    which is then checked).
+    """
+    if args.transport == 'udp' and not args.in_private_network:
+        return subprocess.call(private_network_command(sys.argv),
+                               env=dict(os.environ, **udp_only_environment()))
+    if args.in_private_network:
+        check_private_network()
+    return None

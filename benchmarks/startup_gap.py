@@ -38,8 +38,7 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
-from netns import (check_private_network, IN_PRIVATE_NETWORK, maps_shared_memory_ports,
-                   private_network_command, udp_only_environment)
+from netns import add_transport_option, enter_transport, maps_shared_memory_ports
 import numpy as np
 from procstat import start_hogs, stop_hogs
 from spa_gripper.core.sim.timing_replay import read_timing_log
@@ -186,16 +185,11 @@ def main() -> int:
     parser.add_argument('--hogs', type=int, default=0, help='busy-loop processes beside it')
     parser.add_argument('--arm', action='store_true',
                         help='an arm program joins at IDLE and commands 90 deg')
-    parser.add_argument('--transport', choices=('localhost', 'udp'), default='localhost',
-                        help='localhost: the LOCALHOST range (rmw adds shared memory); udp: '
-                        'the UDP-only profile, in a private network namespace')
-    parser.add_argument(IN_PRIVATE_NETWORK, action='store_true', help=argparse.SUPPRESS)
+    add_transport_option(parser)
     args = parser.parse_args()
-    if args.transport == 'udp' and not args.in_private_network:
-        return subprocess.call(private_network_command(sys.argv),
-                               env=dict(os.environ, **udp_only_environment()))
-    if args.in_private_network:
-        check_private_network()
+    code = enter_transport(args)
+    if code is not None:
+        return code
     logs = Path(tempfile.mkdtemp(prefix='startup_gap_'))
     base = int(os.environ.get('ROS_DOMAIN_ID', '150'))
     hogs = start_hogs(args.hogs)
