@@ -171,7 +171,7 @@ def test_starting_until_both_controllers_run_and_requests_are_refused(designs, p
     for request in (lambda: c.grasp(t), lambda: c.command(0.5, t), lambda: c.release(t)):
         with pytest.raises(InvalidReferenceError, match='not ready'):
             request()
-    assert c.state == S.STARTING and c.move is None
+    assert c.state == S.STARTING and c.motion.move is None
     _feed(c, t)
     c.step(t)
     assert c.state == S.IDLE

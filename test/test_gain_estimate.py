@@ -9,6 +9,7 @@ import pytest
 from spa_gripper.core.control.estimator import GAIN_RATIO_LIMITS, StaticGainEstimator
 from spa_gripper.core.control.finger_controller import (
     ControllerConfig, ControlMode, FingerController)
+from spa_gripper.core.control.planning import ReplanReason
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.sim.closed_loop import simulate, step_metrics
 from spa_gripper.core.sim.plant import GripperPlant
@@ -180,7 +181,7 @@ def test_a_move_planned_for_a_stronger_finger_is_replanned_under_the_ceiling_it_
     # the move is replanned under it, once.  Kept, the clock waited at the ceiling while the
     # finger built momentum, and the brake planned for the model came too late.
     from dataclasses import replace
-    from spa_gripper.core.control import finger_controller
+    from spa_gripper.core.control import planning
     from spa_gripper.core.sim.plant import FingerTruth, SensorModel
     design = designs['design2']
     nominal = FingerTruth.nominal(design)
@@ -201,14 +202,14 @@ def test_a_move_planned_for_a_stronger_finger_is_replanned_under_the_ceiling_it_
         return controller, step_metrics(trace, target, 0.5)
 
     controller, m = run()
-    assert controller._replanned_weak
+    assert ReplanReason.WEAK_FINGER in controller.replans.done
     assert m.overshoot <= 0.05
     assert m.peak_pressure <= controller.config.pressure_ceiling
     assert abs(m.final - target) < math.radians(0.5)
     # The same finger with the replan switched off: the overshoot the sweep reported.
-    monkeypatch.setattr(finger_controller, 'WEAK_FINGER_MARGIN', math.inf)
+    monkeypatch.setattr(planning, 'WEAK_FINGER_MARGIN', math.inf)
     kept, m_kept = run()
-    assert not kept._replanned_weak
+    assert ReplanReason.WEAK_FINGER not in kept.replans.done
     assert m_kept.overshoot > 0.05
     assert m.settling_time < m_kept.settling_time
 

@@ -135,7 +135,7 @@ def test_requests_are_validated(designs, pump):
     for bad in (math.nan, math.inf, -0.1, 5.0, 'x'):
         with pytest.raises(InvalidReferenceError):
             c.command(bad, 0.0)
-    assert c.state == IDLE and c.move is None
+    assert c.state == IDLE and c.motion.move is None
     with pytest.raises(InvalidReferenceError, match='no fresh measurements'):
         c.grasp(0.1 + c.config.stale_timeout + c.config.rest_grace)
 
@@ -150,7 +150,7 @@ def test_the_common_reference_waits_for_a_lagging_finger(designs, pump):
         # The left finger follows; the right one is stuck at 0.
         _feed(c, t, (ref.position, 0.0))
     assert c.state == MOVING
-    lag = c.move.sample(c.clock).position
+    lag = c.motion.sample().position
     assert lag <= c.config.sync_lag_stop + 1e-9  # held within the stop lag of the slow finger
 
 
@@ -258,7 +258,7 @@ def test_a_target_out_of_reach_is_reported_with_the_angle_reached(designs, pump)
             c.controller_output(f, t)
         if not commanded and c.state == IDLE:
             c.command(goal, t)
-            commanded, commanded_at, planned = True, t, c.move.duration
+            commanded, commanded_at, planned = True, t, c.motion.move.duration
         for f, ref in c.step(t).items():
             controllers[f].follow(ref, t)
         for f, m in zip(plant.names, plant.measure()):
@@ -301,7 +301,7 @@ def _command_and_release(designs, pump, profile, seed=2001, design='design1', **
             if len(times) < 2:
                 requests[len(times)](t)
                 asked_at = t
-                kinds.append(type(c.move).__name__)
+                kinds.append(type(c.motion.move).__name__)
         t = coordinated_period(plant, c, controllers, t)
         if asked_at is not None:
             peak_sync = max(peak_sync, abs(plant.fingers[0].state.theta -

@@ -10,6 +10,7 @@ import pytest
 from spa_gripper.core.control.estimator import MOTOR_LAG_CANDIDATES, MotorLagEstimator
 from spa_gripper.core.control.finger_controller import (
     ControllerConfig, ControlMode, FEEDFORWARD_LEAD, FingerController, LAG_DEADBAND)
+from spa_gripper.core.control.planning import ReplanReason
 from spa_gripper.core.model.pump import PumpGain
 from spa_gripper.core.sim.closed_loop import simulate, step_metrics
 from spa_gripper.core.sim.plant import FingerTruth, GripperPlant, SensorModel
@@ -162,34 +163,34 @@ def test_a_motor_found_slow_gets_the_slow_plan_rate_and_its_move_is_replanned_on
         t = plant.time
         if k == 50:
             controller.set_setpoint(target, t)
-            planned.append(controller._planned_fraction)
+            planned.append(controller.replans.planned_fraction)
         m = plant.measure()[0]
-        was = controller._replanned
+        was = ReplanReason.SLOW_MOTOR in controller.replans.done
         plant.set_command('left', controller.step(m.theta, m.pressure, t))
-        if controller._replanned and not was:
+        if ReplanReason.SLOW_MOTOR in controller.replans.done and not was:
             replans += 1
             jump = abs(controller.reference.position - previous)
         previous = controller.reference.position
         plant.advance(DT)
     assert planned == [config.plan_rate_fraction]
     assert replans == 1
-    assert controller._planned_fraction == config.slow_motor_rate_fraction
+    assert controller.replans.planned_fraction == config.slow_motor_rate_fraction
     assert controller.plan_rate_fraction == config.slow_motor_rate_fraction
     assert jump < math.radians(2.0)        # one period's progress, not a restart
     assert controller.mode == ControlMode.PLANNED_MOVE
     assert abs(math.degrees(plant.fingers[0].state.theta) - 90.0) < 5.0
     # The next move is planned at the slow rate from the start, and not replanned.
     controller.set_setpoint(math.radians(30.0), plant.time)
-    assert controller._planned_fraction == config.slow_motor_rate_fraction
-    assert not controller._replanned
+    assert controller.replans.planned_fraction == config.slow_motor_rate_fraction
+    assert ReplanReason.SLOW_MOTOR not in controller.replans.done
 
 
 def test_a_motor_as_identified_is_planned_fast_and_its_filter_gets_the_command(designs, pump):
     controller, m = _step(designs['design4'], pump, 0.01)
     config = controller.config
     assert controller.plan_rate_fraction == config.plan_rate_fraction
-    assert controller._planned_fraction == config.plan_rate_fraction
-    assert not controller._replanned
+    assert controller.replans.planned_fraction == config.plan_rate_fraction
+    assert ReplanReason.SLOW_MOTOR not in controller.replans.done
     # No lag beyond the identified one: the filter's input is the rate applied.
     assert controller.filter_rate == controller.last_rate
     assert m.overshoot <= 0.02
@@ -206,16 +207,16 @@ def test_a_replan_that_reads_the_target_out_of_reach_keeps_the_move(designs, pum
     controller.set_setpoint(math.radians(90.0), 0.0)
     move = controller.move
     controller._ratio = 0.6        # what the biased early estimate read
-    controller._planned_fraction = 1.0   # as if the motor had just been found slow
+    controller.replans.planned_fraction = 1.0   # as if the motor had just been found slow
     controller._replan_if_needed(0.01)
     assert controller.move is move
-    assert not controller._replanned
+    assert ReplanReason.SLOW_MOTOR not in controller.replans.done
     controller._ratio = 0.75       # the gain learnt further: the target is within reach
     controller._replan_if_needed(0.02)
     assert controller.move is not move
     assert controller.move.target == move.target
-    assert controller._replanned
-    assert controller._planned_fraction == controller.config.plan_rate_fraction
+    assert ReplanReason.SLOW_MOTOR in controller.replans.done
+    assert controller.replans.planned_fraction == controller.config.plan_rate_fraction
 
 
 def test_a_replan_that_would_swing_past_the_target_keeps_the_move(designs, pump, monkeypatch):
@@ -223,30 +224,31 @@ def test_a_replan_that_would_swing_past_the_target_keeps_the_move(designs, pump,
     # motor on a low early gain, found no shaped profile, and the smooth move that fitted
     # rose to 68-90 deg (13-49 % overshoot).  The move under way, which arrives, stands,
     # and the next periods try again, MAX_REPLAN_ATTEMPTS times at most.
-    from spa_gripper.core.control import finger_controller
+    from spa_gripper.core.control import finger_controller, planning
     controller = FingerController(ControllerConfig(designs['design4'], pump))
     controller.step(0.0, 0.0, 0.0)
     target = math.radians(60.0)
     controller.set_setpoint(target, 0.0)
     move = controller.move
-    controller.move_clock = 0.5 * move.duration
+    controller.pace_clock.time = 0.5 * move.duration
     controller.reference = move.sample(move.t0 + controller.move_clock)
     assert math.degrees(controller.reference.velocity) > 100.0    # under way, fast
     controller._ratio = 0.666             # the early gain estimate of that finger
     controller.lag_estimate._lag = 0.05   # the motor found slow
     candidates = []
-    swings = finger_controller._swings_past
-    monkeypatch.setattr(finger_controller, '_swings_past', lambda a, s, t: candidates.append(
+    swings = finger_controller.swings_past
+    monkeypatch.setattr(finger_controller, 'swings_past', lambda a, s, t: candidates.append(
         (a, swings(a, s, t))) or candidates[-1][1])
     controller._replan_if_needed(controller.move_clock)
     assert len(candidates) == 1 and candidates[0][1]          # the replan would swing past
     assert np.max(candidates[0][0]) > target + 0.02           # its reference's angles
     assert controller.move is move
-    assert not controller._replanned                          # tried again next period
+    assert ReplanReason.SLOW_MOTOR not in controller.replans.done   # tried again next period
     for k in range(1, 10):
         controller._replan_if_needed(controller.move_clock + 0.01 * k)
-    assert len(candidates) == finger_controller.MAX_REPLAN_ATTEMPTS
-    assert controller.move is move and controller._replanned  # then left as it is
+    assert len(candidates) == planning.MAX_REPLAN_ATTEMPTS
+    # then left as it is
+    assert controller.move is move and ReplanReason.SLOW_MOTOR in controller.replans.done
 
 
 def test_commands_that_went_out_late_are_not_read_as_a_slow_motor(designs, pump):

@@ -39,9 +39,11 @@ from spa_gripper.core.control.estimator import (
     KalmanEstimator, MotorLagEstimator, StaticGainEstimator)
 from spa_gripper.core.control.gain_cache import lqi_gains_cached
 from spa_gripper.core.control.gains import LqiWeights, NoiseModel
-from spa_gripper.core.control.shaped_move import GRID_STEP, plan_shaped_move, ShapedMove
+from spa_gripper.core.control.planning import (
+    PacedClock, plan_reference_move, ReplanReason, ReplanSupervision, swings_past)
+from spa_gripper.core.control.shaped_move import GRID_STEP, ShapedMove
 from spa_gripper.core.control.trajectory import (
-    feedforward_pressure, FingerReference, plan_move, ReferencePoint, SmoothMove)
+    feedforward_pressure, FingerReference, ReferencePoint, SmoothMove)
 from spa_gripper.core.errors import InvalidReferenceError
 from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
@@ -74,15 +76,6 @@ REFERENCE_SPEED_LIMIT = 50.0
 
 REFERENCE_ACCELERATION_LIMIT = 1000.0
 """rad/s^2: the largest streamed reference acceleration taken."""
-
-
-class ReplanReason(enum.StrEnum):
-    """Why a move under way is planned again (each at most once per move)."""
-
-    SLOW_MOTOR = 'slow motor'
-    """The motor lags more than the plan assumed."""
-    WEAK_FINGER = 'weak finger'
-    """The finger bends less per pascal than the plan assumed."""
 
 
 class ControlMode(enum.StrEnum):
@@ -118,21 +111,10 @@ LAG_DEADBAND = 0.0075
 SLOW_MOTOR_MARGIN = 0.02
 """How far the motor-lag estimate must exceed ``motor_lag`` for the motor to count as slow, s
 (wider than :data:`LAG_DEADBAND`: a first ramp's estimate strays; tuning: benchmarks/README.md)."""
-REPLAN_BEFORE = 0.7
-"""Share of a planned move's clock before which a motor found slow replans the move, s / s
-(tuning: benchmarks/README.md)."""
 MOVE_INTEGRAL_LEAK = 0.5
 """Time constant with which the integrator forgets while a planned move runs, s (a finger
 damped less than the model charges it on the way and sags short after the landing;
 tuning: benchmarks/README.md)."""
-PLAN_CEILING_SHARE = 0.95
-"""Share of the pressure ceiling a planned move's feedforward may use (the loop keeps the rest)."""
-MAX_REPLAN_ATTEMPTS = 5
-"""Most replans of one move refused for swinging past the target before it is left as is."""
-WEAK_FINGER_MARGIN = 0.45
-"""How far a planned move's pressure may exceed the ceiling at the gain learnt since, 1:
-beyond it the move is replanned once under the ceiling the finger has (tuning:
-benchmarks/README.md)."""
 
 NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
 """Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
@@ -341,13 +323,6 @@ def _move_profile(model: BendingModel, move: Union[ShapedMove, SmoothMove]
     return pos, pressure, move.duration / (SMOOTH_GRID_POINTS - 1)
 
 
-def _swings_past(angles: np.ndarray, start: float, target: float,
-                 margin: float = math.radians(1.0)) -> bool:
-    """Return whether reference ``angles`` leave [start, target] by more than ``margin`` (rad)."""
-    return bool(angles.max() > max(start, target) + margin or
-                angles.min() < min(start, target) - margin)
-
-
 BUILT_FROM_CONFIG = frozenset({'config', 'planner', 'gains', 'bending', 'pump_gain', 'estimator',
                                'lag_estimate', '_move_leak', '_k', '_ki'})
 """FingerController attributes a retune builds anew from its config; it carries all the others."""
@@ -400,28 +375,17 @@ def plan_request(bending: BendingModel, pump_gain: PumpGain, config: ControllerC
     goes on.  Returns None for a replan whose target the learnt gain reads out of reach
     (the move under way then stands).
     """
-    g = request.ratio
-    full_speed = request.fraction * config.pump.max_motor_speed
-    # Planned in effective pressure (see FingerController): g P for the ratio g, so the
-    # ceiling is g times the true one and the isothermal rate limit
-    # c (p_atm + P)^2 becomes (c / g) (g p_atm + P_eff)^2.
-
-    def rate(effective: float) -> float:
-        return g * full_speed * pump_gain.gain(effective / g)
-
-    cap = g * config.pressure_ceiling * PLAN_CEILING_SHARE   # the plan's ceiling, effective Pa
-    angle, t, start = request.angle, request.t, request.start
-    move = plan_shaped_move(bending, t, start, angle, cap,
-                            full_speed * pump_gain.rate_coefficient / g,
-                            g * config.pump.atmospheric_pressure) if request.shaped else None
-    if move is None and request.replan is not None and angle / bending.static_gain > cap:
+    move = plan_reference_move(
+        bending, request.t, request.start, request.angle, ceiling=config.pressure_ceiling,
+        full_speed=request.fraction * config.pump.max_motor_speed, pump_gain=pump_gain,
+        shaped=request.shaped, ratio=request.ratio,
         # The learnt gain, early in a first move, may read the target out of reach (it
         # is biased low then): the move under way stands, and a later step, on a gain
-        # learnt further, may try again.  (A smooth move instead crept toward a 90 deg
-        # target for 20 s, unreported: sweep seed 9.)
-        return None
+        # learnt further, may try again (a smooth move instead crept toward a 90 deg
+        # target for 20 s, unreported).
+        refuse_out_of_reach=request.replan is not None)
     if move is None:
-        move = plan_move(bending, t, start, angle, cap, rate, min_pressure=0.0)
+        return None
     return (move, *_move_profile(bending, move))
 
 
@@ -478,16 +442,8 @@ class FingerController:
         # (see _apply), Pa/s, and that lag's motor speed, rad/s.
         self.filter_rate = 0.0
         self._filter_motor = 0.0
-        # The plan rate fraction the planned move was made with, and whether it has been
-        # replanned for a motor found slow (once per move).
-        self._planned_fraction: Optional[float] = None
-        self._replanned = False
-        # The planned move's effective pressure from each grid time to its end, at most
-        # (Pa, every _peak_step s), and whether it was replanned for a weak finger.
-        self._planned_peaks: Optional[np.ndarray] = None
-        self._peak_step = 0.0
-        self._replanned_weak = False
-        self._replan_attempts = 0   # replans of this move refused for swinging past its target
+        # What the planned move was planned with and the replans it has had.
+        self.replans = ReplanSupervision()
         self._last_step_time: Optional[float] = None   # the time of the last step, s
         self.missed_periods = 0                         # periods made up for so far
         self.estimation_restarts = 0                    # gaps too long to make up for
@@ -499,7 +455,8 @@ class FingerController:
         self.unreachable: Optional[float] = None
         self._pinned_since: Optional[float] = None
         self._judged_target: Optional[float] = None   # the target the verdict is about, rad
-        self.move_clock = 0.0                          # time along the planned move, s
+        # Time along the planned move, s, paced to the finger (see _paced_reference).
+        self.pace_clock = PacedClock(PACE_LAG_START, PACE_LAG_STOP)
         self._clock_time: Optional[float] = None
         # The mode and its one payload (the others are None): see ControlMode.
         self.mode = ControlMode.IDLE
@@ -525,7 +482,7 @@ class FingerController:
         self.move, self.streamed, self.hold_pressure = move, streamed, hold_pressure
         self._pending_setpoint = pending
         # The planned move's own clock: it runs at the pace the finger keeps up with.
-        self.move_clock = 0.0
+        self.pace_clock = PacedClock(PACE_LAG_START, PACE_LAG_STOP)
         self._clock_time = move.t0 if move is not None else None
         self._move_direction = 1.0 if move is None or \
             move.target >= move.sample(move.t0).position else -1.0
@@ -585,6 +542,11 @@ class FingerController:
             self._enter(ControlMode.PENDING_SETPOINT, pending=angle)
             return
         self._plan(angle, t)
+
+    @property
+    def move_clock(self) -> float:
+        """Time along the planned move, s (its clock, paced to the finger)."""
+        return self.pace_clock.time
 
     @property
     def plan_rate_fraction(self) -> float:
@@ -651,66 +613,36 @@ class FingerController:
         if plan is None:
             return   # a replan that found no move: the one under way stands
         move, angles, pressures, step = plan
-        if replan is not None and _swings_past(angles, request.start.position, request.angle):
+        if replan is not None and swings_past(angles, request.start.position, request.angle):
             # From a reference moving fast, a slower move may find no shaped profile, and
             # the smooth one that fits swings past the target (robustness sweep seeds 19,
             # 21, 26: a 60 deg move replanned for a slow motor rose to 68-90 deg, 13-49 %
             # overshoot).  The move under way, which arrives, stands; the next periods try
             # again from where it has got to (one period later a profile fitted on each of
             # them: 0.4-0.8 % overshoot), up to MAX_REPLAN_ATTEMPTS plans in all.
-            self._replan_attempts += 1
-            if self._replan_attempts >= MAX_REPLAN_ATTEMPTS:
-                self._mark_replanned(replan)
+            self.replans.refused(replan)
             return
         if t > request.t and request.start.at_rest:
             # Planned from rest while the loop held it: the move starts when adopted.
             move = dataclasses.replace(move, t0=t)
         self._enter(ControlMode.PLANNED_MOVE, move=move)
-        self._planned_fraction = request.fraction
-        if replan is None:
-            self._replanned = self._replanned_weak = False
-            self._replan_attempts = 0
-        else:
-            self._mark_replanned(replan)
-        # The most the move asks from each grid time to its end (see _replan_if_needed).
-        self._planned_peaks = np.maximum.accumulate(pressures[::-1])[::-1]
-        self._peak_step = step
-
-    def _mark_replanned(self, reason: ReplanReason) -> None:
-        """Note that the move is done replanning for ``reason``."""
-        if reason is ReplanReason.SLOW_MOTOR:
-            self._replanned = True
-        else:
-            self._replanned_weak = True
+        self.replans.adopted(replan, request.fraction, pressures, step)
 
     def _replan_if_needed(self, t: float) -> None:
         """
-        Replan a move under way, once, when the motor is found slower than planned for.
+        Replan a move under way for a motor found slow or a finger found weak, once each.
 
-        And once when the finger is found too weak for it (see :data:`WEAK_FINGER_MARGIN`).
-
-        Only toward the slower plan rate: an estimate that falls back within the margin
-        during the move leaves the move (planned with more headroom) alone.
-
-        From the reference in force (the move's own, so nothing jumps) to the same
-        target, at the plan rate fraction now in use; only in the first
-        :data:`REPLAN_BEFORE` of the move's clock (later, the brake is already on).
+        From the reference in force (the move's own, so nothing jumps) to the same target;
+        when is :class:`~spa_gripper.core.control.planning.ReplanSupervision`'s call.
         """
+        if self._pending_plan is not None:
+            return
         move = self.move
-        if self.move_clock >= REPLAN_BEFORE * move.duration or self._pending_plan is not None:
-            return
-        if not self._replanned and self._planned_fraction is not None and \
-                self.plan_rate_fraction < self._planned_fraction:
-            self._plan(move.target, t, replan=ReplanReason.SLOW_MOTOR)
-            return
-        # A finger found weaker than planned for (see WEAK_FINGER_MARGIN).
-        peaks = self._planned_peaks
-        if self._replanned_weak or peaks is None or not self.config.gain_adaptation:
-            return
-        k = min(int(self.move_clock / self._peak_step), peaks.size - 1)
-        if peaks[k] > (1.0 + WEAK_FINGER_MARGIN) * self._ratio * \
-                self.config.pressure_ceiling * PLAN_CEILING_SHARE:
-            self._plan(move.target, t, replan=ReplanReason.WEAK_FINGER)
+        reason = self.replans.due(self.move_clock, move.duration, self.plan_rate_fraction,
+                                  self._ratio, self.config.pressure_ceiling,
+                                  self.config.gain_adaptation)
+        if reason is not None:
+            self._plan(move.target, t, replan=reason)
 
     def set_reference(self, position: float, velocity: float, acceleration: float,
                       t: float) -> None:
@@ -936,8 +868,7 @@ class FingerController:
         self._clock_time = t
         # Where the move's clock stands: the reference of the last period.
         lag = self._move_direction * (self.reference.position - theta)
-        pace = min(1.0, max(0.0, (PACE_LAG_STOP - lag) / (PACE_LAG_STOP - PACE_LAG_START)))
-        self.move_clock = min(self.move_clock + pace * elapsed, move.duration)
+        pace = self.pace_clock.advance(lag, elapsed, move.duration)
         ref = move.sample(move.t0 + self.move_clock)
         if pace >= 1.0 or self.move_clock >= move.duration:
             return ref

@@ -41,18 +41,16 @@ from __future__ import annotations
 import collections
 from dataclasses import dataclass, field, fields
 import math
-from typing import Deque, Dict, List, Optional, Tuple, Union
+from typing import Deque, Dict, List, Optional, Tuple
 
-from spa_gripper.core.control.finger_controller import (
-    check_angle, ControllerConfig, PLAN_CEILING_SHARE)
-from spa_gripper.core.control.shaped_move import plan_shaped_move, ShapedMove
-from spa_gripper.core.control.trajectory import (
-    FingerReference, plan_move, ReferencePoint, SmoothMove)
+from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
+from spa_gripper.core.control.trajectory import FingerReference, ReferencePoint
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.calibration import (
     CalibrationConfig, CalibrationResult, CalibrationStep, GainCalibration)
 from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
 from spa_gripper.core.grasp.health import GripperHealth
+from spa_gripper.core.grasp.motion import SynchronizedMotion
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
 from spa_gripper.core.grasp.supervision import StallDeferral
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
@@ -67,12 +65,6 @@ MAX_GRASP_FORCE = 50.0
 
 DEFAULT_CLOSE_ANGLE = math.radians(100.0)
 """rad: the default ``close_angle``, where a grasp closes to when it meets nothing."""
-
-SEPTIC_PEAK_SPEED_RATIO = 2.1875
-"""Peak over mean speed of a 7th-order rest-to-rest move (its profile's slope at mid-move)."""
-
-SHORTEST_MOVE = 0.05
-"""s: the shortest synchronised move planned."""
 
 SPEED_FILTER_TIME = 0.05
 """s: time constant of the low-pass on each finger's measured speed."""
@@ -361,13 +353,11 @@ class Coordinator:
                                     config.controller_timeout, config.rest_grace)
         contact = config.contact_config()
         self.detectors = {f: ContactDetector(contact, self.model) for f in FINGERS}
-        self.move: Optional[Union[SmoothMove, ShapedMove]] = None
-        self.clock = 0.0          # the common reference's own time
+        self.motion = SynchronizedMotion(self.model, self._pump_gain, config.ceiling_pressure,
+                                         d.max_angle, config.sync_lag_start,
+                                         config.sync_lag_stop, config.move_profile == 'shaped')
+        """The common move of both fingers and its paced clock."""
         self.last_t: Optional[float] = None
-        self.goal = 0.0
-        self.done_time: Optional[float] = None
-        self.paused_since: Optional[float] = None
-        """Since when the common clock has crept for a lagging finger (None: it runs)."""
         self.hold_since: Optional[float] = None
         self.force_target: Optional[float] = None
         self.close_target = config.close_angle
@@ -402,36 +392,13 @@ class Coordinator:
         # drive that finger closed (and, far apart, toward the pressure ceiling).
         begin = min(thetas) if from_lowest else sum(thetas) / len(thetas)
         start = ReferencePoint(min(max(begin, 0.0), cfg.design.max_angle))
-        if self.move is not None and \
+        if self.motion.move is not None and \
                 self.state in (S.MOVING, S.CLOSING, S.OPENING, S.CALIBRATING) and \
                 not from_lowest:
-            start = self.move.sample(self.clock)
-        full_speed = rate_fraction * cfg.pump.max_motor_speed
-
-        def rate(gauge: float) -> float:
-            # The controllers' isothermal pump gain: it grows as (p / p_atm)^2.
-            return full_speed * self._pump_gain.gain(gauge)
-
-        self.clock = 0.0
-        shortest = SHORTEST_MOVE if max_speed is None else max(
-            SHORTEST_MOVE, SEPTIC_PEAK_SPEED_RATIO * abs(target - start.position) / max_speed)
-        self.move = None
-        if shaped and cfg.move_profile == 'shaped':
-            # The profile is the model's response to a feasible pressure: a release needs
-            # no negative feedforward to vent fast (the profile drops to ambient at once).
-            self.move = plan_shaped_move(
-                self.model, 0.0, start, target, PLAN_CEILING_SHARE * cfg.ceiling_pressure,
-                full_speed * self._pump_gain.rate_coefficient,
-                cfg.pump.atmospheric_pressure)
-        if self.move is None:
-            if smooth_rate_fraction is not None:
-                full_speed = smooth_rate_fraction * cfg.pump.max_motor_speed
-            self.move = plan_move(self.model, 0.0, start, target,
-                                  cfg.ceiling_pressure, rate, min_pressure=min_pressure,
-                                  min_duration=shortest, max_duration=max(20.0, 2.0 * shortest))
-        self.goal = target
-        self.done_time = None
-        self.paused_since = None
+            start = self.motion.sample()
+        top = cfg.pump.max_motor_speed
+        self.motion.plan(start, target, rate_fraction * top, max_speed, min_pressure, shaped,
+                         None if smooth_rate_fraction is None else smooth_rate_fraction * top)
         self.outcome = None
         self._held = dict.fromkeys(FINGERS)
 
@@ -584,13 +551,15 @@ class Coordinator:
         """One calibration period: move to a level, hold it, judge; then open."""
         cfg = self.config
         cal = self.calibration
-        finished = self.clock >= self.move.duration
-        if finished and self.done_time is None:
-            self.done_time = t
-        close = all(abs(w.theta - self.goal) <= cfg.goal_tolerance for w in self.watch.values())
+        motion = self.motion
+        finished = motion.finished
+        if finished:
+            motion.mark_done(t)
+        close = all(abs(w.theta - motion.goal) <= cfg.goal_tolerance
+                    for w in self.watch.values())
         if cal.result is not None:
             # Opening after the verdict: IDLE once open (or given up on).
-            if finished and (close or t - self.done_time > cfg.settle_timeout):
+            if finished and (close or t - motion.done_time > cfg.settle_timeout):
                 self._end_calibration()
             return {f: FingerReference(point=point) for f in FINGERS}
         step = CalibrationStep.WAIT
@@ -601,7 +570,7 @@ class Coordinator:
                 break
         if step != CalibrationStep.DONE:
             short = self._out_of_reach()
-            if short or (finished and not close and t - self.done_time > cfg.settle_timeout):
+            if short or (finished and not close and t - motion.done_time > cfg.settle_timeout):
                 step = cal.refuse(
                     f'{math.degrees(cal.target):.0f} deg not reached '
                     f'({short or self._angles()}): something is between the fingers')
@@ -609,10 +578,10 @@ class Coordinator:
                 step = cal.step(t, finished and close,
                                 {f: (w.theta, w.pressure) for f, w in self.watch.items()})
         if step == CalibrationStep.NEXT_LEVEL:
-            self.move = None   # from where the fingers are, not from the last plan's end
+            motion.stop()   # from where the fingers are, not from the last plan's end
             self._plan(cal.target, cfg.move_rate_fraction, shaped=True)
             self.message = f'calibrating: bending to {math.degrees(cal.target):.0f} deg'
-            return {f: FingerReference(point=self.move.sample(0.0)) for f in FINGERS}
+            return {f: FingerReference(point=motion.first_point()) for f in FINGERS}
         if step == CalibrationStep.DONE:
             result = cal.result
             if result.accepted:
@@ -623,7 +592,7 @@ class Coordinator:
                        from_lowest=True, shaped=True,
                        smooth_rate_fraction=cfg.release_smooth_rate_fraction)
             self.message = 'calibrating: opening'
-            return {f: FingerReference(point=self.move.sample(0.0)) for f in FINGERS}
+            return {f: FingerReference(point=motion.first_point()) for f in FINGERS}
         return {f: FingerReference(point=point) for f in FINGERS}
 
     def _end_calibration(self) -> None:
@@ -695,14 +664,14 @@ class Coordinator:
         """
         if not self.state.active:
             return
-        self.move = None
+        self.motion.stop()
         self._rest = {f: self._hold_here(f) for f in FINGERS}
         self.outcome = Outcome(False, 'canceled: holding where the fingers are', self.evidence())
         self._enter(S.IDLE, 'canceled: holding where the fingers are')
 
     def stop(self, t: float) -> None:
         """Stop now: the pumps stop and the syringes hold the air they have."""
-        self.move = None
+        self.motion.stop()
         self._enter(S.STOPPED, 'stopped by request: pumps stopped, holding')
         self.outcome = Outcome(True, 'stopped', self.evidence())
 
@@ -776,7 +745,7 @@ class Coordinator:
             raise InvalidReferenceError('still in FAULT: ' + '; '.join(remaining))
         cause = self.message
         self.health.pumps_released_at = t
-        self.move = None
+        self.motion.stop()
         self._rest = {f: self._hold_here(f) for f in FINGERS}
         self.outcome = Outcome(True, f'recovered from: {cause}', self.evidence())
         self._enter(S.IDLE, f'recovered from FAULT ({cause}); holding where the fingers are')
@@ -786,8 +755,8 @@ class Coordinator:
             self.calibration = None   # whatever ends it (a request, a fault) ends the run
         self.state = state
         self.message = message
-        if state == S.IDLE and self.move is not None:
-            goal = ReferencePoint(self.goal)
+        if state == S.IDLE and self.motion.move is not None:
+            goal = ReferencePoint(self.motion.goal)
             self._rest = {f: FingerReference(point=goal) for f in FINGERS}
         elif state in (S.NO_OBJECT, S.FAULT, S.STOPPED):
             self._rest = {f: self._hold_here(f) for f in FINGERS}
@@ -882,29 +851,11 @@ class Coordinator:
             return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
         if self.state == S.CLOSING and not (left.contact or right.contact):
             self.peak_sync_error = max(self.peak_sync_error, self.sync_error)
-        ref = self.move.sample(self.clock)
         # Synchronization: the slowest free finger sets the pace of the common clock.
-        direction = 1.0 if self.goal >= self.move.sample(0.0).position else -1.0
-        lags = [direction * (ref.position - w.theta) for w in self.watch.values()
-                if not w.contact]
-        lag = max(lags) if lags else 0.0
-        span = cfg.sync_lag_stop - cfg.sync_lag_start
-        pace = min(1.0, max(0.0, (cfg.sync_lag_stop - lag) / span))
-        self.clock += pace * dt
-        # Held back to under a tenth of its pace counts as waiting: the pace only tends
-        # to zero as the lag tends to sync_lag_stop.
-        if pace >= 0.1:
-            self.paused_since = None
-        elif self.paused_since is None:
-            self.paused_since = t
-        ref = self.move.sample(self.clock)
-        # Inside the angle range the controllers accept: a shaped release lands on 0 from
-        # the model's response, a rounding error below it (seen: -1e-9 rad, which the
-        # controllers refused as out of range).
-        position = min(max(ref.position, 0.0), self.config.design.max_angle)
-        point = ReferencePoint(position, ref.velocity * pace, ref.acceleration * pace)
+        point, _ = self.motion.advance(
+            [w.theta for w in self.watch.values() if not w.contact], dt, t)
         if self.state == S.CLOSING:
-            out = self._closing(t, point, direction)
+            out = self._closing(t, point, self.motion.direction)
             return out if self.state.active else dict(self._rest)
         if self.state == S.CALIBRATING:
             return self._calibrating(t, point)
@@ -917,18 +868,19 @@ class Coordinator:
 
     def _moving(self, t: float, point: ReferencePoint) -> Dict[str, FingerReference]:
         cfg = self.config
-        finished = self.clock >= self.move.duration
+        motion = self.motion
+        finished = motion.finished
         short = self._out_of_reach()
-        stuck = self.paused_since is not None and t - self.paused_since > cfg.settle_timeout
+        stuck = motion.waiting_longer_than(t, cfg.settle_timeout)
         if not finished and (short or stuck):
             # The common move waits for a finger that cannot come: a controller at its
             # pressure ceiling says so, or nothing moved for settle_timeout (blocked).
             if short:
-                message = (f'goal {math.degrees(self.goal):.1f} deg unreachable under the '
+                message = (f'goal {math.degrees(motion.goal):.1f} deg unreachable under the '
                            f'pressure ceiling: {short}')
             else:
-                message = (f'goal {math.degrees(self.goal):.1f} deg not reached: the common '
-                           f'move waited {t - self.paused_since:.1f} s for a finger that did '
+                message = (f'goal {math.degrees(motion.goal):.1f} deg not reached: the common '
+                           f'move waited {t - motion.paused_since:.1f} s for a finger that did '
                            f'not follow (blocked or slow): {self._angles()}')
             self.outcome = Outcome(False, message, self.evidence())
             self._enter(S.IDLE, message)
@@ -937,20 +889,19 @@ class Coordinator:
             self._rest = {f: self._hold_here(f) for f in FINGERS}
             return dict(self._rest)
         if finished:
-            if self.done_time is None:
-                self.done_time = t
-            close = all(abs(w.theta - self.goal) <= cfg.goal_tolerance
+            done_time = motion.mark_done(t)
+            close = all(abs(w.theta - motion.goal) <= cfg.goal_tolerance
                         for w in self.watch.values())
-            late = t - self.done_time > cfg.settle_timeout
+            late = t - done_time > cfg.settle_timeout
             if close or late or short:
                 what = 'open' if self.state == S.OPENING else \
-                    f'at {math.degrees(self.goal):.1f} deg'
+                    f'at {math.degrees(motion.goal):.1f} deg'
                 if close:
                     message = what
                 elif short:
                     # The controller says so (its pressure at the ceiling, the finger
                     # short): no point in waiting for settle_timeout.
-                    message = (f'goal {math.degrees(self.goal):.1f} deg unreachable under '
+                    message = (f'goal {math.degrees(motion.goal):.1f} deg unreachable under '
                                f'the pressure ceiling: {short}')
                 else:
                     message = (f'goal not reached within {cfg.settle_timeout:g} s (blocked '
@@ -970,7 +921,7 @@ class Coordinator:
                 FingerReference(point=point)
         if all(w.contact for w in self.watch.values()):
             return self._squeeze(t)
-        if self.clock >= self.move.duration and self._closed_without_contact(t):
+        if self.motion.finished and self._closed_without_contact(t):
             return {}
         return out
 
@@ -1074,11 +1025,10 @@ class Coordinator:
     def _closed_without_contact(self, t: float) -> bool:
         """After the closing move: True (NO_OBJECT) once the free fingers closed or timed out."""
         cfg = self.config
-        if self.done_time is None:
-            self.done_time = t
+        done_time = self.motion.mark_done(t)
         free = [w for w in self.watch.values() if not w.contact]
         closed = all(abs(w.theta - self.close_target) <= cfg.goal_tolerance for w in free)
-        if not closed and t - self.done_time <= cfg.settle_timeout:
+        if not closed and t - done_time <= cfg.settle_timeout:
             return False
         touched = [f for f, w in self.watch.items() if w.contact]
         target = self.close_target
@@ -1114,11 +1064,11 @@ class Coordinator:
     def _finish(self, state: GripperState, success: bool, message: str) -> None:
         self.outcome = Outcome(success, message, self.evidence())
         if state != S.HOLDING:
-            self.move = None
+            self.motion.stop()
         self._enter(state, message)
 
     def _fault(self, reason: str) -> None:
-        self.move = None
+        self.motion.stop()
         self.outcome = Outcome(False, f'fault: {reason}', self.evidence())
         self._enter(S.FAULT, reason + ': pumps stopped')
 
