@@ -218,13 +218,13 @@ def test_the_default_grasp_of_a_calibrated_gripper_is_force_limited(designs, pum
     while coordinator.state != GripperState.IDLE:
         t = coordinated_period(plant, coordinator, controllers, t)
     coordinator.grasp(t)
-    assert coordinator.force_target is None            # the squeeze rule, uncalibrated
+    assert coordinator.sequence.force_target is None            # the squeeze rule, uncalibrated
     coordinator.stop(t)
     coordinator.use_static_gains({f: design.static_gain * 1.05 for f in FINGERS})
     coordinator.grasp(t)
-    assert coordinator.force_target == coordinator.config.calibrated_grasp_force
+    assert coordinator.sequence.force_target == coordinator.config.calibrated_grasp_force
     coordinator.grasp(t, force=2.0)
-    assert coordinator.force_target == 2.0             # an explicit force stays
+    assert coordinator.sequence.force_target == 2.0             # an explicit force stays
 
 
 def test_a_calibrated_default_grasp_holds_the_strawberry_gently(designs, pump):

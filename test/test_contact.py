@@ -196,8 +196,8 @@ def test_a_controller_that_stops_running_faults_within_its_grace(designs, pump, 
     c.step(0.0)
     if when == S.HOLDING:
         c.state = S.HOLDING           # as after a grasp (the fingers' state is irrelevant here)
-        c._held = {'left': 10e3, 'right': 10e3}
-        c.weak_since = None
+        c.sequence.held = {'left': 10e3, 'right': 10e3}
+        c.sequence.weak_since = None
         c._check_hold = lambda t: None
     t = 0.01
     # Left goes STALE; right is fine.

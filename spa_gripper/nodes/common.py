@@ -15,6 +15,7 @@ from typing import Callable, List, Optional, Sequence
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.context import Context
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -122,7 +123,7 @@ EXECUTORS = ('events', 'single')
 """What ``SPA_GRIPPER_EXECUTOR`` may name; the first is the default."""
 
 
-def make_executor(kind: Optional[str] = None) -> Executor:
+def make_executor(kind: Optional[str] = None, context: Optional[Context] = None) -> Executor:
     """
     Return the executor of a process's main nodes: ``kind``, else ``$SPA_GRIPPER_EXECUTOR``.
 
@@ -136,9 +137,9 @@ def make_executor(kind: Optional[str] = None) -> Executor:
     kind = kind if kind is not None else os.environ.get('SPA_GRIPPER_EXECUTOR', EXECUTORS[0])
     if kind == 'events':
         from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
+        return EventsExecutor(context=context)
     if kind == 'single':
-        return SingleThreadedExecutor()
+        return SingleThreadedExecutor(context=context)
     raise ValueError(f'SPA_GRIPPER_EXECUTOR={kind!r}: must be one of {", ".join(EXECUTORS)}')
 
 

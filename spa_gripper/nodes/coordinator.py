@@ -421,7 +421,8 @@ class CoordinatorServices(Node):
     """
 
     def __init__(self, control: CoordinatorNode) -> None:
-        super().__init__('coordinator_services', namespace=control.get_namespace())
+        super().__init__('coordinator_services', namespace=control.get_namespace(),
+                         context=control.context)
         self.control = control
         self.create_service(Trigger, 'grasp', self._grasp)
         self.create_service(Trigger, 'release', self._release)
@@ -504,7 +505,8 @@ class CoordinatorActions(Node):
     """s: feedback at 20 Hz."""
 
     def __init__(self, control: CoordinatorNode) -> None:
-        super().__init__('coordinator_actions', namespace=control.get_namespace())
+        super().__init__('coordinator_actions', namespace=control.get_namespace(),
+                         context=control.context)
         self.control = control
         control.actions = self
         self.joints = [joint_name(f, control.prefix) for f in FINGERS]

@@ -266,7 +266,7 @@ class GoalTracker:
             return self._end(GoalStatus.ABORTED, f'stalled against an object and '
                              f'allow_stalling is false: {outcome}')
         if state == S.NO_OBJECT:
-            if self.closing and core.reached_goal:
+            if self.closing and core.sequence.reached_goal:
                 return self._end(GoalStatus.SUCCEEDED, f'reached the goal: {outcome}')
             return self._end(GoalStatus.ABORTED, outcome)
         if state == S.IDLE and not self.closing:

@@ -34,6 +34,12 @@ and watches the fingers and their controllers:
 
 The references it returns per finger are either a position point
 (position, velocity, acceleration) or a pressure hold (``pressure``).
+
+The coordinator is the state machine of the requests; its parts live in their own modules:
+readiness and health in :mod:`~spa_gripper.core.grasp.health`, the common move and its
+clock in :mod:`~spa_gripper.core.grasp.motion`, the grasp's closing, squeeze and hold in
+:mod:`~spa_gripper.core.grasp.sequence`, the calibration move's verdicts in
+:mod:`~spa_gripper.core.grasp.calibration`.
 """
 
 from __future__ import annotations
@@ -41,16 +47,19 @@ from __future__ import annotations
 import collections
 from dataclasses import dataclass, field, fields
 import math
-from typing import Deque, Dict, List, Optional, Tuple
+from typing import Deque, Dict, Optional, Tuple
 
 from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
 from spa_gripper.core.control.trajectory import FingerReference, ReferencePoint
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.calibration import (
     CalibrationConfig, CalibrationResult, CalibrationStep, GainCalibration)
-from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector, Verdict
+from spa_gripper.core.grasp.contact import ContactConfig, ContactDetector
 from spa_gripper.core.grasp.health import GripperHealth
 from spa_gripper.core.grasp.motion import SynchronizedMotion
+from spa_gripper.core.grasp.sequence import (
+    describe_angles, Ending, FingerWatch, GraspSequence, GraspSequenceConfig,
+    unreachable_fingers)
 from spa_gripper.core.grasp.states import ControllerState, FingerEvidence, GripperState, Outcome
 from spa_gripper.core.grasp.supervision import StallDeferral
 from spa_gripper.core.model.finger import ActuatorDesign, BendingModel, FINGERS
@@ -307,6 +316,15 @@ class CoordinatorConfig:
         """Return the calibration move's settings."""
         return CalibrationConfig(**{name: getattr(self, name) for name in _CALIBRATION_FIELDS})
 
+    def sequence_config(self) -> GraspSequenceConfig:
+        """Return the settings a grasp's closing, squeeze and hold run on."""
+        return GraspSequenceConfig(
+            ceiling_pressure=self.ceiling_pressure, squeeze=self.squeeze,
+            hold_settle=self.hold_settle, settle_timeout=self.settle_timeout,
+            min_hold_force=self.min_hold_force, tip_stiffness=self.tip_stiffness,
+            length=self.design.length, goal_tolerance=self.goal_tolerance,
+            response_timeout=self.response_timeout)
+
     def contact_config(self) -> ContactConfig:
         """Return the per-finger contact rules these settings give."""
         return ContactConfig(
@@ -316,24 +334,6 @@ class CoordinatorConfig:
             confirm=self.contact_confirm, tip_stiffness=self.tip_stiffness,
             stall_speed=self.stall_speed, ceiling_confirm=self.ceiling_confirm,
             response_lag=self.sync_lag_start, response_timeout=self.response_timeout)
-
-
-@dataclass
-class FingerWatch:
-    """Per-finger observation state (measurements, contact; health: ``Coordinator.health``)."""
-
-    theta: float = 0.0
-    speed: float = 0.0
-    pressure: float = 0.0
-    stamp: float = -math.inf               # last measurement, s (for the speed filter)
-    contact: bool = False
-    # In contact when the release began: its force is still reported (the object still
-    # presses while the fingers open) until it falls below min_hold_force.
-    releasing_contact: bool = False
-    contact_time: Optional[float] = None
-    contact_angle: Optional[float] = None
-    contact_pressure: Optional[float] = None
-    over_since: Optional[float] = None
 
 
 class Coordinator:
@@ -358,16 +358,12 @@ class Coordinator:
                                          config.sync_lag_stop, config.move_profile == 'shaped')
         """The common move of both fingers and its paced clock."""
         self.last_t: Optional[float] = None
-        self.hold_since: Optional[float] = None
-        self.force_target: Optional[float] = None
-        self.close_target = config.close_angle
-        self.reached_goal = False
-        """Whether the last grasp closed to its target without contact (a goal reached)."""
-        self.weak_since: Optional[float] = None
+        self.sequence = GraspSequence(config.sequence_config(), self.watch, self.detectors,
+                                      self.health, self.motion, config.close_angle)
+        """The grasp's closing, squeeze and hold (its force target, holds, reached goal)."""
         self.peak_sync_error = 0.0
         self.sync_error = 0.0
         self.outcome: Optional[Outcome] = None
-        self._held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
         self._rest: Dict[str, FingerReference] = {}
         # Age-based verdicts wait stall_recovery after the loop itself was held up.
         self._loop_stalls = StallDeferral(config.stall_gap, config.stall_recovery)
@@ -400,7 +396,7 @@ class Coordinator:
         self.motion.plan(start, target, rate_fraction * top, max_speed, min_pressure, shaped,
                          None if smooth_rate_fraction is None else smooth_rate_fraction * top)
         self.outcome = None
-        self._held = dict.fromkeys(FINGERS)
+        self.sequence.clear_holds()
 
     def command(self, angle: float, t: float, wait: bool = False) -> bool:
         """
@@ -427,7 +423,7 @@ class Coordinator:
             self.pending_command = (angle, err.until)
             return False
         self.pending_command = None
-        self.force_target, self.reached_goal = None, False
+        self.sequence.force_target, self.sequence.reached_goal = None, False
         self._plan(angle, self.config.move_rate_fraction, shaped=True)
         self._enter(S.MOVING, f'moving to {math.degrees(angle):.1f} deg')
         return True
@@ -443,7 +439,7 @@ class Coordinator:
             self.pending_command = None
             self.refusals.append((angle, str(err).replace(
                 'waiting for them to pass',
-                f'still after {self.health.grace(not self.state.active):g} s')))
+                f'still after {self.health.grace(self.at_rest):g} s')))
         except InvalidReferenceError as err:
             self.pending_command = None
             self.refusals.append((angle, str(err)))
@@ -464,7 +460,7 @@ class Coordinator:
             squeeze rule.
         close_angle : float, optional
             Where the fingers close to when they meet nothing, rad (default
-            ``close_angle``); reaching it without contact sets :attr:`reached_goal`.
+            ``close_angle``); reaching it without contact sets ``sequence.reached_goal``.
 
         Raises
         ------
@@ -497,21 +493,13 @@ class Coordinator:
             # Already holding: closing again would add a second squeeze to the first (and a
             # third to that), so the hold stays, regulated to the force now asked for.
             if force > 0.0:
-                self.force_target = force
+                self.sequence.force_target = force
             self.outcome = Outcome(True, f'already holding ({self.message})', self.evidence())
             return
-        self.force_target = force if force > 0.0 else None
-        self.close_target = target
-        self.reached_goal = False
-        for f, w in self.watch.items():
-            w.contact = w.releasing_contact = False
-            w.contact_time = w.contact_angle = w.contact_pressure = None
-            self.detectors[f].reset_rules()
+        self.sequence.start(target, force if force > 0.0 else None)
         self.peak_sync_error = 0.0
         speed = cfg.calibrated_approach_speed if calibrated else cfg.approach_speed
         self._plan(target, cfg.approach_rate_fraction, speed)
-        self.hold_since = None
-        self.weak_since = None
         self._enter(S.CLOSING, 'closing')
 
     def calibrate(self, t: float) -> None:
@@ -537,7 +525,8 @@ class Coordinator:
         if self.state == S.HOLDING or any(w.contact for w in self.watch.values()):
             raise InvalidReferenceError('holding something: release it before calibrating '
                                         '(the move must be free)')
-        self.force_target, self.reached_goal, self.pending_command = None, False, None
+        self.sequence.force_target, self.sequence.reached_goal = None, False
+        self.pending_command = None
         for f, w in self.watch.items():
             w.contact = w.releasing_contact = False
             self.detectors[f].reset_rules()
@@ -689,7 +678,7 @@ class Coordinator:
             raise InvalidReferenceError(f'not ready (STARTING: waiting for {waiting}): refused')
         if self.state == S.FAULT and not allow_fault:
             raise InvalidReferenceError(f'in FAULT ({self.message}); release or recover first')
-        at_rest = not self.state.active
+        at_rest = self.at_rest
         lasting, transient = self.health.readiness_problems(t, at_rest)
         if lasting:
             raise InvalidReferenceError('; '.join(lasting) + ': refused')
@@ -820,7 +809,7 @@ class Coordinator:
             self._fault('measurements stale')
         if judge_ages and self.state not in (S.FAULT, S.STOPPED):
             problems = self.health.controller_problems(t, tolerate_held=False,
-                                                       at_rest=not self.state.active)
+                                                       at_rest=self.at_rest)
             if problems:
                 self._fault('; '.join(problems))
         for f, w in self.watch.items():
@@ -840,23 +829,19 @@ class Coordinator:
                 w.releasing_contact = False
         left, right = self.watch['left'], self.watch['right']
         self.sync_error = abs(left.theta - right.theta)
-        if not self.state.active:
+        if self.at_rest:
             # At rest: hold where the last operation left the fingers (nothing before any).
             return dict(self._rest)
         if self.state == S.HOLDING:
-            self._regulate_force()
-            self._check_hold(t)
-            if self.state != S.HOLDING:
-                return dict(self._rest)
-            return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
+            out, ending = self.sequence.holding(t)
+            return self._after(out, ending)
         if self.state == S.CLOSING and not (left.contact or right.contact):
             self.peak_sync_error = max(self.peak_sync_error, self.sync_error)
         # Synchronization: the slowest free finger sets the pace of the common clock.
         point, _ = self.motion.advance(
             [w.theta for w in self.watch.values() if not w.contact], dt, t)
         if self.state == S.CLOSING:
-            out = self._closing(t, point, self.motion.direction)
-            return out if self.state.active else dict(self._rest)
+            return self._after(*self.sequence.closing(t, point))
         if self.state == S.CALIBRATING:
             return self._calibrating(t, point)
         return self._moving(t, point)
@@ -910,156 +895,15 @@ class Coordinator:
                 self._enter(S.IDLE, self.outcome.message)
         return {f: FingerReference(point=point) for f in FINGERS}
 
-    def _closing(self, t: float, point: ReferencePoint,
-                 direction: float) -> Dict[str, FingerReference]:
-        """One closing period: contact per finger, then the squeeze, or a verdict."""
-        out = {}
-        for f, w in self.watch.items():
-            if not w.contact and not self._assess_contact(f, w, t, point, direction):
-                return {}
-            out[f] = FingerReference(pressure=w.contact_pressure) if w.contact else \
-                FingerReference(point=point)
-        if all(w.contact for w in self.watch.values()):
-            return self._squeeze(t)
-        if self.motion.finished and self._closed_without_contact(t):
-            return {}
-        return out
-
-    def _assess_contact(self, f: str, w: FingerWatch, t: float, point: ReferencePoint,
-                        direction: float) -> bool:
-        """Judge one free finger; False when that ended the grasp (FAULT or NO_OBJECT)."""
-        cfg = self.config
-        det = self.detectors[f]
-        verdict = det.assess(t, w.speed, direction * (point.position - w.theta))
-        if verdict == Verdict.CONTACT:
-            w.contact = True
-            w.contact_time = det.contact_time
-            w.contact_angle = det.contact_angle
-            # Hold the static pressure of the contact angle: the finger rests against the
-            # object without pushing (the pressure that moved it there was mostly
-            # accelerating it, and would become force).  Never below ambient: a finger
-            # touched while bent back (a syringe below ambient) holds at 0 Pa gauge.
-            w.contact_pressure = min(max(det.static_pressure(w.theta), 0.0),
-                                     cfg.ceiling_pressure)
-        elif verdict == Verdict.NOT_RESPONDING:
-            self._fault(f'{f} controller not responding: it lags the reference by '
-                        f'{math.degrees(direction * (point.position - w.theta)):.1f} '
-                        f'deg with no progress for {cfg.response_timeout:g} s '
-                        f'({det.describe()})')
-            return False
-        elif verdict == Verdict.AT_CEILING:
-            other = [g for g, v in self.watch.items() if g != f and v.contact]
-            touched = f'; {other[0]} touched at ' \
-                f'{math.degrees(self.watch[other[0]].contact_angle):.1f} deg' if other else ''
-            self._finish(S.NO_OBJECT, False,
-                         f'{f} could not close beyond {math.degrees(w.theta):.1f} deg: '
-                         f'at the pressure ceiling ({w.pressure / 1e3:.1f} kPa) with no '
-                         f'contact (deficit {math.degrees(det.deficit):.1f} deg)' + touched)
-            return False
-        return True
-
-    def _squeeze(self, t: float) -> Dict[str, FingerReference]:
-        """Both fingers touch: hold contact plus squeeze pressures, then judge the hold."""
-        cfg = self.config
-        if self.hold_since is None:
-            self.hold_since = t
-            for f, w in self.watch.items():
-                squeeze = self.detectors[f].static_pressure(cfg.squeeze)
-                self._held[f] = min(w.contact_pressure + squeeze, cfg.ceiling_pressure)
-        self._regulate_force()
-        if t - self.hold_since >= cfg.hold_settle:
-            weak = self._weak_fingers()
-            if weak and self.force_target is not None and not self._pressures_settled() and \
-                    t - self.hold_since < cfg.hold_settle + cfg.settle_timeout:
-                # Force control still bringing the pressures to the force target (a soft
-                # object yields while they move): judge the hold once they are there.
-                return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
-            if weak:
-                self._finish(S.NO_OBJECT, False, 'no hold: ' + '; '.join(weak))
-                return {}
-            left, right = self.watch['left'], self.watch['right']
-            difference = abs(left.contact_time - right.contact_time) * 1e3
-            self._finish(S.HOLDING, True,
-                         f'holding: contact at {math.degrees(left.contact_angle):.1f} / '
-                         f'{math.degrees(right.contact_angle):.1f} deg, contact-time '
-                         f'difference {difference:.0f} ms, '
-                         + (f'squeeze {math.degrees(cfg.squeeze):.0f} deg'
-                            if self.force_target is None else 'force-limited') +
-                         ', estimated force '
-                         f'{self.contact_force("left"):.2f} / '
-                         f'{self.contact_force("right"):.2f} N' + self._force_note())
-        return {f: FingerReference(pressure=self._held[f]) for f in FINGERS}
-
-    def _pressures_settled(self) -> bool:
-        """Whether each finger's measured pressure is within 5 % (or 1 kPa) of its hold."""
-        return all(abs(self.watch[f].pressure - self._held[f]) <=
-                   max(1.0e3, 0.05 * self._held[f]) for f in FINGERS)
-
-    def _regulate_force(self) -> None:
-        """
-        With a force target, hold the pressure whose estimated contact force is the target.
-
-        The estimate is ``F = k_tip L (k_s P - theta)``, so the pressure for force F at
-        the finger's present angle is ``(F / (k_tip L) + theta) / k_s``; recomputed every
-        period, it follows the object as it yields.  Capped at the ceiling (the force
-        then falls short, and the reply says so) and never below the contact pressure.
-        """
-        if self.force_target is None:
-            return
-        cfg = self.config
-        for f, w in self.watch.items():
-            det = self.detectors[f]
-            pressure = det.static_pressure(
-                self.force_target / (cfg.tip_stiffness * cfg.design.length) + w.theta)
-            self._held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
-
-    def _force_note(self) -> str:
-        if self.force_target is None:
-            return ''
-        short = [f for f in FINGERS if self._held[f] >= self.config.ceiling_pressure]
-        note = f', requested {self.force_target:.2f} N'
-        if short:
-            note += f' (limited by the pressure ceiling on {" and ".join(short)})'
-        return note
-
-    def _closed_without_contact(self, t: float) -> bool:
-        """After the closing move: True (NO_OBJECT) once the free fingers closed or timed out."""
-        cfg = self.config
-        done_time = self.motion.mark_done(t)
-        free = [w for w in self.watch.values() if not w.contact]
-        closed = all(abs(w.theta - self.close_target) <= cfg.goal_tolerance for w in free)
-        if not closed and t - done_time <= cfg.settle_timeout:
-            return False
-        touched = [f for f, w in self.watch.items() if w.contact]
-        target = self.close_target
-        msg = f'closed fully to {math.degrees(target):.0f} deg without contact' \
-            if not touched else f'only {touched[0]} touched something; the other closed fully'
-        if not closed:
-            msg = f'the fingers did not reach {math.degrees(target):.0f} deg ' \
-                  f'within {cfg.settle_timeout:g} s and showed no contact ({self._angles()})'
-            short = self._out_of_reach()
-            if short:
-                msg += f'; unreachable under the pressure ceiling: {short}'
-        self.reached_goal = closed and not touched
-        self._finish(S.NO_OBJECT, False, msg)
-        return True
-
-    def _weak_fingers(self) -> List[str]:
-        """Describe the fingers whose estimated contact force is below ``min_hold_force``."""
-        return [f'{f} shows {self.contact_force(f):.2f} N (< {self.config.min_hold_force:g} N, '
-                f'{self.detectors[f].describe()})'
-                for f in FINGERS if self.contact_force(f) < self.config.min_hold_force]
-
-    def _check_hold(self, t: float) -> None:
-        """Keep HOLDING only while both fingers show their contact force."""
-        weak = self._weak_fingers()
-        if not weak:
-            self.weak_since = None
-            return
-        if self.weak_since is None:
-            self.weak_since = t
-        if t - self.weak_since >= self.config.hold_settle:
-            self._finish(S.NO_OBJECT, False, 'lost the hold: ' + '; '.join(weak))
+    def _after(self, out: Dict[str, FingerReference], ending: Optional[Ending]
+               ) -> Dict[str, FingerReference]:
+        """Enter the grasp sequence's ending, if any; the references of this period."""
+        if ending is not None:
+            if ending.state == S.FAULT:
+                self._fault(ending.message)
+            else:
+                self._finish(ending.state, ending.success, ending.message)
+        return out if self.state.active else dict(self._rest)
 
     def _finish(self, state: GripperState, success: bool, message: str) -> None:
         self.outcome = Outcome(success, message, self.evidence())
@@ -1072,31 +916,16 @@ class Coordinator:
         self.outcome = Outcome(False, f'fault: {reason}', self.evidence())
         self._enter(S.FAULT, reason + ': pumps stopped')
 
-    def _out_of_reach(self) -> str:
-        """
-        Name the fingers whose controller reports TARGET_UNREACHABLE, with their angles.
-
-        Returns '' when none does.  The angle a finger holds is the one it reaches.
-        """
-        short = [f'{f} reaches {math.degrees(w.theta):.1f} deg' for f, w in self.watch.items()
-                 if self.health.fingers[f].controller == ControllerState.TARGET_UNREACHABLE]
-        return ', '.join(short)
-
-    def _angles(self) -> str:
-        return ', '.join(f'{f} {math.degrees(w.theta):.1f} deg' for f, w in self.watch.items())
-
     # -- what the measurements say -------------------------------------------------------
     def contact_force(self, finger: str) -> float:
-        """
-        Estimated tip contact force of ``finger``, N (0 when no contact is detected).
+        """Return the estimated contact force of ``finger``, N (see ``GraspSequence``)."""
+        return self.sequence.contact_force(finger)
 
-        Through a release, a finger that was in contact reports its force until the
-        estimate falls below ``min_hold_force``: opening does not free it at once.
-        """
-        w = self.watch[finger]
-        if not (w.contact or w.releasing_contact):
-            return 0.0
-        return self.detectors[finger].force()
+    def _out_of_reach(self) -> str:
+        return unreachable_fingers(self.watch, self.health)
+
+    def _angles(self) -> str:
+        return describe_angles(self.watch)
 
     def evidence(self) -> Dict[str, FingerEvidence]:
         """Per-finger evidence now (contact angle, deficit, estimated force)."""
@@ -1119,6 +948,11 @@ class Coordinator:
     def longest_stall(self) -> float:
         """Return the longest gap between two steps, s."""
         return self._loop_stalls.longest_stall
+
+    @property
+    def at_rest(self) -> bool:
+        """Whether no operation runs (STARTING, IDLE, NO_OBJECT, FAULT, STOPPED): see rest_grace."""
+        return not self.state.active
 
     @property
     def pumps_stopped(self) -> bool:
