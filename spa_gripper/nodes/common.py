@@ -14,8 +14,8 @@ import threading
 from typing import Callable, List, Optional, Sequence
 
 import rclpy
-from rclpy.duration import Duration
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node

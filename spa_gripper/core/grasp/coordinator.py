@@ -951,7 +951,7 @@ class Coordinator:
 
     @property
     def at_rest(self) -> bool:
-        """Whether no operation runs (STARTING, IDLE, NO_OBJECT, FAULT, STOPPED): see rest_grace."""
+        """Whether no operation runs (STARTING, IDLE, NO_OBJECT, FAULT, STOPPED; rest_grace)."""
         return not self.state.active
 
     @property
