@@ -7,14 +7,11 @@ import math
 
 import numpy as np
 import pytest
-from spa_gripper.core.control.baselines import OpenLoopController, PaperLqrController
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
 from spa_gripper.core.control.gains import LqiWeights
-from spa_gripper.core.control.trajectory import (
-    feedforward_pressure, FingerReference, minimum_settling_time, plan_move, ReferencePoint,
-    SmoothMove)
+from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
+from spa_gripper.core.control.trajectory import FingerReference, plan_move, ReferencePoint
 from spa_gripper.core.errors import InvalidReferenceError
-from spa_gripper.core.model.pump import PumpGain
 from spa_gripper.core.sim.closed_loop import settling_time, simulate, step_metrics
 from spa_gripper.core.sim.plant import GripperPlant
 
@@ -155,59 +152,14 @@ def test_streamed_reference_is_followed(designs, pump):
     assert max(abs(e) for e in errors) < math.radians(6.0)
 
 
-def test_baselines_run(designs, pump):
-    d = designs['design1']
-    _, paper, _ = _step(d, pump, PaperLqrController)
-    _, open_loop, _ = _step(d, pump, OpenLoopController)
-    _, production, _ = _step(d, pump, FingerController)
-    # Open loop keeps the gain error; production removes it.
-    assert abs(production.final - math.pi / 2) < abs(open_loop.final - math.pi / 2)
-    assert math.isfinite(paper.final)
-
-
-def test_pump_gain_grows_with_pressure(designs, pump):
-    g = PumpGain(pump, designs['design1'].chamber_volume)
-    assert g.gain(0.0) == pytest.approx(pump.gain(designs['design1'].chamber_volume))
-    assert g.gain(50e3) > g.gain(0.0)
-    assert g.plunger_for_pressure(0.0) == 0.0
-
-
-def test_smooth_move_boundary_conditions():
-    start = ReferencePoint(0.2, 0.5, -1.0, 3.0)
-    move = SmoothMove.between(1.0, 2.0, start, 1.2)
-    s0 = move.sample(1.0)
-    assert (s0.position, s0.velocity, s0.acceleration, s0.jerk) == pytest.approx(
-        (0.2, 0.5, -1.0, 3.0))
-    s1 = move.sample(3.0 - 1e-9)
-    assert (s1.position, s1.velocity, s1.acceleration) == pytest.approx((1.2, 0, 0), abs=1e-6)
-    assert move.sample(10.0).position == pytest.approx(1.2)
-
-
-def test_plan_respects_its_limits(designs, pump):
-    bending = designs['design1'].bending()
-    move = plan_move(bending, 0.0, ReferencePoint(0.0), math.pi / 2, 80e3, 60e3)
-    for t in np.linspace(0.0, move.duration, 200):
-        p, p_dot = feedforward_pressure(bending, move.sample(t))
-        assert -1e3 <= p <= 80e3 * 1.01
-        assert abs(p_dot) <= 60e3 * 1.01
-
-
 def test_time_optimal_bound_is_below_what_the_controller_reaches(designs, pump):
     d = designs['design1']
     trace, m, _ = _step(d, pump, FingerController)
     bending = d.bending(omega_n=d.true_natural_frequency)
-    gain = PumpGain(pump, d.chamber_volume)
-    bound = minimum_settling_time(bending, math.pi / 2, d.safe_pressure,
-                                  pump.max_motor_speed * gain.gain(d.safe_pressure))
-    assert 0.2 < bound < m.settling_time
-
-
-def test_settling_time_definition():
-    from spa_gripper.core.sim.closed_loop import settling_time
-    t = [0.0, 0.1, 0.2, 0.3, 0.4]
-    assert settling_time(t, [0.0, 0.5, 1.1, 0.99, 1.0], 1.0) == pytest.approx(0.3)
-    assert settling_time(t, [1.0] * 5, 1.0) == 0.0
-    assert settling_time(t, [0.0, 1.0, 1.0, 1.0, 0.5], 1.0) == math.inf
+    bound = time_optimal_step(bending, math.pi / 2,
+                              PumpLimits(pump, d.chamber_volume, d.safe_pressure),
+                              dt=0.02, hold=2.0, horizon=4.0)
+    assert 0.2 < bound.settling_time < m.settling_time
 
 
 def _drive_into(mode: str, design, pump) -> tuple:

@@ -7,12 +7,101 @@ import math
 
 import numpy as np
 import pytest
+from scipy import optimize
+from scipy.linalg import expm
 from spa_gripper.core.control.finger_controller import ControllerConfig
 from spa_gripper.core.control.time_optimal import opening_bound, PumpLimits, time_optimal_step
-from spa_gripper.core.control.trajectory import minimum_settling_time
+from spa_gripper.core.control.trajectory import shortest_feasible
+from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.pump import PumpGain
 
 TARGET = math.pi / 2
+
+
+def _theta_response_matrix(model: BendingModel, dt: float, n: int) -> np.ndarray:
+    """Matrix G with theta[1..n] = G @ P[0..n-1] from rest, P held over each step."""
+    big = np.zeros((3, 3))
+    big[:2, :] = model.state_rows() * dt
+    phi_full = expm(big)
+    phi, gamma = phi_full[:2, :2], phi_full[:2, 2]
+    # Markov parameters h[k] = [1 0] phi^k gamma.
+    h = np.empty(n)
+    x = gamma.copy()
+    for k in range(n):
+        h[k] = x[0]
+        x = phi @ x
+    g = np.zeros((n, n))
+    for i in range(n):
+        g[i, :i + 1] = h[i::-1]
+    return g
+
+
+def older_lp_bound(model: BendingModel, target: float, max_pressure: float,
+                   max_pressure_rate: float, dt: float = 0.01, band: float = 0.02,
+                   hold: float = 3.0, horizon: float = 8.0) -> float:
+    """
+    Return the older lower bound on the ``band`` settling time of a step to ``target``.
+
+    An independent cross-check of :func:`time_optimal_step` (it was the package's bound
+    before that one; only this test uses it now).
+
+    The finger follows ``model`` from rest with the gauge pressure as input,
+    bounded by ``0 <= P <= max_pressure`` and ``|dP/dt| <= max_pressure_rate``
+    (P piecewise constant at ``dt``).  The bound is the smallest time ``N dt``
+    from which the angle can stay inside ``target * (1 +- band)`` for
+    ``hold`` seconds; each candidate ``N`` is a linear feasibility program.
+
+    Parameters
+    ----------
+    model : BendingModel
+        Bending dynamics (use the truth for a bound on the plant).
+    target : float
+        Step size, rad (> 0).
+    max_pressure : float
+        Pressure ceiling, Pa gauge.
+    max_pressure_rate : float
+        Pressure-rate limit, Pa/s (the pump at full speed).
+    dt : float
+        Time step, s.
+    band : float
+        Relative settling band.
+    hold : float
+        How long the angle must stay in the band, s.
+    horizon : float
+        Largest settling time searched, s.
+
+    Returns
+    -------
+    float
+        The minimum settling time, s (``inf`` if none within ``horizon``).
+
+    """
+    if target <= 0.0:
+        raise ValueError('target must be positive')
+    hold_steps = int(round(hold / dt))
+    max_steps = int(round(horizon / dt))
+    n_total = max_steps + hold_steps
+    g_full = _theta_response_matrix(model, dt, n_total)
+    lo_band, hi_band = target * (1.0 - band), target * (1.0 + band)
+
+    def feasible(n: int) -> bool:
+        m = n + hold_steps
+        g = g_full[:m, :m]
+        rows, rhs = [], []
+        # theta[k] for k = n..m (index k-1 in g) inside the band.
+        sel = g[n - 1:m]
+        rows += [sel, -sel]
+        rhs += [np.full(len(sel), hi_band), np.full(len(sel), -lo_band)]
+        # Rate limit |P[k] - P[k-1]| <= rate dt, P[-1] = 0.
+        diff = np.eye(m) - np.eye(m, k=-1)
+        rows += [diff, -diff]
+        rhs += [np.full(m, max_pressure_rate * dt)] * 2
+        res = optimize.linprog(np.zeros(m), A_ub=np.vstack(rows), b_ub=np.concatenate(rhs),
+                               bounds=[(0.0, max_pressure)] * m, method='highs')
+        return res.status == 0
+
+    n = shortest_feasible(feasible, 1, max_steps)
+    return math.inf if n is None else n * dt
 
 
 @pytest.fixture(scope='module')
@@ -70,9 +159,9 @@ def test_ceiling_relaxation_agrees_with_the_older_lp(design2_step, pump):
                                 relaxation='ceiling',
                                 max_rounds=1)
     gain = PumpGain(pump, limits.chamber_volume)
-    older = minimum_settling_time(bending, TARGET, limits.max_pressure,
-                                  pump.max_motor_speed * gain.gain(limits.max_pressure),
-                                  dt=0.02, hold=2.0, horizon=4.0)
+    older = older_lp_bound(bending, TARGET, limits.max_pressure,
+                           pump.max_motor_speed * gain.gain(limits.max_pressure),
+                           dt=0.02, hold=2.0, horizon=4.0)
     assert relaxed.relaxed_settling_time == pytest.approx(older, abs=0.021)
 
 

@@ -339,8 +339,8 @@ def time_optimal_step(model: BendingModel, target: float, limits: PumpLimits,
     relaxation : {'chord', 'ceiling'}
         The relaxation giving ``relaxed_settling_time``: ``p**2`` bounded by its
         chord over [p_atm, ceiling] (the tighter), or the pump's rate at the
-        ceiling everywhere (the older bound of
-        :func:`~spa_gripper.core.control.trajectory.minimum_settling_time`).
+        ceiling everywhere (the older linear-program bound, which
+        test_time_optimal.py keeps as a cross-check).
 
     Returns
     -------

@@ -1,15 +1,14 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-Reference trajectories and the time-optimal bound.
+Reference trajectories: smooth moves, their feedforward and references.
 
 * :class:`SmoothMove` -- a seventh-order polynomial move between two states (zero
   velocity, acceleration and jerk at rest), sampled with its derivatives.
 * :func:`plan_move` -- the shortest smooth move whose feedforward pressure and
   pressure rate stay inside the finger's limits under the bending model.
-* :func:`minimum_settling_time` -- the lower bound on the 2 % settling time of
-  a step at a pressure ceiling and a pressure-rate limit: a minimum-time
-  problem solved as a sequence of linear feasibility programs (scipy HiGHS).
+* :func:`shortest_feasible` -- the bisection the time-optimal bounds
+  (:mod:`~spa_gripper.core.control.time_optimal`) search their settling time with.
 """
 
 from __future__ import annotations
@@ -275,92 +274,6 @@ def _shortest_move(model: BendingModel, t0: float, start: ReferencePoint, target
         else:
             lo = mid
     return SmoothMove.between(t0, hi, start, target)
-
-
-def _theta_response_matrix(model: BendingModel, dt: float, n: int) -> np.ndarray:
-    """Matrix G with theta[1..n] = G @ P[0..n-1] from rest, P held over each step."""
-    big = np.zeros((3, 3))
-    big[:2, :] = model.state_rows() * dt
-    from scipy.linalg import expm  # lazily: only the bound needs it, not the nodes
-
-    phi_full = expm(big)
-    phi, gamma = phi_full[:2, :2], phi_full[:2, 2]
-    # Markov parameters h[k] = [1 0] phi^k gamma.
-    h = np.empty(n)
-    x = gamma.copy()
-    for k in range(n):
-        h[k] = x[0]
-        x = phi @ x
-    g = np.zeros((n, n))
-    for i in range(n):
-        g[i, :i + 1] = h[i::-1]
-    return g
-
-
-def minimum_settling_time(model: BendingModel, target: float, max_pressure: float,
-                          max_pressure_rate: float, dt: float = 0.01, band: float = 0.02,
-                          hold: float = 3.0, horizon: float = 8.0) -> float:
-    """
-    Lower bound on the ``band`` settling time of a step from rest to ``target``.
-
-    The finger follows ``model`` from rest with the gauge pressure as input,
-    bounded by ``0 <= P <= max_pressure`` and ``|dP/dt| <= max_pressure_rate``
-    (P piecewise constant at ``dt``).  The bound is the smallest time ``N dt``
-    from which the angle can stay inside ``target * (1 +- band)`` for
-    ``hold`` seconds; each candidate ``N`` is a linear feasibility program.
-
-    Parameters
-    ----------
-    model : BendingModel
-        Bending dynamics (use the truth for a bound on the plant).
-    target : float
-        Step size, rad (> 0).
-    max_pressure : float
-        Pressure ceiling, Pa gauge.
-    max_pressure_rate : float
-        Pressure-rate limit, Pa/s (the pump at full speed).
-    dt : float
-        Time step, s.
-    band : float
-        Relative settling band.
-    hold : float
-        How long the angle must stay in the band, s.
-    horizon : float
-        Largest settling time searched, s.
-
-    Returns
-    -------
-    float
-        The minimum settling time, s (``inf`` if none within ``horizon``).
-
-    """
-    if target <= 0.0:
-        raise ValueError('target must be positive')
-    from scipy import optimize  # lazily: the node processes never plan a bound
-    hold_steps = int(round(hold / dt))
-    max_steps = int(round(horizon / dt))
-    n_total = max_steps + hold_steps
-    g_full = _theta_response_matrix(model, dt, n_total)
-    lo_band, hi_band = target * (1.0 - band), target * (1.0 + band)
-
-    def feasible(n: int) -> bool:
-        m = n + hold_steps
-        g = g_full[:m, :m]
-        rows, rhs = [], []
-        # theta[k] for k = n..m (index k-1 in g) inside the band.
-        sel = g[n - 1:m]
-        rows += [sel, -sel]
-        rhs += [np.full(len(sel), hi_band), np.full(len(sel), -lo_band)]
-        # Rate limit |P[k] - P[k-1]| <= rate dt, P[-1] = 0.
-        diff = np.eye(m) - np.eye(m, k=-1)
-        rows += [diff, -diff]
-        rhs += [np.full(m, max_pressure_rate * dt)] * 2
-        res = optimize.linprog(np.zeros(m), A_ub=np.vstack(rows), b_ub=np.concatenate(rhs),
-                               bounds=[(0.0, max_pressure)] * m, method='highs')
-        return res.status == 0
-
-    n = shortest_feasible(feasible, 1, max_steps)
-    return math.inf if n is None else n * dt
 
 
 def shortest_feasible(feasible: Callable[[int], bool], lo: int, hi: int) -> Optional[int]:
