@@ -101,7 +101,7 @@ def test_the_law_respects_the_stroke(designs, pump):
     d = designs['design1']
     ctrl = FingerController(ControllerConfig(d, pump))
     ctrl.step(0.0, 0.0, 0.0)
-    ctrl.plunger = pump.stroke - 0.001  # beyond the margin
+    ctrl.governor.plunger = pump.stroke - 0.001  # beyond the margin
     ctrl.set_setpoint(d.max_angle, 0.01)
     for k in range(10):
         omega = ctrl.step(0.0, 0.0, 0.02 + 0.01 * k)
@@ -202,8 +202,8 @@ def test_retuning_carries_every_state_over(designs, pump, mode):
     assert (new.move, new.streamed, new.hold_pressure) == (
         ctrl.move, ctrl.streamed, ctrl.hold_pressure)
     assert new.reference == ctrl.reference
-    assert (new.integral, new.plunger, new.last_rate, new.last_command) == (
-        ctrl.integral, ctrl.plunger, ctrl.last_rate, ctrl.last_command)
+    assert (new.integral, new.governor.plunger, new.last_rate, new.last_command) == (
+        ctrl.integral, ctrl.governor.plunger, ctrl.last_rate, ctrl.last_command)
     assert new.estimator.initialised == ctrl.estimator.initialised
     np.testing.assert_array_equal(new.estimate, ctrl.estimate)
     # And it goes on doing the same job: a hold keeps the pressure, a move reaches its goal.
@@ -383,7 +383,7 @@ def test_a_gap_past_the_command_deadline_restarts_estimation(designs, pump):
     m = plant.measure()[0]
     controller.step(m.theta, m.pressure, plant.time)
     assert controller.estimation_restarts == 0 and controller.missed_periods == 3
-    dead_reckoned = controller.plunger
+    dead_reckoned = controller.governor.plunger
     plant.advance(3.0)    # the last command ran on: the plunger moved far
     m = plant.measure()[0]
     plant.set_command('left', controller.step(m.theta, m.pressure, plant.time))
@@ -393,7 +393,7 @@ def test_a_gap_past_the_command_deadline_restarts_estimation(designs, pump):
     # the motor's 10 ms lag there: about 1 mm), against 13 mm had it caught up 5 periods.
     plant.advance(0.01)
     truth = plant.fingers[0].state.plunger
-    assert abs(controller.plunger - truth) < 0.15 * abs(dead_reckoned - truth)
+    assert abs(controller.governor.plunger - truth) < 0.15 * abs(dead_reckoned - truth)
 
 
 class HeldPlanner(Executor):

@@ -387,7 +387,7 @@ class ControllerNode(Node):
             'estimation_restarts': c.estimation_restarts,
             'plans_off_loop': c.plans_off_loop, 'plan_wait_max_s': c.plan_wait,
             'plan_failures': c.plan_failures, 'last_plan_failure': c.last_plan_failure,
-            'plunger_estimate_m': c.plunger, 'saturated': c.saturated,
+            'plunger_estimate_m': c.governor.plunger, 'saturated': c.saturated,
             'rejected_inputs': self.rejected, 'last_rejection': self.last_reject,
             'own_stalls': watch.own_stalls, 'stale_events': watch.stale_events,
             'unreachable': reach is not None,

@@ -39,6 +39,7 @@ from spa_gripper.core.control.estimator import (
     KalmanEstimator, MotorLagEstimator, StaticGainEstimator)
 from spa_gripper.core.control.gain_cache import lqi_gains_cached
 from spa_gripper.core.control.gains import LqiWeights, NoiseModel
+from spa_gripper.core.control.governor import PressureGovernor
 from spa_gripper.core.control.planning import (
     PacedClock, plan_reference_move, ReplanReason, ReplanSupervision, swings_past)
 from spa_gripper.core.control.shaped_move import GRID_STEP, ShapedMove
@@ -434,10 +435,10 @@ class FingerController:
         self._k = tuple(float(v) for v in self.gains.K)
         self._ki = self.gains.Ki
         self.integral = 0.0
-        self.plunger = 0.0
+        # The pump's limits and their dead reckoning (plunger, the motor's actual speed).
+        self.governor = PressureGovernor()
         self.last_rate = 0.0        # applied pressure rate, Pa/s
         self.last_command = 0.0     # motor speed, rad/s
-        self.motor_estimate = 0.0   # the motor's actual speed, lagging the command, rad/s
         # The filter's input: the applied rate through the lag learnt beyond motor_lag
         # (see _apply), Pa/s, and that lag's motor speed, rad/s.
         self.filter_rate = 0.0
@@ -774,7 +775,7 @@ class FingerController:
         x = self._estimate(theta, pressure)
         if first:
             # Bumpless start: hold where the finger is, know where the plunger is.
-            self.plunger = self.pump_gain.plunger_for_pressure(pressure)
+            self.governor.reset_plunger(self.pump_gain, pressure)
             if self.mode not in (ControlMode.PLANNED_MOVE, ControlMode.STREAMED):
                 self.reference = ReferencePoint(min(max(theta, 0.0), cfg.design.max_angle))
             if self.mode == ControlMode.PENDING_SETPOINT:
@@ -831,7 +832,7 @@ class FingerController:
             self.estimator.predict(g * self.filter_rate)
             self.gain_estimate.advance(pressure)
             self._advance_filter_input(omega, gain)
-            self._advance_pump(omega)
+            self.governor.advance(self.config, omega)
         self.lag_estimate.restart()
         self.missed_periods += missed
 
@@ -923,43 +924,12 @@ class FingerController:
         """
         cfg = self.config
         dt = cfg.dt
-        # Pressure governor: approach the ceiling (and zero gauge) no faster than
-        # a first-order lag of a few periods, so the law never aims past them.  It aims
-        # one sensor noise (the filter's; at most 0.5 % of the ceiling) below the ceiling:
-        # held there, the filter's error would otherwise carry the true pressure over it
-        # now and then (by up to 0.06 % on the robustness sweep's noisier sensors).
-        ceiling = cfg.pressure_ceiling - min(cfg.noise.pressure_std,
-                                             0.005 * cfg.pressure_ceiling)
-        horizon = 3.0 * dt
         estimated = x[2] / self._ratio     # the filter's pressure (effective) as gauge, Pa
-        gain = self.pump_gain.gain(estimated)
-        # The motor lags its command: what it adds while it spins down (at most its speed
-        # times the lag allowed for) is pressure the governor treats as already there.
-        lag = cfg.motor_lag_allowance
-        in_flight = gain * max(self.motor_estimate, 0.0) * lag
-        w = min(w, (ceiling - max(estimated, measured_pressure) - in_flight) / horizon)
-        floor = (0.0 - estimated) / horizon
-        # Held up at zero gauge: the syringe cannot vent below ambient, so an error that
-        # asks for less pressure there must not charge the integrator (a finger returning
-        # slower than its reference at 0 Pa charged it; the next close then waited for it
-        # to unwind: no progress for 1 s, a FAULT, after a controller was stopped).
-        at_floor = w < floor
-        w = max(w, floor)
-        omega = w / gain
-        limit = cfg.pump.max_motor_speed
-        omega = min(max(omega, -limit), limit)
-        travel = cfg.pump.screw_lead / (2.0 * math.pi) * dt
-        # Dead reckoning drifts (motor lag, reversals); the isothermal plunger position of
-        # the measured pressure is a lower bound on the true one (a leak only adds travel),
-        # so never let the estimate fall below it: the syringe can always vent to ambient.
-        self.plunger = max(self.plunger, self.pump_gain.plunger_for_pressure(estimated))
-        if omega > 0.0 and self.plunger + omega * travel > cfg.pump.stroke - cfg.stroke_margin:
-            omega = max(0.0, (cfg.pump.stroke - cfg.stroke_margin - self.plunger) / travel)
-        # The retracted end is the syringe's rest position (filled at ambient): keeping
-        # a margin there would ratchet the plunger forward on noise, so clip at zero.
-        if omega < 0.0 and self.plunger + omega * travel < 0.0:
-            omega = min(0.0, -self.plunger / travel)
-        applied = omega * gain
+        governed = self.governor.limit(cfg, self.pump_gain, w, estimated, measured_pressure)
+        # The integrator's anti-windup below compares with the governed rate: saturated
+        # means the motor or the stroke could not give what the governor let through.
+        w, omega, applied, gain, at_floor = (governed.rate, governed.omega, governed.applied,
+                                             governed.gain, governed.at_floor)
         self._advance_filter_input(omega, gain)
         self.saturated = abs(applied - w) > 1e-9 * max(1.0, abs(w))
         if angle_error is not None:
@@ -974,19 +944,10 @@ class FingerController:
                 # Forget, while the move runs, what its tracking error charged (see
                 # MOVE_INTEGRAL_LEAK): that error is the finger's dynamics, not an offset.
                 self.integral *= self._move_leak
-        self._advance_pump(omega)
+        self.governor.advance(cfg, omega)
         self.last_rate = applied
         self.last_command = omega
         return omega
-
-    def _advance_pump(self, omega: float) -> None:
-        """Move the plunger and the motor estimates one period on at the command ``omega``."""
-        cfg = self.config
-        travel = cfg.pump.screw_lead / (2.0 * math.pi) * cfg.dt
-        self.plunger = min(max(self.plunger + omega * travel, 0.0), cfg.pump.stroke)
-        lag = cfg.motor_lag_allowance
-        self.motor_estimate += (omega - self.motor_estimate) * (
-            min(1.0, cfg.dt / lag) if lag > 0.0 else 1.0)
 
     def _advance_filter_input(self, omega: float, gain: float) -> None:
         """
