@@ -41,7 +41,7 @@ from spa_gripper.core.control.gain_cache import lqi_gains_cached
 from spa_gripper.core.control.gains import LqiWeights, NoiseModel
 from spa_gripper.core.control.governor import PressureGovernor
 from spa_gripper.core.control.planning import (
-    PacedClock, plan_reference_move, ReplanReason, ReplanSupervision, swings_past)
+    MoveProfile, PacedClock, plan_reference_move, ReplanReason, ReplanSupervision, swings_past)
 from spa_gripper.core.control.shaped_move import GRID_STEP, ShapedMove
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, ReferencePoint, SmoothMove)
@@ -117,9 +117,20 @@ MOVE_INTEGRAL_LEAK = 0.5
 damped less than the model charges it on the way and sags short after the landing;
 tuning: benchmarks/README.md)."""
 
-NATURAL_FREQUENCY_SOURCES = ('identified', 'estimated')
-"""Where the controller's natural frequency comes from (see ``natural_frequency_source``)."""
-REFERENCE_PROFILES = ('smooth', 'shaped', 'shaped_falls')
+
+class NaturalFrequencySource(enum.StrEnum):
+    """Where the controller's natural frequency comes from (``natural_frequency_source``)."""
+
+    IDENTIFIED = 'identified'
+    """The design's measured wn (``design.true_natural_frequency``, else the estimate)."""
+    ESTIMATED = 'estimated'
+    """The Euler-beam wn of the paper's eq. (6)."""
+
+
+NATURAL_FREQUENCY_SOURCES = tuple(s.value for s in NaturalFrequencySource)
+"""The values ``natural_frequency_source`` takes."""
+REFERENCE_PROFILES = tuple(p.value for p in (MoveProfile.SMOOTH, MoveProfile.SHAPED,
+                                             MoveProfile.SHAPED_FALLS))
 """How setpoint moves are planned (see ``reference_profile``)."""
 PACE_LAG_START = math.radians(0.75)
 """A finger this far behind its planned move (rad) starts to slow the move's clock."""
@@ -253,7 +264,7 @@ class ControllerConfig:
     def model(self) -> FullSystemModel:
         """Build the design model: nominal zeta and static gain, the chosen wn."""
         wn = None
-        if self.natural_frequency_source == 'identified':
+        if self.natural_frequency_source == NaturalFrequencySource.IDENTIFIED:
             wn = self.design.true_natural_frequency
         return FullSystemModel.from_design(self.design, self.pump, omega_n=wn)
 
@@ -568,8 +579,9 @@ class FingerController:
         """
         cfg = self.config
         fraction = self.plan_rate_fraction
-        shaped = cfg.reference_profile == 'shaped' or (
-            cfg.reference_profile == 'shaped_falls' and angle < self.reference.position)
+        shaped = cfg.reference_profile == MoveProfile.SHAPED or (
+            cfg.reference_profile == MoveProfile.SHAPED_FALLS and
+            angle < self.reference.position)
         request = PlanRequest(angle, t, self.reference, replan, fraction, self._ratio, shaped)
         if self.planner is None:
             self._adopt(request, plan_request(self.bending, self.pump_gain, cfg, request), t)

@@ -29,8 +29,8 @@ from spa_gripper.core.control.trajectory import plan_move, ReferencePoint, Smoot
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.model.pump import PumpGain
 
-__all__ = ['PLAN_CEILING_SHARE', 'ReplanReason', 'plan_reference_move', 'pace_for_lag',
-           'PacedClock', 'ReplanSupervision', 'swings_past']
+__all__ = ['PLAN_CEILING_SHARE', 'MoveProfile', 'ReplanReason', 'plan_reference_move',
+           'pace_for_lag', 'PacedClock', 'ReplanSupervision', 'swings_past']
 
 PLAN_CEILING_SHARE = 0.95
 """Share of the pressure ceiling a planned move's feedforward may use (the loop keeps the rest)."""
@@ -47,6 +47,17 @@ SWING_MARGIN = math.radians(1.0)
 """rad: how far a replanned reference may leave [start, target] before it counts as swinging."""
 
 Move = Union[ShapedMove, SmoothMove]
+
+
+class MoveProfile(enum.StrEnum):
+    """How a move is planned (the ``reference_profile`` and ``move_profile`` parameters)."""
+
+    SHAPED = 'shaped'
+    """Near-time-optimal: the model's response to a bang-bang pressure with rounded corners."""
+    SMOOTH = 'smooth'
+    """A 7th-order polynomial sized by the limits: slower, least overshoot."""
+    SHAPED_FALLS = 'shaped_falls'
+    """Shaped only when the angle falls (a controller's setpoints)."""
 
 
 class ReplanReason(enum.StrEnum):

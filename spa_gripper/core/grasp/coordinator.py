@@ -50,6 +50,7 @@ import math
 from typing import Deque, Dict, Optional, Tuple
 
 from spa_gripper.core.control.finger_controller import check_angle, ControllerConfig
+from spa_gripper.core.control.planning import MoveProfile
 from spa_gripper.core.control.trajectory import FingerReference, ReferencePoint
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.calibration import (
@@ -205,7 +206,7 @@ class CoordinatorConfig:
     move_profile: str = field(default='shaped', metadata=param(
         'Commanded moves and release: shaped (near-time-optimal, as the controllers plan) or '
         'smooth (7th-order polynomial); a grasp approach is always smooth and speed-limited.',
-        '', choices=('shaped', 'smooth')))
+        '', choices=(MoveProfile.SHAPED.value, MoveProfile.SMOOTH.value)))
     squeeze: float = field(default=math.radians(46.0), metadata=param(
         'Bending held beyond the contact angle in a grasp (sets the grip force).', 'rad',
         1.0e-3, math.pi))
@@ -355,7 +356,8 @@ class Coordinator:
         self.detectors = {f: ContactDetector(contact, self.model) for f in FINGERS}
         self.motion = SynchronizedMotion(self.model, self._pump_gain, config.ceiling_pressure,
                                          d.max_angle, config.sync_lag_start,
-                                         config.sync_lag_stop, config.move_profile == 'shaped')
+                                         config.sync_lag_stop,
+                                         config.move_profile == MoveProfile.SHAPED)
         """The common move of both fingers and its paced clock."""
         self.last_t: Optional[float] = None
         self.sequence = GraspSequence(config.sequence_config(), self.watch, self.detectors,
