@@ -12,7 +12,8 @@ coordinator's streamed reference (``follow``), or a held pressure (force control
 2. A setpoint is planned as a shaped move (the model's response to a feasible pressure) or,
    where none fits, a smooth one, inside the ceiling share and the pump's rate; the move's
    clock is paced to the finger (it slows while the finger lags), and a move under way is
-   replanned once for a motor found slow or a finger found weak (:class:`ReplanReason`).
+   replanned once for a motor found slow or a finger found weak (the policy, the clock and
+   the replans: :mod:`~spa_gripper.core.control.planning`).
 3. The reference gives the desired state and, through the bending model, the feedforward
    pressure and pressure rate (led by the learnt motor lag).
 4. The discrete LQI computes the pressure rate ``w = w_ff - K e - Ki z`` (anti-windup: the
@@ -20,7 +21,8 @@ coordinator's streamed reference (``follow``), or a held pressure (force control
    gauge, and leaks during a move).
 5. A governor caps ``w`` so that the pressure stays between zero gauge and the ceiling; the
    isothermal pump gain at the present pressure turns it into a motor speed, clipped to the
-   motor limit and to the syringe stroke (plunger dead reckoning).
+   motor limit and to the syringe stroke (plunger dead reckoning:
+   :mod:`~spa_gripper.core.control.governor`).
 6. Online estimates: the finger's static-gain ratio and the motor lag; the reach monitor
    reports a target beyond what the ceiling bends the finger to.
 """
