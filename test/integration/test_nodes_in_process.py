@@ -42,6 +42,8 @@ class InProcessGripper:
         self.helpers: List[Node] = []
         self.executors = [make_executor(context=self.context)]
         self.stop = threading.Event()
+        self.errors: List[BaseException] = []
+        """What the nodes' callbacks raised (a spin thread ends on it, as a process would)."""
         self.threads: List[threading.Thread] = []
         plan = commands(True, 'design1', '', '/spa_gripper', 7, obj)
         for label, command in plan.items():
@@ -63,8 +65,12 @@ class InProcessGripper:
             self.threads[-1].start()
 
     def _spin(self, executor) -> None:
-        while not self.stop.is_set() and self.context.ok():
-            executor.spin_once(timeout_sec=0.05)
+        try:
+            while not self.stop.is_set() and self.context.ok():
+                executor.spin_once(timeout_sec=0.05)
+        except Exception as err:   # noqa: B902 (a node's callback raised: the test fails on it)
+            self.errors.append(err)
+            raise
 
     def close(self) -> None:
         self.stop.set()
@@ -90,6 +96,7 @@ def gripper_with_arm() -> Iterator[Tuple[InProcessGripper, Arm]]:
         if arm is not None:
             arm.close()
         gripper.close()
+    assert not gripper.errors, f'a node callback raised: {gripper.errors!r}'
 
 
 def _wait(condition, timeout: float, what: str) -> None:
