@@ -480,6 +480,32 @@ def test_calibrate_on_start_calibrates_before_the_first_idle(tmp_path):
         stack.stop()
 
 
+def test_arms_that_join_a_ready_gripper_are_served_at_once_and_nothing_faults(tmp_path):
+    # A participant that joins after IDLE (an arm program, a `ros2 topic echo`) can hold a
+    # publisher that first sends to it for 0.3-1 s (Fast DDS shared memory under LOCALHOST,
+    # docs/arm_integration.md): a controller may then go STALE for that long.  At rest the
+    # gripper waits such a spell out (rest_grace): each new arm's first request is served,
+    # and the public state never says FAULT.
+    stack = Stack(next_domain_id(), tmp_path)
+    stack.start_plain('bringup', 'bringup', '--object', 'tomato', '--seed', '4')
+    watcher = Arm(stack.domain_id)
+    try:
+        for _ in range(3):
+            late = Arm(stack.domain_id, wait_ready=False)
+            try:
+                for request in ('grasp', 'release'):
+                    reply = late.call(request)
+                    assert reply.success, (request, reply.message, stack.log('bringup'))
+            finally:
+                late.close()
+        with watcher.probe.lock:
+            states = [s for _, s in watcher.states]
+        assert states[-1] == 'IDLE' and 'FAULT' not in states, states
+    finally:
+        watcher.close()
+        stack.stop()
+
+
 def test_grasp_holds_the_object_and_release_opens(gripper):
     stack, arm = gripper
     # What the operator reads: bringup says ready once it has seen IDLE on the public state
