@@ -144,9 +144,8 @@ How far ahead along a planned move, beyond the motor's lag, the feedforward is t
 
 The pressure follows the motor speed a period late (zero-order hold) and the motor its
 command by its lag: a feedforward on time arrives late at every turn of the profile, so
-it is taken this much plus the lag (``motor_lag``, or its online estimate) ahead.
-Measured on Design 4 (ten drawn fingers, shaped moves, a 10 ms motor): 0 / 10 / 20 / 30
-ms in all gave 2.6 / 1.3 / 0.8 / 0.9 % largest overshoot.
+it is taken this much plus the lag (``motor_lag``, or its online estimate) ahead
+(tuning: benchmarks/README.md).
 """
 
 
@@ -630,11 +629,9 @@ class FingerController:
         move, angles, pressures, step = plan
         if replan is not None and swings_past(angles, request.start.position, request.angle):
             # From a reference moving fast, a slower move may find no shaped profile, and
-            # the smooth one that fits swings past the target (robustness sweep seeds 19,
-            # 21, 26: a 60 deg move replanned for a slow motor rose to 68-90 deg, 13-49 %
-            # overshoot).  The move under way, which arrives, stands; the next periods try
-            # again from where it has got to (one period later a profile fitted on each of
-            # them: 0.4-0.8 % overshoot), up to MAX_REPLAN_ATTEMPTS plans in all.
+            # the smooth one that fits swings past the target: the move under way, which
+            # arrives, stands, and the next periods try again from where it has got to, up
+            # to MAX_REPLAN_ATTEMPTS plans in all (benchmarks/README.md, robustness_sweep).
             self.replans.refused(replan)
             return
         if t > request.t and request.start.at_rest:

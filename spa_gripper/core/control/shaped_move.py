@@ -38,25 +38,13 @@ GRID_STEP = 0.005
 """Sampling period of the stored reference, s."""
 _TOLERANCE = 1e-7   # arrival residual: rad (angle x wn) and rad/s
 LANDING = 0.5
-"""
-Share of the rate the last ramp (the landing on the final pressure) uses.
-
-A soft landing gives a finger off the model time to be caught: measured on five drawn
-fingers per design at the full planning rate, the largest overshoot fell from 6.7 to
-5.0 % (Design 1) and 9.7 to 7.9 % (Design 3) for 0.1-0.2 s more settling.
-"""
+"""Share of the rate the last ramp (the landing on the final pressure) uses: a soft landing
+gives a finger off the model time to be caught (tuning: benchmarks/README.md)."""
 
 BRAKE = 0.35
-"""
-Share of the rate the middle ramp (the brake) uses.
-
-Where the profile turns from driving the finger to stopping it, a finger off the model
-needs pressure-rate headroom for the loop to correct; the first ramp's error is caught
-on the way.  Measured with the production loop on ten drawn fingers per design (seeds
-1000-1009, full 0.9 plan rate): brake 1.0 / 0.5 / 0.4 / 0.3 gave the largest overshoot
-3.4-6.9 / 1.3-2.2 / 1.3-1.8 / 1.0-1.5 %; on twenty other fingers (seeds 2000-2019) 0.4
-reached 2.4 % on Design 2 and 0.3 stayed within 1.2 %, 0.02-0.04 x the bound slower.
-"""
+"""Share of the rate the middle ramp (the brake) uses: where the profile turns from driving
+the finger to stopping it, the loop keeps pressure-rate headroom to correct a finger off the
+model (tuning: benchmarks/README.md)."""
 SMOOTHING = 0.04
 """Width of the moving average over the profile, s: rounds its corners (see plan_shaped_move)."""
 
