@@ -57,6 +57,61 @@ def test_a_free_finger_following_its_pressure_is_never_a_contact(designs):
     assert abs(det.deficit) < math.radians(1.0)
 
 
+def _free_finger(model, pressure_at, steps: int, substeps: int = 10):
+    """The exact free response to ``pressure_at(k)`` sampled each DT: [(theta, pressure)]."""
+    theta, rate, samples = 0.0, 0.0, []
+    for k in range(steps):
+        p = pressure_at(k)
+        for _ in range(substeps):
+            acc = model.pressure_gain * p - model.omega_n ** 2 * theta - \
+                2 * model.damping_ratio * model.omega_n * rate
+            rate += acc * DT / substeps
+            theta += rate * DT / substeps
+        samples.append((theta, p))
+    return samples
+
+
+def test_the_prediction_runs_on_the_samples_clock_not_their_arrival(designs, pump):
+    # A plant held up 0.3 s (its catch-up capped at 0.1 s) delivers its next sample 0.3 s
+    # after the last, though the finger moved for only one period.  Timed by the sample's
+    # own clock the prediction stays with the finger; timed by the arrival it ran ahead,
+    # read a deficit and declared contact on a free finger (seen live: HOLDING on nothing).
+    d = designs['design1']
+    for by_sample_clock in (True, False):
+        c = Coordinator(CoordinatorConfig(d, pump))
+        samples = _free_finger(c.model, lambda k: min(k * 300.0, 40e3), 200)
+        arrival = 0.0
+        verdicts = []
+        for k, (theta, p) in enumerate(samples):
+            arrival += 0.3 if k == 80 else DT
+            for f in ('left', 'right'):
+                c.measure(f, theta, p, arrival, k * DT if by_sample_clock else None)
+            det = c.detectors['left']
+            verdicts.append(det.assess(arrival, c.watch['left'].speed, 0.0))
+        if by_sample_clock:
+            assert Verdict.SUSPECT not in verdicts and Verdict.CONTACT not in verdicts
+            assert abs(c.detectors['left'].deficit) < math.radians(1.0)
+        else:
+            assert Verdict.CONTACT in verdicts   # what the arrival clock did
+
+
+def test_a_long_sample_interval_is_integrated_in_steps_and_a_gap_restarts_it(designs):
+    d = designs['design1']
+    stepwise, at_once = _detector(d), _detector(d)
+    for det in (stepwise, at_once):
+        det.measure(0.0, 0.0, 0.0)
+    for k in range(1, 6):
+        stepwise.measure(0.0, 30e3, k * DT)
+    at_once.measure(0.0, 30e3, 5 * DT)
+    assert at_once.free_bending == pytest.approx(stepwise.free_bending, rel=1e-9)
+    assert at_once.predicted_rate == pytest.approx(stepwise.predicted_rate, rel=1e-9)
+    # Beyond PREDICTION_RESTART nothing is known of the gap: start again from the finger.
+    from spa_gripper.core.grasp.contact import PREDICTION_RESTART
+    at_once.measure(0.4, 30e3, 5 * DT + PREDICTION_RESTART + 0.1)
+    assert at_once.free_bending == 0.4 and at_once.predicted_rate == 0.0
+    assert at_once.deficit == 0.0
+
+
 def test_a_blocked_actuated_finger_is_a_contact_with_its_force(designs):
     d = designs['design1']
     det = _detector(d)

@@ -181,10 +181,15 @@ class CoordinatorNode(Node):
 
     def _on_joints(self, msg: JointState) -> None:
         now = time.monotonic()
+        # When the sample was taken, on the source's clock (sim_plant: its plant time; the
+        # driver: the device's, aligned): the contact prediction runs on it (see
+        # Coordinator.measure).  Unstamped: the arrival.
+        stamp = msg.header.stamp
+        sampled = stamp.sec + stamp.nanosec * 1e-9 if (stamp.sec or stamp.nanosec) else None
         for f, theta in joint_angles(msg, FINGERS, self.prefix).items():
             if math.isfinite(theta) and self.pressures[f] is not None:
                 with self.changed:
-                    self.core.measure(f, theta, self.pressures[f], now)
+                    self.core.measure(f, theta, self.pressures[f], now, sampled)
 
     def _on_controller_state(self, finger: str, msg: String) -> None:
         try:

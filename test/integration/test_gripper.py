@@ -239,6 +239,37 @@ def test_no_object_and_sensor_loss(tmp_path):
         stack.stop()
 
 
+def test_a_plant_frozen_while_closing_on_nothing_is_no_contact(tmp_path):
+    # A sim_plant held up (a busy machine, a transport stall: 0.3 s) loses that time: its
+    # catch-up is capped, so its clock falls behind the wall's.  The contact detector must
+    # run its free-bending prediction on the samples' own clock: on arrival times the
+    # prediction ran 0.2 s ahead of a finger that never stopped, read a deficit and
+    # declared contact on both fingers at once (a composed CI run: HOLDING on nothing).
+    domain = next_domain_id()
+    stack = Stack(domain, tmp_path)
+    _start_gripper(stack, seed=6)
+    arm = Arm(domain)
+    try:
+        for pause in (0.3, 0.35, 0.25):
+            future = arm.clients['grasp'].call_async(Trigger.Request())
+            arm.probe.wait_for(lambda: arm.state() == 'CLOSING', 5.0, 'CLOSING')
+            time.sleep(0.9)   # near the approach's top speed
+            plant = stack.procs['sim_plant']
+            plant.send_signal(signal.SIGSTOP)
+            time.sleep(pause)
+            plant.send_signal(signal.SIGCONT)
+            arm.probe.wait_for(future.done, 20.0, 'the grasp to answer')
+            reply = future.result()
+            assert not reply.success, reply.message
+            assert 'HOLDING' not in reply.message and 'contact at' not in reply.message, \
+                reply.message
+            assert arm.call('release').success
+            arm.probe.wait_for(lambda: arm.state() == 'IDLE', 5.0, 'IDLE after the release')
+    finally:
+        arm.close()
+        stack.stop()
+
+
 def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_path):
     domain = next_domain_id()
     stack = Stack(domain, tmp_path)

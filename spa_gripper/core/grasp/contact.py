@@ -55,6 +55,13 @@ from typing import Optional, Tuple
 
 from spa_gripper.core.model.finger import BendingModel
 
+PREDICTION_STEP = 0.01
+"""s: the longest Euler step of the free-bending prediction (a longer sample interval is
+split; semi-implicit Euler on the finger's model stays accurate well below 1 / omega_n)."""
+PREDICTION_RESTART = 0.5
+"""s: a gap between samples longer than this restarts the prediction at the measured angle
+(nothing is known of the pressure in between)."""
+
 
 class Verdict(enum.StrEnum):
     """What one finger's measurements say in one control period."""
@@ -158,16 +165,22 @@ class ContactDetector:
         Take one measurement: angle (rad), gauge pressure (Pa), time (s).
 
         Advances the free-bending model with the measured pressure (semi-implicit
-        Euler over the sample interval; the first sample starts it at rest at the
-        measured angle).
+        Euler over the sample interval, in steps of at most :data:`PREDICTION_STEP`; the
+        first sample, and the first after a gap longer than :data:`PREDICTION_RESTART`,
+        starts it at rest at the measured angle).  ``t`` is when the sample was taken.
         """
+        if self.stamp is not None and t > self.stamp + PREDICTION_RESTART:
+            self.stamp = None   # nothing known of the gap: start again from the finger
         if self.stamp is not None and t > self.stamp:
             dt = t - self.stamp
+            steps = max(1, math.ceil(dt / PREDICTION_STEP - 1e-6))
+            h = dt / steps
             m = self.model
-            acc = m.omega_n ** 2 * (self.static_gain * pressure - self.predicted) - \
-                2.0 * m.damping_ratio * m.omega_n * self.predicted_rate
-            self.predicted_rate += acc * dt
-            self.predicted += self.predicted_rate * dt
+            for _ in range(steps):
+                acc = m.omega_n ** 2 * (self.static_gain * pressure - self.predicted) - \
+                    2.0 * m.damping_ratio * m.omega_n * self.predicted_rate
+                self.predicted_rate += acc * h
+                self.predicted += self.predicted_rate * h
         elif self.stamp is None:
             self.predicted = theta
             self.predicted_rate = 0.0

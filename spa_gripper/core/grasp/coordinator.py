@@ -753,15 +753,25 @@ class Coordinator:
             self._rest = {f: self._hold_here(f) for f in FINGERS}
 
     # -- measurements and controller reports ---------------------------------------------
-    def measure(self, finger: str, theta: float, pressure: float, t: float) -> None:
-        """Take a measurement of ``finger``: angle (rad), gauge pressure (Pa), time (s)."""
+    def measure(self, finger: str, theta: float, pressure: float, t: float,
+                sampled: Optional[float] = None) -> None:
+        """
+        Take a measurement of ``finger``: angle (rad), gauge pressure (Pa), arrival time (s).
+
+        ``sampled`` is when it was taken, on the samples' own clock (s; a stamp): the speed
+        filter and the free-bending prediction run on that clock, so a sample delivered
+        late, in a burst, or from a plant that fell behind the wall clock (a simulation
+        held up) advances them by the time the finger really had, not by the time its
+        delivery took.  Freshness is judged on the arrival time ``t``.  None: ``t``.
+        """
         w = self.watch[finger]
-        if w.stamp > -math.inf and t > w.stamp:
-            dt = t - w.stamp
+        clock = t if sampled is None else sampled
+        if w.sampled > -math.inf and clock > w.sampled:
+            dt = clock - w.sampled
             alpha = min(1.0, dt / SPEED_FILTER_TIME)
             w.speed += alpha * ((theta - w.theta) / dt - w.speed)
-        self.detectors[finger].measure(theta, pressure, t)
-        w.theta, w.pressure, w.stamp = theta, pressure, t
+        self.detectors[finger].measure(theta, pressure, clock)
+        w.theta, w.pressure, w.stamp, w.sampled = theta, pressure, t, clock
         self.health.measured(finger, t)
 
     def controller_report(self, finger: str, state: ControllerState, t: float) -> None:

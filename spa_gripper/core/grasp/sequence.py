@@ -51,7 +51,8 @@ class FingerWatch:
     theta: float = 0.0
     speed: float = 0.0
     pressure: float = 0.0
-    stamp: float = -math.inf               # last measurement, s (for the speed filter)
+    stamp: float = -math.inf               # last measurement's arrival, s
+    sampled: float = -math.inf             # when it was taken, on the samples' clock, s
     contact: bool = False
     # In contact when the release began: its force is still reported (the object still
     # presses while the fingers open) until it falls below min_hold_force.
