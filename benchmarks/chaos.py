@@ -24,7 +24,16 @@ recovered through ``recover`` (from FAULT) or ``release``.  Reported per victim 
 * recoveries: back to IDLE within 15 s of the victim's return.
 
     python benchmarks/chaos.py --trials 100 [--seed 1] [--victims coordinator,...]
-                               [--transport localhost|udp]
+                               [--transport localhost|udp] [--path sim|serial]
+
+``--path serial`` runs the serial path instead: the real firmware in simavr
+(``firmware_bench`` with the tomato, its plant stepped in lockstep) behind a pty,
+``sensor_driver`` on that link, the controllers and the coordinator; the victims are then
+firmware_bench (the device: SIGSTOP freezes it, SIGKILL is a device gone, started again
+behind the same link), sensor_driver, the controllers and the coordinator.  The device is
+started afresh before each trial (a fresh object and verdict, and a device reset the
+driver must reconnect through); lifts and the object's verdict go through the bench's
+standard input (``lift``, ``status``).
 
 ``--transport udp`` runs it in a private network namespace (only loopback) with the gripper's
 UDP-only profile and the SUBNET range; the default is the LOCALHOST range, where rmw_fastrtps
@@ -35,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 from collections import defaultdict
+import json
 import math
 import os
 from pathlib import Path
@@ -43,13 +53,18 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from typing import Dict, List, Optional
+from typing import Callable, Dict, List, Optional
 
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 from netns import add_transport_option, enter_transport, maps_shared_memory_ports
 
 VICTIMS = ('sim_plant', 'controller_left', 'controller_right', 'coordinator')
+SERIAL_VICTIMS = ('firmware_bench', 'sensor_driver', 'controller_left', 'controller_right',
+                  'coordinator')
+PATHS = {'sim': VICTIMS, 'serial': SERIAL_VICTIMS}
+"""The victims of each path."""
 FAULTS = ('SIGKILL', 'SIGSTOP')
 PHASES = ('idle', 'closing', 'holding', 'lifted', 'releasing')
 NS = '/spa_gripper'
@@ -147,24 +162,94 @@ class Observer(LiveNode):
 class Stack:
     """The gripper's processes, as bringup would start them; any one restartable."""
 
-    def __init__(self, domain: int, log_dir: Path, seed: int) -> None:
+    def __init__(self, domain: int, log_dir: Path, seed: int, path: str = 'sim') -> None:
         from spa_gripper.core.model.presets import config_dir
         from spa_gripper.tools.bringup import commands
-        self.argv = commands(True, 'design1', '', NS, seed, 'tomato', 0.0)
+        self.path = path
+        self.link = log_dir / 'tty'
+        if path == 'serial':
+            self.argv = {'firmware_bench': ['firmware_bench', '--link', str(self.link),
+                                            '--seed', str(seed), '--object', 'tomato'],
+                         **commands(False, 'design1', str(self.link), NS, seed)}
+        else:
+            self.argv = commands(True, 'design1', '', NS, seed, 'tomato', 0.0)
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         profile = config_dir() / 'fastdds.xml'
         self.env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
         self.log_dir = log_dir
         self.procs: Dict[str, subprocess.Popen] = {}
+        # The device's standard output: its link announcement and its status replies.
+        self._device_lines: List[str] = []
+        self._device_changed = threading.Condition()
         for label in self.argv:
             self.start(label)
 
     def start(self, label: str) -> None:
         log = open(self.log_dir / f'{label}.log', 'a')
-        self.procs[label] = subprocess.Popen(self.argv[label], stdout=log,
-                                             stderr=subprocess.STDOUT, env=self.env,
-                                             start_new_session=True)
+        if label != 'firmware_bench':
+            self.procs[label] = subprocess.Popen(self.argv[label], stdout=log,
+                                                 stderr=subprocess.STDOUT, env=self.env,
+                                                 start_new_session=True)
+            return
+        with self._device_changed:
+            self._device_lines.clear()
+        proc = subprocess.Popen(self.argv[label], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=log, env=self.env, start_new_session=True, text=True,
+                                bufsize=1)
+        self.procs[label] = proc
+        threading.Thread(target=self._read_device, args=(proc,), daemon=True).start()
+        # The driver may start before the pty is there (it retries with back-off), but the
+        # first trial waits for the link so that its start-up is not a device fault.
+        self._device_line(lambda line: line == str(self.link), 30.0)
+
+    def _read_device(self, proc: subprocess.Popen) -> None:
+        for line in proc.stdout:
+            with self._device_changed:
+                self._device_lines.append(line.strip())
+                self._device_changed.notify_all()
+
+    def _device_line(self, match: Callable[[str], bool], timeout: float,
+                     after: int = 0) -> Optional[str]:
+        """Return the first device line from index ``after`` that ``match`` takes, or None."""
+        end = time.monotonic() + timeout
+        with self._device_changed:
+            while True:
+                found = next((x for x in self._device_lines[after:] if match(x)), None)
+                left = end - time.monotonic()
+                if found is not None or left <= 0.0:
+                    return found
+                self._device_changed.wait(left)
+
+    def device(self, line: str) -> None:
+        """Send a line to the device's standard input (serial path)."""
+        proc = self.procs['firmware_bench']
+        try:
+            proc.stdin.write(line + '\n')
+            proc.stdin.flush()
+        except (BrokenPipeError, ValueError):
+            pass
+
+    def device_outcome(self, timeout: float = 3.0) -> str:
+        """The object's verdict as the device's plant says it ('' when it does not answer)."""
+        with self._device_changed:
+            after = len(self._device_lines)
+        self.device('status')
+        reply = self._device_line(lambda x: x.startswith('{'), timeout, after)
+        return json.loads(reply).get('object', '') if reply else ''
+
+    def restart(self, label: str) -> None:
+        """Stop ``label`` (SIGINT, as bringup would) and start it again."""
+        proc = self.procs[label]
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGCONT)
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self.start(label)
 
     def signal(self, label: str, sig: int) -> None:
         proc = self.procs[label]
@@ -184,8 +269,9 @@ class Stack:
                 proc.kill()
 
 
-def reach_phase(obs: Observer, phase: str, rng: random.Random) -> Dict[str, object]:
-    """Drive the gripper into ``phase``; return the replies still pending."""
+def reach_phase(obs: Observer, phase: str, rng: random.Random,
+                lift: Callable[[bool], None]) -> Dict[str, object]:
+    """Drive the gripper into ``phase`` (``lift(on)`` lifts the object); return the replies."""
     pending: Dict[str, object] = {}
     if phase == 'idle':
         return pending
@@ -198,10 +284,10 @@ def reach_phase(obs: Observer, phase: str, rng: random.Random) -> Dict[str, obje
     obs.wait(pending['grasp'].done, 20.0)
     pending.pop('grasp')
     if phase in ('lifted', 'releasing'):
-        obs.lift.call_async(obs.SetBool.Request(data=True))
+        lift(True)
         time.sleep(0.5)
     if phase == 'releasing':
-        obs.lift.call_async(obs.SetBool.Request(data=False))
+        lift(False)
         time.sleep(0.2)
         t1 = time.monotonic()
         pending['release'] = obs.call_async('release')
@@ -222,11 +308,25 @@ def run_trial(obs: Observer, stack: Stack, rng: random.Random, deadline: float,
         obs.wait(lambda: obs.state() == 'IDLE', 15.0)
     # A fresh object and verdict per trial: the plant's hold rule keeps the least force of
     # every lift since its last reset, so one drop would read as a drop in every later trial.
-    reset = obs.reset.call_async(obs.Trigger.Request())
-    obs.wait(reset.done, 5.0)
+    serial = stack.path == 'serial'
+    if serial:
+        # A fresh device (its plant and object): the driver reconnects through the reset.
+        stack.restart('firmware_bench')
+        if not obs.wait(lambda: obs.state() == 'IDLE', 10.0):
+            obs.call('recover')
+            obs.wait(lambda: obs.state() == 'IDLE', 10.0)
+
+        def lift(on: bool) -> None:
+            stack.device(f'lift {int(on)}')
+    else:
+        reset = obs.reset.call_async(obs.Trigger.Request())
+        obs.wait(reset.done, 5.0)
+
+        def lift(on: bool) -> None:
+            obs.lift.call_async(obs.SetBool.Request(data=on))
     with obs.lock:
         obs.outcomes.clear()
-    pending = reach_phase(obs, phase, rng)
+    pending = reach_phase(obs, phase, rng, lift)
     t_fault = time.monotonic()
     stack.signal(victim, getattr(signal, fault))
     time.sleep(3.0)
@@ -244,11 +344,15 @@ def run_trial(obs: Observer, stack: Stack, rng: random.Random, deadline: float,
     false_success = sum(1 for f in pending.values() if f.done() and f.result().success)
     with obs.lock:
         outcome = next((o for t, o in reversed(obs.outcomes) if t > t_fault), '')
+    if serial and victim != 'firmware_bench':
+        outcome = stack.device_outcome()
     # Bring the victim back, then recover.
     if fault == 'SIGSTOP':
         stack.signal(victim, signal.SIGCONT)
+        if serial and victim == 'firmware_bench':
+            outcome = stack.device_outcome()   # the plant was frozen with the device
     else:
-        stack.start(victim)
+        stack.start(victim)   # a device killed took its plant and object with it: no verdict
     t_back = time.monotonic()
     recovered = False
     while time.monotonic() - t_back < 15.0 and not recovered:
@@ -272,29 +376,35 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--trials', type=int, default=100)
     parser.add_argument('--seed', type=int, default=1)
-    parser.add_argument('--victims', default=','.join(VICTIMS),
-                        help='the nodes a fault may hit (comma-separated)')
+    parser.add_argument('--path', choices=sorted(PATHS), default='sim',
+                        help='sim: sim_plant; serial: the firmware in simavr behind a pty and '
+                        'sensor_driver')
+    parser.add_argument('--victims', default='',
+                        help='the nodes a fault may hit (comma-separated; default: every node '
+                        'of the path)')
     add_transport_option(parser)
     args = parser.parse_args()
     code = enter_transport(args)
     if code is not None:
         return code
-    victims = tuple(v for v in args.victims.split(',') if v)
-    if not victims or any(v not in VICTIMS for v in victims):
-        parser.error(f'--victims: a comma-separated subset of {",".join(VICTIMS)}')
+    known = PATHS[args.path]
+    victims = tuple(v for v in args.victims.split(',') if v) or known
+    if any(v not in known for v in victims):
+        parser.error(f'--victims: a comma-separated subset of {",".join(known)}')
     from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
     rng = random.Random(args.seed)
     domain = 150 + os.getpid() % 50
     log_dir = Path(tempfile.mkdtemp(prefix='chaos_'))
-    stack = Stack(domain, log_dir, args.seed)
+    stack = Stack(domain, log_dir, args.seed, args.path)
     obs = Observer(domain)
     rows: List[dict] = []
     try:
         if not obs.wait(lambda: obs.state() == 'IDLE', 60.0):
             print(f'the gripper never became ready (logs in {log_dir})', file=sys.stderr)
             return 1
-        memory = maps_shared_memory_ports(stack.procs['sim_plant'].pid)
-        print(f'range {stack.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, sim_plant '
+        source = 'sensor_driver' if args.path == 'serial' else 'sim_plant'
+        memory = maps_shared_memory_ports(stack.procs[source].pid)
+        print(f'{args.path} path, range {stack.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}, {source} '
               f'{"maps" if memory else "does not map"} shared-memory ports; logs in {log_dir}',
               file=sys.stderr, flush=True)
         for k in range(args.trials):
@@ -312,8 +422,8 @@ def main() -> int:
     by_kind = defaultdict(list)
     for r in rows:
         by_kind[r['kind']].append(r)
-    print(f'{len(rows)} faults (seed {args.seed}); state = time from the fault to FAULT (for the '
-          'coordinator: its state writer not alive), p50 / max')
+    print(f'{len(rows)} faults ({args.path} path, seed {args.seed}); state = time from the fault '
+          'to FAULT (for the coordinator: its state writer not alive), p50 / max')
     print(f'{"fault":28s} {"n":>3s} {"state p50/max s":>16s} {"late non-zero":>13s} '
           f'{"false succ.":>11s} {"dropped":>7s} {"crushed":>7s} {"recovered":>9s}')
     for kind in sorted(by_kind):
