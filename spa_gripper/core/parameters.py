@@ -17,16 +17,30 @@ code generator.
 from __future__ import annotations
 
 from dataclasses import dataclass, Field, fields, is_dataclass, MISSING
+import enum
 import functools
 import math
 from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple
 
 from spa_gripper.core.errors import ConfigError
 
-KINDS = ('double', 'int', 'string', 'bool', 'double_array', 'string_array')
-"""Parameter types, named as ROS 2 names them."""
 
-_PY_KINDS = {float: 'double', int: 'int', str: 'string', bool: 'bool'}
+class ParameterKind(enum.StrEnum):
+    """A parameter's type, named as ROS 2 names it."""
+
+    DOUBLE = 'double'
+    INT = 'int'
+    STRING = 'string'
+    BOOL = 'bool'
+    DOUBLE_ARRAY = 'double_array'
+    STRING_ARRAY = 'string_array'
+
+
+KINDS = tuple(k.value for k in ParameterKind)
+"""The kinds' names (what ``ParameterSpec.kind`` may be given as)."""
+
+_PY_KINDS = {float: ParameterKind.DOUBLE, int: ParameterKind.INT, str: ParameterKind.STRING,
+             bool: ParameterKind.BOOL}
 
 FROM_PRESET = object()
 """Default marker: the value comes from the ``design_preset`` file (``design.*``, ``pump.*``)."""
@@ -81,13 +95,14 @@ class ParameterSpec:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f'{self.name}: kind must be one of {KINDS}, got {self.kind!r}')
+        object.__setattr__(self, 'kind', ParameterKind(self.kind))
         if self.default is not None and self.default is not FROM_PRESET:
             self.check(self.default)
 
     @property
     def numeric(self) -> bool:
         """Whether the parameter is a number or an array of numbers."""
-        return self.kind in ('double', 'int', 'double_array')
+        return self.kind in (ParameterKind.DOUBLE, ParameterKind.INT, ParameterKind.DOUBLE_ARRAY)
 
     def check(self, value: Any) -> Any:
         """
@@ -105,17 +120,17 @@ class ParameterSpec:
             if self.optional:
                 return None
             raise ConfigError(f'{self.name}: a value is required ({self.describe_range()})')
-        if self.kind == 'double':
+        if self.kind is ParameterKind.DOUBLE:
             return self._number(value, float)
-        if self.kind == 'int':
+        if self.kind is ParameterKind.INT:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f'{self.name}: expected an integer, got {value!r}')
             return self._number(value, int)
-        if self.kind == 'bool':
+        if self.kind is ParameterKind.BOOL:
             if not isinstance(value, bool):
                 raise ConfigError(f'{self.name}: expected true or false, got {value!r}')
             return value
-        if self.kind == 'string':
+        if self.kind is ParameterKind.STRING:
             if not isinstance(value, str):
                 raise ConfigError(f'{self.name}: expected a string, got {value!r}')
             if self.choices and value not in self.choices:
@@ -126,7 +141,7 @@ class ParameterSpec:
                 not hasattr(value, 'tolist'):
             raise ConfigError(f'{self.name}: expected a list, got {value!r}')
         items = list(value.tolist() if hasattr(value, 'tolist') else value)
-        if self.kind == 'string_array':
+        if self.kind is ParameterKind.STRING_ARRAY:
             if not all(isinstance(v, str) for v in items):
                 raise ConfigError(f'{self.name}: expected a list of strings, got {items!r}')
             bad = [v for v in items if self.choices and v not in self.choices]
@@ -193,11 +208,12 @@ def param(description: str, unit: str = '', low: Optional[float] = None,
                           'kind': kind, 'hint': hint}}
 
 
-def _kind_of(value: Any) -> str:
+def _kind_of(value: Any) -> ParameterKind:
     if value is None:
-        return 'double'
+        return ParameterKind.DOUBLE
     if isinstance(value, (list, tuple)):
-        return 'string_array' if value and isinstance(value[0], str) else 'double_array'
+        return ParameterKind.STRING_ARRAY if value and isinstance(value[0], str) else \
+            ParameterKind.DOUBLE_ARRAY
     return _PY_KINDS[type(value)]
 
 

@@ -22,15 +22,17 @@ from spa_gripper.core.errors import SpaGripperError
 from spa_gripper.core.model.finger import ActuatorDesign
 from spa_gripper.core.model.presets import design_and_pump, preset_values, pump_values
 from spa_gripper.core.model.pump import SyringePump
-from spa_gripper.core.parameters import FROM_PRESET, NodeParameters, ParameterSpec
+from spa_gripper.core.parameters import FROM_PRESET, NodeParameters, ParameterKind, ParameterSpec
 
 _TYPES = {
-    'double': (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
-    'int': (ParameterType.PARAMETER_INTEGER, Parameter.Type.INTEGER),
-    'string': (ParameterType.PARAMETER_STRING, Parameter.Type.STRING),
-    'bool': (ParameterType.PARAMETER_BOOL, Parameter.Type.BOOL),
-    'double_array': (ParameterType.PARAMETER_DOUBLE_ARRAY, Parameter.Type.DOUBLE_ARRAY),
-    'string_array': (ParameterType.PARAMETER_STRING_ARRAY, Parameter.Type.STRING_ARRAY),
+    ParameterKind.DOUBLE: (ParameterType.PARAMETER_DOUBLE, Parameter.Type.DOUBLE),
+    ParameterKind.INT: (ParameterType.PARAMETER_INTEGER, Parameter.Type.INTEGER),
+    ParameterKind.STRING: (ParameterType.PARAMETER_STRING, Parameter.Type.STRING),
+    ParameterKind.BOOL: (ParameterType.PARAMETER_BOOL, Parameter.Type.BOOL),
+    ParameterKind.DOUBLE_ARRAY: (ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                 Parameter.Type.DOUBLE_ARRAY),
+    ParameterKind.STRING_ARRAY: (ParameterType.PARAMETER_STRING_ARRAY,
+                                 Parameter.Type.STRING_ARRAY),
 }
 
 
@@ -40,11 +42,11 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     msg = ParameterDescriptor(
         name=spec.name, type=_TYPES[spec.kind][0], description=spec.description + unit,
         additional_constraints=f'allowed: {spec.describe_range()}', read_only=spec.read_only)
-    if spec.kind == 'double' and (spec.low is not None or spec.high is not None):
+    if spec.kind is ParameterKind.DOUBLE and (spec.low is not None or spec.high is not None):
         msg.floating_point_range = [FloatingPointRange(
             from_value=float('-inf') if spec.low is None else float(spec.low),
             to_value=float('inf') if spec.high is None else float(spec.high), step=0.0)]
-    elif spec.kind == 'int' and spec.low is not None and spec.high is not None:
+    elif spec.kind is ParameterKind.INT and spec.low is not None and spec.high is not None:
         msg.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
                                           step=1)]
     return msg

@@ -19,7 +19,7 @@ from typing import Any, Dict, Mapping, Tuple, Union
 from spa_gripper.core.errors import ConfigError, ModelParameterError
 from spa_gripper.core.model.finger import ActuatorDesign
 from spa_gripper.core.model.pump import SyringePump
-from spa_gripper.core.parameters import field_specs, FROM_PRESET, ParameterSpec
+from spa_gripper.core.parameters import field_specs, FROM_PRESET, ParameterKind, ParameterSpec
 import yaml
 
 
@@ -67,7 +67,7 @@ PRESET_PARAMETERS = (DESIGN_PRESET,) + DESIGN_PARAMETERS + PUMP_PARAMETERS + (PR
 """Every node's design, pump and naming parameters: ``design_preset``, ``design.*``,
 ``pump.*`` and ``prefix``."""
 
-_TYPES = {'double': float, 'string': str}
+_TYPES = {ParameterKind.DOUBLE: float, ParameterKind.STRING: str}
 _DESIGN_KEYS = {s.name.split('.', 1)[1]: _TYPES[s.kind] for s in DESIGN_PARAMETERS}
 _DESIGN_OPTIONAL = {s.name.split('.', 1)[1] for s in DESIGN_PARAMETERS if s.optional} | {
     'true_natural_frequency_spread'}
