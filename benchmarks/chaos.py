@@ -299,9 +299,9 @@ def reach_phase(obs: Observer, phase: str, rng: random.Random,
 
 
 def run_trial(obs: Observer, stack: Stack, rng: random.Random, deadline: float,
-              victims=VICTIMS) -> dict:
+              victims=VICTIMS, faults=FAULTS) -> dict:
     """One fault; return what the arm saw."""
-    victim, fault, phase = rng.choice(victims), rng.choice(FAULTS), rng.choice(PHASES)
+    victim, fault, phase = rng.choice(victims), rng.choice(faults), rng.choice(PHASES)
     if not obs.wait(lambda: obs.state() == 'IDLE', 30.0):
         obs.call('recover')
         obs.call('release')
@@ -382,6 +382,9 @@ def main() -> int:
     parser.add_argument('--victims', default='',
                         help='the nodes a fault may hit (comma-separated; default: every node '
                         'of the path)')
+    parser.add_argument('--faults', default=','.join(FAULTS),
+                        help=f'the faults to draw from (comma-separated subset of '
+                        f'{",".join(FAULTS)})')
     add_transport_option(parser)
     args = parser.parse_args()
     code = enter_transport(args)
@@ -391,6 +394,9 @@ def main() -> int:
     victims = tuple(v for v in args.victims.split(',') if v) or known
     if any(v not in known for v in victims):
         parser.error(f'--victims: a comma-separated subset of {",".join(known)}')
+    faults = tuple(f for f in args.faults.split(',') if f)
+    if not faults or any(f not in FAULTS for f in faults):
+        parser.error(f'--faults: a comma-separated subset of {",".join(FAULTS)}')
     from spa_gripper.core.model.command_gate import COMMAND_DEADLINE
     rng = random.Random(args.seed)
     domain = 150 + os.getpid() % 50
@@ -408,7 +414,7 @@ def main() -> int:
               f'{"maps" if memory else "does not map"} shared-memory ports; logs in {log_dir}',
               file=sys.stderr, flush=True)
         for k in range(args.trials):
-            row = run_trial(obs, stack, rng, COMMAND_DEADLINE, victims)
+            row = run_trial(obs, stack, rng, COMMAND_DEADLINE, victims, faults)
             rows.append(row)
             said = 'n/a' if row['said'] is None else f'{row["said"]:.2f} s'
             print(f'trial {k + 1}/{args.trials}: {row["kind"]} while {row["phase"]}: said in '

@@ -25,7 +25,7 @@ import time
 from spa_gripper.core.model.presets import load_design, load_pump
 from spa_gripper.core.sim.grasp_trials import (
     percentile, run_grasp, safe_grasp_force, seeded_trials, STRATEGIES, summarize_grasps)
-from spa_gripper.core.sim.objects import OBJECTS
+from spa_gripper.core.sim.objects import HoldOutcome, OBJECTS
 
 PAPER = {'open_loop': 0.675, 'coordinated': 0.925}
 
@@ -106,7 +106,7 @@ def main() -> int:
         settled = [f for r in rs for f in r.settled_forces]
         errors = [abs(f - request) / request for f in settled]
         peak = max(r.peak_force for r in rs)
-        crushed = sum(r.outcome == 'crushed' for r in rs)
+        crushed = sum(r.outcome == HoldOutcome.CRUSHED for r in rs)
         print(f'  {obj.name:<11} request {request:4.2f} N: settled {min(settled):.2f}-'
               f'{max(settled):.2f} N, |error| p50 {100 * percentile(errors, 50):4.1f} % max '
               f'{100 * max(errors):4.1f} %; peak {peak:.2f} N (crush {obj.crush_force:g} N), '

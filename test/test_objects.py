@@ -6,7 +6,8 @@ import math
 
 import pytest
 from spa_gripper.core.sim.objects import (
-    contact_angle, GraspJudge, GraspObject, OBJECTS, SAFETY_FACTOR, SLIDE_TOLERANCE, tip_travel)
+    contact_angle, GraspJudge, GraspObject, HoldOutcome, OBJECTS, SAFETY_FACTOR, SLIDE_TOLERANCE,
+    tip_travel)
 from spa_gripper.core.sim.plant import FingerTruth, GripperPlant
 
 
@@ -27,18 +28,18 @@ def test_hold_rule_cases():
     need = SAFETY_FACTOR * obj.weight / (2 * obj.friction)
     held = GraspJudge(obj)
     held.update((need * 1.1, need * 1.1), 0.0, lifting=True)
-    assert held.outcome() == 'held'
+    assert held.outcome() is HoldOutcome.HELD
     slipped = GraspJudge(obj)
     slipped.update((need * 0.9, need * 2.0), 0.0, lifting=True)
-    assert slipped.outcome() == 'slipped'
+    assert slipped.outcome() is HoldOutcome.SLIPPED
     crushed = GraspJudge(obj)
     crushed.update((5.5, 1.0), 0.0, lifting=False)
-    assert crushed.outcome() == 'crushed'
+    assert crushed.outcome() is HoldOutcome.CRUSHED
     pushed = GraspJudge(obj)
     pushed.update((1.0, 1.0), SLIDE_TOLERANCE * obj.width * 1.01, lifting=False)
     pushed.update((need * 2, need * 2), 0.0, lifting=True)
-    assert pushed.outcome() == 'pushed_out'
-    assert GraspJudge(obj).outcome() == 'not_lifted'
+    assert pushed.outcome() is HoldOutcome.PUSHED_OUT
+    assert GraspJudge(obj).outcome() is HoldOutcome.NOT_LIFTED
 
 
 def _plant(designs, pump, obj, offset=0.0):

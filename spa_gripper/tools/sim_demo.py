@@ -233,6 +233,7 @@ def _report(probe: DemoProbe, run: DemoRun, args: argparse.Namespace) -> None:
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``sim_demo``."""
     args = _parse(argv)
+    from spa_gripper.core.sim.objects import HoldOutcome
     from spa_gripper.tools.bringup import commands, stop_processes
 
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
@@ -250,7 +251,7 @@ def main(argv: Optional[List[str]] = None) -> int:
               f'grasping a {args.object} placed {args.offset * 1e3:+.1f} mm off centre')
         run = _grasp_lift_release(probe, args)
         _report(probe, run, args)
-        code = 0 if run.outcome == 'held' and run.released else 1
+        code = 0 if run.outcome == HoldOutcome.HELD and run.released else 1
         print('outcome:', 'OK' if code == 0 else 'FAILED')
         return code
     finally:

@@ -30,7 +30,8 @@ from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import ActuatorDesign
 from spa_gripper.core.model.pump import SyringePump
-from spa_gripper.core.sim.objects import contact_angle, GraspJudge, GraspObject, SAFETY_FACTOR
+from spa_gripper.core.sim.objects import (
+    contact_angle, GraspJudge, GraspObject, HoldOutcome, SAFETY_FACTOR)
 from spa_gripper.core.sim.plant import GripperPlant
 
 
@@ -313,13 +314,15 @@ def _result(strategy: str, obj: Optional[GraspObject], plant: GripperPlant,
             hold: _HoldRecord, peak_sync: float, peak_pressure: float) -> GraspResult:
     times = tuple(plant.contact_times)
     diff = abs(times[0] - times[1]) if None not in times else math.inf
-    outcome = judge.outcome() if judge is not None else 'no_object_placed'
+    # The text (a HoldOutcome's, or the coordinator's end state): one vocabulary for reports.
+    outcome = str(judge.outcome()) if judge is not None else 'no_object_placed'
     if coordinator is not None and coordinator.state in (GripperState.NO_OBJECT,
                                                          GripperState.FAULT):
         outcome = coordinator.state.lower()
     message = coordinator.outcome.text() if coordinator is not None and \
         coordinator.outcome is not None else ''
-    return GraspResult(strategy, obj.name if obj else 'none', outcome, outcome == 'held', times,
+    return GraspResult(strategy, obj.name if obj else 'none', outcome,
+                       outcome == HoldOutcome.HELD, times,
                        diff, peak_sync, hold.t_hold - hold.t0, peak_pressure,
                        judge.peak_force if judge else 0.0, judge.max_slide if judge else 0.0,
                        message, hold.holding_forces, hold.estimated_forces, hold.force_error,

@@ -35,6 +35,7 @@ true contact forces:
 from __future__ import annotations
 
 from dataclasses import dataclass
+import enum
 import math
 from typing import Dict, Optional, Tuple
 
@@ -141,6 +142,19 @@ def contact_angle(obj: GraspObject, length: float, offset: float,
     return float(brentq(lambda t: tip_travel(t, length) - gap, 1e-6, peak_theta))
 
 
+class HoldOutcome(enum.StrEnum):
+    """The hold rule's verdict on one grasp (the text is what sim_plant publishes)."""
+
+    HELD = 'held'
+    CRUSHED = 'crushed'
+    """A finger's force went over the object's crush force."""
+    PUSHED_OUT = 'pushed_out'
+    """The object slid more than SLIDE_TOLERANCE of its width."""
+    NOT_LIFTED = 'not_lifted'
+    SLIPPED = 'slipped'
+    """The least force of the lift could not carry SAFETY_FACTOR x the weight."""
+
+
 @dataclass
 class GraspJudge:
     """Applies the hold rule to the plant's true contact forces and object position."""
@@ -170,14 +184,14 @@ class GraspJudge:
         """Whether the object slid out of the grasp."""
         return self.max_slide > SLIDE_TOLERANCE * self.obj.width
 
-    def outcome(self) -> str:
-        """Return 'held', 'pushed_out', 'crushed', 'slipped' or 'not_lifted'."""
+    def outcome(self) -> HoldOutcome:
+        """Return the verdict so far (crushed and pushed out win over the lift's)."""
         if self.crushed:
-            return 'crushed'
+            return HoldOutcome.CRUSHED
         if self.pushed_out:
-            return 'pushed_out'
+            return HoldOutcome.PUSHED_OUT
         if self.lift_samples == 0:
-            return 'not_lifted'
+            return HoldOutcome.NOT_LIFTED
         if 2.0 * self.obj.friction * self.lift_min_force < SAFETY_FACTOR * self.obj.weight:
-            return 'slipped'
-        return 'held'
+            return HoldOutcome.SLIPPED
+        return HoldOutcome.HELD
