@@ -526,7 +526,7 @@ def test_a_retune_carries_every_field_it_does_not_build_from_the_config(designs,
     new = ctrl.retuned(ControllerConfig(d, pump, weights=LqiWeights(angle=0.02)))
     assert new.gains is not ctrl.gains
     for name, value in vars(ctrl).items():
-        if name in BUILT_FROM_CONFIG or name in ('unreachable', '_pinned_since'):
+        if name in BUILT_FROM_CONFIG:
             continue
         assert getattr(new, name) is value, name
     assert new.estimator.x == ctrl.estimator.x and new.estimator.x is not ctrl.estimator.x

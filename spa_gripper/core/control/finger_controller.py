@@ -24,7 +24,8 @@ coordinator's streamed reference (``follow``), or a held pressure (force control
    motor limit and to the syringe stroke (plunger dead reckoning:
    :mod:`~spa_gripper.core.control.governor`).
 6. Online estimates: the finger's static-gain ratio and the motor lag; the reach monitor
-   reports a target beyond what the ceiling bends the finger to.
+   reports a target beyond what the ceiling bends the finger to
+   (:mod:`~spa_gripper.core.control.reach`).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from spa_gripper.core.control.gains import LqiWeights, NoiseModel
 from spa_gripper.core.control.governor import PressureGovernor
 from spa_gripper.core.control.planning import (
     MoveProfile, PacedClock, plan_reference_move, ReplanReason, ReplanSupervision, swings_past)
+from spa_gripper.core.control.reach import ReachMonitor
 from spa_gripper.core.control.shaped_move import GRID_STEP, ShapedMove
 from spa_gripper.core.control.trajectory import (
     feedforward_pressure, FingerReference, ReferencePoint, SmoothMove)
@@ -58,18 +60,6 @@ from spa_gripper.core.parameters import (
 
 HOLD_TIME_CONSTANT = 0.1
 """Time constant of the pressure servo in force control (pressure hold), s."""
-
-UNREACHABLE_AFTER = 1.0
-"""s a finger must stay pinned at the pressure ceiling short of a resting reference before
-the target is reported unreachable."""
-
-UNREACHABLE_MARGIN = math.radians(1.0)
-"""rad short of the reference that counts as a miss (noise and the ceiling's approach stay
-inside it)."""
-
-PINNED_SHARE = 0.98
-"""Share of the pressure ceiling at which a finger counts as pinned there (the governor
-holds it just below)."""
 
 SMOOTH_GRID_POINTS = 81
 """Points a smooth move is sampled at for the replan checks (80 intervals)."""
@@ -463,11 +453,8 @@ class FingerController:
         self.late_commands = 0    # steps that ran later than LATE_COMMAND after their sample
         self._command_was_late = False
         self.saturated = False
-        # A target the finger cannot reach under the ceiling: the angle it does reach (rad),
-        # reported instead of a silent miss; None while none is known.
-        self.unreachable: Optional[float] = None
-        self._pinned_since: Optional[float] = None
-        self._judged_target: Optional[float] = None   # the target the verdict is about, rad
+        # A target the finger cannot reach under the ceiling, reported instead of a silent miss.
+        self.reach = ReachMonitor()
         # Time along the planned move, s, paced to the finger (see _paced_reference).
         self.pace_clock = PacedClock(PACE_LAG_START, PACE_LAG_STOP)
         self._clock_time: Optional[float] = None
@@ -486,11 +473,7 @@ class FingerController:
         """Switch to ``mode`` with its payload; every other mode's payload is cleared."""
         target = move.target if move is not None else (
             streamed.position if streamed is not None else None)
-        if target is None or self._judged_target is None or \
-                abs(target - self._judged_target) > 1e-9:
-            # A new target: judged afresh (a stream repeating its point is not new).
-            self.unreachable, self._pinned_since = None, None
-        self._judged_target = target
+        self.reach.aim(target)
         self.mode = mode
         self.move, self.streamed, self.hold_pressure = move, streamed, hold_pressure
         self._pending_setpoint = pending
@@ -526,7 +509,7 @@ class FingerController:
         vars(new).update({name: value for name, value in vars(self).items()
                           if name not in BUILT_FROM_CONFIG})
         # The reach verdict is judged afresh under the new config (its ceiling may differ).
-        new.unreachable, new._pinned_since = None, None
+        new.reach.forget()
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
         if config.motor_lag == self.config.motor_lag:
@@ -824,7 +807,8 @@ class FingerController:
         # biased in steady state, the sensor is not.
         angle_error = theta - ref.position
         omega = self._apply(w / g, x, angle_error, pressure)
-        self._judge_reach(ref, float(x[0]), max(float(x[2]) / g, pressure), t)
+        self.reach.judge(ref.position, ref.velocity, float(x[0]), max(float(x[2]) / g, pressure),
+                         cfg.pressure_ceiling, t)
         return omega
 
     def _catch_up(self, missed: int, pressure: float) -> None:
@@ -887,28 +871,10 @@ class FingerController:
         return ReferencePoint(ref.position, ref.velocity * pace, ref.acceleration * pace,
                               ref.jerk * pace)
 
-    def _judge_reach(self, ref: ReferencePoint, theta: float, pressure: float,
-                     t: float) -> None:
-        """
-        Note a target the finger cannot reach under the pressure ceiling.
-
-        Unreachable: the reference is at rest, the finger short of it by more than
-        ``UNREACHABLE_MARGIN``, the pressure at (98 % of) the ceiling the governor holds, for
-        ``UNREACHABLE_AFTER`` s; the angle it reaches (filtered, rad) is kept in
-        :attr:`unreachable` until the finger gets there or the target changes.
-        """
-        short = ref.position - theta > UNREACHABLE_MARGIN
-        pinned = short and ref.velocity == 0.0 and \
-            pressure >= PINNED_SHARE * self.config.pressure_ceiling
-        if not pinned:
-            self._pinned_since = None
-            if not short:
-                self.unreachable = None
-            return
-        if self._pinned_since is None:
-            self._pinned_since = t
-        if t - self._pinned_since >= UNREACHABLE_AFTER:
-            self.unreachable = theta
+    @property
+    def unreachable(self) -> Optional[float]:
+        """Return the angle reached (rad) while the target is out of reach, else None."""
+        return self.reach.unreachable
 
     def unreachable_text(self) -> str:
         """Return the report of an unreachable target ('' while there is none)."""
