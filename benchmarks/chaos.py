@@ -24,7 +24,10 @@ recovered through ``recover`` (from FAULT) or ``release``.  Reported per victim 
 * recoveries: back to IDLE within 15 s of the victim's return.
 
     python benchmarks/chaos.py --trials 100 [--seed 1] [--victims coordinator,...]
-                               [--transport localhost|udp] [--path sim|serial]
+                               [--faults SIGSTOP] [--transport localhost|udp]
+                               [--path sim|serial]
+
+``--faults`` draws from a subset of the two faults (SIGSTOP alone: freezes only, each 3 s).
 
 ``--path serial`` runs the serial path instead: the real firmware in simavr
 (``firmware_bench`` with the tomato, its plant stepped in lockstep) behind a pty,
