@@ -817,9 +817,12 @@ def test_a_target_out_of_reach_is_reported_live(tmp_path):
         arm.probe.wait_for(lambda: arm.state() == 'IDLE' and any(
             s == 'MOVING' for _, s in arm.states), 5.0, 'the move to end')
         elapsed = time.monotonic() - t0
+        # The coordinator publishes the state before it logs the move's outcome: a reader
+        # woken by IDLE can look at the log a moment too early (a fresh-clone CI run did).
+        outcome = 'goal 110.0 deg unreachable under the pressure ceiling: left reaches'
+        arm.probe.wait_for(lambda: outcome in stack.log('coordinator'), 2.0,
+                           "the coordinator's log to say the goal was out of reach")
         log = stack.log('coordinator')
-        assert 'goal 110.0 deg unreachable under the pressure ceiling: left reaches' in log, \
-            log[-2000:]
         said = float(log.split('left reaches ')[1].split(' deg')[0])
         with arm.probe.lock:
             left = arm.joints[-1][1]['left_finger_joint']
