@@ -306,9 +306,12 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         arm.probe.wait_for(lambda: arm.state() == 'FAULT', 2.0, 'state FAULT')
         # When the coordinator decided (its log's wall-clock stamp), not when this probe
         # got round to reading the state: the arm's own executor lag is not the gripper's.
-        found = re.search(r'\[ERROR\] \[([\d.]+)\] \[spa_gripper.coordinator\]: state FAULT: '
-                          r'left controller not responding', stack.log('coordinator'))
-        assert found, stack.log('coordinator')
+        # (The state is published before it is logged: wait for the line.)
+        pattern = (r'\[ERROR\] \[([\d.]+)\] \[spa_gripper.coordinator\]: state FAULT: '
+                   r'left controller not responding')
+        arm.probe.wait_for(lambda: re.search(pattern, stack.log('coordinator')), 2.0,
+                           "the coordinator's log to say FAULT")
+        found = re.search(pattern, stack.log('coordinator'))
         delay = float(found.group(1)) - wall_kill
         print(f'FAULT {delay:.3f} s after the kill')
         assert 0.0 < delay <= 0.5, f'FAULT {delay:.3f} s after the kill'
