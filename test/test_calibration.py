@@ -2,18 +2,22 @@
 # SPDX-License-Identifier: Apache-2.0
 """The calibration move: gains measured on free fingers, refused with an object, kept on file."""
 
+from concurrent.futures import Executor, Future
 from dataclasses import replace
 import json
 import math
 
+import numpy as np
 import pytest
 from spa_gripper.core.control.finger_controller import ControllerConfig, FingerController
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError
 from spa_gripper.core.grasp.calibration import (
-    CalibrationConfig, GainCalibration, load_gains, save_gains)
+    CalibrationConfig, DAMPING_RESOLUTION, fit_damping, GainCalibration, load_calibration,
+    load_gains, save_gains)
 from spa_gripper.core.grasp.contact import ContactDetector
 from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.grasp.states import GripperState
+from spa_gripper.core.identification.damping import simulate_bending
 from spa_gripper.core.model.finger import BendingModel, FINGERS
 from spa_gripper.core.model.presets import load_pump
 from spa_gripper.core.sim.grasp_trials import (
@@ -241,3 +245,136 @@ def test_a_calibrated_default_grasp_holds_the_strawberry_gently(designs, pump):
         assert gentle.peak_force <= 0.7 * obj.crush_force
         assert gentle.hold_slide <= 1e-3
         assert min(nominal.settled_forces) > 1.1 * max(gentle.settled_forces)
+
+
+# -- the damping fit -------------------------------------------------------------------------
+def _two_level_record(model, zeta, noise=0.0, seed=0):
+    """A free finger of damping ``zeta`` driven through two pressure steps: (n, 3) samples."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 5.0, 0.01)
+    pressure = np.where(t < 0.2, 0.0, np.where(t < 2.6, 25e3, 55e3))
+    theta = simulate_bending(t, pressure, model.omega_n, zeta, model.static_gain, 0.0, 0.0, 0.0)
+    theta = theta + rng.normal(0.0, noise, t.size)
+    return np.column_stack([t + 100.0, theta, pressure])
+
+
+@pytest.mark.parametrize('zeta', [0.45, 0.6, 0.75])
+def test_the_damping_fit_recovers_a_known_damping(designs, zeta):
+    d = designs['design4']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    fit = fit_damping({'left': _two_level_record(model, zeta, noise=math.radians(0.1))},
+                      model, 0.5)
+    assert fit.note == ''
+    assert fit.damping_ratios['left'] == pytest.approx(zeta, abs=0.01)
+    # Rounded to its resolution (a repeat calibration meets the controllers' design cache).
+    assert fit.damping_ratios['left'] / DAMPING_RESOLUTION == \
+        pytest.approx(round(fit.damping_ratios['left'] / DAMPING_RESOLUTION))
+
+
+def test_a_damping_far_off_the_design_or_no_step_is_not_taken(designs):
+    d = designs['design4']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    flat = _two_level_record(model, 0.6)
+    flat[:, 1:] = 0.0
+    fit = fit_damping({'left': _two_level_record(model, 0.2), 'right': flat}, model, 0.5)
+    assert fit.damping_ratios == {}
+    assert "left damping fit 0.20 is over 50 % off the design's 0.60" in fit.note
+    assert 'right damping not fitted' in fit.note and 'no step' in fit.note
+    assert fit.note.endswith("the design's damping for left, right")
+
+
+@pytest.mark.parametrize('name', ['design1', 'design4'])
+def test_free_fingers_calibrate_to_their_true_damping(designs, pump, name):
+    design = designs[name]
+    plant, coordinator, controllers = _gripper(design, pump, 1001)
+    calibrate_free(plant, coordinator, controllers)
+    result = coordinator.calibration_result
+    assert result.accepted and result.damping_note == '', result.damping_note
+    for f, finger in zip(plant.names, plant.fingers):
+        assert result.damping_ratios[f] == pytest.approx(finger.truth.damping_ratio, abs=0.02)
+    assert coordinator.damping_ratios == result.damping_ratios
+    assert f"zeta {result.damping_ratios['left']:.3f}" in coordinator.outcome.message
+
+
+def test_a_refused_calibration_fits_no_damping_and_keeps_the_last(designs, pump):
+    design = designs['design1']
+    plant, coordinator, controllers = _gripper(design, pump, 1, obj=OBJECTS['tomato'])
+    coordinator.use_damping_ratios({'left': 0.55})
+    calibrate_free(plant, coordinator, controllers)
+    assert not coordinator.calibration_result.accepted
+    assert coordinator.calibration_result.damping_ratios == {}
+    assert coordinator.damping_ratios == {'left': 0.55}
+
+
+class _HeldFitter(Executor):
+    """A fitter whose jobs run only when the test lets them."""
+
+    def __init__(self):
+        self.jobs = []
+
+    def submit(self, fn, *args, **kwargs):
+        future = Future()
+        self.jobs.append((future, fn, args))
+        return future
+
+    def run_all(self):
+        for future, fn, args in self.jobs:
+            future.set_result(fn(*args))
+
+
+def test_the_gripper_waits_for_a_fit_off_the_loop_and_gives_up_on_a_late_one(designs, pump):
+    design = designs['design1']
+    for let_it_run in (True, False):
+        plant, _, controllers = _gripper(design, pump, 3)
+        fitter = _HeldFitter()
+        coordinator = Coordinator(CoordinatorConfig(design, pump),
+                                  plant.sensors.model.sample_period, fitter)
+        t = plant.time
+        while not fitter.jobs:
+            if coordinator.state == GripperState.IDLE:
+                coordinator.calibrate(t)
+            t = coordinated_period(plant, coordinator, controllers, t)
+        # The verdict is in and the fingers open while the fit is under way.
+        assert coordinator.state == GripperState.CALIBRATING
+        assert coordinator.calibration.fit_pending
+        for _ in range(300):   # 3 s: the fingers are open, the fit holds IDLE back
+            t = coordinated_period(plant, coordinator, controllers, t)
+        assert coordinator.state == GripperState.CALIBRATING
+        if let_it_run:
+            fitter.run_all()
+        for _ in range(1000):   # a fit done: at once; a late one: settle_timeout after open
+            if coordinator.state == GripperState.IDLE:
+                break
+            t = coordinated_period(plant, coordinator, controllers, t)
+        assert coordinator.state == GripperState.IDLE
+        result = coordinator.calibration_result
+        assert result.accepted and set(result.gains) == set(FINGERS)
+        if let_it_run:
+            assert set(result.damping_ratios) == set(FINGERS) and not result.damping_note
+        else:
+            assert result.damping_ratios == {} and coordinator.damping_ratios == {}
+            assert 'damping not fitted (not done 3 s after the fingers opened)' in \
+                coordinator.outcome.message
+
+
+def test_use_damping_ratios_checks_first(designs, pump):
+    coordinator = Coordinator(CoordinatorConfig(designs['design1'], pump), 0.01)
+    for bad in ({'left': 0.55, 'middle': 0.6}, {'left': 0.1}, {'right': math.nan}):
+        with pytest.raises(ValueError):
+            coordinator.use_damping_ratios(bad)
+        assert coordinator.damping_ratios == {}
+    coordinator.use_damping_ratios({'left': 0.55, 'right': 0.65})
+    assert coordinator.damping_ratios == {'left': 0.55, 'right': 0.65}
+
+
+def test_calibration_file_keeps_the_damping(tmp_path):
+    path = tmp_path / 'gains.json'
+    save_gains(str(path), 'design4', {'left': 3.1e-5, 'right': 2.9e-5}, {'left': 0.52})
+    assert load_calibration(str(path), 'design4') == (
+        {'left': 3.1e-5, 'right': 2.9e-5}, {'left': 0.52})
+    # A file from before damping was kept: gains only.
+    path.write_text('{"design": "design4", "static_gains": {"left": 3e-5, "right": 3e-5}}')
+    assert load_calibration(str(path), 'design4') == ({'left': 3e-5, 'right': 3e-5}, {})
+    path.write_text('{"design": "design4", "static_gains": {}, "damping_ratios": [0.5]}')
+    with pytest.raises(ValueError, match='damping_ratios must be a mapping'):
+        load_calibration(str(path), 'design4')

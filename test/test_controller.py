@@ -11,7 +11,7 @@ from spa_gripper.core.control.finger_controller import ControllerConfig, FingerC
 from spa_gripper.core.control.gains import LqiWeights
 from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
 from spa_gripper.core.control.trajectory import FingerReference, plan_move, ReferencePoint
-from spa_gripper.core.errors import InvalidReferenceError
+from spa_gripper.core.errors import ConfigError, InvalidReferenceError
 from spa_gripper.core.sim.closed_loop import settling_time, simulate, step_metrics
 from spa_gripper.core.sim.plant import GripperPlant
 
@@ -189,15 +189,21 @@ def _drive_into(mode: str, design, pump) -> tuple:
     return plant, ctrl, t
 
 
+@pytest.mark.parametrize('change', ['weights', 'damping'])
 @pytest.mark.parametrize('mode', ['idle', 'pending_setpoint', 'planned_move', 'streamed',
                                   'pressure_hold'])
-def test_retuning_carries_every_state_over(designs, pump, mode):
+def test_retuning_carries_every_state_over(designs, pump, mode, change):
     design = designs['design1']
     plant, ctrl, t = _drive_into(mode, design, pump)
     assert ctrl.mode == mode
-    weights = LqiWeights(angle=math.radians(0.8), pressure_rate=80.0e3)
-    new = ctrl.retuned(ControllerConfig(design, pump, weights=weights))
-    assert new.config.weights == weights and new.gains.K.tolist() != ctrl.gains.K.tolist()
+    if change == 'weights':
+        weights = LqiWeights(angle=math.radians(0.8), pressure_rate=80.0e3)
+        new = ctrl.retuned(ControllerConfig(design, pump, weights=weights))
+        assert new.config.weights == weights
+    else:   # a calibration's measured damping (the coordinator publishes it)
+        new = ctrl.retuned(ControllerConfig(design, pump, model_damping_ratio=0.5))
+        assert new.bending.damping_ratio == 0.5 and ctrl.bending.damping_ratio == 0.6
+    assert new.gains.K.tolist() != ctrl.gains.K.tolist()
     assert new.mode == ctrl.mode
     assert (new.move, new.streamed, new.hold_pressure) == (
         ctrl.move, ctrl.streamed, ctrl.hold_pressure)
@@ -219,6 +225,18 @@ def test_retuning_carries_every_state_over(designs, pump, mode):
         assert abs(math.degrees(m.theta) - 60.0) < 1.5
     elif mode == 'pending_setpoint':
         assert new.mode == 'planned_move' and abs(math.degrees(m.theta) - 50.0) < 1.5
+
+
+def test_the_model_damping_ratio_is_the_designs_unless_set(designs, pump):
+    d = designs['design4']
+    assert ControllerConfig(d, pump).model.bending.damping_ratio == d.damping_ratio
+    assert ControllerConfig(d, pump, model_damping_ratio=0.52).model.bending.damping_ratio == \
+        0.52
+    with pytest.raises(ValueError, match="model_damping_ratio must be 0 .the design's. or at "
+                       'least 0.1'):
+        ControllerConfig(d, pump, model_damping_ratio=0.05)
+    with pytest.raises(ConfigError, match='model_damping_ratio'):
+        ControllerConfig(d, pump, model_damping_ratio=math.nan)
 
 
 def test_retuning_refuses_another_design(designs, pump):

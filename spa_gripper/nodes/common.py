@@ -45,6 +45,10 @@ LATCHED_LIVE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                           liveliness_lease_duration=Duration(seconds=STATE_LIVELINESS_LEASE))
 """The coordinator's ``state``: latched, and asserted alive by its process (DDS liveliness)."""
 
+WORKER_SWITCH_INTERVAL = 0.001
+"""s: how long the interpreter lets a worker thread (a planner, a fit) hold the GIL before a
+node's loop may take over (Python's default, 5 ms, is half a control period)."""
+
 RECENT = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Event topics (refusals): a subscriber matched late still gets the last 10."""

@@ -46,6 +46,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.finger_controller import (
@@ -60,16 +61,14 @@ from spa_gripper.core.grasp.supervision import CheckVerdict, LoopSupervisor, Sam
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import (
-    DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run, STATE_REPEAT_PERIOD)
+    DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run, STATE_REPEAT_PERIOD,
+    WORKER_SWITCH_INTERVAL)
 from spa_gripper.nodes.messages import (
     gauge_pressure, joint_angles, pump_command_message, reference_from_message, spread,
     stamp_hardware_id, state_from_message, state_message, status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectoryPoint
-
-PLANNER_SWITCH_INTERVAL = 0.001
-"""s: how long the interpreter lets the planner thread run before the loop may take over."""
 
 SPEC = NodeParameters('controller', CONTROLLER_NODE_PARAMETERS[:1] + PRESET_PARAMETERS +
                       CONTROLLER_PARAMETERS + CONTROLLER_NODE_PARAMETERS[1:] +
@@ -82,6 +81,9 @@ TOPICS = [
     'sub <finger>/reference (trajectory_msgs/JointTrajectoryPoint, rad, rad/s, rad/s^2; '
     'or no position and effort[0] = hold gauge pressure, Pa)',
     'sub state (std_msgs/String, transient_local): FAULT or STOPPED hold the pump at zero',
+    'sub <finger>/calibrated_damping_ratio (std_msgs/Float64, transient_local): the '
+    "coordinator's measured damping ratio; a new one sets model_damping_ratio (retunes), 0 "
+    "puts back the value the node had before the coordinator's",
     'pub <finger>/pump_command (sensor_msgs/JointState: <finger>_pump_motor, velocity rad/s, '
     'header.stamp = the joint_states sample it answers)',
     'pub <finger>/controller_state (std_msgs/String, transient_local; at each change and '
@@ -124,9 +126,7 @@ class ControllerNode(Node):
         self.planner: Optional[ThreadPoolExecutor] = None
         if self.values['plan_off_loop']:
             self.planner = ThreadPoolExecutor(max_workers=1, thread_name_prefix='planner')
-            # The sample callback waits for the planner thread's GIL at most this long
-            # (Python's default, 5 ms, is half a control period).
-            sys.setswitchinterval(PLANNER_SWITCH_INTERVAL)
+            sys.setswitchinterval(WORKER_SWITCH_INTERVAL)
         self.controller = self._build(self.values, None)
         self.pressure: Optional[float] = None
         self.steps = 0
@@ -154,6 +154,11 @@ class ControllerNode(Node):
                                  self._on_reference, RELIABLE)
         self.pumps_stopped = False
         self.create_subscription(String, 'state', self._on_state, LATCHED)
+        # The coordinator's calibrated damping (0: none); what it replaced, to put back.
+        self._calibrated_damping = 0.0
+        self._own_damping = self.values['model_damping_ratio']
+        self.create_subscription(Float64, f'{self.finger}/calibrated_damping_ratio',
+                                 self._on_calibrated_damping, LATCHED)
         self.add_on_set_parameters_callback(
             on_set_validator(self, SPEC, self.values, self._apply_parameters))
         self._watchdog = self.create_timer(self._watchdog_period(self.values), self._check_stale)
@@ -235,6 +240,27 @@ class ControllerNode(Node):
             self.controller.set_setpoint(msg.data, self._now())
         except InvalidReferenceError as err:
             self._reject('setpoint', err)
+
+    def _on_calibrated_damping(self, msg: Float64) -> None:
+        """Retune on the coordinator's measured damping ratio (a repeat changes nothing)."""
+        value = msg.data
+        if value == self._calibrated_damping:
+            return
+        if not math.isfinite(value) or value < 0.0:
+            self._reject('calibrated_damping_ratio', ValueError(f'{value!r} is not a ratio'))
+            return
+        if self._calibrated_damping == 0.0:
+            self._own_damping = self.values['model_damping_ratio']
+        target = value if value > 0.0 else self._own_damping
+        result = self.set_parameters([Parameter('model_damping_ratio', Parameter.Type.DOUBLE,
+                                                float(target))])[0]
+        if not result.successful:
+            self._reject('calibrated_damping_ratio', ValueError(result.reason))
+            return
+        self._calibrated_damping = value
+        self.get_logger().info(
+            f'model_damping_ratio {target:g} (' + ("the coordinator's calibration" if value
+                                                   else 'the coordinator has none') + ')')
 
     def _repeat_state(self) -> None:
         self.state_pub.publish(state_message(self.supervisor.state))
@@ -380,6 +406,7 @@ class ControllerNode(Node):
             'theta_dot_estimate_rad_s': float(x[1]), 'pressure_estimate_pa': float(x[2]),
             'integral_rad_s': c.integral, 'command_rad_s': c.last_command,
             'static_gain_ratio': c.gain_ratio,
+            'model_damping_ratio': c.bending.damping_ratio,
             'motor_lag_estimate_s': c.lag_estimate.lag,
             'motor_lag_estimate_std_s': c.lag_estimate.spread,
             'feedforward_lead_s': c.feedforward_lead,

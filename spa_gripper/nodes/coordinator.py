@@ -28,9 +28,11 @@ The logic lives in :mod:`spa_gripper.core.grasp.coordinator`.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 import math
 import os
+import sys
 import threading
 import time
 from typing import Any, Dict, List, Optional, Tuple
@@ -47,7 +49,7 @@ from spa_gripper.core.control.trajectory import FingerReference
 from spa_gripper.core.errors import InvalidReferenceError, NotReadyYet
 from spa_gripper.core.grasp.actions import (
     GoalReport, GoalStatus, GoalTracker, GripperGoal, SUCCESS_MAX_AGE)
-from spa_gripper.core.grasp.calibration import load_gains, save_gains
+from spa_gripper.core.grasp.calibration import load_calibration, save_gains
 from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
@@ -55,7 +57,7 @@ from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
 from spa_gripper.core.parameters import field_specs, NodeParameters, values_for
 from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, LATCHED_LIVE,
-                                      RECENT, RELIABLE, run)
+                                      RECENT, RELIABLE, run, WORKER_SWITCH_INTERVAL)
 from spa_gripper.nodes.messages import (
     gauge_pressure, goal_summary, GoalAction, joint_angles, joint_name, joint_state_message,
     reference_message, stamp_hardware_id, state_from_message, state_message, status)
@@ -84,6 +86,9 @@ TOPICS = [
     'pub state (std_msgs/String, transient_local, liveliness automatic, lease 1 s): STARTING, '
     'IDLE, MOVING, CLOSING, HOLDING, OPENING, CALIBRATING, NO_OBJECT, FAULT, STOPPED',
     'pub <finger>/contact_force (std_msgs/Float64, N), /diagnostics',
+    'pub <finger>/calibrated_damping_ratio (std_msgs/Float64, transient_local, again every '
+    "1 s): the finger's damping ratio measured by calibrate (or read from calibration_file), "
+    '0 without one; its controller is tuned on it',
     'pub refusals (std_msgs/String, transient local, last 10): each refused topic command and '
     'rejected action goal, with its reason',
 ]
@@ -108,15 +113,21 @@ class CoordinatorNode(Node):
         config = CoordinatorConfig(design, pump, **values_for(CoordinatorConfig, values))
         self.add_on_set_parameters_callback(
             on_set_validator(self, SPEC, values, self._apply_parameters))
-        self.core = Coordinator(config, 1.0 / rate)
+        # The calibration's damping fit (0.1-0.4 s a finger) runs on this thread, not the loop.
+        self.fitter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='damping_fit')
+        sys.setswitchinterval(WORKER_SWITCH_INTERVAL)
+        self.core = Coordinator(config, 1.0 / rate, self.fitter)
         self.calibration_file = values['calibration_file']
         self._calibrate_pending = values['calibrate_on_start']
         self._saved_result = None
         if self.calibration_file and os.path.exists(self.calibration_file):
             try:
-                self.core.use_static_gains(load_gains(self.calibration_file, design.name))
+                gains, damping = load_calibration(self.calibration_file, design.name)
+                self.core.use_static_gains(gains)
+                self.core.use_damping_ratios(damping)
                 self.get_logger().info(f'static gains from {self.calibration_file}: ' + ', '.join(
-                    f'{f} {k * 1e6:.2f} urad/Pa' for f, k in self.core.static_gains.items()))
+                    f'{f} {k * 1e6:.2f} urad/Pa' for f, k in self.core.static_gains.items()) +
+                    ''.join(f', {f} damping {z:.3f}' for f, z in damping.items()))
             except ValueError as err:
                 self.get_logger().warning(f'{self.calibration_file} not used ({err}): the '
                                           "design's static gains until a calibration")
@@ -136,6 +147,9 @@ class CoordinatorNode(Node):
         self.force_pubs = {f: self.create_publisher(Float64, f'{f}/contact_force', RELIABLE)
                            for f in FINGERS}
         self._last_forces: Dict[str, Tuple[float, float]] = {}
+        self.damping_pubs = {f: self.create_publisher(Float64, f'{f}/calibrated_damping_ratio',
+                                                      LATCHED) for f in FINGERS}
+        self._last_damping: Dict[str, Tuple[float, float]] = {}
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         self.create_subscription(JointState, 'joint_states', self._on_joints,
                                  qos_profile_sensor_data)
@@ -161,6 +175,11 @@ class CoordinatorNode(Node):
         self.create_timer(1.0, self._diagnostics)
         self._publish_state()
         self.get_logger().info(f'coordinator up ({design.name}), state {self.core.state}')
+
+    def destroy_node(self) -> None:
+        """Drop a damping fit under way (the calibration it belonged to is over)."""
+        self.fitter.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
 
     def _apply_parameters(self, candidate: dict, names: tuple) -> None:
         """Take new service timeouts (the only parameters that change at run time)."""
@@ -321,6 +340,7 @@ class CoordinatorNode(Node):
                 self._refuse(*self.core.refusals.popleft())
             self._stream(refs, now)
             self._publish_forces(now)
+            self._publish_damping(now)
             self._publish_state()
             self.changed.notify_all()
 
@@ -338,7 +358,8 @@ class CoordinatorNode(Node):
         log.info(self.core.message)
         if self.calibration_file:
             try:
-                save_gains(self.calibration_file, self.core.config.design.name, result.gains)
+                save_gains(self.calibration_file, self.core.config.design.name, result.gains,
+                           result.damping_ratios)
             except OSError as err:
                 log.error(f'calibrated gains not saved to {self.calibration_file}: {err}')
 
@@ -351,6 +372,16 @@ class CoordinatorNode(Node):
                 continue
             self.force_pubs[f].publish(Float64(data=force))
             self._last_forces[f] = (force, now)
+
+    def _publish_damping(self, now: float) -> None:
+        """Publish each finger's measured damping ratio (0: none) at a change and each second."""
+        for f in FINGERS:
+            zeta = self.core.damping_ratios.get(f, 0.0)
+            last = self._last_damping.get(f)
+            if last is not None and last[0] == zeta and now - last[1] < REPEAT_PERIOD:
+                continue
+            self.damping_pubs[f].publish(Float64(data=float(zeta)))
+            self._last_damping[f] = (zeta, now)
 
     def _stream(self, refs: dict, now: float) -> None:
         """Publish each finger's reference (an unchanged one once a second)."""
@@ -405,6 +436,7 @@ class CoordinatorNode(Node):
             values[f'{f}_deficit_rad'] = c.detectors[f].deficit
             values[f'{f}_static_gain_rad_per_pa'] = c.detectors[f].static_gain
             values[f'{f}_calibrated'] = c.detectors[f].calibrated
+            values[f'{f}_damping_ratio'] = c.damping_ratios.get(f, 0.0)
             reported = c.health.fingers[f].controller
             values[f'{f}_controller'] = reported.value if reported else 'none'
         arr = DiagnosticArray()

@@ -128,6 +128,8 @@ PACE_LAG_START = math.radians(0.75)
 """A finger this far behind its planned move (rad) starts to slow the move's clock."""
 PACE_LAG_STOP = math.radians(2.5)
 """This far behind (rad), the move's clock stops until the finger catches up."""
+MIN_MODEL_DAMPING_RATIO = 0.1
+"""The lowest ``model_damping_ratio`` taken (0 aside: the design's); below, a fit went wrong."""
 FEEDFORWARD_LEAD = 0.01
 """
 How far ahead along a planned move, beyond the motor's lag, the feedforward is taken, s.
@@ -239,10 +241,17 @@ class ControllerConfig:
         "Estimate the motor's lag from the pressure it delivers against the rate commanded, "
         'and lead the feedforward by the estimate (a rig slower than identified is caught '
         'on its first move).'))
+    model_damping_ratio: float = field(default=0.0, metadata=param(
+        "The bending model's damping ratio the law and its plans are designed on; 0: the "
+        "design's nominal zeta. The coordinator's calibration sets each finger's measured "
+        'one (it publishes it on <finger>/calibrated_damping_ratio).', '', 0.0, 1.5))
 
     def __post_init__(self) -> None:
         check_fields(self)
         check_fields(self.weights)
+        if 0.0 < self.model_damping_ratio < MIN_MODEL_DAMPING_RATIO:
+            raise ValueError(f"model_damping_ratio must be 0 (the design's) or at least "
+                             f'{MIN_MODEL_DAMPING_RATIO}, got {self.model_damping_ratio}')
         if not 0.0 <= self.stroke_margin < self.pump.stroke / 4.0:
             raise ValueError('stroke_margin must lie in [0, stroke / 4)')
 
@@ -253,11 +262,12 @@ class ControllerConfig:
 
     @property
     def model(self) -> FullSystemModel:
-        """Build the design model: nominal zeta and static gain, the chosen wn."""
+        """Build the design model: the chosen wn and zeta, the nominal static gain."""
         wn = None
         if self.natural_frequency_source == NaturalFrequencySource.IDENTIFIED:
             wn = self.design.true_natural_frequency
-        return FullSystemModel.from_design(self.design, self.pump, omega_n=wn)
+        return FullSystemModel.from_design(self.design, self.pump, omega_n=wn,
+                                           damping_ratio=self.model_damping_ratio or None)
 
     @property
     def pressure_ceiling(self) -> float:

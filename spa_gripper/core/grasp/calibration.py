@@ -23,19 +23,32 @@ and one held back by its bending deficit says so while it moves: then the
 calibration is refused, with the reason, and the gains in use stay as they
 were.  Learning from the approach of a grasp instead was tried and dropped: it
 takes a soft object's first touch for a low gain.
+
+Once the gains are accepted, the whole record (the moves to both levels and the
+holds) also gives each finger's damping ratio: the bending model is fitted to it
+(:func:`~spa_gripper.core.identification.damping.fit_second_order`), the held
+stretches pinning the gain and the moves' transients the damping.  The fit takes
+0.1-0.4 s per finger, so the coordinator runs it on a thread of its own while the
+fingers open; the controllers are then tuned on it (a finger damped at 0.50 against
+the design's 0.6 otherwise leads its planned move and lands late).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from concurrent.futures import Executor, Future
+from dataclasses import dataclass, field, replace
 import enum
 import json
 import math
 import os
 from pathlib import Path
 import tempfile
-from typing import Dict, Iterable, Optional, Tuple
+from typing import Dict, Iterable, List, Optional, Tuple
 
+import numpy as np
+from spa_gripper.core.errors import IdentificationError
+from spa_gripper.core.identification.damping import fit_second_order
+from spa_gripper.core.identification.records import StepExperiment
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.parameters import check_fields, param
 
@@ -45,8 +58,21 @@ MAX_RESPONSE_GAP = 0.1
 RESPONSE_SUBSTEP = 0.002
 """s: integration step of the model response."""
 
-__all__ = ['CalibrationConfig', 'CalibrationResult', 'CalibrationStep', 'GainCalibration',
-           'load_gains', 'save_gains']
+DAMPING_RESOLUTION = 0.005
+"""The fitted damping ratio is rounded to this: well inside the fit's error (0.003-0.02 on
+the simulated families), and a repeat calibration then meets the controllers' design cache."""
+
+MIN_FIT_PERCENT = 90.0
+"""%: a fit explaining less of the record's angle (NRMSE) is not taken."""
+
+NATURAL_FREQUENCY_RANGE = 0.3
+"""A fit whose wn is more than this fraction off the model's is not taken (not this finger)."""
+
+MAX_RECORD_SAMPLES = 20000
+"""Samples kept per finger for the damping fit (200 s at 100 Hz; a calibration takes 6-10 s)."""
+
+__all__ = ['CalibrationConfig', 'CalibrationResult', 'CalibrationStep', 'DampingFit',
+           'fit_damping', 'GainCalibration', 'load_calibration', 'load_gains', 'save_gains']
 
 
 @dataclass(frozen=True)
@@ -69,6 +95,10 @@ class CalibrationConfig:
     calibration_blocked_fraction : float
         While moving, a bending deficit over this fraction of the free bending (with
         the gain in use) means the finger is held back: refused at once.
+    calibration_fit_damping : bool
+        Whether an accepted calibration also fits each finger's damping ratio.
+    calibration_damping_range : float
+        A fitted damping ratio more than this fraction off the design's is not taken.
 
     """
 
@@ -91,6 +121,12 @@ class CalibrationConfig:
     calibration_blocked_fraction: float = field(default=0.45, metadata=param(
         'While moving, a bending deficit over this fraction of the free bending means the '
         'finger is held back (refused at once).', '', 0.05, 0.95))
+    calibration_fit_damping: bool = field(default=True, metadata=param(
+        "Fit each finger's damping ratio to the accepted calibration's record and tune its "
+        'controller on it (false: the gains only).'))
+    calibration_damping_range: float = field(default=0.5, metadata=param(
+        "A fitted damping ratio more than this fraction off the design's is not taken (the "
+        "finger keeps the design's).", '', 0.05, 0.9))
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -133,6 +169,8 @@ class CalibrationResult:
     gains: Dict[str, float]
     level_gains: Dict[str, Tuple[float, ...]]
     refusal: str = ''
+    damping_ratios: Dict[str, float] = field(default_factory=dict)
+    damping_note: str = ''
 
     @property
     def accepted(self) -> bool:
@@ -140,10 +178,89 @@ class CalibrationResult:
         return not self.refusal
 
     def describe(self, nominal: float) -> str:
-        """One line: each finger's gain against the design's ``nominal`` (rad/Pa)."""
-        parts = [f'{f} {k * 1e6:.2f} urad/Pa ({100.0 * (k / nominal - 1.0):+.1f} %)'
-                 for f, k in self.gains.items()]
-        return ', '.join(parts)
+        """One line: each finger's gain against the design's ``nominal`` (rad/Pa), its damping."""
+        parts = []
+        for f, k in self.gains.items():
+            text = f'{f} {k * 1e6:.2f} urad/Pa ({100.0 * (k / nominal - 1.0):+.1f} %)'
+            if f in self.damping_ratios:
+                text += f' zeta {self.damping_ratios[f]:.3f}'
+            parts.append(text)
+        line = ', '.join(parts)
+        return f'{line}; {self.damping_note}' if self.damping_note else line
+
+
+@dataclass(frozen=True)
+class DampingFit:
+    """
+    The damping ratios fitted to a calibration's record.
+
+    Attributes
+    ----------
+    damping_ratios : dict
+        Each finger whose fit was taken: its damping ratio, rounded to
+        :data:`DAMPING_RESOLUTION`.
+    note : str
+        Why a finger has none ('' when every finger has one).
+
+    """
+
+    damping_ratios: Dict[str, float]
+    note: str = ''
+
+
+def fit_damping(records: Dict[str, np.ndarray], model: BendingModel,
+                damping_range: float) -> DampingFit:
+    """
+    Fit each finger's damping ratio to its calibration record.
+
+    Pure (a thread may run it while the loop goes on).
+
+    Parameters
+    ----------
+    records : dict
+        Per finger, an (n, 3) array of samples: time s, angle rad, gauge pressure Pa.
+    model : BendingModel
+        The design's bending model: the fit's starting wn and gain, and the reference of
+        ``damping_range`` and :data:`NATURAL_FREQUENCY_RANGE`.
+    damping_range : float
+        A fitted damping more than this fraction off the model's is not taken.
+
+    Returns
+    -------
+    DampingFit
+        The ratios taken and why any finger has none.
+
+    """
+    taken: Dict[str, float] = {}
+    problems: List[str] = []
+    zeta0 = model.damping_ratio
+    for finger, record in records.items():
+        try:
+            run = StepExperiment(finger, record[:, 0] - record[0, 0], record[:, 2],
+                                 record[:, 1], record[:, 2], 'pressure')
+            fit = fit_second_order(run, natural_frequency=model.omega_n,
+                                   static_gain=model.static_gain, fit_dead_time=False)
+        except (IdentificationError, IndexError) as err:
+            problems.append(f'{finger} damping not fitted ({err})')
+            continue
+        zeta, wn = fit.damping_ratio, fit.natural_frequency
+        if not abs(zeta / zeta0 - 1.0) <= damping_range:
+            problems.append(f'{finger} damping fit {zeta:.2f} is over '
+                            f"{100 * damping_range:.0f} % off the design's {zeta0:.2f}")
+        elif not abs(wn / model.omega_n - 1.0) <= NATURAL_FREQUENCY_RANGE:
+            problems.append(f'{finger} damping fit not taken: its wn {wn:.2f} rad/s is over '
+                            f"{100 * NATURAL_FREQUENCY_RANGE:.0f} % off the model's "
+                            f'{model.omega_n:.2f}')
+        elif not fit.fit_percent >= MIN_FIT_PERCENT:
+            problems.append(f'{finger} damping fit explains {fit.fit_percent:.0f} % of the '
+                            f'record (under {MIN_FIT_PERCENT:.0f} %)')
+        else:
+            taken[finger] = round(zeta / DAMPING_RESOLUTION) * DAMPING_RESOLUTION
+    note = '; '.join(problems)
+    if problems:
+        note += ": the design's damping for " + \
+            ', '.join(f for f in records if f not in taken)
+    return DampingFit(taken, note)
 
 
 class _UnitResponse:
@@ -210,20 +327,59 @@ class GainCalibration:
         The design's nominal bending model (its static gain is the reference).
     fingers : iterable of str
         The fingers calibrated.
+    fitter : concurrent.futures.Executor, optional
+        Where the damping fit runs (a node passes a one-thread pool: the fit takes
+        0.1-0.4 s per finger); None fits inside the call that ends the run.
 
     """
 
     def __init__(self, config: CalibrationConfig, model: BendingModel,
-                 fingers: Iterable[str]) -> None:
+                 fingers: Iterable[str], fitter: Optional[Executor] = None) -> None:
         self.config = config
         self.model = model
         self.nominal_gain = model.static_gain
         self.fingers = tuple(fingers)
+        self.fitter = fitter
         self.level = 0
         self.arrived_at: Optional[float] = None
         self._sums = {f: [_Level() for _ in config.levels] for f in self.fingers}
         self._responses = {f: _UnitResponse(model) for f in self.fingers}
+        # Every sample of the run (time, angle, pressure) per finger, for the damping fit.
+        self._records: Dict[str, List[Tuple[float, float, float]]] = {
+            f: [] for f in self.fingers}
+        self._fit: Optional[Future] = None
         self.result: Optional[CalibrationResult] = None
+
+    @property
+    def fit_pending(self) -> bool:
+        """Whether the damping fit is still running (the result then has no damping yet)."""
+        return self._fit is not None and not self._fit.done()
+
+    def take_fit(self) -> Optional[CalibrationResult]:
+        """
+        Return the result with the fitted damping once the fit is done (None before).
+
+        Without a fit under way it is the result as it stands.
+        """
+        if self.result is None or self.fit_pending:
+            return None
+        if self._fit is not None:
+            future, self._fit = self._fit, None
+            try:
+                fit = future.result()
+            except Exception as err:   # noqa: BLE001 (a thread's failure is a note, not a crash)
+                fit = DampingFit({}, f'damping fit failed ({type(err).__name__}: {err})')
+            self.result = replace(self.result, damping_ratios=fit.damping_ratios,
+                                  damping_note=fit.note)
+        return self.result
+
+    def abandon_fit(self, why: str) -> CalibrationResult:
+        """Give up on a fit still running: the result keeps the gains, with ``why`` noted."""
+        if self._fit is not None:
+            self._fit.cancel()
+            self._fit = None
+            self.result = replace(self.result, damping_note=f'damping not fitted ({why})')
+        return self.result
 
     @property
     def target(self) -> float:
@@ -269,6 +425,9 @@ class GainCalibration:
             return CalibrationStep.DONE
         for f in self.fingers:
             self._responses[f].update(t, samples[f][1])
+            record = self._records[f]
+            if len(record) < MAX_RECORD_SAMPLES and (not record or t > record[-1][0]):
+                record.append((t, samples[f][0], samples[f][1]))
         if not at_level:
             self.arrived_at = None
             return CalibrationStep.WAIT
@@ -287,6 +446,15 @@ class GainCalibration:
             self.arrived_at = None
             return CalibrationStep.NEXT_LEVEL
         self.result = self._verdict()
+        if self.result.accepted and cfg.calibration_fit_damping:
+            records = {f: np.array(r) for f, r in self._records.items()}
+            args = (records, self.model, cfg.calibration_damping_range)
+            if self.fitter is None:
+                fit = fit_damping(*args)
+                self.result = replace(self.result, damping_ratios=fit.damping_ratios,
+                                      damping_note=fit.note)
+            else:
+                self._fit = self.fitter.submit(fit_damping, *args)
         return CalibrationStep.DONE
 
     def _verdict(self) -> CalibrationResult:
@@ -324,16 +492,19 @@ class GainCalibration:
         return CalibrationResult(gains, level_gains, '; '.join(problems))
 
 
-def save_gains(path: str, design: str, gains: Dict[str, float]) -> None:
+def save_gains(path: str, design: str, gains: Dict[str, float],
+               damping_ratios: Optional[Dict[str, float]] = None) -> None:
     """
-    Write each finger's static gain (rad/Pa) for ``design`` to the JSON file ``path``.
+    Write each finger's static gain (rad/Pa) and damping ratio for ``design`` to ``path``.
 
-    Written to a temporary file beside it and renamed, so a reader never sees half a file.
+    JSON, written to a temporary file beside it and renamed, so a reader never sees half a
+    file.  ``damping_ratios`` may name only some fingers (or none).
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     payload = {'design': design, 'unit': 'rad/Pa',
-               'static_gains': {f: float(k) for f, k in gains.items()}}
+               'static_gains': {f: float(k) for f, k in gains.items()},
+               'damping_ratios': {f: float(z) for f, z in (damping_ratios or {}).items()}}
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=target.name, suffix='.tmp')
     with os.fdopen(fd, 'w') as out:
         json.dump(payload, out, indent=2)
@@ -351,6 +522,21 @@ def load_gains(path: str, design: str) -> Dict[str, float]:
         If the file is missing, malformed, or holds another design's gains.
 
     """
+    return load_calibration(path, design)[0]
+
+
+def load_calibration(path: str, design: str) -> Tuple[Dict[str, float], Dict[str, float]]:
+    """
+    Read the static gains (rad/Pa) and damping ratios :func:`save_gains` wrote for ``design``.
+
+    A file written before damping ratios were kept gives none.
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, malformed, or holds another design's calibration.
+
+    """
     try:
         with open(path) as src:
             payload = json.load(src)
@@ -364,6 +550,12 @@ def load_gains(path: str, design: str) -> Dict[str, float]:
         raise ValueError(f"{path} holds design {payload.get('design')!r}'s gains, not "
                          f"{design!r}'s")
     gains = payload['static_gains']
-    if not all(isinstance(k, (int, float)) and not isinstance(k, bool) for k in gains.values()):
-        raise ValueError(f'{path}: every static gain must be a number, got {gains}')
-    return {str(f): float(k) for f, k in gains.items()}
+    damping = payload.get('damping_ratios', {})
+    if not isinstance(damping, dict):
+        raise ValueError(f'{path}: damping_ratios must be a mapping, got {damping!r}')
+    for what, values in (('static gain', gains), ('damping ratio', damping)):
+        if not all(isinstance(k, (int, float)) and not isinstance(k, bool)
+                   for k in values.values()):
+            raise ValueError(f'{path}: every {what} must be a number, got {values}')
+    return ({str(f): float(k) for f, k in gains.items()},
+            {str(f): float(z) for f, z in damping.items()})

@@ -45,6 +45,7 @@ clock in :mod:`~spa_gripper.core.grasp.motion`, the grasp's closing, squeeze and
 from __future__ import annotations
 
 import collections
+from concurrent.futures import Executor
 from dataclasses import dataclass, field, fields
 import math
 from typing import Deque, Dict, Optional, Tuple
@@ -182,7 +183,8 @@ class CoordinatorConfig:
         ``stalls`` / ``longest_stall``).
     calibration_low_angle, calibration_high_angle, calibration_settle : float
     calibration_window, calibration_linearity, calibration_gain_range : float
-    calibration_blocked_fraction : float
+    calibration_blocked_fraction, calibration_fit_damping : float, bool
+    calibration_damping_range : float
         The calibration move (:meth:`Coordinator.calibrate`): see
         :class:`~spa_gripper.core.grasp.calibration.CalibrationConfig`.
 
@@ -287,6 +289,8 @@ class CoordinatorConfig:
     calibration_linearity: float = _calibration_field('calibration_linearity')
     calibration_gain_range: float = _calibration_field('calibration_gain_range')
     calibration_blocked_fraction: float = _calibration_field('calibration_blocked_fraction')
+    calibration_fit_damping: bool = _calibration_field('calibration_fit_damping')
+    calibration_damping_range: float = _calibration_field('calibration_damping_range')
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -340,8 +344,11 @@ class CoordinatorConfig:
 class Coordinator:
     """The synchronized two-finger state machine (see the module docstring)."""
 
-    def __init__(self, config: CoordinatorConfig, dt: float = 0.01) -> None:
+    def __init__(self, config: CoordinatorConfig, dt: float = 0.01,
+                 fitter: Optional[Executor] = None) -> None:
         self.config = config
+        self.fitter = fitter
+        """Where a calibration's damping fit runs (None: inline, see GainCalibration)."""
         self._pump_gain = PumpGain(config.pump, config.design.chamber_volume)
         self.dt = dt
         d = config.design
@@ -378,6 +385,9 @@ class Coordinator:
         """The calibration under way (None outside CALIBRATING)."""
         self.calibration_result: Optional[CalibrationResult] = None
         """The last calibration's verdict (None before any)."""
+        self.damping_ratios: Dict[str, float] = {}
+        """Each finger's measured damping ratio (calibrated or loaded), for its controller;
+        a finger without one runs on the design's."""
 
     # -- requests ------------------------------------------------------------------------
     def _plan(self, target: float, rate_fraction: float,
@@ -533,7 +543,7 @@ class Coordinator:
             w.contact = w.releasing_contact = False
             self.detectors[f].reset_rules()
         self.calibration = GainCalibration(self.config.calibration_config(), self.model,
-                                           FINGERS)
+                                           FINGERS, self.fitter)
         self._plan(self.calibration.target, self.config.move_rate_fraction, shaped=True)
         self._enter(S.CALIBRATING, f'calibrating: bending to '
                     f'{math.degrees(self.calibration.target):.0f} deg')
@@ -549,9 +559,16 @@ class Coordinator:
         close = all(abs(w.theta - motion.goal) <= cfg.goal_tolerance
                     for w in self.watch.values())
         if cal.result is not None:
-            # Opening after the verdict: IDLE once open (or given up on).
+            # Opening after the verdict: IDLE once open (or given up on) and the damping
+            # fit, which runs meanwhile, is in.
             if finished and (close or t - motion.done_time > cfg.settle_timeout):
-                self._end_calibration()
+                if cal.fit_pending and t - motion.done_time > cfg.settle_timeout:
+                    self.calibration_result = cal.abandon_fit(
+                        f'not done {cfg.settle_timeout:g} s after the fingers opened')
+                result = cal.take_fit()
+                if result is not None:
+                    self.calibration_result = result
+                    self._end_calibration()
             return {f: FingerReference(point=point) for f in FINGERS}
         step = CalibrationStep.WAIT
         for f, det in self.detectors.items():
@@ -590,6 +607,8 @@ class Coordinator:
         result = self.calibration_result
         nominal = self.config.design.static_gain
         if result.accepted:
+            # A finger whose damping was not fitted this time goes back to the design's.
+            self.damping_ratios = dict(result.damping_ratios)
             message = 'calibrated: ' + result.describe(nominal)
         else:
             kept = ', '.join(f'{f} {d.static_gain * 1e6:.2f} urad/Pa'
@@ -625,6 +644,29 @@ class Coordinator:
                                  f"{100 * limit:.0f} % of the design's {nominal:.4g} rad/Pa")
         for f, gain in gains.items():
             self.detectors[f].calibrate(gain)
+
+    def use_damping_ratios(self, ratios: Dict[str, float]) -> None:
+        """
+        Take each finger's measured damping ratio from ``ratios`` (a calibration's, kept).
+
+        A finger ``ratios`` does not name keeps the design's.
+
+        Raises
+        ------
+        ValueError
+            For a finger not of this gripper, or a ratio not within
+            ``calibration_damping_range`` of the design's; nothing changes then.
+
+        """
+        zeta0 = self.model.damping_ratio
+        limit = self.config.calibration_damping_range
+        for f, zeta in ratios.items():
+            if f not in self.detectors:
+                raise ValueError(f'damping ratio for an unknown finger {f!r}')
+            if not (math.isfinite(zeta) and abs(zeta / zeta0 - 1.0) <= limit):
+                raise ValueError(f'{f} damping ratio {zeta!r} is not within '
+                                 f"{100 * limit:.0f} % of the design's {zeta0:g}")
+        self.damping_ratios = dict(ratios)
 
     def release(self, t: float) -> None:
         """
