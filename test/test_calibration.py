@@ -267,8 +267,10 @@ def test_the_damping_fit_recovers_a_known_damping(designs, zeta):
     assert fit.note == ''
     assert fit.damping_ratios['left'] == pytest.approx(zeta, abs=0.01)
     # Rounded to its resolution (a repeat calibration meets the controllers' design cache).
-    assert fit.damping_ratios['left'] / DAMPING_RESOLUTION == \
-        pytest.approx(round(fit.damping_ratios['left'] / DAMPING_RESOLUTION))
+    fitted = fit.damping_ratios['left']
+    assert fitted == pytest.approx(round(fitted / DAMPING_RESOLUTION) * DAMPING_RESOLUTION,
+                                   abs=1e-9)
+    assert len(repr(fitted)) <= 5   # 0.575, never 0.5750000000000001
 
 
 def test_a_damping_far_off_the_design_or_no_step_is_not_taken(designs):

@@ -15,7 +15,8 @@ from spa_gripper.core.control.robustness import (
 from spa_gripper.core.errors import IdentificationError, RobustnessError
 from spa_gripper.core.identification import bags
 from spa_gripper.core.identification.damping import (
-    fit_second_order, nrmse_fit, summarize_fits, summarize_parameter)
+    fit_any_start, fit_second_order, free_response, nrmse_fit, simulate_bending, summarize_fits,
+    summarize_parameter)
 from spa_gripper.core.identification.records import load_csv, save_csv, StepExperiment
 from spa_gripper.core.identification.step_protocol import (
     ABORTED, DONE, StepProtocol, StepProtocolConfig)
@@ -63,6 +64,40 @@ def test_fit_with_fixed_wn_and_gain_only_moves_zeta(family):
     assert fit.fitted == ('damping_ratio',)
     assert fit.natural_frequency == truths[0].omega_n
     assert abs(fit.damping_ratio - truths[0].damping_ratio) <= 0.02
+
+
+@pytest.mark.parametrize('zeta', [0.45, 0.6, 1.3])
+def test_a_record_that_starts_moving_is_fitted_whatever_its_start(zeta):
+    # A finger still swinging at the first sample (0.1 rad off, 0.5 rad/s), a flex offset
+    # and a pressure already high there: no sample is a rest, and the fit still finds it.
+    wn, gain = 4.0, 3.0e-5
+    t = np.arange(0.0, 5.0, 0.01)
+    pressure = 4.0e3 + np.where(t < 1.0, 10.0e3 * t, np.where(t < 2.5, 10.0e3, 25.0e3))
+    angle = simulate_bending(t, pressure, wn, zeta, gain, 0.0, 0.0, 0.0) + \
+        free_response(t, wn, zeta, 0.1, 0.5) + math.radians(0.7)
+    fit = fit_any_start(StepExperiment('swinging', t, pressure, angle, pressure, 'pressure'),
+                        0.9 * wn)
+    assert fit.damping_ratio == pytest.approx(zeta, rel=1e-3)
+    assert fit.natural_frequency == pytest.approx(wn, rel=1e-3)
+    assert fit.static_gain == pytest.approx(gain, rel=1e-3)
+    assert fit.fit_percent > 99.9
+    # The same record read from its first sample as a rest (fit_second_order) is worse off.
+    rest = fit_second_order(StepExperiment('swinging', t, pressure, angle, pressure,
+                                           'pressure'), 0.9 * wn, gain, fit_dead_time=False)
+    assert abs(rest.damping_ratio - zeta) > 10 * abs(fit.damping_ratio - zeta)
+
+
+def test_free_response_starts_where_it_is_told_and_decays():
+    t = np.linspace(0.0, 20.0, 2001)
+    for zeta in (0.3, 1.0, 2.0):
+        e = free_response(t, 2.0, zeta, 0.2, -0.1)
+        assert e[0] == pytest.approx(0.2)
+        start = free_response(np.array([0.0, 1e-7]), 2.0, zeta, 0.2, -0.1)
+        assert (start[1] - start[0]) / 1e-7 == pytest.approx(-0.1, abs=1e-4)
+        assert abs(e[-1]) < 1e-3
+        # It solves e'' + 2 zeta wn e' + wn^2 e = 0.
+        d1, d2 = np.gradient(e, t), np.gradient(np.gradient(e, t), t)
+        assert np.max(np.abs((d2 + 4.0 * zeta * d1 + 4.0 * e)[5:-5])) < 2e-3
 
 
 def test_summary_confidence_interval_is_student_t():

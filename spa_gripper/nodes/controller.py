@@ -35,7 +35,7 @@ At start (and on every accepted parameter change) the robust-stability test
 from __future__ import annotations
 
 import collections
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 import copy
 import math
 import sys
@@ -51,11 +51,12 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, CONTROLLER_NODE_PARAMETERS, CONTROLLER_PARAMETERS,
-    FingerController)
+    ControllerConfig, FingerController)
 from spa_gripper.core.control.gain_cache import robust_check_cached
 from spa_gripper.core.control.robustness import (
     OnFailure, RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
-from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
+from spa_gripper.core.errors import (
+    ControllerDesignError, InvalidReferenceError, SpaGripperError)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.grasp.supervision import CheckVerdict, LoopSupervisor, SampleAction
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
@@ -127,6 +128,8 @@ class ControllerNode(Node):
         if self.values['plan_off_loop']:
             self.planner = ThreadPoolExecutor(max_workers=1, thread_name_prefix='planner')
             sys.setswitchinterval(WORKER_SWITCH_INTERVAL)
+        # A controller the tuner thread built, for _build to take (see _take_tuning).
+        self._prebuilt: Optional[Tuple[FingerController, Optional[RobustCheck]]] = None
         self.controller = self._build(self.values, None)
         self.pressure: Optional[float] = None
         self.steps = 0
@@ -157,6 +160,10 @@ class ControllerNode(Node):
         # The coordinator's calibrated damping (0: none); what it replaced, to put back.
         self._calibrated_damping = 0.0
         self._own_damping = self.values['model_damping_ratio']
+        # A retune on it is built on this thread (a new gain design can take 2 s: importing
+        # python-control, the robust check), then taken on the loop: (value, its future).
+        self._tuner = ThreadPoolExecutor(max_workers=1, thread_name_prefix='tuner')
+        self._tuning: Optional[Tuple[float, Future]] = None
         self.create_subscription(Float64, f'{self.finger}/calibrated_damping_ratio',
                                  self._on_calibrated_damping, LATCHED)
         self.add_on_set_parameters_callback(
@@ -175,18 +182,29 @@ class ControllerNode(Node):
             f'{d.stability_margin:.4f}')
 
     # -- configuration ---------------------------------------------------------------
+    def _design(self, config: ControllerConfig) -> Tuple[FingerController,
+                                                         Optional[RobustCheck]]:
+        """Build a fresh controller on ``config`` and its robust check (pure: any thread)."""
+        controller = FingerController(config, self.planner)
+        check = robust_check_cached(controller.gains, self.weight) if self.weight else None
+        return controller, check
+
     def _build(self, values: Dict[str, Any],
                current: Optional[FingerController]) -> FingerController:
         """
         Build a checked controller from validated ``values``.
 
         With ``current`` the new one is ``current.retuned(...)``: every state carries over.
+        A controller the tuner thread built for the same config is taken as it is.
         """
         config = controller_config_from_values(self.design, self.pump, values)
-        controller = FingerController(config, self.planner) if current is None else \
-            current.retuned(config)
+        prebuilt, self._prebuilt = self._prebuilt, None
+        if prebuilt is not None and prebuilt[0].config == config:
+            built, result = prebuilt
+        else:
+            built, result = self._design(config)
+        controller = built if current is None else current.retuned(config, built)
         if self.weight is not None:
-            result = robust_check_cached(controller.gains, self.weight)
             if not result.passed:
                 text = f'robust check {result.summary()}'
                 if self.on_failure is OnFailure.REFUSE:
@@ -242,18 +260,45 @@ class ControllerNode(Node):
             self._reject('setpoint', err)
 
     def _on_calibrated_damping(self, msg: Float64) -> None:
-        """Retune on the coordinator's measured damping ratio (a repeat changes nothing)."""
+        """
+        Retune on the coordinator's measured damping ratio (a repeat changes nothing).
+
+        The new design is built on the tuner thread; :meth:`_take_tuning` takes it on the
+        loop once it is ready, so the loop never waits for it.
+        """
         value = msg.data
-        if value == self._calibrated_damping:
+        pending = self._tuning[0] if self._tuning is not None else None
+        if value == (self._calibrated_damping if pending is None else pending):
             return
         if not math.isfinite(value) or value < 0.0:
             self._reject('calibrated_damping_ratio', ValueError(f'{value!r} is not a ratio'))
             return
-        if self._calibrated_damping == 0.0:
-            self._own_damping = self.values['model_damping_ratio']
-        target = value if value > 0.0 else self._own_damping
+        own = self._own_damping if self._calibrated_damping or pending else \
+            self.values['model_damping_ratio']
+        target = value if value > 0.0 else own
+        try:
+            config = controller_config_from_values(
+                self.design, self.pump, dict(self.values, model_damping_ratio=float(target)))
+        except ValueError as err:
+            self._reject('calibrated_damping_ratio', err)
+            return
+        self._own_damping = own
+        self._tuning = (value, self._tuner.submit(self._design, config))
+
+    def _take_tuning(self) -> None:
+        """Take a retune the tuner thread has built: set model_damping_ratio (validated)."""
+        if self._tuning is None or not self._tuning[1].done():
+            return
+        (value, future), self._tuning = self._tuning, None
+        try:
+            self._prebuilt = future.result()
+        except (ValueError, SpaGripperError) as err:
+            self._reject('calibrated_damping_ratio', err)
+            return
+        target = self._prebuilt[0].config.model_damping_ratio
         result = self.set_parameters([Parameter('model_damping_ratio', Parameter.Type.DOUBLE,
                                                 float(target))])[0]
+        self._prebuilt = None
         if not result.successful:
             self._reject('calibrated_damping_ratio', ValueError(result.reason))
             return
@@ -311,6 +356,8 @@ class ControllerNode(Node):
         self.supervisor.pressure(self._now())
 
     def _on_joints(self, msg: JointState) -> None:
+        if self._tuning is not None:
+            self._take_tuning()
         theta = joint_angles(msg, (self.finger,), self.prefix).get(self.finger)
         if theta is None:
             return  # a joint_states message without this finger
@@ -358,6 +405,8 @@ class ControllerNode(Node):
         return 0.5 * _stale_window(values)
 
     def _check_stale(self) -> None:
+        if self._tuning is not None:   # also without samples (then no sample takes it)
+            self._take_tuning()
         verdict = self.supervisor.check(self._now())
         if verdict in (CheckVerdict.FRESH, CheckVerdict.DEFERRED):
             return
@@ -378,6 +427,7 @@ class ControllerNode(Node):
             self.get_logger().warning(f'could not send the final zero command: {err}')
         if self.planner is not None:
             self.planner.shutdown(wait=False, cancel_futures=True)
+        self._tuner.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
     def _diagnostics(self) -> None:

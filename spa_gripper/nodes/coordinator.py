@@ -113,7 +113,7 @@ class CoordinatorNode(Node):
         config = CoordinatorConfig(design, pump, **values_for(CoordinatorConfig, values))
         self.add_on_set_parameters_callback(
             on_set_validator(self, SPEC, values, self._apply_parameters))
-        # The calibration's damping fit (0.1-0.4 s a finger) runs on this thread, not the loop.
+        # The calibration's damping fit (20-40 ms a finger) runs on this thread, not the loop.
         self.fitter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='damping_fit')
         sys.setswitchinterval(WORKER_SWITCH_INTERVAL)
         self.core = Coordinator(config, 1.0 / rate, self.fitter)

@@ -68,9 +68,16 @@ class Arm:
         self.probe.wait_for(lambda: self.states and self.state() == 'IDLE', timeout,
                             'state IDLE')
 
-    def coordinator_status(self) -> dict:
+    def coordinator_status(self, since: float = -math.inf) -> dict:
         with self.probe.lock:
-            found = [s for t, a in self.diagnostics for s in a.status if s.name == 'coordinator']
+            found = [s for t, a in self.diagnostics if t > since for s in a.status
+                     if s.name == 'coordinator']
+        return {kv.key: kv.value for kv in found[-1].values} if found else {}
+
+    def controller_status(self, finger: str) -> dict:
+        with self.probe.lock:
+            found = [s for t, a in self.diagnostics for s in a.status
+                     if s.name == f'controller: {finger} finger']
         return {kv.key: kv.value for kv in found[-1].values} if found else {}
 
     def call(self, name: str, timeout: float = 30.0):
@@ -451,7 +458,7 @@ def test_the_coordinator_starts_with_the_gains_kept_in_its_calibration_file(tmp_
     from spa_gripper.core.model.presets import load_design
     nominal = load_design('design1').static_gain
     kept = {'left': 0.9 * nominal, 'right': 1.1 * nominal}
-    save_gains(str(tmp_path / 'gains.json'), 'design1', kept)
+    save_gains(str(tmp_path / 'gains.json'), 'design1', kept, {'left': 0.52})
     save_gains(str(tmp_path / 'other.json'), 'design2', kept)
     domain = next_domain_id()
     stack = Stack(domain, tmp_path)
@@ -478,6 +485,25 @@ def test_the_coordinator_starts_with_the_gains_kept_in_its_calibration_file(tmp_
                 pytest.approx(nominal)
         probe.wait_for(lambda: "holds design 'design2'" in stack.log('coordinator_other'),
                        5.0, 'the warning about the other design')
+        # The kept damping reaches the left controller (latched, repeated each second), and
+        # again after the controller is killed and started anew; the right one has none.
+        assert float(status(NS)['left_damping_ratio']) == 0.52
+        assert float(status(NS)['right_damping_ratio']) == 0.0
+
+        def controller_damping(since: float) -> float:
+            with probe.lock:
+                found = [st for t, a in diagnostics if t > since for st in a.status
+                         if st.name == 'controller: left finger' and st.hardware_id == NS]
+            values = {kv.key: kv.value for kv in found[-1].values} if found else {}
+            return float(values.get('model_damping_ratio', -1.0))
+        for attempt in ('first', 'restarted'):
+            since = time.monotonic()
+            _start_controller(stack, 'left')
+            probe.wait_for(lambda: controller_damping(since) == 0.52, 20.0,
+                           f'the {attempt} left controller on the kept damping 0.52')
+            assert "model_damping_ratio 0.52 (the coordinator's calibration)" in \
+                stack.log('controller_left')
+            stack.kill('controller_left')
     finally:
         probe.close()
         stack.stop()
@@ -662,7 +688,7 @@ def test_sim_reset_puts_the_fingers_and_the_object_back(gripper):
 
 
 def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers(gripper):
-    from spa_gripper.core.grasp.calibration import load_gains
+    from spa_gripper.core.grasp.calibration import load_calibration
     from spa_gripper.core.model.presets import load_design, load_pump
     from spa_gripper.core.sim.plant import GripperPlant
     _, arm = gripper
@@ -679,8 +705,8 @@ def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers
 
     arm.wait_ready()
     design = load_design('design1')
-    truth = {f: p.truth.static_gain for f, p in zip(
-        ('left', 'right'), GripperPlant(design, load_pump(), seed=2).fingers)}
+    fingers = dict(zip(('left', 'right'), GripperPlant(design, load_pump(), seed=2).fingers))
+    truth = {f: p.truth.static_gain for f, p in fingers.items()}
     reply = call(calibrate, Trigger.Request())
     assert not reply.success and 'calibration refused' in reply.message, reply.message
     assert 'something' in reply.message, reply.message
@@ -711,15 +737,25 @@ def test_calibrate_refuses_with_the_sponge_between_and_measures_the_free_fingers
     assert reply.success and 'IDLE: calibrated: left' in reply.message, reply.message
     assert took < 15.0, took
     t1 = time.monotonic()
-    arm.probe.wait_for(lambda: arm.diagnostics[-1][0] > t1 + 0.1 and
-                       arm.coordinator_status().get('left_calibrated') == 'True', 3.0,
-                       'the calibrated gains on /diagnostics')
-    status = arm.coordinator_status()
-    kept = load_gains(str(arm.gains_file), 'design1')   # written once accepted
+    # A coordinator report sent after the reply (one from the opening already has the gains
+    # but not the damping, which the fit delivers as the gripper goes IDLE).
+    arm.probe.wait_for(lambda: arm.coordinator_status(t1 + 0.1).get('left_calibrated') ==
+                       'True', 3.0, 'the calibrated gains on /diagnostics')
+    status = arm.coordinator_status(t1 + 0.1)
+    kept, kept_damping = load_calibration(str(arm.gains_file), 'design1')   # once accepted
     for f in ('left', 'right'):
         measured = float(status[f'{f}_static_gain_rad_per_pa'])
         assert measured == pytest.approx(truth[f], rel=0.05), (f, measured, truth[f])
         assert kept[f] == pytest.approx(measured, rel=1e-5)
+        # The damping fitted on the same record, near the plant's truth, kept on file ...
+        zeta = float(status[f'{f}_damping_ratio'])
+        assert zeta == pytest.approx(fingers[f].truth.damping_ratio, abs=0.03), (f, zeta)
+        assert kept_damping[f] == pytest.approx(zeta, abs=1e-9)
+
+    def tuned() -> bool:   # ... and each controller retuned on it (its /diagnostics)
+        return all(float(arm.controller_status(f).get('model_damping_ratio', -1.0)) ==
+                   pytest.approx(float(status[f'{f}_damping_ratio'])) for f in ('left', 'right'))
+    arm.probe.wait_for(tuned, 4.0, "the controllers on the coordinator's damping ratios")
     assert call(place, SetBool.Request(data=True)).success
     reply = arm.call('grasp')
     assert reply.success and 'holding' in reply.message, reply.message

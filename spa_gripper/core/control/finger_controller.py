@@ -493,9 +493,13 @@ class FingerController:
         self._move_direction = 1.0 if move is None or \
             move.target >= move.sample(move.t0).position else -1.0
 
-    def retuned(self, config: ControllerConfig) -> 'FingerController':
+    def retuned(self, config: ControllerConfig,
+                built: Optional['FingerController'] = None) -> 'FingerController':
         """
         Return a controller built on ``config`` that carries over all of this one's state.
+
+        ``built``, a fresh controller already built on ``config`` (elsewhere: its gain
+        design may take seconds), saves building one here.
 
         The mode and its payload (planned move, streamed reference, hold pressure,
         pending setpoint), the reference, the integrator, the plunger estimate, the
@@ -513,7 +517,9 @@ class FingerController:
         """
         if config.design != self.config.design or config.pump != self.config.pump:
             raise ValueError('a retuned controller must keep the design and the pump')
-        new = FingerController(config, self.planner)
+        if built is not None and built.config != config:
+            raise ValueError('the controller built beforehand is for another config')
+        new = built if built is not None else FingerController(config, self.planner)
         # Everything not built from the config goes over as it is: a field added later is
         # carried without being listed here.
         vars(new).update({name: value for name, value in vars(self).items()

@@ -26,11 +26,12 @@ takes a soft object's first touch for a low gain.
 
 Once the gains are accepted, the whole record (the moves to both levels and the
 holds) also gives each finger's damping ratio: the bending model is fitted to it
-(:func:`~spa_gripper.core.identification.damping.fit_second_order`), the held
+(:func:`~spa_gripper.core.identification.damping.fit_any_start`), the held
 stretches pinning the gain and the moves' transients the damping.  The fit takes
-0.1-0.4 s per finger, so the coordinator runs it on a thread of its own while the
-fingers open; the controllers are then tuned on it (a finger damped at 0.50 against
-the design's 0.6 otherwise leads its planned move and lands late).
+20-40 ms per finger; the coordinator runs it on a thread of its own while the
+fingers open, so its loop never waits.  The controllers are then tuned on it (a
+finger damped at 0.50 against the design's 0.6 otherwise leads its planned move
+and lands late).
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ from typing import Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 from spa_gripper.core.errors import IdentificationError
-from spa_gripper.core.identification.damping import fit_second_order
+from spa_gripper.core.identification.damping import fit_any_start
 from spa_gripper.core.identification.records import StepExperiment
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.parameters import check_fields, param
@@ -238,8 +239,9 @@ def fit_damping(records: Dict[str, np.ndarray], model: BendingModel,
         try:
             run = StepExperiment(finger, record[:, 0] - record[0, 0], record[:, 2],
                                  record[:, 1], record[:, 2], 'pressure')
-            fit = fit_second_order(run, natural_frequency=model.omega_n,
-                                   static_gain=model.static_gain, fit_dead_time=False)
+            # The run may start while the fingers still move (a calibration right after a
+            # release), and its first samples are no rest: the fit takes both.
+            fit = fit_any_start(run, model.omega_n)
         except (IdentificationError, IndexError) as err:
             problems.append(f'{finger} damping not fitted ({err})')
             continue
@@ -255,7 +257,8 @@ def fit_damping(records: Dict[str, np.ndarray], model: BendingModel,
             problems.append(f'{finger} damping fit explains {fit.fit_percent:.0f} % of the '
                             f'record (under {MIN_FIT_PERCENT:.0f} %)')
         else:
-            taken[finger] = round(zeta / DAMPING_RESOLUTION) * DAMPING_RESOLUTION
+            # round() again: 114 * 0.005 is 0.5700000000000001, which no text shows.
+            taken[finger] = round(round(zeta / DAMPING_RESOLUTION) * DAMPING_RESOLUTION, 6)
     note = '; '.join(problems)
     if problems:
         note += ": the design's damping for " + \
@@ -328,8 +331,8 @@ class GainCalibration:
     fingers : iterable of str
         The fingers calibrated.
     fitter : concurrent.futures.Executor, optional
-        Where the damping fit runs (a node passes a one-thread pool: the fit takes
-        0.1-0.4 s per finger); None fits inside the call that ends the run.
+        Where the damping fit runs (a node passes a one-thread pool, so the loop never
+        waits for it); None fits inside the call that ends the run.
 
     """
 
@@ -344,7 +347,7 @@ class GainCalibration:
         self.arrived_at: Optional[float] = None
         self._sums = {f: [_Level() for _ in config.levels] for f in self.fingers}
         self._responses = {f: _UnitResponse(model) for f in self.fingers}
-        # Every sample of the run (time, angle, pressure) per finger, for the damping fit.
+        # Every sample of the run (stamp, angle, pressure) per finger, for the damping fit.
         self._records: Dict[str, List[Tuple[float, float, float]]] = {
             f: [] for f in self.fingers}
         self._fit: Optional[Future] = None
@@ -391,6 +394,19 @@ class GainCalibration:
         self.result = CalibrationResult({}, {}, reason)
         return CalibrationStep.DONE
 
+    def record(self, finger: str, t: float, theta: float, pressure: float) -> None:
+        """
+        Keep one sample for the damping fit: when it was taken (s, its own stamp), rad, Pa.
+
+        Every sample until the verdict, moves included (their transients carry the damping);
+        a sample not newer than the last is dropped.
+        """
+        record = self._records.get(finger)
+        if record is None or self.result is not None or len(record) >= MAX_RECORD_SAMPLES:
+            return
+        if not record or t > record[-1][0]:
+            record.append((t, theta, pressure))
+
     def check_free(self, finger: str, deficit: float, free_bending: float) -> Optional[str]:
         """
         Return why ``finger`` is held back while moving, or None while it is free.
@@ -425,9 +441,6 @@ class GainCalibration:
             return CalibrationStep.DONE
         for f in self.fingers:
             self._responses[f].update(t, samples[f][1])
-            record = self._records[f]
-            if len(record) < MAX_RECORD_SAMPLES and (not record or t > record[-1][0]):
-                record.append((t, samples[f][0], samples[f][1]))
         if not at_level:
             self.arrived_at = None
             return CalibrationStep.WAIT

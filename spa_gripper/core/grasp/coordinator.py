@@ -813,6 +813,8 @@ class Coordinator:
             alpha = min(1.0, dt / SPEED_FILTER_TIME)
             w.speed += alpha * ((theta - w.theta) / dt - w.speed)
         self.detectors[finger].measure(theta, pressure, clock)
+        if self.state == S.CALIBRATING and self.calibration is not None:
+            self.calibration.record(finger, clock, theta, pressure)
         w.theta, w.pressure, w.stamp, w.sampled = theta, pressure, t, clock
         self.health.measured(finger, t)
 

@@ -237,6 +237,121 @@ def fit_second_order(experiment: StepExperiment, natural_frequency: Optional[flo
                           nrmse_fit(y, y + res), float(np.std(res)), tuple(space.free))
 
 
+# -- a record that need not start at rest --------------------------------------------------
+def free_response(time: np.ndarray, natural_frequency: float, damping_ratio: float,
+                  offset: float, rate: float) -> np.ndarray:
+    """
+    Return the bending model's unforced motion from ``offset`` (rad) and ``rate`` (rad/s).
+
+    ``e'' + 2 zeta wn e' + wn^2 e = 0`` from ``time[0]``, in closed form (under-, critically
+    or over-damped).
+    """
+    t = np.asarray(time, dtype=float) - float(time[0])
+    wn, z = natural_frequency, damping_ratio
+    if abs(z - 1.0) < 1.0e-6:
+        return (offset + (rate + wn * offset) * t) * np.exp(-wn * t)
+    if z < 1.0:
+        wd = wn * math.sqrt(1.0 - z * z)
+        return np.exp(-z * wn * t) * (offset * np.cos(wd * t) +
+                                      (rate + z * wn * offset) / wd * np.sin(wd * t))
+    root = wn * math.sqrt(z * z - 1.0)
+    r1, r2 = -z * wn + root, -z * wn - root
+    c1 = (rate - r2 * offset) / (r1 - r2)
+    return c1 * np.exp(r1 * t) + (offset - c1) * np.exp(r2 * t)
+
+
+ANY_START_FREQUENCY_GRID = (0.8, 0.9, 1.0, 1.1, 1.25)
+"""x the guessed wn: the coarse grid :func:`fit_any_start` refines from."""
+ANY_START_DAMPING_GRID = (0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.4)
+"""zeta: the coarse grid :func:`fit_any_start` refines from."""
+
+
+@dataclass(frozen=True)
+class RecordFit:
+    """
+    The bending model fitted to a record that need not start at rest.
+
+    Attributes
+    ----------
+    damping_ratio, natural_frequency, static_gain : float
+        zeta, wn (rad/s) and K (rad/Pa).
+    fit_percent : float
+        NRMSE fit to the measured angle, %.
+    residual_std : float
+        Standard deviation of the angle residual, rad.
+
+    """
+
+    damping_ratio: float
+    natural_frequency: float
+    static_gain: float
+    fit_percent: float
+    residual_std: float
+
+
+def fit_any_start(experiment: StepExperiment, natural_frequency: float) -> RecordFit:
+    """
+    Fit zeta, wn and K to a record whose first samples are no rest (variable projection).
+
+    The angle is ``K F[p] + a f1 + b f2 + c``: ``F[p]`` the unit-gain response to the
+    measured pressure from a zero state, ``f1`` and ``f2`` the free responses to a unit
+    initial angle and rate (whatever the finger was doing at the first sample) and ``c``
+    the sensor's offset.  For each (zeta, wn) those four enter linearly and are solved by
+    linear least squares, so the nonlinear search is over two parameters only (20-40 ms
+    for a 5 s record; a search over all five took 15 times longer).  A calibration's
+    record is such a record: it
+    may start while the fingers still move after a release, and its pressure wanders
+    under position control, so no sample is a baseline.
+
+    Parameters
+    ----------
+    experiment : StepExperiment
+        The record; its measured pressure drives the model.
+    natural_frequency : float
+        wn, rad/s: the starting guess.
+
+    Raises
+    ------
+    IdentificationError
+        If the record holds no step, or the fit fails.
+
+    """
+    run = experiment.uniform()
+    t, y = run.time, run.angle
+    _step_size(run, experiment.name)
+    cutoff = max(PRESSURE_FILTER_CUTOFF, 5.0 * natural_frequency / (2.0 * math.pi))
+    p = smooth_pressure(run.pressure, float(t[1] - t[0]), cutoff)
+    ones = np.ones_like(t)
+
+    def basis(v: np.ndarray) -> np.ndarray:
+        wn, z = v[0] * natural_frequency, v[1]
+        return np.column_stack([simulate_bending(t, p, wn, z, 1.0, 0.0, 0.0, 0.0),
+                                free_response(t, wn, z, 1.0, 0.0),
+                                free_response(t, wn, z, 0.0, 1.0), ones])
+
+    def residual(v: np.ndarray) -> np.ndarray:
+        a = basis(v)
+        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        return a @ coef - y
+
+    # The search starts from the best of a coarse grid (the cost trades zeta against wn
+    # and has local minima), then refines by least squares.
+    grid = [np.array([w, z]) for w in ANY_START_FREQUENCY_GRID for z in ANY_START_DAMPING_GRID]
+    start = min(grid, key=lambda v: float(np.sum(residual(v) ** 2)))
+    try:
+        best = optimize.least_squares(residual, start, bounds=(np.array([0.05, 0.02]),
+                                                               np.array([20.0, 3.0])),
+                                      x_scale='jac')
+    except (ValueError, np.linalg.LinAlgError) as err:
+        raise IdentificationError(f'{experiment.name}: the fit failed: {err}') from err
+    if not best.success:
+        raise IdentificationError(f'{experiment.name}: the fit did not converge')
+    coef, *_ = np.linalg.lstsq(basis(best.x), y, rcond=None)
+    res = best.fun
+    return RecordFit(float(best.x[1]), float(best.x[0] * natural_frequency), float(coef[0]),
+                     nrmse_fit(y, y + res), float(np.std(res)))
+
+
 def _step_size(run: StepExperiment, name: str) -> Tuple[float, float, float, float]:
     """Return the rest baseline and the step (y0 rad, p0 Pa, dp Pa, dy rad), or raise."""
     y0, p0 = rest_baseline(run)
