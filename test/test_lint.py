@@ -55,6 +55,13 @@ ALLOWED_CORE_IMPORTS = {
     'sim': {'model', 'control', 'grasp', 'hardware'},
     'identification': {'model', 'control', 'sim'},
 }
+# Single modules a package may import beyond that: the calibration (grasp) fits each
+# finger's damping with identification's record fit, whose two modules lean on nothing of
+# the core but its errors (so identification's sim imports never reach grasp; checked).
+ALLOWED_MODULE_IMPORTS = {
+    'grasp': {'spa_gripper.core.identification.damping',
+              'spa_gripper.core.identification.records'},
+}
 
 
 def _core_imports(path: Path):
@@ -80,9 +87,15 @@ def test_core_subpackages_import_only_what_the_architecture_allows():
                 target = parts[2] if len(parts) > 2 else None
                 if target is None or target == package or target in top_level:
                     continue
-                if target not in ALLOWED_CORE_IMPORTS[package]:
+                if target not in ALLOWED_CORE_IMPORTS[package] and \
+                        module not in ALLOWED_MODULE_IMPORTS.get(package, ()):
                     offenders.append(f'{path.relative_to(core)} imports {module}')
     assert not offenders, offenders
+    for modules in ALLOWED_MODULE_IMPORTS.values():
+        for module in modules:
+            path = REPO / (module.replace('.', '/') + '.py')
+            leaning = set(_core_imports(path)) - modules - {'spa_gripper.core.errors'}
+            assert not leaning, f'{module} imports {leaning}: no longer a leaf'
 
 
 def test_core_never_imports_rclpy():
