@@ -22,6 +22,12 @@ With ``--motor-lag 0.04`` both plants get motors four times slower than the pres
 robustness sweep's): the table then also gives each controller's motor-lag estimate at the
 end, live (its ``/diagnostics``) and in-process.
 
+With ``--calibrate`` the coordinator runs too, until the arm program has called its
+``calibrate`` service and both controllers report (``model_damping_ratio`` on /diagnostics)
+the damping ratio the coordinator fitted and published; the coordinator is then stopped and
+the step goes to the controllers as above.  The in-process twin calibrates the same
+fingers through the core coordinator and steps with controllers tuned on its fit.
+
 With ``--gain-scale 0.7`` both plants' fingers are 30 % weaker than drawn (with ``--motor-lag
 0.04``, the robustness sweep's weak fingers: the moves planned for the model's gain are
 replanned under the ceiling the finger has).  With ``--command-delay`` the in-process twin
@@ -30,7 +36,7 @@ applies each command that long after its sample, the latency sim_plant measures 
 
 Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
        [--controller-param NAME:=VALUE ...] [--motor-lag SECONDS] [--command-delay SECONDS]
-       [--gain-scale K]
+       [--gain-scale K] [--calibrate]
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ import argparse
 import math
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import tempfile
@@ -48,11 +55,13 @@ from typing import Dict, List, Optional, Tuple
 from live_node import LiveNode  # noqa: I100 (this folder, run as a script)
 import numpy as np
 from spa_gripper.core.control.finger_controller import (
-    controller_config_from_values, FingerController)
+    controller_config_from_values, ControllerConfig, FingerController)
 from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
+from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
 from spa_gripper.core.model.finger import BendingModel, FINGERS
 from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.closed_loop import settling_time, simulate
+from spa_gripper.core.sim.grasp_trials import calibrate_free
 from spa_gripper.core.sim.plant import GripperPlant
 from spa_gripper.core.sim.timing_replay import read_timing_log, replay
 from spa_gripper.tools.bringup import commands, stop_processes
@@ -89,13 +98,34 @@ def bounds(design_name: str, seed: int, gain_scale: float = 1.0,
     return out
 
 
-def in_process(design_name: str, seed: int, overrides: Dict[str, object],
-               motor_lag: Optional[float], command_delay: float = 0.0,
-               gain_scale: float = 1.0) -> Dict[str, Tuple[float, float, float]]:
-    """The same two fingers and controllers in the core simulation (commands late by a delay)."""
+def finger_configs(design_name: str, overrides: Dict[str, object],
+                   damping: Dict[str, float]) -> Dict[str, ControllerConfig]:
+    """Each finger's controller config: ``overrides``, and its calibrated damping if any."""
+    return {f: controller_config_from_values(
+        load_design(design_name), load_pump(),
+        dict(overrides, **({'model_damping_ratio': damping[f]} if f in damping else {})))
+        for f in FINGERS}
+
+
+def calibrated_in_process(design_name: str, seed: int, overrides: Dict[str, object],
+                          motor_lag: Optional[float], gain_scale: float) -> Dict[str, float]:
+    """The core coordinator's calibration of the seed's fingers: each one's fitted damping."""
     plant = twin_plant(design_name, seed, motor_lag, gain_scale)
     config = controller_config_from_values(plant.design, plant.pump, overrides)
-    controllers = {f: FingerController(config) for f in FINGERS}
+    coordinator = Coordinator(CoordinatorConfig(plant.design, plant.pump),
+                              plant.sensors.model.sample_period)
+    calibrate_free(plant, coordinator, {f: FingerController(config) for f in FINGERS})
+    return dict(coordinator.damping_ratios)
+
+
+def in_process(design_name: str, seed: int, overrides: Dict[str, object],
+               motor_lag: Optional[float], command_delay: float = 0.0,
+               gain_scale: float = 1.0, damping: Optional[Dict[str, float]] = None
+               ) -> Dict[str, Tuple[float, float, float]]:
+    """The same two fingers and controllers in the core simulation (commands late by a delay)."""
+    plant = twin_plant(design_name, seed, motor_lag, gain_scale)
+    configs = finger_configs(design_name, overrides, damping or {})
+    controllers = {f: FingerController(configs[f]) for f in FINGERS}
     traces = simulate(plant, controllers, 0.5 + RECORD,
                       lambda t: 0.0 if t < 0.5 else TARGET, command_delay)
     out = {}
@@ -109,20 +139,28 @@ def in_process(design_name: str, seed: int, overrides: Dict[str, object],
 
 def live(design_name: str, seed: int, domain: int, log_dir: Path,
          overrides: Dict[str, object], motor_lag: Optional[float],
-         gain_scale: float = 1.0) -> Dict[str, Tuple]:
-    """The step through the processes; per finger (settling s, overshoot, lag estimate s)."""
+         gain_scale: float = 1.0, calibrate: bool = False) -> Tuple[Dict[str, Tuple],
+                                                                    Dict[str, float]]:
+    """
+    The step through the processes, after a calibration with ``calibrate``.
+
+    Returns per finger (settling s, overshoot, lag estimate s, replayed settling s), and
+    the damping ratios the controllers ran on (``calibrate``: the coordinator's).
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import (DurabilityPolicy, qos_profile_sensor_data, QoSProfile,
                            ReliabilityPolicy)
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64, String
+    from std_srvs.srv import Trigger
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1')
     # bringup's own command lines, without the coordinator (the setpoints go straight to
     # the controllers, which a coordinator's streamed references would override).
     argvs = commands(True, design_name, '', NS, seed)
-    del argvs['coordinator']
+    if not calibrate:
+        del argvs['coordinator']
     if motor_lag is not None:
         argvs['sim_plant'] += ['-p', f'motor_time_constant:={motor_lag}']
     if gain_scale != 1.0:
@@ -151,6 +189,8 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
         for status in msg.status:
             if status.name == 'sim_plant: left finger':
                 loops['sim_plant'] = {kv.key: kv.value for kv in status.values}
+            if status.name == 'coordinator':
+                loops['coordinator'] = {kv.key: kv.value for kv in status.values}
             for f in FINGERS:
                 if status.name == f'controller: {f} finger':
                     loops[f] = {kv.key: kv.value for kv in status.values}
@@ -163,6 +203,9 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
         node.create_subscription(String, f'{NS}/{f}/controller_state',
                                  lambda m, f=f: states.__setitem__(f, m.data), latched)
     setpoints = {f: node.create_publisher(Float64, f'{NS}/{f}/setpoint', 10) for f in FINGERS}
+    gripper: List[str] = []
+    node.create_subscription(String, f'{NS}/state', lambda m: gripper.append(m.data), latched)
+    calibrate_client = node.create_client(Trigger, f'{NS}/calibrate')
     probe.start()
     try:
         for label, argv in argvs.items():
@@ -175,6 +218,9 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
                 all(p.get_subscription_count() for p in setpoints.values())), 60.0) or \
                 any(p.poll() is not None for p in procs.values()):
             raise RuntimeError(f'stack not running ({states}); logs in {log_dir}')
+        damping = {f: float(design_damping(design_name)) for f in FINGERS}
+        if calibrate:
+            damping = calibrate_live(probe, procs, gripper, calibrate_client, loops, log_dir)
         time.sleep(1.0)
         sent = time.monotonic()
         for pub in setpoints.values():
@@ -201,18 +247,58 @@ def live(design_name: str, seed: int, domain: int, log_dir: Path,
         stop_processes(procs, timeout=20.0)
         for log in logs:
             log.close()
-    replayed = replay_live(design_name, seed, timing, sent, overrides, motor_lag, gain_scale)
+    replayed = replay_live(design_name, seed, timing, sent, overrides, motor_lag, gain_scale,
+                           damping if calibrate else {})
     return {f: (*figures(rows[:, 0] - sent, rows[:, 1 + k]),
                 float(loops.get(f, {}).get('motor_lag_estimate_s', math.nan)), replayed[f])
-            for k, f in enumerate(FINGERS)}
+            for k, f in enumerate(FINGERS)}, damping
+
+
+def design_damping(design_name: str) -> float:
+    """The design's nominal damping ratio (what an uncalibrated controller runs on)."""
+    return load_design(design_name).damping_ratio
+
+
+def calibrate_live(probe: LiveNode, procs: Dict[str, subprocess.Popen], gripper: List[str],
+                   client, loops: Dict[str, dict], log_dir: Path) -> Dict[str, float]:
+    """
+    Calibrate through the coordinator as an arm program does; stop it once tuned.
+
+    Waits for IDLE, calls ``calibrate``, then for both controllers to report on
+    /diagnostics the damping ratio the coordinator reports; then SIGINTs the coordinator
+    (its streamed references would override the setpoints).  Returns the ratios.
+    """
+    from std_srvs.srv import Trigger
+    if not probe.wait(lambda: bool(gripper) and gripper[-1] == 'IDLE', 60.0):
+        raise RuntimeError(f'the gripper never became IDLE; logs in {log_dir}')
+    future = client.call_async(Trigger.Request())
+    if not probe.wait(future.done, 60.0) or not future.result().success:
+        raise RuntimeError(f'calibrate failed: {future.result() if future.done() else "-"}')
+    print(f'    calibrate: {future.result().message}', file=sys.stderr)
+
+    def tuned() -> bool:
+        with probe.lock:
+            fitted = loops.get('coordinator', {})
+            return all(float(fitted.get(f'{f}_damping_ratio', 0.0)) > 0.0 and
+                       abs(float(loops.get(f, {}).get('model_damping_ratio', -1.0)) -
+                           float(fitted[f'{f}_damping_ratio'])) < 1e-9 for f in FINGERS)
+    if not probe.wait(tuned, 15.0):
+        raise RuntimeError(f'the controllers never reported the fitted damping ({loops}); '
+                           f'logs in {log_dir}')
+    with probe.lock:
+        damping = {f: float(loops['coordinator'][f'{f}_damping_ratio']) for f in FINGERS}
+    coordinator = procs.pop('coordinator')
+    coordinator.send_signal(signal.SIGINT)
+    coordinator.wait(timeout=20.0)
+    return damping
 
 
 def replay_live(design_name: str, seed: int, timing: Path, sent: float,
                 overrides: Dict[str, object], motor_lag: Optional[float],
-                gain_scale: float) -> Dict[str, float]:
+                gain_scale: float, damping: Dict[str, float]) -> Dict[str, float]:
     """The same fingers and controllers in-process on the live run's timing: settling, s."""
     log = read_timing_log(timing)
-    config = controller_config_from_values(load_design(design_name), load_pump(), overrides)
+    configs = finger_configs(design_name, overrides, damping)
     sent_at = sent - log.epoch   # the setpoint sent, in plant time (one monotonic clock)
     # Which sample each controller first planned on is not logged (DDS delivers the
     # setpoint a millisecond or two after it is sent, before or after the next sample, and
@@ -225,7 +311,7 @@ def replay_live(design_name: str, seed: int, timing: Path, sent: float,
     for k in range(first, min(first + 5, log.samples.size)):
         onset = float(log.samples[k])
         plant = twin_plant(design_name, seed, motor_lag, gain_scale)
-        controllers = {f: FingerController(config) for f in FINGERS}
+        controllers = {f: FingerController(configs[f]) for f in FINGERS}
         traces = replay(plant, controllers, log, [(0.0, 0.0), (onset, TARGET)],
                         onset + RECORD)
         for f, trace in traces.items():
@@ -253,6 +339,9 @@ def main() -> int:
     parser.add_argument('--command-delay', type=float, default=0.0, metavar='SECONDS',
                         help='in-process only: each command takes effect this long after its '
                         "sample (the live loop's latency, which sim_plant reports; default 0)")
+    parser.add_argument('--calibrate', action='store_true',
+                        help='calibrate through the coordinator first, step with controllers '
+                        'tuned on the damping it fitted (and in-process likewise)')
     parser.add_argument('--gain-scale', type=float, default=1.0, metavar='K',
                         help="both plants' fingers K times as strong as drawn (0.7: 30 %% weak; "
                         'the robustness sweep goes to 0.7-1.3)')
@@ -281,11 +370,21 @@ def main() -> int:
         for seed in range(1000, 1000 + args.seeds):
             sys.stderr.write(f'\r{done}/{total} {name} seed {seed}   ')
             sys.stderr.flush()
-            rows.append((name, seed,
-                         live(name, seed, args.domain, log_dir, overrides, args.motor_lag,
-                              args.gain_scale),
+            lv, live_damping = live(name, seed, args.domain, log_dir, overrides,
+                                    args.motor_lag, args.gain_scale, args.calibrate)
+            ip_damping = calibrated_in_process(name, seed, overrides, args.motor_lag,
+                                               args.gain_scale) if args.calibrate else {}
+            if args.calibrate:
+                print(f'    [{name} {seed}] damping fitted live ' + ', '.join(
+                    f'{f} {live_damping[f]:.3f}' for f in FINGERS) + '; in-process ' +
+                    ', '.join(f'{f} {ip_damping.get(f, math.nan):.3f}' for f in FINGERS) +
+                    '; truth ' + ', '.join(
+                        f'{f} {p.truth.damping_ratio:.3f}' for f, p in zip(
+                            FINGERS, twin_plant(name, seed, args.motor_lag,
+                                                args.gain_scale).fingers)), file=sys.stderr)
+            rows.append((name, seed, lv,
                          in_process(name, seed, overrides, args.motor_lag,
-                                    args.command_delay, args.gain_scale),
+                                    args.command_delay, args.gain_scale, ip_damping),
                          bounds(name, seed, args.gain_scale, args.motor_lag)))
             done += 1
     sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
@@ -294,7 +393,9 @@ def main() -> int:
           (f'; motors lagging {1e3 * args.motor_lag:.0f} ms' if args.motor_lag else '') +
           (f'; in-process commands {1e3 * args.command_delay:g} ms late'
            if args.command_delay else '') +
-          (f'; fingers x{args.gain_scale:g} as strong' if args.gain_scale != 1.0 else ''))
+          (f'; fingers x{args.gain_scale:g} as strong' if args.gain_scale != 1.0 else '') +
+          ('; controllers tuned on the damping the calibration fitted (live: the '
+           "coordinator's; in-process: the core coordinator's)" if args.calibrate else ''))
     print(f'{"design":<8} {"seed":>5} {"finger":<6} {"settling live [s]":>17} '
           f'{"replayed":>8} {"in-process":>10} {"live/in-proc":>12} {"bound [s]":>9} '
           f'{"live/bound":>10} '
