@@ -12,7 +12,10 @@ from spa_gripper.core.control.gains import LqiWeights
 from spa_gripper.core.control.time_optimal import PumpLimits, time_optimal_step
 from spa_gripper.core.control.trajectory import FingerReference, plan_move, ReferencePoint
 from spa_gripper.core.errors import ConfigError, InvalidReferenceError
+from spa_gripper.core.grasp.coordinator import Coordinator, CoordinatorConfig
+from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.sim.closed_loop import settling_time, simulate, step_metrics
+from spa_gripper.core.sim.grasp_trials import calibrate_free, coordinated_period
 from spa_gripper.core.sim.plant import GripperPlant
 
 
@@ -544,10 +547,48 @@ def test_a_retune_carries_every_field_it_does_not_build_from_the_config(designs,
     new = ctrl.retuned(ControllerConfig(d, pump, weights=LqiWeights(angle=0.02)))
     assert new.gains is not ctrl.gains
     for name, value in vars(ctrl).items():
-        if name in BUILT_FROM_CONFIG:
+        if name in BUILT_FROM_CONFIG or name == 'gain_estimate':
             continue
         assert getattr(new, name) is value, name
     assert new.estimator.x == ctrl.estimator.x and new.estimator.x is not ctrl.estimator.x
+    # The gain estimate is rebased on the new model, with all it has learnt.
+    learnt = ('ratio', 'initialised', 'model_angle', '_model_rate', '_cross', '_square')
+    assert [getattr(new.gain_estimate, n) for n in learnt] == \
+        [getattr(ctrl.gain_estimate, n) for n in learnt]
+
+
+def test_a_retune_on_a_measured_damping_runs_the_gain_estimate_on_it(designs, pump):
+    # Design 4, seed 1001's left finger (damping 0.503): calibrated through the coordinator,
+    # then retuned on the damping fitted there, it lands its 90 deg step as a fresh
+    # controller on that damping does (with the estimate's model left on the design's
+    # 0.6, it took 0.91 s instead of 0.75).
+    d = designs['design4']
+    settled = {}
+    for kind in ('retuned', 'fresh'):
+        plant = GripperPlant(d, pump, FINGERS, seed=1001)
+        controllers = {f: FingerController(ControllerConfig(d, pump)) for f in FINGERS}
+        coordinator = Coordinator(CoordinatorConfig(d, pump), 0.01)
+        t = calibrate_free(plant, coordinator, controllers)
+        for _ in range(100):
+            t = coordinated_period(plant, coordinator, controllers, t)
+        zeta = coordinator.damping_ratios['left']
+        assert zeta == pytest.approx(0.503, abs=0.01)
+        config = ControllerConfig(d, pump, model_damping_ratio=zeta)
+        ctrl = controllers['left'].retuned(config) if kind == 'retuned' else \
+            FingerController(config)
+        assert ctrl.gain_estimate._a != controllers['left'].gain_estimate._a
+        ctrl.set_setpoint(math.pi / 2, t)
+        start, samples = t, []
+        for _ in range(300):
+            m = plant.measure()[0]
+            plant.set_command('left', ctrl.step(m.theta, m.pressure, t))
+            samples.append((t - start, m.theta))
+            plant.advance(0.01)
+            t += 0.01
+        a = np.array(samples)
+        settled[kind] = settling_time(a[:, 0], a[:, 1], math.pi / 2)
+    assert settled['retuned'] == pytest.approx(settled['fresh'], abs=0.03), settled
+    assert settled['retuned'] < 0.8
 
 
 def test_a_finger_above_its_reference_at_zero_gauge_leaves_the_integrator(designs, pump):

@@ -122,6 +122,7 @@ class StaticGainEstimator:
         self._a = (float(phi[0, 0]), float(phi[0, 1]), float(phi[1, 0]), float(phi[1, 1]))
         self._g = (float(phi[0, 2]), float(phi[1, 2]))
         self._static_gain = model.static_gain
+        self._settings = (memory, min_angle, max_rate)
         self._forget = math.exp(-dt / memory)
         self._min_angle = min_angle
         self._max_step = max_rate * dt
@@ -135,6 +136,20 @@ class StaticGainEstimator:
     def restart(self) -> None:
         """Restart the model after a measurement outage (the ratio learnt is kept)."""
         self.initialised = False
+
+    def rebased(self, model: BendingModel, dt: float) -> 'StaticGainEstimator':
+        """
+        Return this estimate on another model or period, with everything it has learnt.
+
+        A controller retuned on a measured damping (or another rate) must run its model
+        on the new dynamics: carried over as it was, the old model's transients were read
+        as gain error and a Design 4 finger damped at 0.51 landed in 0.91 s instead of 0.75.
+        """
+        new = StaticGainEstimator(model, dt, *self._settings)
+        new._cross, new._square = self._cross, self._square
+        new.model_angle, new._model_rate = self.model_angle, self._model_rate
+        new.ratio, new.initialised = self.ratio, self.initialised
+        return new
 
     def advance(self, pressure: float) -> None:
         """Advance the model one period on ``pressure`` (Pa) without learning (a missed sample)."""

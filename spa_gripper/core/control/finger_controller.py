@@ -528,8 +528,11 @@ class FingerController:
         new.reach.forget()
         new.estimator.x = list(self.estimator.x)
         new.estimator.initialised = self.estimator.initialised
-        if config.motor_lag == self.config.motor_lag:
-            # A new motor_lag is a new prior (a re-identified motor): the estimate restarts.
+        # The gain estimate's model runs on the new dynamics (damping, period), learnt kept.
+        new.gain_estimate = self.gain_estimate.rebased(new.bending, config.dt)
+        if config.motor_lag == self.config.motor_lag and config.dt == self.config.dt:
+            # A new motor_lag is a new prior (a re-identified motor), a new period new
+            # windows: the estimate restarts.
             new.lag_estimate = self.lag_estimate
         if not config.gain_adaptation:
             # Back on the model: the filter's pressure (effective) becomes gauge again.
