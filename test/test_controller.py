@@ -559,9 +559,9 @@ def test_a_retune_carries_every_field_it_does_not_build_from_the_config(designs,
 
 def test_a_retune_on_a_measured_damping_runs_the_gain_estimate_on_it(designs, pump):
     # Design 4, seed 1001's left finger (damping 0.503): calibrated through the coordinator,
-    # then retuned on the damping fitted there, it lands its 90 deg step as a fresh
-    # controller on that damping does (with the estimate's model left on the design's
-    # 0.6, it took 0.91 s instead of 0.75).
+    # then retuned on the damping fitted there (calibrate_free does it, as the node does),
+    # it lands its 90 deg step as a fresh controller on that damping does (with the
+    # estimate's model left on the design's 0.6, it took 0.91 s instead of 0.75).
     d = designs['design4']
     settled = {}
     for kind in ('retuned', 'fresh'):
@@ -574,9 +574,9 @@ def test_a_retune_on_a_measured_damping_runs_the_gain_estimate_on_it(designs, pu
         zeta = coordinator.damping_ratios['left']
         assert zeta == pytest.approx(0.503, abs=0.01)
         config = ControllerConfig(d, pump, model_damping_ratio=zeta)
-        ctrl = controllers['left'].retuned(config) if kind == 'retuned' else \
-            FingerController(config)
-        assert ctrl.gain_estimate._a != controllers['left'].gain_estimate._a
+        ctrl = controllers['left'] if kind == 'retuned' else FingerController(config)
+        assert ctrl.config == config
+        assert ctrl.gain_estimate._a == FingerController(config).gain_estimate._a
         ctrl.set_setpoint(math.pi / 2, t)
         start, samples = t, []
         for _ in range(300):

@@ -55,8 +55,7 @@ from spa_gripper.core.control.finger_controller import (
 from spa_gripper.core.control.gain_cache import robust_check_cached
 from spa_gripper.core.control.robustness import (
     OnFailure, RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
-from spa_gripper.core.errors import (
-    ControllerDesignError, InvalidReferenceError, SpaGripperError)
+from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.grasp.supervision import CheckVerdict, LoopSupervisor, SampleAction
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
@@ -159,6 +158,7 @@ class ControllerNode(Node):
         self.create_subscription(String, 'state', self._on_state, LATCHED)
         # The coordinator's calibrated damping (0: none); what it replaced, to put back.
         self._calibrated_damping = 0.0
+        self._refused_damping = math.nan   # the last value refused (nan never equals)
         self._own_damping = self.values['model_damping_ratio']
         # A retune on it is built on this thread (a new gain design can take 2 s: importing
         # python-control, the robust check), then taken on the loop: (value, its future).
@@ -268,9 +268,11 @@ class ControllerNode(Node):
         """
         value = msg.data
         pending = self._tuning[0] if self._tuning is not None else None
-        if value == (self._calibrated_damping if pending is None else pending):
-            return
+        if value == (self._calibrated_damping if pending is None else pending) or \
+                value == self._refused_damping:
+            return   # a repeat, or one refused already (refused once, not every second)
         if not math.isfinite(value) or value < 0.0:
+            self._refused_damping = value
             self._reject('calibrated_damping_ratio', ValueError(f'{value!r} is not a ratio'))
             return
         own = self._own_damping if self._calibrated_damping or pending else \
@@ -280,6 +282,7 @@ class ControllerNode(Node):
             config = controller_config_from_values(
                 self.design, self.pump, dict(self.values, model_damping_ratio=float(target)))
         except ValueError as err:
+            self._refused_damping = value
             self._reject('calibrated_damping_ratio', err)
             return
         self._own_damping = own
@@ -292,7 +295,8 @@ class ControllerNode(Node):
         (value, future), self._tuning = self._tuning, None
         try:
             self._prebuilt = future.result()
-        except (ValueError, SpaGripperError) as err:
+        except Exception as err:  # noqa: B902 - a failed design refuses, the loop runs on
+            self._refused_damping = value
             self._reject('calibrated_damping_ratio', err)
             return
         target = self._prebuilt[0].config.model_damping_ratio
@@ -300,6 +304,7 @@ class ControllerNode(Node):
                                                 float(target))])[0]
         self._prebuilt = None
         if not result.successful:
+            self._refused_damping = value
             self._reject('calibrated_damping_ratio', ValueError(result.reason))
             return
         self._calibrated_damping = value

@@ -151,3 +151,36 @@ def test_a_parameter_refused_on_a_live_controller_leaves_its_law_as_it_was(gripp
     # The gripper stays ready through it, as the arm sees.
     time.sleep(0.5)
     assert arm.state() == 'IDLE'
+
+
+def test_the_coordinators_damping_retunes_a_live_controller_off_its_loop(gripper_with_arm):
+    from spa_gripper.nodes.common import LATCHED
+    from std_msgs.msg import Float64
+    gripper, arm = gripper_with_arm
+    coordinator = gripper.nodes['coordinator']
+    node = gripper.nodes['controller_left']
+    design_zeta = node.controller.bending.damping_ratio
+    with coordinator.changed:
+        coordinator.core.use_damping_ratios({'left': 0.55})
+    _wait(lambda: node.controller.bending.damping_ratio == 0.55, 5.0, 'the retune on 0.55')
+    assert node.get_parameter('model_damping_ratio').value == 0.55
+    assert gripper.nodes['controller_right'].controller.bending.damping_ratio == design_zeta
+    # A ratio the controller cannot take is refused once, however often it comes; the
+    # coordinator's repeats of 0.55 change nothing.
+    rejected = node.rejected
+    bad = arm.probe.node.create_publisher(Float64, '/spa_gripper/left/calibrated_damping_ratio',
+                                          LATCHED)   # as the coordinator's (its reader's QoS)
+    _wait(lambda: bad.get_subscription_count() >= 1, 10.0, 'the controller matched')
+    for _ in range(3):
+        bad.publish(Float64(data=0.05))
+        time.sleep(0.3)
+    _wait(lambda: node.rejected == rejected + 1, 2.0, 'the refusal of 0.05')
+    time.sleep(1.5)
+    assert node.rejected == rejected + 1
+    assert node.controller.bending.damping_ratio == 0.55
+    # The coordinator without one (0): the controller goes back to its own (the design's).
+    with coordinator.changed:
+        coordinator.core.use_damping_ratios({})
+    _wait(lambda: node.controller.bending.damping_ratio == design_zeta, 5.0, 'the way back')
+    assert node.get_parameter('model_damping_ratio').value == 0.0
+    assert arm.state() == 'IDLE'

@@ -182,6 +182,9 @@ def calibrate_free(plant: GripperPlant, coordinator: Coordinator,
     """
     Run the coordinator's calibration move on ``plant``'s free fingers, then let them open.
 
+    Then each controller in ``controllers`` is replaced by itself retuned on its finger's
+    fitted damping, as a controller node does on ``<finger>/calibrated_damping_ratio``.
+
     Returns
     -------
     float
@@ -200,6 +203,10 @@ def calibrate_free(plant: GripperPlant, coordinator: Coordinator,
             coordinator.calibrate(t)
             started = True
         elif started and coordinator.state != GripperState.CALIBRATING:
+            for f, zeta in coordinator.damping_ratios.items():
+                law = controllers[f]
+                if isinstance(law, FingerController):
+                    controllers[f] = law.retuned(replace(law.config, model_damping_ratio=zeta))
             return t
         t = coordinated_period(plant, coordinator, controllers, t)
     raise RuntimeError(f'calibration did not end within {timeout:g} s '
