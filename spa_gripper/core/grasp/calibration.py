@@ -242,7 +242,7 @@ def fit_damping(records: Dict[str, np.ndarray], model: BendingModel,
             # The run may start while the fingers still move (a calibration right after a
             # release), and its first samples are no rest: the fit takes both.
             fit = fit_any_start(run, model.omega_n)
-        except (IdentificationError, IndexError) as err:
+        except (IdentificationError, IndexError, ValueError, np.linalg.LinAlgError) as err:
             problems.append(f'{finger} damping not fitted ({err})')
             continue
         zeta, wn = fit.damping_ratio, fit.natural_frequency
@@ -370,7 +370,7 @@ class GainCalibration:
             future, self._fit = self._fit, None
             try:
                 fit = future.result()
-            except Exception as err:   # noqa: BLE001 (a thread's failure is a note, not a crash)
+            except Exception as err:  # noqa: B902 - a thread's failure is a note, not a crash
                 fit = DampingFit({}, f'damping fit failed ({type(err).__name__}: {err})')
             self.result = replace(self.result, damping_ratios=fit.damping_ratios,
                                   damping_note=fit.note)
