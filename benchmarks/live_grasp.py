@@ -60,6 +60,7 @@ class Arm(LiveNode):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.states: List = []
         self.objects: List = []
+        self.coordinator: List = []
         self.node.create_subscription(String, '/spa_gripper/state', self._on_state, latched)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
         self.clients = {n: self.node.create_client(Trigger, f'/spa_gripper/{n}')
@@ -86,6 +87,9 @@ class Arm(LiveNode):
             if s.name.startswith('sim_plant: object'):
                 with self.lock:
                     self.objects.append((now, {kv.key: kv.value for kv in s.values}))
+            elif s.name == 'coordinator':
+                with self.lock:
+                    self.coordinator.append((now, {kv.key: kv.value for kv in s.values}))
 
     def state(self) -> str:
         with self.lock:
@@ -101,12 +105,19 @@ class Arm(LiveNode):
 
     def object_report(self, since: float, timeout: float = 3.0) -> Optional[dict]:
         """Return the first object diagnostics report received after ``since``."""
+        return self._report(self.objects, since, timeout)
+
+    def coordinator_report(self, since: float, timeout: float = 3.0) -> Optional[dict]:
+        """Return the first coordinator diagnostics report received after ``since``."""
+        return self._report(self.coordinator, since, timeout)
+
+    def _report(self, reports: List, since: float, timeout: float) -> Optional[dict]:
         def found():
             with self.lock:
-                return [v for t, v in self.objects if t > since]
+                return [v for t, v in reports if t > since]
         self.wait(lambda: bool(found()), timeout)
-        reports = found()
-        return reports[0] if reports else None
+        after = found()
+        return after[0] if after else None
 
     def close(self) -> None:
         self.running = False
@@ -176,6 +187,17 @@ def run_trial(obj: str, seed: int, offset: float, domain: int, lift: float,
                 if report else (math.nan, math.nan)
             out['holding_forces'] = forces
             out['false_success'] = not min(forces) >= FALSE_SUCCESS_FORCE
+            # Detection delay per finger: the plant's true first touch to the coordinator
+            # declaring contact, both on the machine's monotonic clock (sim_plant converts
+            # its plant time; a catch-up between the two would shift it, rare when idle).
+            declared = arm.coordinator_report(t_hold)
+            if report and declared:
+                out['detection_delays'] = tuple(
+                    float(declared[f'{f}_contact_declared_time']) -
+                    float(report[f'{f}_contact_time'])
+                    if float(declared[f'{f}_contact_declared_time']) > 0.0 and
+                    float(report[f'{f}_contact_time']) > 0.0 else math.nan
+                    for f in ('left', 'right'))
             arm.call(arm.lift, arm.SetBool.Request(data=True))
             t_lift = time.monotonic()
             time.sleep(lift)
@@ -310,9 +332,10 @@ def main() -> int:
                   f'p95 {100 * np.percentile(errors, 95):.0f} % (fast simulation p95 '
                   f'{100 * np.percentile(fast_errors, 95):.0f} %); peak {peak:.2f} N '
                   f'(crush {OBJECTS[o].crush_force:g} N)')
-    print('  per object (live | fast simulation on the same trials): peak and settled = the '
-          'true force against the crush force (max), slide = object movement from HOLDING to '
-          'the end of the lift (max), time to HOLDING p50')
+    print('  per object (live | fast simulation on the same trials): detection = the true '
+          'first touch to the coordinator declaring contact, per finger (p50 / p95), peak and '
+          'settled = the true force against the crush force (max), slide = object movement '
+          'from HOLDING to the end of the lift (max), time to HOLDING p50')
     for o in names:
         rs = [r for r in results if r['object'] == o]
         fs = [f for r, f in zip(results, fast) if r['object'] == o]
@@ -327,7 +350,16 @@ def main() -> int:
                            default=math.nan)
         fast_slide = max(f.hold_slide for f in fs)
         fast_hold = np.median([f.time_to_holding for f in fs])
-        print(f'    {o:<11} peak {100 * live_peak / crush:3.0f} | {100 * fast_peak / crush:3.0f} '
+        live_delays = [d for r in rs for d in r.get('detection_delays', ()) if math.isfinite(d)]
+        fast_delays = [d for f in fs for d in f.detection_delays if math.isfinite(d)]
+
+        def p50_95(values) -> str:
+            if not values:
+                return '- / -'
+            return (f'{1e3 * np.percentile(values, 50):.0f} / '
+                    f'{1e3 * np.percentile(values, 95):.0f}')
+        print(f'    {o:<11} detection {p50_95(live_delays)} | {p50_95(fast_delays)} ms, '
+              f'peak {100 * live_peak / crush:3.0f} | {100 * fast_peak / crush:3.0f} '
               f'%, settled {100 * live_settled / crush:3.0f} | '
               f'{100 * fast_settled / crush:3.0f} %, slide {1e3 * live_slide:.2f} | '
               f'{1e3 * fast_slide:.2f} mm, HOLDING {live_hold:.2f} | {fast_hold:.2f} s; '

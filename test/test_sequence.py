@@ -36,10 +36,11 @@ def parts(designs, pump):
 def test_a_start_forgets_the_last_grasps_contacts(parts):
     config, watch, _, _, sequence = parts
     watch['left'].contact, watch['left'].contact_angle = True, 0.5
+    watch['left'].contact_declared = 1.25
     sequence.reached_goal = True
     sequence.start(math.radians(80.0), 1.5)
     assert not any(w.contact for w in watch.values())
-    assert watch['left'].contact_angle is None
+    assert watch['left'].contact_angle is None and watch['left'].contact_declared is None
     assert (sequence.close_target, sequence.force_target, sequence.reached_goal) == (
         pytest.approx(math.radians(80.0)), 1.5, False)
 

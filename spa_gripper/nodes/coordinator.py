@@ -431,6 +431,8 @@ class CoordinatorNode(Node):
         for f, w in c.watch.items():
             values[f'{f}_contact'] = w.contact
             values[f'{f}_contact_time'] = w.contact_time if w.contact_time is not None else -1.0
+            values[f'{f}_contact_declared_time'] = \
+                w.contact_declared if w.contact_declared is not None else -1.0
             values[f'{f}_contact_angle_rad'] = w.contact_angle if w.contact_angle else -1.0
             values[f'{f}_contact_force_n'] = c.contact_force(f)
             values[f'{f}_deficit_rad'] = c.detectors[f].deficit

@@ -58,6 +58,7 @@ class FingerWatch:
     # presses while the fingers open) until it falls below min_hold_force.
     releasing_contact: bool = False
     contact_time: Optional[float] = None
+    contact_declared: Optional[float] = None   # when the rules declared it (the loop's t), s
     contact_angle: Optional[float] = None
     contact_pressure: Optional[float] = None
     over_since: Optional[float] = None
@@ -180,6 +181,7 @@ class GraspSequence:
         for f, w in self.watch.items():
             w.contact = w.releasing_contact = False
             w.contact_time = w.contact_angle = w.contact_pressure = None
+            w.contact_declared = None
             self.detectors[f].reset_rules()
         self.hold_since = None
         self.weak_since = None
@@ -233,6 +235,7 @@ class GraspSequence:
         if verdict == Verdict.CONTACT:
             w.contact = True
             w.contact_time = det.contact_time
+            w.contact_declared = t
             w.contact_angle = det.contact_angle
             # Hold the static pressure of the contact angle: the finger rests against the
             # object without pushing (the pressure that moved it there was mostly

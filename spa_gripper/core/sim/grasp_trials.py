@@ -148,7 +148,8 @@ def run_grasp(design: ActuatorDesign, pump: SyringePump, obj: Optional[GraspObje
             hold.update(coordinator, plant, t)
             for i, f in enumerate(plant.names):
                 if declared[i] is None and coordinator.watch[f].contact:
-                    declared[i] = t
+                    # When the coordinator declared it (its node reports the same live).
+                    declared[i] = coordinator.watch[f].contact_declared
             if coordinator.state in (GripperState.NO_OBJECT, GripperState.FAULT) or \
                     (t - t0 > timeout and hold.t_hold == math.inf):
                 break
