@@ -69,6 +69,7 @@ class Emulator:
         self.reopen_at: Optional[float] = None
         self.injected = {'dropped': 0, 'corrupted': 0, 'garbage_bytes': 0, 'partial': 0,
                          'flooded': 0, 'closes': 0}
+        self.unwritten_bytes = 0   # what a full buffer refused (the host read too slowly)
 
     # -- the port ------------------------------------------------------------------------
     def open_port(self) -> None:
@@ -99,9 +100,10 @@ class Emulator:
         if self.master is None:
             return
         try:
-            os.write(self.master, data)
+            written = os.write(self.master, data)
         except (BlockingIOError, OSError):
-            pass
+            written = 0
+        self.unwritten_bytes += len(data) - written
 
     # -- faults --------------------------------------------------------------------------
     def command(self, line: str, now: float) -> Optional[str]:
@@ -161,6 +163,7 @@ class Emulator:
                 return json.dumps({'device': vars(self.device.counters),
                                    'status': vars(self.device.status()),
                                    'injected': self.injected,
+                                   'unwritten_bytes': self.unwritten_bytes,
                                    'speeds': self.device.applied_speeds(now),
                                    'link': str(self.link)})
             else:

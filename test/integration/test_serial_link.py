@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """sensor_driver over a real pty against device_emulator, with two controllers, and faults."""
 
+import copy
 import json
 import math
 import subprocess
@@ -42,13 +43,17 @@ class SerialGripper:
             self.stack.start(f'controller_{f}', 'controller', '-p', f'finger:={f}',
                              '-r', f'__node:=controller_{f}')
         self.probe = Probe(self.stack.domain_id)
-        self.joints = self.probe.record(JointState, f'{NS}/joint_states',
-                                        qos_profile_sensor_data,
+        # Best effort as published, but 5 s deep: with the sensor profile's 5 samples, a
+        # probe thread held up 50 ms (this test process's own scheduling) lost samples at
+        # its reader, and a gap in what it received was taken for the driver's.
+        deep = copy.copy(qos_profile_sensor_data)
+        deep.depth = 500
+        self.joints = self.probe.record(JointState, f'{NS}/joint_states', deep,
                                         lambda m: dict(zip(m.name, m.position)))
         # Each sample's stamp (the device's clock): gaps in it are frames not published,
         # whatever the probe's own scheduling does to the reception times.
         self.stamps = self.probe.record(
-            JointState, f'{NS}/joint_states', qos_profile_sensor_data,
+            JointState, f'{NS}/joint_states', deep,
             lambda m: m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
         self.diagnostics = self.probe.record(DiagnosticArray, '/diagnostics', 50)
         self.setpoints = {f: self.probe.publisher(Float64, f'{NS}/{f}/setpoint')
@@ -195,7 +200,11 @@ def test_garbage_partial_frames_and_a_flood_keep_valid_frames_flowing(rig):
     # run saw a 165 ms gap in the probe's reception times, which also move with the probe
     # thread's own scheduling (not found which it was; the stamps tell lost samples apart).
     stamps = rig.sample_stamps(t0)
-    assert np.max(np.diff(stamps)) < 0.1, 'a gap of more than 100 ms in joint_states'
+    gaps = np.diff(stamps)
+    worst = int(np.argmax(gaps))
+    assert gaps[worst] < 0.1, (
+        f'a gap of {1e3 * gaps[worst]:.0f} ms in joint_states, {stamps[worst] - stamps[0]:.2f} '
+        f's into the faults; emulator {rig.status()}')
     for f in FINGERS:
         rows = rig.angles(f, t0)
         assert np.all(np.abs(np.degrees(rows[:, 1]) - 45.0) < 3.0), f
