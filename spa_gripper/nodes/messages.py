@@ -242,10 +242,20 @@ def stamp_hardware_id(array: DiagnosticArray, namespace: str) -> DiagnosticArray
 
 def status(name: str, level: Any, message: str, values: Mapping[str, Any],
            hardware_id: str = '') -> DiagnosticStatus:
-    """Build one DiagnosticStatus with string key/values (floats to 6 significant digits)."""
+    """
+    Build one DiagnosticStatus with string key/values.
+
+    Floats go to 6 significant digits, except the instants (keys ending in ``_time``: the
+    machine's monotonic clock, hours of it): to 0.1 ms, so two of them can be subtracted.
+    """
     if isinstance(level, int):
         level = bytes([level])
     msg = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
-    msg.values = [KeyValue(key=k, value=(f'{v:.6g}' if isinstance(v, float) else str(v)))
-                  for k, v in values.items()]
+    msg.values = [KeyValue(key=k, value=_diagnostic_text(k, v)) for k, v in values.items()]
     return msg
+
+
+def _diagnostic_text(key: str, value: Any) -> str:
+    if not isinstance(value, float):
+        return str(value)
+    return f'{value:.4f}' if key.endswith('_time') else f'{value:.6g}'
