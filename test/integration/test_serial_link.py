@@ -344,8 +344,11 @@ def test_samples_buffered_while_the_driver_stalled_are_dropped(rig):
     # 0.5 s of samples were buffered: all but the last link timeout's (0.1 s) are dropped.
     dropped = int(after['stale_dropped']) - int(before['stale_dropped'])
     assert 30 <= dropped <= 50, (before['stale_dropped'], after['stale_dropped'])
+    # So the first 50 ms after it brings at most the last 0.1 s of the buffer (11 samples at
+    # 100 Hz, both ends in) and the 50 ms sampled meanwhile (6): 17.  (The bound was 15
+    # while the probe's 5-deep reader itself dropped some of the burst.)
     burst = [t for t in rig.joint_times(t_resume) if t < t_resume + 0.05]
-    assert len(burst) <= 15, len(burst)
+    assert len(burst) <= 17, len(burst)
     rig.probe.wait_running(rig.controller_states)
 
 
