@@ -129,6 +129,7 @@ def test_the_level_fit_is_not_fooled_by_a_wandering_pressure(designs):
     thetas, pressures = [], []
     while cal.level == 0:
         pressure = base * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.3 * t))
+        cal.record('left', t, theta, pressure)   # each sample, as Coordinator.measure does
         cal.step(t, t > 4.0, {'left': (theta, pressure)})
         if t > 4.6:
             thetas.append(theta)
@@ -306,6 +307,34 @@ def test_a_refused_calibration_fits_no_damping_and_keeps_the_last(designs, pump)
     assert not coordinator.calibration_result.accepted
     assert coordinator.calibration_result.damping_ratios == {}
     assert coordinator.damping_ratios == {'left': 0.55}
+
+
+def test_the_level_fit_runs_on_the_sample_stamps_through_a_stalled_loop(designs):
+    # A free linear finger held at one level, its samples delivered in a burst after the
+    # coordinator's loop was held up 0.3 s (the start-up gap): the level fit, which runs on
+    # the samples' stamps, still finds the gain (on the loop's clock it restarted at rest
+    # mid-level, on a wandering pressure, and a free finger's two levels came out 7 % apart).
+    d = designs['design1']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    cal = GainCalibration(CalibrationConfig(calibration_settle=0.6, calibration_window=1.0),
+                          model, ['left'])
+    k, dt, sub = 1.1 * model.static_gain, 0.01, 10
+    theta, rate, t, pending = 0.0, 0.0, 0.0, []
+    while cal.level == 0:
+        pressure = 8e3 * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.7 * t))
+        pending.append((t, theta, pressure))
+        if not 5.0 <= t < 5.3:   # the loop is held up: its samples wait, then come together
+            for sample in pending:
+                cal.record('left', *sample)
+            pending.clear()
+            cal.step(t, t > 4.0, {'left': (theta, pressure)})
+        for _ in range(sub):
+            acc = model.omega_n ** 2 * (k * pressure - theta) - \
+                2.0 * model.damping_ratio * model.omega_n * rate
+            rate += acc * dt / sub
+            theta += rate * dt / sub
+        t += dt
+    assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
 
 
 class _HeldFitter(Executor):

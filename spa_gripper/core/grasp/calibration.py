@@ -396,15 +396,23 @@ class GainCalibration:
 
     def record(self, finger: str, t: float, theta: float, pressure: float) -> None:
         """
-        Keep one sample for the damping fit: when it was taken (s, its own stamp), rad, Pa.
+        Take one sample: when it was taken (s, its own stamp), angle rad, gauge pressure Pa.
 
-        Every sample until the verdict, moves included (their transients carry the damping);
-        a sample not newer than the last is dropped.
+        It advances the level fit's model response and joins the damping fit's record
+        (every sample until the verdict, moves included: their transients carry the
+        damping); a sample not newer than the last is dropped.
         """
         record = self._records.get(finger)
-        if record is None or self.result is not None or len(record) >= MAX_RECORD_SAMPLES:
+        if record is None or self.result is not None:
             return
-        if not record or t > record[-1][0]:
+        if record and not t > record[-1][0]:
+            return
+        # The level fit's model response runs on the samples' own stamps too: on the loop's
+        # clock, a coordinator held up over MAX_RESPONSE_GAP (the start-up gap, right when
+        # calibrate_on_start runs) restarted it at rest mid-level and biased that level's
+        # gain (a free finger refused, its levels 7 % apart, in a fresh-clone CI run).
+        self._responses[finger].update(t, pressure)
+        if len(record) < MAX_RECORD_SAMPLES:
             record.append((t, theta, pressure))
 
     def check_free(self, finger: str, deficit: float, free_bending: float) -> Optional[str]:
@@ -439,8 +447,6 @@ class GainCalibration:
         """
         if self.result is not None:
             return CalibrationStep.DONE
-        for f in self.fingers:
-            self._responses[f].update(t, samples[f][1])
         if not at_level:
             self.arrived_at = None
             return CalibrationStep.WAIT
