@@ -116,6 +116,16 @@ def test_a_request_ends_the_calibration_without_gains(designs, pump):
     assert not any(d.calibrated for d in coordinator.detectors.values())
 
 
+def _free_finger(model, gain, theta, rate, pressure, dt, substeps):
+    """Advance a free linear finger of static gain ``gain`` one period; its (theta, rate)."""
+    for _ in range(substeps):
+        acc = model.omega_n ** 2 * (gain * pressure - theta) - \
+            2.0 * model.damping_ratio * model.omega_n * rate
+        rate += acc * dt / substeps
+        theta += rate * dt / substeps
+    return theta, rate
+
+
 def test_the_level_fit_is_not_fooled_by_a_wandering_pressure(designs):
     # A slow finger (Design 2) that obeys the bending model with gain k under a pressure
     # wandering +-25 % at 0.3 Hz: the fit of theta = k y finds k; the ratio of the means
@@ -134,11 +144,7 @@ def test_the_level_fit_is_not_fooled_by_a_wandering_pressure(designs):
         if t > 4.6:
             thetas.append(theta)
             pressures.append(pressure)
-        for _ in range(sub):
-            acc = model.omega_n ** 2 * (k * pressure - theta) - \
-                2.0 * model.damping_ratio * model.omega_n * rate
-            rate += acc * dt / sub
-            theta += rate * dt / sub
+        theta, rate = _free_finger(model, k, theta, rate, pressure, dt, sub)
         t += dt
     assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
     ratio = sum(thetas) / sum(pressures)
@@ -328,11 +334,7 @@ def test_the_level_fit_runs_on_the_sample_stamps_through_a_stalled_loop(designs)
                 cal.record('left', *sample)
             pending.clear()
             cal.step(t, t > 4.0, {'left': (theta, pressure)})
-        for _ in range(sub):
-            acc = model.omega_n ** 2 * (k * pressure - theta) - \
-                2.0 * model.damping_ratio * model.omega_n * rate
-            rate += acc * dt / sub
-            theta += rate * dt / sub
+        theta, rate = _free_finger(model, k, theta, rate, pressure, dt, sub)
         t += dt
     assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
 
