@@ -244,7 +244,7 @@ def test_a_silent_controller_keeps_it_starting(designs, pump):
 @pytest.mark.parametrize('when', [S.IDLE, S.HOLDING])
 def test_a_controller_that_stops_running_faults_within_its_grace(designs, pump, when):
     # Holding (an operation runs): within half a second.  At rest: after rest_grace (a spell
-    # that long harms nothing there); a crash (no pump command) faults as fast either way.
+    # that long harms nothing there), a state other than RUNNING and a silence alike.
     cfg = CoordinatorConfig(designs['design1'], pump)
     c = Coordinator(cfg)
     _feed(c, 0.0)
@@ -265,16 +265,25 @@ def test_a_controller_that_stops_running_faults_within_its_grace(designs, pump, 
         assert t - 0.01 <= 0.5
     else:
         assert cfg.rest_grace <= t - 0.01 <= cfg.rest_grace + 0.05
-    # A crash: no pump commands at all.
+    # A crash: no pump commands at all (or a publisher held up that long).
     c2 = Coordinator(cfg)
     _feed(c2, 0.0)
     c2.step(0.0)
+    if when == S.HOLDING:
+        c2.state = S.HOLDING
+        c2.sequence.held = {'left': 10e3, 'right': 10e3}
+        c2.sequence.weak_since = None
+        c2._check_hold = lambda t: None
     t = 0.01
-    while c2.state == S.IDLE and t < 2.0:
+    while c2.state == when and t < 3.0:
         _feed(c2, t, output=False)
         c2.step(t)
         t += DT
-    assert c2.state == S.FAULT and 'not responding' in c2.message and t <= 0.5
+    assert c2.state == S.FAULT and 'not responding' in c2.message
+    if when == S.HOLDING:
+        assert t - 0.01 <= 0.5
+    else:
+        assert cfg.rest_grace <= t - 0.01 <= cfg.rest_grace + 0.05
 
 
 def test_a_brief_state_change_is_tolerated(designs, pump):
@@ -360,23 +369,26 @@ def test_its_own_stall_is_not_blamed_on_the_controllers(designs, pump):
         _feed(c, k * DT)
         c.step(k * DT)
     assert c.state == S.IDLE
-    # A real outage after a stall is still caught, just after the recovery window.
-    c.step(1.2)
-    t = 1.2
-    while c.state == S.IDLE and t < 3.0:
+    # A real outage after a stall is still caught, just after the recovery window (at rest
+    # the controllers were silent longer than rest_grace when the late step came).
+    late = 0.79 + c.config.rest_grace + 0.1
+    c.step(late)
+    t = late
+    while c.state == S.IDLE and t < late + 1.0:
         t += DT
         c.step(t)
     assert c.state == S.FAULT and 'not responding' in c.message
-    assert t <= 1.2 + c.config.stall_recovery + DT
+    assert late + c.config.stall_recovery - DT <= t <= late + c.config.stall_recovery + DT
 
 
 def test_a_loop_that_is_always_late_still_judges(designs, pump):
-    # Every step 0.15 s late and the controllers silent: FAULT all the same.
+    # Every step 0.15 s late and the controllers silent: FAULT all the same (at rest after
+    # rest_grace, then at the next step that judges).
     c = Coordinator(CoordinatorConfig(designs['design1'], pump))
     _feed(c, 0.0)
     c.step(0.0)
     t = 0.0
-    while c.state == S.IDLE and t < 3.0:
+    while c.state == S.IDLE and t < 4.0:
         t += 0.15
         c.step(t)
-    assert c.state == S.FAULT and t <= 0.75
+    assert c.state == S.FAULT and t <= c.config.rest_grace + 0.35

@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Readiness: fresh measurements, running controllers, references heard (ROS-free)."""
 
+import pytest
+
 from spa_gripper.core.grasp.health import GripperHealth
 from spa_gripper.core.grasp.states import ControllerState
 
@@ -79,6 +81,29 @@ def test_at_rest_a_controller_spell_has_the_longer_rest_grace_but_a_crash_does_n
         assert problems == [f'left controller STALE for {t - 1.0:.2f} s']
         assert at_rest == ([] if t < 2.5 else problems)
     assert abs(health.grace_left(2.4, at_rest=True) - 0.1) < 1e-9
-    # Silent for longer than controller_timeout: not responding, at rest too.
-    assert health.controller_problems(2.8, tolerate_held=False, at_rest=True)[0].startswith(
-        'left controller not responding')
+
+
+def test_at_rest_a_silent_controller_has_the_rest_grace_and_a_request_waits_it_out():
+    # A publisher held up by a joining participant (Fast DDS's shared-memory port check
+    # under LOCALHOST) is silent as long as a crashed one: at rest neither faults before
+    # rest_grace; while an operation runs, after controller_timeout.
+    health = GripperHealth(('left', 'right'), STALE, GRACE, TIMEOUT, rest_grace=1.5)
+    for f in ('left', 'right'):
+        health.controller_report(f, ControllerState.RUNNING, 0.0)
+        health.controller_output(f, 1.0)
+        health.measured(f, 1.6)
+    health.controller_output('right', 1.6)
+    assert health.controller_problems(1.6, tolerate_held=False) == [
+        'left controller not responding: no pump command for 0.60 s']
+    assert health.controller_problems(1.6, tolerate_held=False, at_rest=True) == []
+    lasting, transient = health.readiness_problems(1.6, at_rest=True)
+    assert lasting == [] and transient == [
+        'left controller not responding: no pump command for 0.60 s']
+    assert health.grace_left(1.6, at_rest=True) == pytest.approx(0.9)
+    assert health.grace_left(1.6) == 0.0
+    # Past rest_grace it is a fault at rest too, and a request is refused.
+    health.measured('left', 2.6)
+    assert health.controller_problems(2.6, tolerate_held=False, at_rest=True) == [
+        'left controller not responding: no pump command for 1.60 s']
+    assert health.readiness_problems(2.6, at_rest=True)[0] == [
+        'left controller not responding: no pump command for 1.60 s']

@@ -305,22 +305,12 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         with arm.probe.lock:
             seen = [s for _, s in arm.states]
         assert seen[-2:] == ['STARTING', 'IDLE'], seen
-        # A controller that dies takes the gripper to FAULT within 0.5 s; the other
-        # controller then holds its pump at zero.
+        # A controller that dies while the fingers move takes the gripper to FAULT within
+        # 0.5 s; the other controller then holds its pump at zero.
         time.sleep(0.5)
-        wall_kill = time.time()
-        stack.kill('controller_left')
-        arm.probe.wait_for(lambda: arm.state() == 'FAULT', 2.0, 'state FAULT')
-        # When the coordinator decided (its log's wall-clock stamp), not when this probe
-        # got round to reading the state: the arm's own executor lag is not the gripper's.
-        # (The state is published before it is logged: wait for the line.)
-        pattern = (r'\[ERROR\] \[([\d.]+)\] \[spa_gripper.coordinator\]: state FAULT: '
-                   r'left controller not responding')
-        arm.probe.wait_for(lambda: re.search(pattern, stack.log('coordinator')), 2.0,
-                           "the coordinator's log to say FAULT")
-        found = re.search(pattern, stack.log('coordinator'))
-        delay = float(found.group(1)) - wall_kill
-        print(f'FAULT {delay:.3f} s after the kill')
+        pub.publish(Float64(data=1.2))
+        arm.probe.wait_for(lambda: arm.state() == 'MOVING', 5.0, 'state MOVING')
+        delay = _fault_delay_after_killing_the_left_controller(stack, arm, 0)
         assert 0.0 < delay <= 0.5, f'FAULT {delay:.3f} s after the kill'
         arm.probe.wait_for(lambda: arm.controller_states['right'][-1][1] == 'HELD_AT_ZERO',
                            2.0, 'the right controller to hold its pump at zero')
@@ -342,9 +332,34 @@ def test_not_ready_until_the_controllers_run_and_a_dead_controller_faults(tmp_pa
         assert reply.success, reply.message
         arm.probe.wait_for(lambda: arm.state() == 'IDLE', 5.0, 'state IDLE')
         arm.probe.wait_running(arm.controller_states, 5.0)
+        # At rest a silence is a FAULT only after rest_grace (1.5 s: a publisher held up by
+        # a joining participant is as silent as a dead one, and nothing moves meanwhile).
+        time.sleep(0.5)
+        delay = _fault_delay_after_killing_the_left_controller(stack, arm, 1)
+        assert 1.4 < delay <= 2.0, f'FAULT {delay:.3f} s after the kill at rest'
     finally:
         arm.close()
         stack.stop()
+
+
+def _fault_delay_after_killing_the_left_controller(stack: Stack, arm: Arm, seen: int) -> float:
+    """SIGKILL the left controller; return when the coordinator said FAULT after it, s.
+
+    When the coordinator decided (its log's wall-clock stamp), not when this probe got
+    round to reading the state: the arm's own executor lag is not the gripper's.  ``seen``
+    FAULT lines of this kind are in the log already.
+    """
+    wall_kill = time.time()
+    stack.kill('controller_left')
+    arm.probe.wait_for(lambda: arm.state() == 'FAULT', 4.0, 'state FAULT')
+    # (The state is published before it is logged: wait for the line.)
+    pattern = (r'\[ERROR\] \[([\d.]+)\] \[spa_gripper.coordinator\]: state FAULT: '
+               r'left controller not responding')
+    arm.probe.wait_for(lambda: len(re.findall(pattern, stack.log('coordinator'))) > seen,
+                       2.0, "the coordinator's log to say FAULT")
+    delay = float(re.findall(pattern, stack.log('coordinator'))[seen]) - wall_kill
+    print(f'FAULT {delay:.3f} s after the kill')
+    return delay
 
 
 def test_a_controller_frozen_while_releasing_leaves_the_next_grasp_alone(tmp_path):

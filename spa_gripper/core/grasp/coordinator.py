@@ -12,7 +12,7 @@ and watches the fingers and their controllers:
   fingers are measured; until then ``command``, ``grasp`` and ``release`` are
   refused with what it waits for.  Afterwards a controller that stops running
   (its state is not RUNNING for ``controller_grace``, or no pump command for
-  ``controller_timeout``) is a FAULT.
+  ``controller_timeout``; both for ``rest_grace`` at rest) is a FAULT.
 * **Synchronization.** The common reference runs on its own clock, which
   slows (and stops) when a free finger lags it by more than
   ``sync_lag_start`` (all of ``sync_lag_stop``), so a slow finger is waited for
@@ -269,13 +269,13 @@ class CoordinatorConfig:
     limit_confirm: float = field(default=0.1, metadata=param(
         'A pressure above the safe pressure this long gives FAULT.', 's', 0.01, 10.0))
     controller_timeout: float = field(default=0.4, metadata=param(
-        'No pump command from a controller this long: it is not running (FAULT).', 's',
-        0.05, 10.0))
+        'No pump command from a controller this long while an operation runs: it is not '
+        'running (FAULT); at rest the longer of this and rest_grace.', 's', 0.05, 10.0))
     controller_grace: float = field(default=0.4, metadata=param(
         'A controller state other than RUNNING is tolerated this long.', 's', 0.01, 10.0))
     rest_grace: float = field(default=1.5, metadata=param(
-        'At rest (no operation running) a controller state other than RUNNING, or a '
-        'measurement gap, is tolerated this long.', 's', 0.01, 10.0))
+        'At rest (no operation running) a controller state other than RUNNING, a '
+        "controller's silence or a measurement gap is tolerated this long.", 's', 0.01, 10.0))
     stall_gap: float = field(default=0.1, metadata=param(
         'A loop step this late means the coordinator itself was held up.', 's', 0.01, 10.0))
     stall_recovery: float = field(default=0.1, metadata=param(

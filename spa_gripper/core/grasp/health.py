@@ -49,8 +49,10 @@ class GripperHealth:
         A controller with no pump command for this long is not responding, s.
     rest_grace : float, optional
         The grace while the gripper is at rest (no operation running: nothing moves, the
-        pumps hold), s; default ``controller_grace``.  A crash (no pump command) counts
-        after ``controller_timeout`` either way.
+        pumps hold), s; default ``controller_grace``.  At rest it covers a controller's
+        silence too: no pump command counts after ``controller_timeout`` while an operation
+        runs, after the longer of the two at rest (a publisher held up by a joining
+        participant looks like a crash until it speaks again).
 
     """
 
@@ -98,6 +100,11 @@ class GripperHealth:
         """Return the grace in force: ``rest_grace`` at rest, else ``controller_grace``, s."""
         return self.rest_grace if at_rest else self.controller_grace
 
+    def silence_limit(self, at_rest: bool) -> float:
+        """Return how long a controller may send no pump command before it is a fault, s."""
+        return max(self.controller_timeout, self.rest_grace) if at_rest \
+            else self.controller_timeout
+
     def controller_problems(self, t: float, tolerate_held: bool, immediate: bool = False,
                             at_rest: bool = False) -> List[str]:
         """
@@ -105,13 +112,14 @@ class GripperHealth:
 
         ``tolerate_held`` accepts HELD_AT_ZERO (the gripper is in FAULT or STOPPED);
         ``immediate`` ignores the grace (a request, not a running operation); ``at_rest``
-        takes ``rest_grace`` for a controller's state.
+        takes ``rest_grace`` for a controller's state and its silence.
         """
         grace = self.grace(at_rest)
+        limit = self.controller_timeout if immediate else self.silence_limit(at_rest)
         out = []
         for f, h in self.fingers.items():
             silent = t - h.output_stamp
-            if silent > self.controller_timeout:
+            if silent > limit:
                 out.append(f'{f} controller not responding: no pump command '
                            + ('seen yet' if math.isinf(silent) else f'for {silent:.2f} s'))
                 continue
@@ -146,9 +154,12 @@ class GripperHealth:
         """Return how long the present short spells may still last before they count, s."""
         grace = self.grace(at_rest)
         left = 0.0
+        limit = self.silence_limit(at_rest)
         for h in self.fingers.values():
             if t - h.stamp > self.stale_timeout:
                 left = max(left, h.stamp + self.stale_timeout + grace - t)
+            if t - h.output_stamp > self.controller_timeout:
+                left = max(left, h.output_stamp + limit - t)
             ok = h.controller is not None and (
                 h.controller.controlling or h.controller == ControllerState.HELD_AT_ZERO)
             if not ok:
