@@ -59,6 +59,7 @@ from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.grasp.supervision import CheckVerdict, LoopSupervisor, SampleAction
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
+from spa_gripper.core.model.units import python_control
 from spa_gripper.core.parameters import NodeParameters
 from spa_gripper.nodes.common import (
     DEFAULT_NAMESPACE, handle_help, LATCHED, RELIABLE, run, STATE_REPEAT_PERIOD,
@@ -164,6 +165,7 @@ class ControllerNode(Node):
         # python-control, the robust check), then taken on the loop: (value, its future).
         self._tuner = ThreadPoolExecutor(max_workers=1, thread_name_prefix='tuner')
         self._tuning: Optional[Tuple[float, Future]] = None
+        self._warmed_up = False   # python-control loaded for a retune (see _on_state)
         self.create_subscription(Float64, f'{self.finger}/calibrated_damping_ratio',
                                  self._on_calibrated_damping, LATCHED)
         self.add_on_set_parameters_callback(
@@ -337,6 +339,11 @@ class ControllerNode(Node):
         except ValueError as err:
             self._reject('state', err)
             return
+        if gripper == GripperState.CALIBRATING and not self._warmed_up:
+            # A calibration ends in a retune on its damping: load python-control now (about
+            # 2 s, the most of a new design), on the tuner thread while the fingers move.
+            self._warmed_up = True
+            self._tuner.submit(python_control)
         stopped = gripper.pumps_stopped
         if stopped and not self.pumps_stopped:
             self.get_logger().warning(f'coordinator state {msg.data}: pump command zero')
