@@ -53,6 +53,7 @@ from spa_gripper.core.control.finger_controller import (
     controller_config_from_values, CONTROLLER_NODE_PARAMETERS, CONTROLLER_PARAMETERS,
     ControllerConfig, FingerController)
 from spa_gripper.core.control.gain_cache import robust_check_cached
+from spa_gripper.core.control.retune import CalibratedDamping
 from spa_gripper.core.control.robustness import (
     OnFailure, RobustCheck, ROBUSTNESS_PARAMETERS, RobustnessWeight, weight_from_parameters)
 from spa_gripper.core.errors import ControllerDesignError, InvalidReferenceError
@@ -157,14 +158,12 @@ class ControllerNode(Node):
                                  self._on_reference, RELIABLE)
         self.pumps_stopped = False
         self.create_subscription(String, 'state', self._on_state, LATCHED)
-        # The coordinator's calibrated damping (0: none); what it replaced, to put back.
-        self._calibrated_damping = 0.0
-        self._refused_damping = math.nan   # the last value refused (nan never equals)
-        self._own_damping = self.values['model_damping_ratio']
+        # The coordinator's calibrated damping (0: none), and the node's own to put back.
+        self._damping = CalibratedDamping(self.values['model_damping_ratio'])
         # A retune on it is built on this thread (a new gain design can take 2 s: importing
-        # python-control, the robust check), then taken on the loop: (value, its future).
+        # python-control, the robust check), then taken on the loop: its future.
         self._tuner = ThreadPoolExecutor(max_workers=1, thread_name_prefix='tuner')
-        self._tuning: Optional[Tuple[float, Future]] = None
+        self._tuning: Optional[Future] = None
         self._warmed_up = False   # python-control loaded for a retune (see _on_state)
         self.create_subscription(Float64, f'{self.finger}/calibrated_damping_ratio',
                                  self._on_calibrated_damping, LATCHED)
@@ -268,37 +267,30 @@ class ControllerNode(Node):
         The new design is built on the tuner thread; :meth:`_take_tuning` takes it on the
         loop once it is ready, so the loop never waits for it.
         """
-        value = msg.data
-        pending = self._tuning[0] if self._tuning is not None else None
-        if value == (self._calibrated_damping if pending is None else pending) or \
-                value == self._refused_damping:
-            return   # a repeat, or one refused already (refused once, not every second)
-        if not math.isfinite(value) or value < 0.0:
-            self._refused_damping = value
-            self._reject('calibrated_damping_ratio', ValueError(f'{value!r} is not a ratio'))
-            return
-        own = self._own_damping if self._calibrated_damping or pending else \
-            self.values['model_damping_ratio']
-        target = value if value > 0.0 else own
+        if self._tuning is not None:
+            return   # one retune at a time; the coordinator repeats its value every second
         try:
+            target = self._damping.offer(msg.data, self.values['model_damping_ratio'])
+            if target is None:
+                return   # in force already, or refused once (not every second)
             config = controller_config_from_values(
                 self.design, self.pump, dict(self.values, model_damping_ratio=float(target)))
         except ValueError as err:
-            self._refused_damping = value
+            if self._damping.pending is not None:
+                self._damping.refuse()
             self._reject('calibrated_damping_ratio', err)
             return
-        self._own_damping = own
-        self._tuning = (value, self._tuner.submit(self._design, config))
+        self._tuning = self._tuner.submit(self._design, config)
 
     def _take_tuning(self) -> None:
         """Take a retune the tuner thread has built: set model_damping_ratio (validated)."""
-        if self._tuning is None or not self._tuning[1].done():
+        if self._tuning is None or not self._tuning.done():
             return
-        (value, future), self._tuning = self._tuning, None
+        future, self._tuning = self._tuning, None
         try:
             self._prebuilt = future.result()
         except Exception as err:  # noqa: B902 - a failed design refuses, the loop runs on
-            self._refused_damping = value
+            self._damping.refuse()
             self._reject('calibrated_damping_ratio', err)
             return
         target = self._prebuilt[0].config.model_damping_ratio
@@ -306,10 +298,10 @@ class ControllerNode(Node):
                                                 float(target))])[0]
         self._prebuilt = None
         if not result.successful:
-            self._refused_damping = value
+            self._damping.refuse()
             self._reject('calibrated_damping_ratio', ValueError(result.reason))
             return
-        self._calibrated_damping = value
+        value = self._damping.took()
         self.get_logger().info(
             f'model_damping_ratio {target:g} (' + ("the coordinator's calibration" if value
                                                    else 'the coordinator has none') + ')')

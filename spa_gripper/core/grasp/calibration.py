@@ -288,13 +288,8 @@ class _UnitResponse:
             # The first sample, or after a gap: start at rest at this pressure.
             self.y, self.rate = pressure, 0.0
         else:
-            steps = max(1, int(math.ceil((t - self.stamp) / RESPONSE_SUBSTEP)))
-            dt = (t - self.stamp) / steps
-            for _ in range(steps):   # semi-implicit Euler: stable, no energy drift
-                acc = m.omega_n ** 2 * (pressure - self.y) - \
-                    2.0 * m.damping_ratio * m.omega_n * self.rate
-                self.rate += acc * dt
-                self.y += self.rate * dt
+            self.y, self.rate = m.advance_response(self.y, self.rate, pressure,
+                                                   t - self.stamp, RESPONSE_SUBSTEP)
         self.stamp = t
 
 

@@ -172,15 +172,9 @@ class ContactDetector:
         if self.stamp is not None and t > self.stamp + PREDICTION_RESTART:
             self.stamp = None   # nothing known of the gap: start again from the finger
         if self.stamp is not None and t > self.stamp:
-            dt = t - self.stamp
-            steps = max(1, math.ceil(dt / PREDICTION_STEP - 1e-6))
-            h = dt / steps
-            m = self.model
-            for _ in range(steps):
-                acc = m.omega_n ** 2 * (self.static_gain * pressure - self.predicted) - \
-                    2.0 * m.damping_ratio * m.omega_n * self.predicted_rate
-                self.predicted_rate += acc * h
-                self.predicted += self.predicted_rate * h
+            self.predicted, self.predicted_rate = self.model.advance_response(
+                self.predicted, self.predicted_rate, self.static_gain * pressure,
+                t - self.stamp, PREDICTION_STEP)
         elif self.stamp is None:
             self.predicted = theta
             self.predicted_rate = 0.0

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Optional, TYPE_CHECKING
+from typing import Optional, Tuple, TYPE_CHECKING
 
 import numpy as np
 from spa_gripper.core.errors import ModelParameterError, UnitsError
@@ -294,3 +294,35 @@ class BendingModel:
     def pressure_for_angle(self, angle: float) -> float:
         """Return the static gauge pressure that holds ``angle`` (rad), Pa."""
         return angle / self.static_gain
+
+    def advance_response(self, value: float, rate: float, target: float, duration: float,
+                         max_step: float) -> Tuple[float, float]:
+        """
+        Advance ``y'' + 2 zeta wn y' + wn^2 y = wn^2 target`` over ``duration``.
+
+        Semi-implicit (symplectic) Euler in equal steps of at most ``max_step`` (stable
+        and without energy drift well below ``1 / omega_n``), ``target`` held throughout.
+        ``y`` is in any unit (rad for a bending angle driven by ``static_gain P``).
+
+        Parameters
+        ----------
+        value, rate : float
+            ``y`` and ``y'`` at the start (unit, unit/s).
+        target : float
+            The static equivalent of the input, the unit of ``y``.
+        duration, max_step : float
+            How long, and the longest Euler step, s.
+
+        Returns
+        -------
+        (float, float)
+            ``y`` and ``y'`` at the end.
+
+        """
+        steps = max(1, math.ceil(duration / max_step - 1e-6))
+        h = duration / steps
+        wn2, damping = self.omega_n ** 2, 2.0 * self.damping_ratio * self.omega_n
+        for _ in range(steps):
+            rate += (wn2 * (target - value) - damping * rate) * h
+            value += rate * h
+        return value, rate
