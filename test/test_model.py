@@ -166,3 +166,18 @@ def test_models_are_frozen(designs, pump):
         designs['design1'].length = 1.0
     with pytest.raises(dataclasses.FrozenInstanceError):
         pump.stroke = 1.0
+
+
+def test_advance_response_follows_the_analytic_step_response():
+    # y'' + 2 zeta wn y' + wn^2 y = wn^2 u, a unit step from rest.
+    model = BendingModel(omega_n=2.0, damping_ratio=0.6, static_gain=3e-5)
+    wd = 2.0 * math.sqrt(1.0 - 0.6 ** 2)
+    y, rate, t = 0.0, 0.0, 0.0
+    for _ in range(150):   # 10 ms samples split into 1 ms steps
+        y, rate = model.advance_response(y, rate, 1.0, 0.01, 0.001)
+        t += 0.01
+        exact = 1.0 - math.exp(-1.2 * t) * (math.cos(wd * t) + 0.6 / math.sqrt(0.64) *
+                                             math.sin(wd * t))
+        assert abs(y - exact) < 2e-3
+    # One call over the whole interval splits it the same way.
+    assert model.advance_response(0.0, 0.0, 1.0, 1.5, 0.001)[0] == pytest.approx(y, abs=1e-9)
