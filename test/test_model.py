@@ -176,8 +176,8 @@ def test_advance_response_follows_the_analytic_step_response():
     for _ in range(150):   # 10 ms samples split into 1 ms steps
         y, rate = model.advance_response(y, rate, 1.0, 0.01, 0.001)
         t += 0.01
-        exact = 1.0 - math.exp(-1.2 * t) * (math.cos(wd * t) + 0.6 / math.sqrt(0.64) *
-                                             math.sin(wd * t))
+        envelope = math.exp(-1.2 * t)
+        exact = 1.0 - envelope * (math.cos(wd * t) + 0.6 / 0.8 * math.sin(wd * t))
         assert abs(y - exact) < 2e-3
     # One call over the whole interval splits it the same way.
     assert model.advance_response(0.0, 0.0, 1.0, 1.5, 0.001)[0] == pytest.approx(y, abs=1e-9)
