@@ -26,7 +26,8 @@ With ``--calibrate`` the coordinator runs too, until the arm program has called 
 ``calibrate`` service and both controllers report (``model_damping_ratio`` on /diagnostics)
 the damping ratio the coordinator fitted and published; the coordinator is then stopped and
 the step goes to the controllers as above.  The in-process twin calibrates the same
-fingers through the core coordinator and steps with controllers tuned on its fit.
+fingers through the core coordinator, and the controllers that made that calibration, retuned
+on its fit as the nodes are, make the step on the same plant.
 
 With ``--gain-scale 0.7`` both plants' fingers are 30 % weaker than drawn (with ``--motor-lag
 0.04``, the robustness sweep's weak fingers: the moves planned for the model's gain are
@@ -42,6 +43,7 @@ Usage: python benchmarks/live_step.py [--seeds 2] [--designs design1,design4]
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
@@ -107,32 +109,53 @@ def finger_configs(design_name: str, overrides: Dict[str, object],
         for f in FINGERS}
 
 
+@dataclass
+class CalibratedTwin:
+    """The in-process gripper after the core coordinator's calibration, as the live one."""
+
+    plant: GripperPlant
+    controllers: Dict[str, FingerController]   # retuned on the fitted damping
+    damping: Dict[str, float]
+    idle: float                                # when the gripper was IDLE again, s
+
+
 def calibrated_in_process(design_name: str, seed: int, overrides: Dict[str, object],
-                          motor_lag: Optional[float], gain_scale: float) -> Dict[str, float]:
-    """The core coordinator's calibration of the seed's fingers: each one's fitted damping."""
+                          motor_lag: Optional[float], gain_scale: float) -> CalibratedTwin:
+    """Calibrate the seed's fingers through the core coordinator, as live before the step."""
     plant = twin_plant(design_name, seed, motor_lag, gain_scale)
     config = controller_config_from_values(plant.design, plant.pump, overrides)
     coordinator = Coordinator(CoordinatorConfig(plant.design, plant.pump),
                               plant.sensors.model.sample_period)
-    calibrate_free(plant, coordinator, {f: FingerController(config) for f in FINGERS})
-    return dict(coordinator.damping_ratios)
+    controllers = {f: FingerController(config) for f in FINGERS}
+    idle = calibrate_free(plant, coordinator, controllers)
+    return CalibratedTwin(plant, controllers, dict(coordinator.damping_ratios), idle)
 
 
 def in_process(design_name: str, seed: int, overrides: Dict[str, object],
                motor_lag: Optional[float], command_delay: float = 0.0,
-               gain_scale: float = 1.0, damping: Optional[Dict[str, float]] = None
+               gain_scale: float = 1.0, calibrated: Optional[CalibratedTwin] = None
                ) -> Dict[str, Tuple[float, float, float]]:
-    """The same two fingers and controllers in the core simulation (commands late by a delay)."""
-    plant = twin_plant(design_name, seed, motor_lag, gain_scale)
-    configs = finger_configs(design_name, overrides, damping or {})
-    controllers = {f: FingerController(configs[f]) for f in FINGERS}
+    """
+    The same two fingers and controllers in the core simulation (commands late by a delay).
+
+    ``calibrated``: the step runs on its plant and its controllers, the ones that made the
+    calibration and were retuned on its damping (what they learnt meanwhile kept), 0.5 s
+    after it ended; otherwise on a fresh plant and fresh controllers.
+    """
+    if calibrated is None:
+        plant = twin_plant(design_name, seed, motor_lag, gain_scale)
+        configs = finger_configs(design_name, overrides, {})
+        controllers = {f: FingerController(configs[f]) for f in FINGERS}
+    else:
+        plant, controllers = calibrated.plant, calibrated.controllers
+    start = plant.time + 0.5
     traces = simulate(plant, controllers, 0.5 + RECORD,
-                      lambda t: 0.0 if t < 0.5 else TARGET, command_delay)
+                      lambda t: 0.0 if t < start else TARGET, command_delay)
     out = {}
     for f, trace in traces.items():
         # From the measured angle, as the live figures are (joint_states).
-        after = trace.time >= 0.5
-        out[f] = (*figures(trace.time[after] - 0.5, trace.theta_measured[after]),
+        after = trace.time >= start
+        out[f] = (*figures(trace.time[after] - start, trace.theta_measured[after]),
                   controllers[f].lag_estimate.lag)
     return out
 
@@ -372,8 +395,9 @@ def main() -> int:
             sys.stderr.flush()
             lv, live_damping = live(name, seed, args.domain, log_dir, overrides,
                                     args.motor_lag, args.gain_scale, args.calibrate)
-            ip_damping = calibrated_in_process(name, seed, overrides, args.motor_lag,
-                                               args.gain_scale) if args.calibrate else {}
+            twin = calibrated_in_process(name, seed, overrides, args.motor_lag,
+                                         args.gain_scale) if args.calibrate else None
+            ip_damping = twin.damping if twin is not None else {}
             if args.calibrate:
                 print(f'    [{name} {seed}] damping fitted live ' + ', '.join(
                     f'{f} {live_damping[f]:.3f}' for f in FINGERS) + '; in-process ' +
@@ -384,7 +408,7 @@ def main() -> int:
                                                 args.gain_scale).fingers)), file=sys.stderr)
             rows.append((name, seed, lv,
                          in_process(name, seed, overrides, args.motor_lag,
-                                    args.command_delay, args.gain_scale, ip_damping),
+                                    args.command_delay, args.gain_scale, twin),
                          bounds(name, seed, args.gain_scale, args.motor_lag)))
             done += 1
     sys.stderr.write(f'\r{total}/{total} done{" " * 20}\n')
