@@ -8,7 +8,8 @@ DDS domain of its own, with an observer subscribed before any process starts: th
 ``state``, each ``controller_state`` and ``joint_states``.  From the first IDLE it watches
 ``--watch`` seconds, then stops the stack and reads sim_plant's own sample schedule (its
 ``timing_log``).  Reported per start and in total: STALE spells of either controller after
-IDLE (when, how long), the largest gap between two ``joint_states`` the observer received
+IDLE (when, how long), a FAULT of the public state after IDLE (the promise an arm program
+reads), the largest gap between two ``joint_states`` the observer received
 and between two samples sim_plant took, both after IDLE.  A gap in sim_plant's schedule is a
 stall of the plant process; one seen only at the observer is the transport.  With ``--arm``
 an arm program joins the moment IDLE is heard, as a new process (a DDS participant of its
@@ -168,6 +169,9 @@ def one_start(domain: int, watch: float, logs: Path, k: int,
     out['idle'] = idle
     out['stale'] = {f: stale_spells(observer.controller[f], idle, until) for f in FINGERS}
     out['observer_gap'] = largest_gap(np.array(observer.samples), idle, until)
+    with observer.lock:   # what an arm program sees: did the gripper go to FAULT after IDLE
+        out['fault'] = next((t - idle for t, s in observer.state
+                             if idle < t <= until and s.startswith('FAULT')), None)
     try:
         log = read_timing_log(timing)
         out['plant_gap'] = largest_gap(log.epoch + log.samples, idle, min(until, end))
@@ -231,6 +235,10 @@ def main() -> int:
     print(f'starts whose sim_plant schedule has a gap > 50 ms anywhere (from its first sample; '
           f'capped at its 100 ms catch-up): {int(np.sum(stalls > 0.05))} of {stalls.size}, '
           f'largest {1e3 * np.nanmax(stalls):.1f} ms')
+    faults = [r['fault'] for r in results if r.get('fault') is not None]
+    print(f'starts whose public state went to FAULT after IDLE: {len(faults)} of {len(results)}'
+          + (f' (at {", ".join(f"{t:.2f}" for t in faults)} s after IDLE)' if faults else '')
+          + ' (target 0)')
     print(f'starts with a STALE spell after IDLE (or never ready): {affected} of {len(results)}'
           f' (target 0); largest gap after IDLE, observer p50 {1e3 * np.nanmedian(seen):.1f} '
           f'max {1e3 * np.nanmax(seen):.1f} ms, plant p50 {1e3 * np.nanmedian(gaps):.1f} max '
