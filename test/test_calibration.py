@@ -339,6 +339,28 @@ def test_the_level_fit_runs_on_the_sample_stamps_through_a_stalled_loop(designs)
     assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
 
 
+@pytest.mark.parametrize('lost', [(4.9, 5.02), (4.9, 5.05), (4.5, 4.7)])
+def test_the_level_fit_integrates_through_lost_samples(designs, lost):
+    # Samples missing for 0.12-0.2 s mid-level (a plant held up at start-up, the frames of
+    # a pulled cable): the model response carries on across the gap.  Restarted at rest
+    # there (the finger still moving), the level's gain came out 6-14 % off, and a fresh-
+    # clone CI run's calibrate_on_start refused a free finger (levels 11 % apart).
+    d = designs['design1']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    cal = GainCalibration(CalibrationConfig(calibration_settle=0.6, calibration_window=1.0),
+                          model, ['left'])
+    k, dt, sub = 1.1 * model.static_gain, 0.01, 10
+    theta, rate, t = 0.0, 0.0, 0.0
+    while cal.level == 0:
+        pressure = 8e3 * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.7 * t))
+        if not lost[0] <= t < lost[1]:
+            cal.record('left', t, theta, pressure)
+            cal.step(t, t > 4.0, {'left': (theta, pressure)})
+        theta, rate = _free_finger(model, k, theta, rate, pressure, dt, sub)
+        t += dt
+    assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
+
+
 class _HeldFitter(Executor):
     """A fitter whose jobs run only when the test lets them."""
 

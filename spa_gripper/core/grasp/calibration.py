@@ -53,8 +53,12 @@ from spa_gripper.core.identification.records import StepExperiment
 from spa_gripper.core.model.finger import BendingModel
 from spa_gripper.core.parameters import check_fields, param
 
-MAX_RESPONSE_GAP = 0.1
-"""s: a longer gap between samples restarts the model response at rest."""
+MAX_RESPONSE_GAP = 0.5
+"""s: a longer gap between samples restarts the model response at rest; a shorter one (lost
+samples, a plant held up) is integrated through on the pressure after it.  Restarting at
+0.1 s biased a level's gain 6-14 % when 0.12-0.2 s of samples went missing mid-level (the
+finger still moving); integrated through, under 0.5 %.  As the contact detector's
+``PREDICTION_RESTART``."""
 
 RESPONSE_SUBSTEP = 0.002
 """s: integration step of the model response."""
@@ -403,7 +407,7 @@ class GainCalibration:
         if record and not t > record[-1][0]:
             return
         # The level fit's model response runs on the samples' own stamps too: on the loop's
-        # clock, a coordinator held up over MAX_RESPONSE_GAP (the start-up gap, right when
+        # clock, a coordinator held up over 0.1 s (the start-up gap, right when
         # calibrate_on_start runs) restarted it at rest mid-level and biased that level's
         # gain (a free finger refused, its levels 7 % apart, in a fresh-clone CI run).
         self._responses[finger].update(t, pressure)
