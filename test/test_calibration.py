@@ -315,11 +315,14 @@ def test_a_refused_calibration_fits_no_damping_and_keeps_the_last(designs, pump)
     assert coordinator.damping_ratios == {'left': 0.55}
 
 
-def test_the_level_fit_runs_on_the_sample_stamps_through_a_stalled_loop(designs):
-    # A free linear finger held at one level, its samples delivered in a burst after the
-    # coordinator's loop was held up 0.3 s (the start-up gap): the level fit, which runs on
-    # the samples' stamps, still finds the gain (on the loop's clock it restarted at rest
-    # mid-level, on a wandering pressure, and a free finger's two levels came out 7 % apart).
+def _first_level_gain(designs, held_back, lost=(math.inf, math.inf)):
+    """
+    A free linear finger (gain 1.1 x the model's) held at the first level under a wandering
+    pressure; return that level's fitted gain over the true one.
+
+    Samples taken in ``[held_back)`` wait and then come together (the coordinator's loop held
+    up); samples in ``[lost)`` never come.
+    """
     d = designs['design1']
     model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
     cal = GainCalibration(CalibrationConfig(calibration_settle=0.6, calibration_window=1.0),
@@ -328,15 +331,24 @@ def test_the_level_fit_runs_on_the_sample_stamps_through_a_stalled_loop(designs)
     theta, rate, t, pending = 0.0, 0.0, 0.0, []
     while cal.level == 0:
         pressure = 8e3 * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.7 * t))
-        pending.append((t, theta, pressure))
-        if not 5.0 <= t < 5.3:   # the loop is held up: its samples wait, then come together
+        if not lost[0] <= t < lost[1]:
+            pending.append((t, theta, pressure))
+        if pending and not held_back[0] <= t < held_back[1]:
             for sample in pending:
                 cal.record('left', *sample)
             pending.clear()
             cal.step(t, t > 4.0, {'left': (theta, pressure)})
         theta, rate = _free_finger(model, k, theta, rate, pressure, dt, sub)
         t += dt
-    assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
+    return cal._sums['left'][0].gain() / k
+
+
+def test_the_level_fit_runs_on_the_sample_stamps_through_a_stalled_loop(designs):
+    # A free linear finger held at one level, its samples delivered in a burst after the
+    # coordinator's loop was held up 0.3 s (the start-up gap): the level fit, which runs on
+    # the samples' stamps, still finds the gain (on the loop's clock it restarted at rest
+    # mid-level, on a wandering pressure, and a free finger's two levels came out 7 % apart).
+    assert _first_level_gain(designs, held_back=(5.0, 5.3)) == pytest.approx(1.0, rel=0.01)
 
 
 @pytest.mark.parametrize('lost', [(4.9, 5.02), (4.9, 5.05), (4.5, 4.7)])
@@ -345,20 +357,8 @@ def test_the_level_fit_integrates_through_lost_samples(designs, lost):
     # a pulled cable): the model response carries on across the gap.  Restarted at rest
     # there (the finger still moving), the level's gain came out 6-14 % off, and a fresh-
     # clone CI run's calibrate_on_start refused a free finger (levels 11 % apart).
-    d = designs['design1']
-    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
-    cal = GainCalibration(CalibrationConfig(calibration_settle=0.6, calibration_window=1.0),
-                          model, ['left'])
-    k, dt, sub = 1.1 * model.static_gain, 0.01, 10
-    theta, rate, t = 0.0, 0.0, 0.0
-    while cal.level == 0:
-        pressure = 8e3 * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.7 * t))
-        if not lost[0] <= t < lost[1]:
-            cal.record('left', t, theta, pressure)
-            cal.step(t, t > 4.0, {'left': (theta, pressure)})
-        theta, rate = _free_finger(model, k, theta, rate, pressure, dt, sub)
-        t += dt
-    assert cal._sums['left'][0].gain() == pytest.approx(k, rel=0.01)
+    assert _first_level_gain(designs, held_back=(math.inf, math.inf), lost=lost) == \
+        pytest.approx(1.0, rel=0.01)
 
 
 class _HeldFitter(Executor):

@@ -241,6 +241,14 @@ def test_a_silent_controller_keeps_it_starting(designs, pump):
     assert c.state == S.STARTING and 'pump commands' in c.message
 
 
+def _as_holding(c):
+    """Put ``c`` in HOLDING as after a grasp (the fingers' state is irrelevant here)."""
+    c.state = S.HOLDING
+    c.sequence.held = {'left': 10e3, 'right': 10e3}
+    c.sequence.weak_since = None
+    c._check_hold = lambda t: None
+
+
 @pytest.mark.parametrize('when', [S.IDLE, S.HOLDING])
 def test_a_controller_that_stops_running_faults_within_its_grace(designs, pump, when):
     # Holding (an operation runs): within half a second.  At rest: after rest_grace (a spell
@@ -250,10 +258,7 @@ def test_a_controller_that_stops_running_faults_within_its_grace(designs, pump, 
     _feed(c, 0.0)
     c.step(0.0)
     if when == S.HOLDING:
-        c.state = S.HOLDING           # as after a grasp (the fingers' state is irrelevant here)
-        c.sequence.held = {'left': 10e3, 'right': 10e3}
-        c.sequence.weak_since = None
-        c._check_hold = lambda t: None
+        _as_holding(c)
     t = 0.01
     # Left goes STALE; right is fine.
     while c.state == when and t < 3.0:
@@ -270,10 +275,7 @@ def test_a_controller_that_stops_running_faults_within_its_grace(designs, pump, 
     _feed(c2, 0.0)
     c2.step(0.0)
     if when == S.HOLDING:
-        c2.state = S.HOLDING
-        c2.sequence.held = {'left': 10e3, 'right': 10e3}
-        c2.sequence.weak_since = None
-        c2._check_hold = lambda t: None
+        _as_holding(c2)
     t = 0.01
     while c2.state == when and t < 3.0:
         _feed(c2, t, output=False)
