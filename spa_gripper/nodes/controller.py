@@ -94,6 +94,10 @@ TOPICS = [
 ]
 
 
+WARM_UP_AFTER_START = 5.0
+"""s: a calibration this long after the node started loads python-control ahead of its retune."""
+
+
 def _stale_window(values: dict) -> float:
     """Return how long without a measurement is stale: ``stale_periods`` control periods, s."""
     return values['stale_periods'] / values['control_rate']
@@ -165,6 +169,7 @@ class ControllerNode(Node):
         self._tuner = ThreadPoolExecutor(max_workers=1, thread_name_prefix='tuner')
         self._tuning: Optional[Future] = None
         self._warmed_up = False   # python-control loaded for a retune (see _on_state)
+        self._started = time.monotonic()
         self.create_subscription(Float64, f'{self.finger}/calibrated_damping_ratio',
                                  self._on_calibrated_damping, LATCHED)
         self.add_on_set_parameters_callback(
@@ -331,9 +336,11 @@ class ControllerNode(Node):
         except ValueError as err:
             self._reject('state', err)
             return
-        if gripper == GripperState.CALIBRATING and not self._warmed_up:
+        if gripper == GripperState.CALIBRATING and not self._warmed_up and \
+                time.monotonic() - self._started > WARM_UP_AFTER_START:
             # A calibration ends in a retune on its damping: load python-control now (about
             # 2 s, the most of a new design), on the tuner thread while the fingers move.
+            # Not in a calibrate_on_start right after start-up (a busy machine then).
             self._warmed_up = True
             self._tuner.submit(python_control)
         stopped = gripper.pumps_stopped
