@@ -140,7 +140,7 @@ def test_the_level_fit_is_not_fooled_by_a_wandering_pressure(designs):
     while cal.level == 0:
         pressure = base * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.3 * t))
         cal.record('left', t, theta, pressure)   # each sample, as Coordinator.measure does
-        cal.step(t, t > 4.0, {'left': (theta, pressure)})
+        cal.step(t > 4.0)
         if t > 4.6:
             thetas.append(theta)
             pressures.append(pressure)
@@ -337,7 +337,7 @@ def _first_level_gain(designs, held_back, lost=(math.inf, math.inf)):
             for sample in pending:
                 cal.record('left', *sample)
             pending.clear()
-            cal.step(t, t > 4.0, {'left': (theta, pressure)})
+            cal.step(t > 4.0)
         theta, rate = _free_finger(model, k, theta, rate, pressure, dt, sub)
         t += dt
     return cal._sums['left'][0].gain() / k
@@ -359,6 +359,60 @@ def test_the_level_fit_integrates_through_lost_samples(designs, lost):
     # clone CI run's calibrate_on_start refused a free finger (levels 11 % apart).
     assert _first_level_gain(designs, held_back=(math.inf, math.inf), lost=lost) == \
         pytest.approx(1.0, rel=0.01)
+
+
+def _held_level(designs, stall):
+    """
+    A free finger at the first level whose samples stop for ``stall`` s (its plant held up)
+    right after it arrived, while the loop goes on asking; return the level's sums.
+    """
+    d = designs['design1']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    cal = GainCalibration(CalibrationConfig(calibration_settle=0.6, calibration_window=1.0),
+                          model, ['left'])
+    k, dt, sub = 1.1 * model.static_gain, 0.01, 10
+    theta, rate, stamp, ticks = 0.0, 0.0, 0.0, 0
+    while cal.level == 0:
+        pressure = 8e3 * (1.0 + 0.25 * math.sin(2.0 * math.pi * 0.7 * stamp))
+        cal.record('left', stamp, theta, pressure)
+        for _ in range(int(round(stall / dt)) if ticks == 400 else 1):
+            cal.step(ticks >= 400)      # at the level from the 400th period on
+            ticks += 1
+        theta, rate = _free_finger(model, k, theta, rate, pressure, dt, sub)
+        stamp += dt
+    return cal._sums['left'][0], k
+
+
+def test_a_level_settles_and_averages_on_the_samples_clock(designs):
+    # The plant held up 0.5 s right at the level's start (the loop asked 50 times meanwhile,
+    # no sample came): the settle and the window still span 0.6 s and 1 s of the finger's
+    # own time, every sample in the window counting once.
+    level, k = _held_level(designs, stall=0.5)
+    arrival = 400 * 0.01     # the newest sample when the loop saw the level
+    assert level.first_stamp == pytest.approx(arrival + 0.6, abs=0.011)
+    assert level.last_stamp - level.first_stamp == pytest.approx(1.0, abs=0.011)
+    assert 99 <= level.count <= 101
+    assert level.gain() == pytest.approx(k, rel=0.01)
+
+
+def test_a_finger_that_leaves_the_level_starts_it_again(designs):
+    d = designs['design1']
+    model = BendingModel(d.identified_natural_frequency, d.damping_ratio, d.static_gain)
+    cal = GainCalibration(CalibrationConfig(calibration_settle=0.2, calibration_window=0.5),
+                          model, ['left'])
+    gain = model.static_gain
+    for i in range(200):
+        stamp = 0.01 * i
+        # At the level from sample 10; pushed off it at sample 50 (inside the window), back
+        # at 60: the window counts from the second arrival only.
+        theta = 0.3 if 50 <= i < 60 else 0.2
+        cal.record('left', stamp, theta, theta / gain)
+        cal.step(i >= 10 and not 50 <= i < 60)
+        if cal.level:
+            break
+    level = cal._sums['left'][0]
+    assert level.first_stamp == pytest.approx(0.59 + 0.2, abs=0.011)
+    assert cal.level == 1
 
 
 class _HeldFitter(Executor):

@@ -352,6 +352,8 @@ class CoordinatorNode(Node):
             return
         self._saved_result = result
         log = self.get_logger()
+        if result.detail:
+            log.info(f'calibration levels: {result.detail}')
         if not result.accepted:
             log.warning(self.core.message)
             return

@@ -114,7 +114,8 @@ class CalibrationConfig:
         'Second level of the calibration move (above calibration_low_angle).', 'rad',
         math.radians(4.0), math.radians(120.0)))
     calibration_settle: float = field(default=0.6, metadata=param(
-        'Time at a level before its samples count.', 's', 0.05, 10.0))
+        "Time at a level before its samples count (on the samples' stamps).", 's', 0.05,
+        10.0))
     calibration_window: float = field(default=1.0, metadata=param(
         "Time a level's angle and pressure are averaged over.", 's', 0.02, 10.0))
     calibration_linearity: float = field(default=0.06, metadata=param(
@@ -168,12 +169,16 @@ class CalibrationResult:
         Each finger's gain at each level, rad/Pa.
     refusal : str
         Why the gains were not taken ('' when they were).
+    detail : str
+        What each finger's level windows saw: samples, their stretch of stamps, the
+        largest gap between them, the angle's range (for the log).
 
     """
 
     gains: Dict[str, float]
     level_gains: Dict[str, Tuple[float, ...]]
     refusal: str = ''
+    detail: str = ''
     damping_ratios: Dict[str, float] = field(default_factory=dict)
     damping_note: str = ''
 
@@ -304,17 +309,36 @@ class _Level:
     theta_y: float = 0.0    # rad Pa
     y_y: float = 0.0        # Pa^2
     count: int = 0
+    # What the window saw (for the verdict's detail): sample stamps s, angles rad.
+    first_stamp: float = math.nan
+    last_stamp: float = math.nan
+    largest_gap: float = 0.0
+    theta_low: float = math.inf
+    theta_high: float = -math.inf
 
-    def add(self, theta: float, y: float) -> None:
+    def add(self, theta: float, y: float, stamp: float) -> None:
         self.theta_y += theta * y
         self.y_y += y * y
         self.count += 1
+        if self.count == 1:
+            self.first_stamp = stamp
+        else:
+            self.largest_gap = max(self.largest_gap, stamp - self.last_stamp)
+        self.last_stamp = stamp
+        self.theta_low, self.theta_high = min(self.theta_low, theta), max(self.theta_high, theta)
 
     def gain(self) -> float:
         """Return the least-squares static gain of these samples, rad/Pa (nan without any)."""
         if self.count < 2 or not self.y_y > 0.0:
             return math.nan
         return self.theta_y / self.y_y
+
+    def describe(self) -> str:
+        """One line: the gain, the samples, the stretch of stamps and the angle's range."""
+        return (f'{self.gain() * 1e6:.2f} urad/Pa from {self.count} samples over '
+                f'{self.last_stamp - self.first_stamp:.2f} s (largest gap '
+                f'{self.largest_gap:.3f} s), angle {math.degrees(self.theta_low):.2f}-'
+                f'{math.degrees(self.theta_high):.2f} deg')
 
 
 class GainCalibration:
@@ -343,9 +367,13 @@ class GainCalibration:
         self.fingers = tuple(fingers)
         self.fitter = fitter
         self.level = 0
-        self.arrived_at: Optional[float] = None
+        # The current level's window per finger, (from, until) on its samples' stamps (s):
+        # settle and window are the plant's time, so a plant or a loop held up (start-up)
+        # does not shorten the settle.  None until the fingers are at the level.
+        self._windows: Optional[Dict[str, Tuple[float, float]]] = None
         self._sums = {f: [_Level() for _ in config.levels] for f in self.fingers}
         self._responses = {f: _UnitResponse(model) for f in self.fingers}
+        self._newest: Dict[str, float] = {}     # each finger's newest sample stamp, s
         # Every sample of the run (stamp, angle, pressure) per finger, for the damping fit.
         self._records: Dict[str, List[Tuple[float, float, float]]] = {
             f: [] for f in self.fingers}
@@ -404,13 +432,19 @@ class GainCalibration:
         record = self._records.get(finger)
         if record is None or self.result is not None:
             return
-        if record and not t > record[-1][0]:
+        if not t > self._newest.get(finger, -math.inf):
             return
+        self._newest[finger] = t
         # The level fit's model response runs on the samples' own stamps too: on the loop's
         # clock, a coordinator held up over 0.1 s (the start-up gap, right when
         # calibrate_on_start runs) restarted it at rest mid-level and biased that level's
         # gain (a free finger refused, its levels 7 % apart, in a fresh-clone CI run).
-        self._responses[finger].update(t, pressure)
+        response = self._responses[finger]
+        response.update(t, pressure)
+        if self._windows is not None:
+            start, end = self._windows[finger]
+            if start <= t < end:
+                self._sums[finger][self.level].add(theta, response.y, t)
         if len(record) < MAX_RECORD_SAMPLES:
             record.append((t, theta, pressure))
 
@@ -429,39 +463,36 @@ class GainCalibration:
                     'something is between the fingers')
         return None
 
-    def step(self, t: float, at_level: bool,
-             samples: Dict[str, Tuple[float, float]]) -> CalibrationStep:
+    def step(self, at_level: bool) -> CalibrationStep:
         """
-        Take one period's measurements and say what comes next.
+        Say what comes next, once a period.
 
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        at_level : bool
-            Whether the move to :attr:`target` is over and both fingers are there.
-        samples : dict
-            Each finger's (angle rad, gauge pressure Pa) now.
-
+        ``at_level``: whether the move to :attr:`target` is over and both fingers are
+        there.  From then on, each finger's samples stamped from ``calibration_settle`` to
+        ``calibration_settle + calibration_window`` after its newest one count for the
+        level (:meth:`record`); the level is over when both have a sample past that.  A
+        finger that leaves the level meanwhile starts it again.
         """
         if self.result is not None:
             return CalibrationStep.DONE
-        if not at_level:
-            self.arrived_at = None
-            return CalibrationStep.WAIT
-        if self.arrived_at is None:
-            self.arrived_at = t
-        since = t - self.arrived_at
         cfg = self.config
-        if since < cfg.calibration_settle:
+        if not at_level:
+            if self._windows is not None:
+                self._windows = None
+                for f in self.fingers:
+                    self._sums[f][self.level] = _Level()
             return CalibrationStep.WAIT
-        for f in self.fingers:
-            self._sums[f][self.level].add(samples[f][0], self._responses[f].y)
-        if since < cfg.calibration_settle + cfg.calibration_window:
+        if self._windows is None:
+            if len(self._newest) < len(self.fingers):
+                return CalibrationStep.WAIT   # a finger not measured yet
+            self._windows = {f: (self._newest[f] + cfg.calibration_settle,
+                                 self._newest[f] + cfg.calibration_settle +
+                                 cfg.calibration_window) for f in self.fingers}
+        if any(self._newest[f] < end for f, (_, end) in self._windows.items()):
             return CalibrationStep.WAIT
+        self._windows = None
         if self.level + 1 < len(cfg.levels):
             self.level += 1
-            self.arrived_at = None
             return CalibrationStep.NEXT_LEVEL
         self.result = self._verdict()
         if self.result.accepted and cfg.calibration_fit_damping:
@@ -507,7 +538,10 @@ class GainCalibration:
                                 f'{100 * off:+.0f} % off the design (limit '
                                 f'{100 * cfg.calibration_gain_range:.0f} %)')
         gains = {f: 0.5 * sum(level_gains[f]) for f in self.fingers}
-        return CalibrationResult(gains, level_gains, '; '.join(problems))
+        detail = '; '.join(f'{f} at {math.degrees(level):.0f} deg: {acc.describe()}'
+                           for f in self.fingers
+                           for level, acc in zip(cfg.levels, self._sums[f]))
+        return CalibrationResult(gains, level_gains, '; '.join(problems), detail)
 
 
 def save_gains(path: str, design: str, gains: Dict[str, float],

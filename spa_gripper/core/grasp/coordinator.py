@@ -583,8 +583,7 @@ class Coordinator:
                     f'{math.degrees(cal.target):.0f} deg not reached '
                     f'({short or self._angles()}): something is between the fingers')
             else:
-                step = cal.step(t, finished and close,
-                                {f: (w.theta, w.pressure) for f, w in self.watch.items()})
+                step = cal.step(finished and close)
         if step == CalibrationStep.NEXT_LEVEL:
             motion.stop()   # from where the fingers are, not from the last plan's end
             self._plan(cal.target, cfg.move_rate_fraction, shaped=True)
