@@ -105,9 +105,9 @@ def test_a_long_sample_interval_is_integrated_in_steps_and_a_gap_restarts_it(des
     at_once.measure(0.0, 30e3, 5 * DT)
     assert at_once.free_bending == pytest.approx(stepwise.free_bending, rel=1e-9)
     assert at_once.predicted_rate == pytest.approx(stepwise.predicted_rate, rel=1e-9)
-    # Beyond PREDICTION_RESTART nothing is known of the gap: start again from the finger.
-    from spa_gripper.core.grasp.contact import PREDICTION_RESTART
-    at_once.measure(0.4, 30e3, 5 * DT + PREDICTION_RESTART + 0.1)
+    # Beyond RESPONSE_RESTART_GAP nothing is known of the gap: start again from the finger.
+    from spa_gripper.core.model.finger import RESPONSE_RESTART_GAP
+    at_once.measure(0.4, 30e3, 5 * DT + RESPONSE_RESTART_GAP + 0.1)
     assert at_once.free_bending == 0.4 and at_once.predicted_rate == 0.0
     assert at_once.deficit == 0.0
 

@@ -52,6 +52,7 @@ from spa_gripper.core.grasp.actions import (
 from spa_gripper.core.grasp.calibration import load_calibration, save_gains
 from spa_gripper.core.grasp.coordinator import (
     Coordinator, COORDINATOR_NODE_PARAMETERS, CoordinatorConfig)
+from spa_gripper.core.grasp.pairing import PairedSample, SamplePairing
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.presets import check_prefix, PRESET_PARAMETERS
@@ -60,7 +61,8 @@ from spa_gripper.nodes.common import (DEFAULT_NAMESPACE, handle_help, LATCHED, L
                                       RECENT, RELIABLE, run, WORKER_SWITCH_INTERVAL)
 from spa_gripper.nodes.messages import (
     gauge_pressure, goal_summary, GoalAction, joint_angles, joint_name, joint_state_message,
-    reference_message, stamp_hardware_id, state_from_message, state_message, status)
+    reference_message, stamp_hardware_id, stamp_seconds, state_from_message, state_message,
+    status)
 from spa_gripper.nodes.parameters import declare_node, design_and_pump_of, on_set_validator
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
@@ -170,7 +172,8 @@ class CoordinatorNode(Node):
             self.create_subscription(JointState, f'{f}/pump_command',
                                      lambda m, f=f: self._on_pump_command(f),
                                      qos_profile_sensor_data)
-        self.pressures = dict.fromkeys(FINGERS)
+        # Each angle with the pressure of its own sample (stamp), whichever topic is read first.
+        self.pairing = SamplePairing(FINGERS)
         self.create_timer(self.period, self._tick)
         self.create_timer(1.0, self._diagnostics)
         self._publish_state()
@@ -193,22 +196,23 @@ class CoordinatorNode(Node):
     # -- inputs --------------------------------------------------------------------------
     def _on_pressure(self, finger: str, msg: FluidPressure) -> None:
         try:
-            self.pressures[finger] = gauge_pressure(msg,
-                                                    self.core.config.pump.atmospheric_pressure)
+            pressure = gauge_pressure(msg, self.core.config.pump.atmospheric_pressure)
         except ValueError:
-            pass  # an invalid reading is no measurement; the controllers count them
+            return  # an invalid reading is no measurement; the controllers count them
+        self._measure(self.pairing.pressure(finger, pressure, stamp_seconds(msg)))
 
     def _on_joints(self, msg: JointState) -> None:
-        now = time.monotonic()
-        # When the sample was taken, on the source's clock (sim_plant: its plant time; the
-        # driver: the device's, aligned): the contact prediction runs on it (see
-        # Coordinator.measure).  Unstamped: the arrival.
-        stamp = msg.header.stamp
-        sampled = stamp.sec + stamp.nanosec * 1e-9 if (stamp.sec or stamp.nanosec) else None
+        sampled = stamp_seconds(msg)
         for f, theta in joint_angles(msg, FINGERS, self.prefix).items():
-            if math.isfinite(theta) and self.pressures[f] is not None:
-                with self.changed:
-                    self.core.measure(f, theta, self.pressures[f], now, sampled)
+            if math.isfinite(theta):
+                self._measure(self.pairing.angle(f, theta, sampled))
+
+    def _measure(self, samples: List[PairedSample]) -> None:
+        """Give the core each angle with the pressure of its own sample (SamplePairing)."""
+        now = time.monotonic()
+        for s in samples:
+            with self.changed:
+                self.core.measure(s.finger, s.theta, s.pressure, now, s.stamp)
 
     def _on_controller_state(self, finger: str, msg: String) -> None:
         try:
@@ -429,6 +433,10 @@ class CoordinatorNode(Node):
                   'measurements_fresh': c.measurements_fresh(time.monotonic()),
                   'sync_error_rad': c.sync_error,
                   'peak_sync_error_rad': c.peak_sync_error, 'rejected_commands': self.rejected,
+                  # Angles read before their own sample's pressure (waited for it), and
+                  # those whose pressure never came (lost, or a source stamping apart).
+                  'angles_waited_for_pressure': self.pairing.waited,
+                  'angles_without_own_pressure': self.pairing.unmatched,
                   'loop_stalls': c.stalls, 'longest_stall_s': c.longest_stall}
         for f, w in c.watch.items():
             values[f'{f}_contact'] = w.contact

@@ -85,6 +85,16 @@ def pump_command_from_message(msg: JointState, finger: str) -> Tuple[float, Opti
     return speed, (stamp if stamp > 0 else None)
 
 
+def stamp_seconds(msg: Any) -> Optional[float]:
+    """
+    Return when a stamped message's sample was taken, s on its source's clock (None: unstamped).
+
+    sim_plant stamps its plant time, the driver the device's clock aligned to ours.
+    """
+    stamp = msg.header.stamp
+    return stamp.sec + stamp.nanosec * 1e-9 if (stamp.sec or stamp.nanosec) else None
+
+
 def frame_id(finger: str, prefix: str = '') -> str:
     """Return the frame of ``finger``'s sensors."""
     return f'{prefix}{finger}_finger_link'

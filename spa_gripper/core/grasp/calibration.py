@@ -50,15 +50,8 @@ import numpy as np
 from spa_gripper.core.errors import IdentificationError
 from spa_gripper.core.identification.damping import fit_any_start
 from spa_gripper.core.identification.records import StepExperiment
-from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.model.finger import BendingModel, RESPONSE_RESTART_GAP
 from spa_gripper.core.parameters import check_fields, param
-
-MAX_RESPONSE_GAP = 0.5
-"""s: a longer gap between samples restarts the model response at rest; a shorter one (lost
-samples, a plant held up) is integrated through on the pressure after it.  Restarting at
-0.1 s biased a level's gain 6-14 % when 0.12-0.2 s of samples went missing mid-level (the
-finger still moving); integrated through, under 0.5 %.  As the contact detector's
-``PREDICTION_RESTART``."""
 
 RESPONSE_SUBSTEP = 0.002
 """s: integration step of the model response."""
@@ -293,7 +286,7 @@ class _UnitResponse:
 
     def update(self, t: float, pressure: float) -> None:
         m = self.model
-        if self.stamp is None or not 0.0 < t - self.stamp <= MAX_RESPONSE_GAP:
+        if self.stamp is None or not 0.0 < t - self.stamp <= RESPONSE_RESTART_GAP:
             # The first sample, or after a gap: start at rest at this pressure.
             self.y, self.rate = pressure, 0.0
         else:

@@ -53,14 +53,11 @@ import enum
 import math
 from typing import Optional, Tuple
 
-from spa_gripper.core.model.finger import BendingModel
+from spa_gripper.core.model.finger import BendingModel, RESPONSE_RESTART_GAP
 
 PREDICTION_STEP = 0.01
 """s: the longest Euler step of the free-bending prediction (a longer sample interval is
 split; semi-implicit Euler on the finger's model stays accurate well below 1 / omega_n)."""
-PREDICTION_RESTART = 0.5
-"""s: a gap between samples longer than this restarts the prediction at the measured angle
-(nothing is known of the pressure in between)."""
 
 
 class Verdict(enum.StrEnum):
@@ -166,10 +163,10 @@ class ContactDetector:
 
         Advances the free-bending model with the measured pressure (semi-implicit
         Euler over the sample interval, in steps of at most :data:`PREDICTION_STEP`; the
-        first sample, and the first after a gap longer than :data:`PREDICTION_RESTART`,
-        starts it at rest at the measured angle).  ``t`` is when the sample was taken.
+        first sample, and the first after a gap longer than ``RESPONSE_RESTART_GAP``
+        (:mod:`~spa_gripper.core.model.finger`), starts it at rest at the measured angle).  ``t`` is when the sample was taken.
         """
-        if self.stamp is not None and t > self.stamp + PREDICTION_RESTART:
+        if self.stamp is not None and t > self.stamp + RESPONSE_RESTART_GAP:
             self.stamp = None   # nothing known of the gap: start again from the finger
         if self.stamp is not None and t > self.stamp:
             self.predicted, self.predicted_rate = self.model.advance_response(

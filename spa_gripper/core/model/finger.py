@@ -86,6 +86,13 @@ def second_moment_for_frequency(omega_n: float, youngs_modulus: float,
 
 
 FINGERS = ('left', 'right')
+
+RESPONSE_RESTART_GAP = 0.5
+"""s: a gap between samples longer than this restarts a response driven by the measured
+pressure (:meth:`BendingModel.advance_response`: the contact detector's prediction, the
+calibration's level fit) from the measurement; a shorter one (lost samples, a plant held up)
+is integrated through on the pressure after it.  Restarted at 0.1 s, a level's gain came out
+6-14 % off when 0.12-0.2 s of samples went missing mid-level; integrated through, under 0.5 %."""
 """The gripper's fingers, in wire order."""
 
 
