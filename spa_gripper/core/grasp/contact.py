@@ -164,7 +164,8 @@ class ContactDetector:
         Advances the free-bending model with the measured pressure (semi-implicit
         Euler over the sample interval, in steps of at most :data:`PREDICTION_STEP`; the
         first sample, and the first after a gap longer than ``RESPONSE_RESTART_GAP``
-        (:mod:`~spa_gripper.core.model.finger`), starts it at rest at the measured angle).  ``t`` is when the sample was taken.
+        (:mod:`~spa_gripper.core.model.finger`), starts it at rest at the measured
+        angle).  ``t`` is when the sample was taken.
         """
         if self.stamp is not None and t > self.stamp + RESPONSE_RESTART_GAP:
             self.stamp = None   # nothing known of the gap: start again from the finger
