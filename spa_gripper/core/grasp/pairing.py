@@ -4,15 +4,18 @@
 Each finger's angle paired with the pressure of the same sample.
 
 The angle (``joint_states``) and the pressure (``<finger>/pressure``) of one sample
-travel on different topics and may be taken in either order.  Paired with whatever
-pressure came last, an angle under load (both waiting, the joint subscription read
-first) meets the previous sample's pressure: 10 ms late at 100 Hz, a bending
-prediction 0.4 deg behind the finger on a 0.7 rad/s approach (the contact threshold is
-3 deg plus a fraction of the prediction).  Here a stamped angle waits for the pressure of its own
-stamp; one whose pressure does not come (lost, or a source that stamps its two streams
-apart) goes out with the newest pressure not newer than it as soon as a newer sample
-of either shows that its own will not come, so the pairing is never more than one
-sample late.  An unstamped angle takes the newest pressure at once.
+travel on different topics and may be read in either order.  Paired with whatever
+pressure came last, an angle read before its own pressure meets the previous sample's:
+10 ms late at 100 Hz, a bending prediction 0.4 deg behind the finger on a 0.7 rad/s
+approach (the contact threshold is 3 deg plus a fraction of the prediction).  sim_plant
+and the driver publish the pressures first and the coordinator nearly always reads them
+first (live: 4 of about 3000 angles came first, at start-up; none beside two CPU hogs),
+but a source that publishes the angle first would be a sample late on every one.  Here
+a stamped angle waits for the pressure of its own stamp; one whose pressure does not come
+(lost, or a source that stamps its two streams apart) goes out with the newest pressure
+not newer than it as soon as a newer sample of either shows that its own will not come,
+so the pairing is never more than one sample late.  An unstamped angle takes the newest
+pressure at once.
 """
 
 from __future__ import annotations
