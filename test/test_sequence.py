@@ -86,3 +86,43 @@ def test_a_controller_short_of_its_target_is_named_with_the_angle_it_reaches(par
     assert unreachable_fingers(watch, health) == ''
     health.controller_report('right', ControllerState.TARGET_UNREACHABLE, 1.0)
     assert unreachable_fingers(watch, health) == 'right reaches 42.0 deg'
+
+
+def _touched(watch, sequence, force):
+    sequence.start(math.radians(80.0), force)
+    for f, angle in (('left', 0.40), ('right', 0.44)):
+        watch[f].contact, watch[f].contact_angle, watch[f].theta = True, angle, angle
+        watch[f].contact_pressure = 1.0e3
+
+
+def test_the_hold_moves_force_toward_the_side_the_object_drifts_to(parts):
+    config, watch, _, _, sequence = parts
+    gain = config.hold_balance_gain
+    _touched(watch, sequence, 1.3)
+    assert sequence.balanced_targets() == {'left': 1.3, 'right': 1.3}
+    # A squeeze that bends both alike is no drift.
+    watch['left'].theta, watch['right'].theta = 0.43, 0.47
+    assert sequence.balanced_targets() == {'left': pytest.approx(1.3),
+                                           'right': pytest.approx(1.3)}
+    # 1 mm toward the right finger (0.01 rad each way on a ~0.1 m finger): the right
+    # finger, which it presses, pushes back harder and the left one gives way.
+    watch['left'].theta, watch['right'].theta = 0.41, 0.43
+    targets = sequence.balanced_targets()
+    assert targets['right'] - 1.3 == pytest.approx(gain * 0.01)
+    assert 1.3 - targets['left'] == pytest.approx(gain * 0.01)
+    assert sequence.held['left'] is None   # only asked; _regulate_force holds them
+    sequence.holding(0.0)
+    assert sequence.held['right'] > sequence.held['left']
+
+
+def test_the_balance_is_bounded_and_spares_a_light_hold(parts):
+    config, watch, _, _, sequence = parts
+    _touched(watch, sequence, 1.3)
+    watch['left'].theta = 0.40 + 0.5      # far off: at most 30 % of the target moves
+    targets = sequence.balanced_targets()
+    assert targets == {'left': pytest.approx(0.7 * 1.3), 'right': pytest.approx(1.3 * 1.3)}
+    # A hold near min_hold_force moves nothing: the weaker finger would read as no hold.
+    light = 1.5 * config.min_hold_force
+    _touched(watch, sequence, light)
+    watch['left'].theta = 0.40 + 0.5
+    assert sequence.balanced_targets() == {'left': light, 'right': light}

@@ -147,6 +147,10 @@ class CoordinatorConfig:
         calibrate with a force gauge).
     min_hold_force : float
         Estimated contact force each finger must show before HOLDING, N.
+    hold_balance_gain : float
+        With a force target, force moved between the fingers per rad of the object's
+        sideways drift from where it was touched, N/rad (see
+        :meth:`~spa_gripper.core.grasp.sequence.GraspSequence.balanced_targets`).
     sync_lag_start, sync_lag_stop : float
         The common reference slows from the first lag and stops at the second.
     goal_tolerance : float
@@ -254,6 +258,10 @@ class CoordinatorConfig:
         'Contact force per finger a grasp regulates to (from the deficit-based estimate); 0: '
         'the squeeze rule (hold contact pressure plus the pressure of squeeze).', 'N', 0.0,
         MAX_GRASP_FORCE))
+    hold_balance_gain: float = field(default=15.0, metadata=param(
+        "With a force target: force moved between the fingers per rad of the object's "
+        'sideways drift from where it was touched (0: each finger to the target alone).',
+        'N/rad', 0.0, 200.0))
     sync_lag_start: float = field(default=math.radians(2.0), metadata=param(
         'The common reference slows from this lag between the fingers.', 'rad', 1.0e-3, 1.0))
     sync_lag_stop: float = field(default=math.radians(6.0), metadata=param(
@@ -328,7 +336,7 @@ class CoordinatorConfig:
             hold_settle=self.hold_settle, settle_timeout=self.settle_timeout,
             min_hold_force=self.min_hold_force, tip_stiffness=self.tip_stiffness,
             length=self.design.length, goal_tolerance=self.goal_tolerance,
-            response_timeout=self.response_timeout)
+            response_timeout=self.response_timeout, balance_gain=self.hold_balance_gain)
 
     def contact_config(self) -> ContactConfig:
         """Return the per-finger contact rules these settings give."""

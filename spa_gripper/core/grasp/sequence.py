@@ -42,6 +42,10 @@ HOLD_SETTLED_SHARE = 0.05
 """A finger's pressure within this share of its hold (or :data:`HOLD_SETTLED_FLOOR`) is there."""
 HOLD_SETTLED_FLOOR = 1.0e3
 """Pa: the smallest pressure difference a hold counts as settled within."""
+BALANCE_LIMIT = 0.3
+"""Largest share of the force target the balance moves from one finger to the other."""
+BALANCE_FLOOR = 1.5
+"""The balance never takes a finger below this many times ``min_hold_force``."""
 
 
 @dataclass
@@ -90,6 +94,9 @@ class GraspSequenceConfig:
     response_timeout : float
         How long a lagging finger may show no progress before its controller is not
         responding, s.
+    balance_gain : float
+        Force moved between the fingers per rad of the object's drift from where it was
+        touched, N/rad (0: each finger regulated to the target alone).
 
     """
 
@@ -102,6 +109,7 @@ class GraspSequenceConfig:
     length: float
     goal_tolerance: float
     response_timeout: float
+    balance_gain: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -340,15 +348,41 @@ class GraspSequence:
         the finger's present angle is ``(F / (k_tip L) + theta) / k_s``; recomputed every
         period, it follows the object as it yields.  Capped at the ceiling (the force
         then falls short, and the reply says so) and never below the contact pressure.
+        The targets are balanced (:meth:`balanced_targets`) to keep the object where it
+        was touched.
         """
         if self.force_target is None:
             return
         cfg = self.config
-        for f, w in self.watch.items():
-            det = self.detectors[f]
-            pressure = det.static_pressure(
-                self.force_target / (cfg.tip_stiffness * cfg.length) + w.theta)
+        for f, target in self.balanced_targets().items():
+            w, det = self.watch[f], self.detectors[f]
+            pressure = det.static_pressure(target / (cfg.tip_stiffness * cfg.length) + w.theta)
             self.held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
+
+    def balanced_targets(self) -> Dict[str, float]:
+        """
+        Return each finger's force target, N: the grasp's, moved toward the drifting side.
+
+        An object that slides toward the right finger bends the left finger further and
+        lets the right one open: the drift ``((theta_l - theta_l0) - (theta_r - theta_r0))
+        / 2`` from the contact angles is its sideways movement over the finger length,
+        and a squeeze that presses both alike leaves it at 0.  ``balance_gain`` times the
+        drift goes from the finger it moves away from to the one it moves toward, at most
+        :data:`BALANCE_LIMIT` of the target, never leaving a finger below
+        :data:`BALANCE_FLOOR` times ``min_hold_force``.  Equal estimated forces alone let
+        a 15 g sponge slide 1.3 mm during the lift (its true forces differ while it
+        yields); balanced, 0.7 mm (benchmarks/README.md, "hold balance").
+        """
+        target = self.force_target
+        left, right = self.watch['left'], self.watch['right']
+        cfg = self.config
+        if cfg.balance_gain == 0.0 or left.contact_angle is None or \
+                right.contact_angle is None:
+            return {f: target for f in FINGERS}
+        drift = 0.5 * ((left.theta - left.contact_angle) - (right.theta - right.contact_angle))
+        limit = min(BALANCE_LIMIT, max(0.0, 1.0 - BALANCE_FLOOR * cfg.min_hold_force / target))
+        share = max(-limit, min(limit, cfg.balance_gain * drift / target))
+        return {'left': target * (1.0 - share), 'right': target * (1.0 + share)}
 
     def _force_note(self) -> str:
         if self.force_target is None:
