@@ -115,6 +115,8 @@ class SimPlant(Node):
         self._epoch = self._t0
         self._stamp_epoch = self.get_clock().now().nanoseconds
         self._last: Optional[float] = None
+        # Each finger's first touch: (plant time, this process's monotonic time then).
+        self._contact_walls: List[Optional[Tuple[float, float]]] = [None] * len(fingers)
         # How long after its sample each command took effect (plant time, s): the live
         # loop's latency, which the in-process simulation does not have.
         self._sampled: Optional[float] = None
@@ -166,6 +168,23 @@ class SimPlant(Node):
             # A stalled process must not make the plant jump: cap one catch-up.
             self.plant.advance(min(elapsed, 0.1))
             self._last = now
+            self._note_contact_walls()
+
+    def _note_contact_walls(self) -> None:
+        """
+        Keep each first touch on this process's monotonic clock, taken when it happened.
+
+        Plant time plus the start's epoch drifts behind the wall after a capped catch-up
+        (a stall): a touch converted so read hundreds of ms early, and the live detection
+        delays (live_grasp.py) came out 0.2-0.6 s over the fast simulation's at p95 with
+        the same peak forces.
+        """
+        wall = time.monotonic()
+        for i, touched in enumerate(self.plant.contact_times):
+            if touched is None:
+                self._contact_walls[i] = None
+            elif self._contact_walls[i] is None or self._contact_walls[i][0] != touched:
+                self._contact_walls[i] = (touched, wall - (self.plant.time - touched))
 
     def _on_lift(self, request, response):
         if self.judge is None:
@@ -294,8 +313,8 @@ class SimPlant(Node):
                  'slide_m': j.max_slide, 'offset_m': self.plant.object_offset,
                  'lifting': self.plant.lifting,
                  'lift_min_force_n': j.lift_min_force if j.lift_samples else -1.0,
-                 'left_contact_time': self._stamp(self.plant.contact_times[0]),
-                 'right_contact_time': self._stamp(self.plant.contact_times[1])}))
+                 'left_contact_time': self._contact_wall(0),
+                 'right_contact_time': self._contact_wall(1)}))
         arr.status = statuses
         self.diag_pub.publish(stamp_hardware_id(arr, self.get_namespace()))
 
@@ -310,9 +329,10 @@ class SimPlant(Node):
                 self.get_logger().error(f'could not write the timing log: {err}')
         super().destroy_node()
 
-    def _stamp(self, plant_time: Optional[float]) -> float:
-        """Plant time to this process's monotonic clock (-1 when never)."""
-        return -1.0 if plant_time is None else plant_time + self._epoch
+    def _contact_wall(self, index: int) -> float:
+        """Finger ``index``'s first touch on this process's monotonic clock (-1 when never)."""
+        noted = self._contact_walls[index]
+        return -1.0 if noted is None else noted[1]
 
 
 def main(args: Optional[List[str]] = None) -> int:
