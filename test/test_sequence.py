@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """A grasp's closing, squeeze and hold (core/grasp/sequence.py), fed by hand."""
 
+import dataclasses
 import math
 
 import pytest
@@ -126,3 +127,26 @@ def test_the_balance_is_bounded_and_spares_a_light_hold(parts):
     _touched(watch, sequence, light)
     watch['left'].theta = 0.40 + 0.5
     assert sequence.balanced_targets() == {'left': light, 'right': light}
+
+
+def test_the_squeeze_rule_is_balanced_within_its_squeeze_when_asked(parts):
+    config, watch, _, _, sequence = parts
+    _touched(watch, sequence, None)
+    sequence._squeeze(0.0)
+    watch['left'].theta, watch['right'].theta = 0.41, 0.43
+    sequence.holding(0.1)
+    assert sequence.held == sequence.squeeze_held        # off by default
+    sequence.config = dataclasses.replace(sequence.config, balance_squeeze=True)
+    _touched(watch, sequence, None)
+    assert sequence.squeeze_held == {}     # a new grasp: nothing to balance yet
+    sequence._squeeze(0.0)                 # the hold starts: contact plus squeeze pressure
+    base = dict(sequence.squeeze_held)
+    assert base['left'] > 1.0e3 and sequence.held == base
+    watch['left'].theta, watch['right'].theta = 0.41, 0.43   # 1 mm toward the right finger
+    sequence.holding(0.1)
+    assert sequence.held['right'] > base['right'] and sequence.held['left'] < base['left']
+    assert base['right'] - sequence.held['right'] == pytest.approx(
+        sequence.held['left'] - base['left'])
+    watch['left'].theta = 0.40 + 0.5       # far off: at most 30 % of the squeeze pressure
+    sequence.holding(0.2)
+    assert sequence.held['left'] == pytest.approx(base['left'] - 0.3 * (base['left'] - 1.0e3))

@@ -148,9 +148,11 @@ class CoordinatorConfig:
     min_hold_force : float
         Estimated contact force each finger must show before HOLDING, N.
     hold_balance_gain : float
-        With a force target, force moved between the fingers per rad of the object's
-        sideways drift from where it was touched, N/rad (see
-        :meth:`~spa_gripper.core.grasp.sequence.GraspSequence.balanced_targets`).
+        Force moved between the fingers per rad of the object's sideways drift from where
+        it was touched, while holding, N/rad (see
+        :meth:`~spa_gripper.core.grasp.sequence.GraspSequence.balance_force`).
+    hold_balance_squeeze : bool
+        Whether the squeeze rule's pressures are balanced too.
     sync_lag_start, sync_lag_stop : float
         The common reference slows from the first lag and stops at the second.
     goal_tolerance : float
@@ -258,9 +260,12 @@ class CoordinatorConfig:
         'Contact force per finger a grasp regulates to (from the deficit-based estimate); 0: '
         'the squeeze rule (hold contact pressure plus the pressure of squeeze).', 'N', 0.0,
         MAX_GRASP_FORCE))
+    hold_balance_squeeze: bool = field(default=False, metadata=param(
+        'Balance the squeeze rule (no force target) too: slides far less, but each '
+        "finger's force estimate then carries its whole gain error (off by default)."))
     hold_balance_gain: float = field(default=15.0, metadata=param(
-        "With a force target: force moved between the fingers per rad of the object's "
-        'sideways drift from where it was touched (0: each finger to the target alone).',
+        "Force moved between the fingers per rad of the object's sideways drift from where "
+        'it was touched, while holding (0: each finger held alone).',
         'N/rad', 0.0, 200.0))
     sync_lag_start: float = field(default=math.radians(2.0), metadata=param(
         'The common reference slows from this lag between the fingers.', 'rad', 1.0e-3, 1.0))
@@ -336,7 +341,8 @@ class CoordinatorConfig:
             hold_settle=self.hold_settle, settle_timeout=self.settle_timeout,
             min_hold_force=self.min_hold_force, tip_stiffness=self.tip_stiffness,
             length=self.design.length, goal_tolerance=self.goal_tolerance,
-            response_timeout=self.response_timeout, balance_gain=self.hold_balance_gain)
+            response_timeout=self.response_timeout, balance_gain=self.hold_balance_gain,
+            balance_squeeze=self.hold_balance_squeeze)
 
     def contact_config(self) -> ContactConfig:
         """Return the per-finger contact rules these settings give."""

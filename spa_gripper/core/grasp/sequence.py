@@ -96,7 +96,9 @@ class GraspSequenceConfig:
         responding, s.
     balance_gain : float
         Force moved between the fingers per rad of the object's drift from where it was
-        touched, N/rad (0: each finger regulated to the target alone).
+        touched, N/rad (0: each finger held alone).
+    balance_squeeze : bool
+        Whether the squeeze rule (no force target) is balanced too.
 
     """
 
@@ -110,6 +112,7 @@ class GraspSequenceConfig:
     goal_tolerance: float
     response_timeout: float
     balance_gain: float = 0.0
+    balance_squeeze: bool = False
 
 
 @dataclass(frozen=True)
@@ -180,6 +183,8 @@ class GraspSequence:
         self.held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
         self.hold_since: Optional[float] = None
         self.weak_since: Optional[float] = None
+        # The squeeze rule's pressures at the hold's start, Pa (the balance moves from them).
+        self.squeeze_held: Dict[str, float] = {}
 
     def start(self, close_target: float, force_target: Optional[float]) -> None:
         """Begin a grasp toward ``close_target`` (rad), regulated to ``force_target`` (N)."""
@@ -193,6 +198,7 @@ class GraspSequence:
             self.detectors[f].reset_rules()
         self.hold_since = None
         self.weak_since = None
+        self.squeeze_held = {}
 
     def clear_holds(self) -> None:
         """Forget the hold pressures (a new move is planned)."""
@@ -298,6 +304,7 @@ class GraspSequence:
             for f, w in self.watch.items():
                 squeeze = self.detectors[f].static_pressure(cfg.squeeze)
                 self.held[f] = min(w.contact_pressure + squeeze, cfg.ceiling_pressure)
+            self.squeeze_held = dict(self.held)
         self._regulate_force()
         if t - self.hold_since < cfg.hold_settle:
             return self._held_references(), None
@@ -349,9 +356,11 @@ class GraspSequence:
         period, it follows the object as it yields.  Capped at the ceiling (the force
         then falls short, and the reply says so) and never below the contact pressure.
         The targets are balanced (:meth:`balanced_targets`) to keep the object where it
-        was touched.
+        was touched; without a force target the squeeze rule's pressures are
+        (:meth:`_balance_squeeze`).
         """
         if self.force_target is None:
+            self._balance_squeeze()
             return
         cfg = self.config
         for f, target in self.balanced_targets().items():
@@ -359,30 +368,55 @@ class GraspSequence:
             pressure = det.static_pressure(target / (cfg.tip_stiffness * cfg.length) + w.theta)
             self.held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
 
-    def balanced_targets(self) -> Dict[str, float]:
+    def balance_force(self) -> float:
         """
-        Return each finger's force target, N: the grasp's, moved toward the drifting side.
+        Return the force to move from the left finger to the right one, N (< 0: the other way).
 
         An object that slides toward the right finger bends the left finger further and
         lets the right one open: the drift ``((theta_l - theta_l0) - (theta_r - theta_r0))
         / 2`` from the contact angles is its sideways movement over the finger length,
-        and a squeeze that presses both alike leaves it at 0.  ``balance_gain`` times the
-        drift goes from the finger it moves away from to the one it moves toward, at most
-        :data:`BALANCE_LIMIT` of the target, never leaving a finger below
-        :data:`BALANCE_FLOOR` times ``min_hold_force``.  Equal estimated forces alone let
-        a 15 g sponge slide 1.3 mm during the lift (its true forces differ while it
-        yields); balanced, 0.7 mm (benchmarks/README.md, "hold balance").
+        and a squeeze that presses both alike leaves it at 0.  The force is
+        ``balance_gain`` times the drift (0 before both fingers touch).
+        """
+        left, right = self.watch['left'], self.watch['right']
+        if self.config.balance_gain == 0.0 or left.contact_angle is None or \
+                right.contact_angle is None:
+            return 0.0
+        drift = 0.5 * ((left.theta - left.contact_angle) - (right.theta - right.contact_angle))
+        return self.config.balance_gain * drift
+
+    def balanced_targets(self) -> Dict[str, float]:
+        """
+        Return each finger's force target, N: the grasp's, moved toward the drifting side.
+
+        :meth:`balance_force` goes from the finger the object moves away from to the one
+        it moves toward, at most :data:`BALANCE_LIMIT` of the target, never leaving a
+        finger below :data:`BALANCE_FLOOR` times ``min_hold_force``.  Equal estimated
+        forces alone let a 15 g sponge slide 1.4 mm during the lift (its true forces differ
+        while it yields); balanced, 0.8 mm (benchmarks/README.md, "Hold balance").
         """
         target = self.force_target
-        left, right = self.watch['left'], self.watch['right']
         cfg = self.config
-        if cfg.balance_gain == 0.0 or left.contact_angle is None or \
-                right.contact_angle is None:
-            return {f: target for f in FINGERS}
-        drift = 0.5 * ((left.theta - left.contact_angle) - (right.theta - right.contact_angle))
         limit = min(BALANCE_LIMIT, max(0.0, 1.0 - BALANCE_FLOOR * cfg.min_hold_force / target))
-        share = max(-limit, min(limit, cfg.balance_gain * drift / target))
+        share = max(-limit, min(limit, self.balance_force() / target))
         return {'left': target * (1.0 - share), 'right': target * (1.0 + share)}
+
+    def _balance_squeeze(self) -> None:
+        """
+        Move the squeeze rule's pressures by :meth:`balance_force`'s pressure.
+
+        At most :data:`BALANCE_LIMIT` of each finger's squeeze pressure (its hold over its
+        contact pressure) either way, so a finger keeps most of its squeeze force.
+        """
+        if not self.squeeze_held or not self.config.balance_squeeze:
+            return
+        cfg = self.config
+        moved = self.balance_force() / (cfg.tip_stiffness * cfg.length)   # rad of deficit
+        for f, sign in (('left', -1.0), ('right', 1.0)):
+            base, w = self.squeeze_held[f], self.watch[f]
+            room = BALANCE_LIMIT * max(0.0, base - w.contact_pressure)
+            shift = max(-room, min(room, sign * self.detectors[f].static_pressure(moved)))
+            self.held[f] = min(max(base + shift, w.contact_pressure), cfg.ceiling_pressure)
 
     def _force_note(self) -> str:
         if self.force_target is None:
