@@ -234,8 +234,10 @@ def test_the_default_grasp_of_a_calibrated_gripper_is_force_limited(designs, pum
     coordinator.use_static_gains({f: design.static_gain * 1.05 for f in FINGERS})
     coordinator.grasp(t)
     assert coordinator.sequence.force_target == coordinator.config.calibrated_grasp_force
+    assert coordinator.sequence.balance            # the gripper's own force may be balanced
     coordinator.grasp(t, force=2.0)
     assert coordinator.sequence.force_target == 2.0             # an explicit force stays
+    assert not coordinator.sequence.balance        # max_effort: the largest per finger
 
 
 def test_a_calibrated_default_grasp_holds_the_strawberry_gently(designs, pump):

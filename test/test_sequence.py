@@ -116,6 +116,17 @@ def test_the_hold_moves_force_toward_the_side_the_object_drifts_to(parts):
     assert sequence.held['right'] > sequence.held['left']
 
 
+def test_an_explicit_force_is_not_balanced(parts):
+    # max_effort is the largest force per finger: a grasp asked for one keeps it on both.
+    config, watch, _, _, sequence = parts
+    _touched(watch, sequence, 1.3)
+    sequence.start(math.radians(80.0), 1.3, balance=False)
+    for f, angle in (('left', 0.40), ('right', 0.44)):
+        watch[f].contact, watch[f].contact_angle = True, angle
+    watch['left'].theta, watch['right'].theta = 0.41, 0.43
+    assert sequence.balanced_targets() == {'left': 1.3, 'right': 1.3}
+
+
 def test_the_balance_is_bounded_and_spares_a_light_hold(parts):
     config, watch, _, _, sequence = parts
     _touched(watch, sequence, 1.3)

@@ -500,7 +500,9 @@ class Coordinator:
         target = cfg.close_angle if close_angle is None else \
             check_angle(cfg.design, close_angle, 'close angle')
         calibrated = all(d.calibrated for d in self.detectors.values())
-        if force is None or force == 0.0:
+        # An explicit force (max_effort) is the largest per finger: it is not balanced.
+        asked = not (force is None or force == 0.0)
+        if not asked:
             force = cfg.calibrated_grasp_force if calibrated and cfg.grasp_force == 0.0 \
                 else cfg.grasp_force
         try:
@@ -520,9 +522,10 @@ class Coordinator:
             # third to that), so the hold stays, regulated to the force now asked for.
             if force > 0.0:
                 self.sequence.force_target = force
+                self.sequence.balance = not asked
             self.outcome = Outcome(True, f'already holding ({self.message})', self.evidence())
             return
-        self.sequence.start(target, force if force > 0.0 else None)
+        self.sequence.start(target, force if force > 0.0 else None, balance=not asked)
         self.peak_sync_error = 0.0
         speed = cfg.calibrated_approach_speed if calibrated else cfg.approach_speed
         self._plan(target, cfg.approach_rate_fraction, speed)

@@ -178,6 +178,7 @@ class GraspSequence:
         self.health = health
         self.motion = motion
         self.force_target: Optional[float] = None
+        self.balance = True
         self.close_target = close_target
         self.reached_goal = False
         self.held: Dict[str, Optional[float]] = dict.fromkeys(FINGERS)
@@ -186,9 +187,17 @@ class GraspSequence:
         # The squeeze rule's pressures at the hold's start, Pa (the balance moves from them).
         self.squeeze_held: Dict[str, float] = {}
 
-    def start(self, close_target: float, force_target: Optional[float]) -> None:
-        """Begin a grasp toward ``close_target`` (rad), regulated to ``force_target`` (N)."""
+    def start(self, close_target: float, force_target: Optional[float],
+              balance: bool = True) -> None:
+        """
+        Begin a grasp toward ``close_target`` (rad), regulated to ``force_target`` (N).
+
+        ``balance``: whether the hold may move force between the fingers
+        (:meth:`balanced_targets`); False keeps ``force_target`` on each finger (a force
+        asked explicitly, max_effort, is the largest per finger).
+        """
         self.force_target = force_target
+        self.balance = balance
         self.close_target = close_target
         self.reached_goal = False
         for f, w in self.watch.items():
@@ -391,12 +400,16 @@ class GraspSequence:
 
         :meth:`balance_force` goes from the finger the object moves away from to the one
         it moves toward, at most :data:`BALANCE_LIMIT` of the target, never leaving a
-        finger below :data:`BALANCE_FLOOR` times ``min_hold_force``.  Equal estimated
-        forces alone let a 15 g sponge slide 1.4 mm during the lift (its true forces differ
-        while it yields); balanced, 0.8 mm (benchmarks/README.md, "Hold balance").
+        finger below :data:`BALANCE_FLOOR` times ``min_hold_force``; nothing moves for a
+        force asked explicitly (:meth:`start`).  Equal estimated forces alone let a 15 g
+        sponge slide 1.4 mm during the lift (its true forces differ while it yields);
+        balanced, 0.8 mm (benchmarks/README.md, "Hold balance").  Taking force only off
+        the finger the object leaves (no finger over the target) let 1-2 eggs in 50 slip.
         """
         target = self.force_target
         cfg = self.config
+        if not self.balance:
+            return {f: target for f in FINGERS}
         limit = min(BALANCE_LIMIT, max(0.0, 1.0 - BALANCE_FLOOR * cfg.min_hold_force / target))
         share = max(-limit, min(limit, self.balance_force() / target))
         return {'left': target * (1.0 - share), 'right': target * (1.0 + share)}
