@@ -127,6 +127,26 @@ def test_a_blocked_actuated_finger_is_a_contact_with_its_force(designs):
     assert det.force() == pytest.approx(25.0 * d.length * (free - stop), rel=0.05)
 
 
+def test_the_force_leaves_out_what_the_fingers_own_damping_takes(designs):
+    # A free finger under a slow pressure ramp lags k_s P by 2 zeta / wn times its speed:
+    # deficit, but no force. Simulated on the detector's own model.
+    d = designs['design1']
+    det = _detector(d)
+    model, rate = det.model, 20e3          # Pa/s: about 13 deg/s on Design 1
+    theta, speed = 0.0, 0.0
+    for k in range(300):
+        pressure = rate * k * DT
+        theta, speed = model.advance_response(theta, speed, model.static_gain * pressure,
+                                              DT, DT / 10)
+    det.measure(theta, rate * 299 * DT, 299 * DT)
+    lag = 2.0 * model.damping_ratio / model.omega_n * speed
+    assert det.damping_deficit(speed) == pytest.approx(lag)
+    assert det.static_deficit == pytest.approx(lag, rel=0.05)
+    assert det.force() > 0.1                      # quasi-static alone: a phantom 0.1 N and more
+    assert det.force(speed) < 0.01 * det.force()
+    assert det.force(-speed) == pytest.approx(2.0 * det.force(), rel=0.05)
+
+
 def test_a_finger_bent_back_is_never_a_contact(designs):
     # A syringe below ambient bends the finger back while the gauge sensor reads 0 Pa: a
     # large deficit, but nothing between the fingers holds a finger behind its rest.

@@ -11,7 +11,8 @@ from spa_gripper.core.grasp.contact import ContactDetector
 from spa_gripper.core.grasp.coordinator import CoordinatorConfig
 from spa_gripper.core.grasp.health import GripperHealth
 from spa_gripper.core.grasp.motion import SynchronizedMotion
-from spa_gripper.core.grasp.sequence import FingerWatch, GraspSequence, unreachable_fingers
+from spa_gripper.core.grasp.sequence import (
+    BALANCE_LEAD, FingerWatch, GraspSequence, unreachable_fingers)
 from spa_gripper.core.grasp.states import ControllerState, GripperState
 from spa_gripper.core.model.finger import FINGERS
 from spa_gripper.core.model.pump import PumpGain
@@ -114,6 +115,37 @@ def test_the_hold_moves_force_toward_the_side_the_object_drifts_to(parts):
     assert sequence.held['left'] is None   # only asked; _regulate_force holds them
     sequence.holding(0.0)
     assert sequence.held['right'] > sequence.held['left']
+
+
+def test_the_balance_leads_the_drift_by_its_rate(parts):
+    config, watch, _, _, sequence = parts
+    _touched(watch, sequence, 1.3)
+    # At the contact angles, but the object starts moving toward the right finger.
+    watch['left'].speed, watch['right'].speed = 0.05, -0.05
+    assert sequence.balance_force() == pytest.approx(
+        config.hold_balance_gain * BALANCE_LEAD * 0.05)
+    assert sequence.balanced_targets()['right'] > 1.3 > sequence.balanced_targets()['left']
+
+
+def test_a_yielding_finger_is_held_with_the_pressure_its_damping_takes(parts):
+    config, watch, _, _, sequence = parts
+    _touched(watch, sequence, 1.3)
+    sequence.config = dataclasses.replace(sequence.config, balance_gain=0.0)
+    sequence.holding(0.0)
+    still = dict(sequence.held)
+    watch['left'].speed = 0.2                  # bending on into a soft object
+    sequence.holding(0.01)
+    det = sequence.detectors['left']
+    assert sequence.held['left'] - still['left'] == pytest.approx(
+        det.damping_deficit(0.2) / det.static_gain)
+    assert sequence.held['right'] == still['right']
+    # The force reported takes the damping's share at the slow speed.
+    det.measure(0.40, still['left'], 0.0)
+    watch['left'].slow_speed = 0.0
+    at_rest = sequence.contact_force('left')
+    watch['left'].slow_speed = 0.1
+    assert at_rest - sequence.contact_force('left') == pytest.approx(
+        config.tip_stiffness * config.design.length * det.damping_deficit(0.1))
 
 
 def test_an_explicit_force_is_not_balanced(parts):

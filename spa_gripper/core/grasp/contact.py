@@ -29,14 +29,17 @@ pressure ceiling, also stops, with no deficit.
 linear spring at its tip, of stiffness ``tip_stiffness`` (N/m): an obstacle
 that holds the tip back by the arc ``L d`` from where the pressure would bend
 it pushes on it with ``F = k_tip L d``, with the quasi-static deficit
-``d = k_s P - theta``: a finger pressed on an object is stiffened by it and
-barely moves, so its inertia and damping matter little, while the free-finger
-dynamics (used for detection, where the finger still moves freely) would lag
-every pressure change and under-read the force by 20-30 % (measured; an
-inverse-dynamics estimate low-passed at 2-5 wn was tried and was no better:
-it is noisier and the simulated contact's damping is not the finger's).
-Assumptions: contact at the tip; quasi-static (a soft object still being
-compressed reads high until it settles, and one moving reads low); a linear
+``d = k_s P - theta - 2 zeta / wn theta'``: a finger pressed on an object is
+stiffened by it and moves slowly, so its inertia matters little, but a soft object
+that yields lets it bend on for seconds, and the part of the deficit the finger's
+own damping takes then presses on nothing (without it the sponge read 24 % over its
+true force at the end of a lift; with it 9.5 %: benchmarks/README.md, "Force while
+an object yields").  The full free-finger dynamics (used for detection, where the
+finger still moves freely) would lag every pressure change and under-read the force
+by 20-30 % (measured; an inverse-dynamics estimate low-passed at 2-5 wn was tried
+and was no better: it is noisier and the simulated contact's damping is not the
+finger's).  Assumptions: contact at the tip; the object's own damping (a viscous
+foam) is read as force; a linear
 finger; the finger's static gain, the design's until :meth:`ContactDetector.calibrate`
 sets a measured one (see :mod:`spa_gripper.core.grasp.calibration`: the gain error
 times the free bending is the main error otherwise, 15 % of 90 deg is 13 deg, 0.5 N
@@ -216,12 +219,37 @@ class ContactDetector:
 
     @property
     def static_deficit(self) -> float:
-        """Quasi-static bending deficit ``k_s P - theta``, rad (what the force uses)."""
+        """Quasi-static bending deficit ``k_s P - theta``, rad."""
         return self.static_gain * self.pressure - self.theta
 
-    def force(self) -> float:
-        """Estimated tip contact force, N (``k_tip L max(deficit, 0)``; see the module)."""
-        return self.config.tip_stiffness * self.config.length * max(self.static_deficit, 0.0)
+    def damping_deficit(self, speed: float) -> float:
+        """
+        Deficit the finger's own damping takes while it bends at ``speed``, rad.
+
+        ``2 zeta / wn * speed`` (the model's damping): part of ``k_s P - theta`` that
+        moves the finger and presses on nothing.
+
+        Parameters
+        ----------
+        speed : float
+            The finger's filtered angular speed, rad/s (> 0 closing).
+
+        """
+        return 2.0 * self.model.damping_ratio / self.model.omega_n * speed
+
+    def force(self, speed: float = 0.0) -> float:
+        """
+        Estimated tip contact force, N: ``k_tip L max(k_s P - theta - damping, 0)``.
+
+        Parameters
+        ----------
+        speed : float
+            The finger's filtered angular speed, rad/s: its damping's share of the
+            deficit (:meth:`damping_deficit`) is not force.
+
+        """
+        deficit = self.static_deficit - self.damping_deficit(speed)
+        return self.config.tip_stiffness * self.config.length * max(deficit, 0.0)
 
     def static_pressure(self, angle: float) -> float:
         """Gauge pressure that holds the free finger at ``angle`` (this finger's gain), Pa."""

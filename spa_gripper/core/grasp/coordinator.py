@@ -79,6 +79,9 @@ DEFAULT_CLOSE_ANGLE = math.radians(100.0)
 
 SPEED_FILTER_TIME = 0.05
 """s: time constant of the low-pass on each finger's measured speed."""
+SLOW_SPEED_FILTER_TIME = 0.25
+"""s: the second low-pass, on that speed, for the damping share of the force reported
+(through the first alone the sensor noise reads 0.06 rad/s, 0.09 N on Design 1)."""
 
 _CONTROLLER_FIELDS = {f.name: f for f in fields(ControllerConfig)}
 _CALIBRATION_FIELDS = {f.name: f for f in fields(CalibrationConfig)}
@@ -828,6 +831,7 @@ class Coordinator:
             dt = clock - w.sampled
             alpha = min(1.0, dt / SPEED_FILTER_TIME)
             w.speed += alpha * ((theta - w.theta) / dt - w.speed)
+            w.slow_speed += min(1.0, dt / SLOW_SPEED_FILTER_TIME) * (w.speed - w.slow_speed)
         self.detectors[finger].measure(theta, pressure, clock)
         if self.state == S.CALIBRATING and self.calibration is not None:
             self.calibration.record(finger, clock, theta, pressure)
@@ -896,8 +900,9 @@ class Coordinator:
             else:
                 w.over_since = None
         for f, w in self.watch.items():
-            if w.releasing_contact and (self.state != S.OPENING or
-                                        self.detectors[f].force() < cfg.min_hold_force):
+            if w.releasing_contact and (
+                    self.state != S.OPENING or
+                    self.detectors[f].force(w.slow_speed) < cfg.min_hold_force):
                 w.releasing_contact = False
         left, right = self.watch['left'], self.watch['right']
         self.sync_error = abs(left.theta - right.theta)

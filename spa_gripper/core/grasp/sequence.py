@@ -46,6 +46,10 @@ BALANCE_LIMIT = 0.3
 """Largest share of the force target the balance moves from one finger to the other."""
 BALANCE_FLOOR = 1.5
 """The balance never takes a finger below this many times ``min_hold_force``."""
+BALANCE_LEAD = 0.3
+"""s: the balance acts on the drift this far ahead (its rate): a yielding sponge's slide
+during the lift 1.26 -> 0.96 mm at most (benchmarks/README.md, "Force while an object
+yields")."""
 
 
 @dataclass
@@ -54,6 +58,7 @@ class FingerWatch:
 
     theta: float = 0.0
     speed: float = 0.0
+    slow_speed: float = 0.0                # speed low-passed again (the force reported)
     pressure: float = 0.0
     stamp: float = -math.inf               # last measurement's arrival, s
     sampled: float = -math.inf             # when it was taken, on the samples' clock, s
@@ -217,13 +222,16 @@ class GraspSequence:
         """
         Estimated tip contact force of ``finger``, N (0 when no contact is detected).
 
+        The damping's share is taken at the finger's slow speed (``slow_speed``): through
+        the fast one alone sensor noise reads 0.09 N on Design 1.
+
         Through a release, a finger that was in contact reports its force until the
         estimate falls below ``min_hold_force``: opening does not free it at once.
         """
         w = self.watch[finger]
         if not (w.contact or w.releasing_contact):
             return 0.0
-        return self.detectors[finger].force()
+        return self.detectors[finger].force(w.slow_speed)
 
     def _held_references(self) -> Dict[str, FingerReference]:
         return {f: FingerReference(pressure=self.held[f]) for f in FINGERS}
@@ -360,10 +368,15 @@ class GraspSequence:
         """
         With a force target, hold the pressure whose estimated contact force is the target.
 
-        The estimate is ``F = k_tip L (k_s P - theta)``, so the pressure for force F at
-        the finger's present angle is ``(F / (k_tip L) + theta) / k_s``; recomputed every
-        period, it follows the object as it yields.  Capped at the ceiling (the force
-        then falls short, and the reply says so) and never below the contact pressure.
+        The estimate is ``F = k_tip L (k_s P - theta - d(theta'))`` (``d``: the share
+        of the finger's damping, :meth:`ContactDetector.damping_deficit`), so the
+        pressure for force F at the finger's present angle and speed is ``(F / (k_tip L)
+        + theta + d) / k_s``; recomputed every period, it follows the object as it yields.
+        It takes ``d`` at the fast speed, which stops with the finger at an impact (at the
+        slow one a strawberry's peak rose from 68 to 73 % of its crush force); the force
+        reported takes it at the slow one (:meth:`contact_force`: one sample, less noise).
+        Capped at the ceiling (the force then falls short, and the reply says so) and
+        never below the contact pressure.
         The targets are balanced (:meth:`balanced_targets`) to keep the object where it
         was touched; without a force target the squeeze rule's pressures are
         (:meth:`_balance_squeeze`).
@@ -374,7 +387,8 @@ class GraspSequence:
         cfg = self.config
         for f, target in self.balanced_targets().items():
             w, det = self.watch[f], self.detectors[f]
-            pressure = det.static_pressure(target / (cfg.tip_stiffness * cfg.length) + w.theta)
+            pressure = det.static_pressure(target / (cfg.tip_stiffness * cfg.length) +
+                                           w.theta + det.damping_deficit(w.speed))
             self.held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
 
     def balance_force(self) -> float:
@@ -385,14 +399,16 @@ class GraspSequence:
         lets the right one open: the drift ``((theta_l - theta_l0) - (theta_r - theta_r0))
         / 2`` from the contact angles is its sideways movement over the finger length,
         and a squeeze that presses both alike leaves it at 0.  The force is
-        ``balance_gain`` times the drift (0 before both fingers touch).
+        ``balance_gain`` times the drift led by its rate over :data:`BALANCE_LEAD`
+        (0 before both fingers touch).
         """
         left, right = self.watch['left'], self.watch['right']
         if self.config.balance_gain == 0.0 or left.contact_angle is None or \
                 right.contact_angle is None:
             return 0.0
         drift = 0.5 * ((left.theta - left.contact_angle) - (right.theta - right.contact_angle))
-        return self.config.balance_gain * drift
+        rate = 0.5 * (left.speed - right.speed)
+        return self.config.balance_gain * (drift + BALANCE_LEAD * rate)
 
     def balanced_targets(self) -> Dict[str, float]:
         """
