@@ -360,23 +360,28 @@ def test_no_object_with_a_weak_finger_says_which_could_not_close(designs, pump):
 def test_the_force_estimate_follows_the_simulated_contact_force(designs, pump):
     """The printed bound: estimate vs the plant's true force, at HOLDING and settled."""
     d = designs['design1']
-    at_holding, settled, during = [], [], []
+    at_holding, settled, during, slides = [], [], [], []
     for k, name in enumerate(sorted(OBJECTS) * 3):
         r = run_grasp(d, pump, OBJECTS[name], 'coordinated', seed=200 + k, offset=0.0005)
         assert r.outcome == 'held', r.message
         during.append(r.force_error_max)
         at_holding += [e - f for e, f in zip(r.estimated_forces, r.holding_forces)]
         settled += [(e - f) / f for e, f in zip(r.settled_estimates, r.settled_forces)]
+        slides.append(r.hold_slide)
         # HOLDING is only reported with force on both fingers, in the truth too.
         assert min(r.holding_forces) > 0.2 and min(r.estimated_forces) >= 0.2
     print(f'\nforce estimate - simulated contact force over {len(during)} holds: '
           f'at HOLDING {min(at_holding):+.2f} .. {max(at_holding):+.2f} N; settled (end of '
           f'the lift) {min(settled):+.0%} .. {max(settled):+.0%}; largest |error| while '
-          f'holding {max(during):.2f} N')
+          f'holding {max(during):.2f} N; slide max {1e3 * max(slides):.2f} mm')
     # Settled, the error is the static-gain error (+-15 %) times the free bending over the
-    # deficit; at HOLDING a soft object still being compressed reads high.
+    # deficit; at HOLDING a soft object still being compressed reads high. The squeeze rule
+    # is balanced (hold_balance_squeeze): equal true forces, so each estimate shows its
+    # finger's whole gain error (a sponge +1.23 N at HOLDING; +0.93 N unbalanced, but then
+    # the objects slid up to 2.9 mm).
     assert max(abs(e) for e in settled) < 0.4
-    assert max(abs(e) for e in at_holding) < 1.0
+    assert max(abs(e) for e in at_holding) < 1.3
+    assert max(slides) < 1.5e-3
 
 
 def test_its_own_stall_is_not_blamed_on_the_controllers(designs, pump):

@@ -172,13 +172,15 @@ def test_the_balance_is_bounded_and_spares_a_light_hold(parts):
     assert sequence.balanced_targets() == {'left': light, 'right': light}
 
 
-def test_the_squeeze_rule_is_balanced_within_its_squeeze_when_asked(parts):
+def test_the_squeeze_rule_is_balanced_within_its_squeeze_unless_told_not_to(parts):
     config, watch, _, _, sequence = parts
+    assert config.hold_balance_squeeze and sequence.config.balance_squeeze   # the default
+    sequence.config = dataclasses.replace(sequence.config, balance_squeeze=False)
     _touched(watch, sequence, None)
     sequence._squeeze(0.0)
     watch['left'].theta, watch['right'].theta = 0.41, 0.43
     sequence.holding(0.1)
-    assert sequence.held == sequence.squeeze_held        # off by default
+    assert sequence.held == sequence.squeeze_held        # each finger held alone
     sequence.config = dataclasses.replace(sequence.config, balance_squeeze=True)
     _touched(watch, sequence, None)
     assert sequence.squeeze_held == {}     # a new grasp: nothing to balance yet

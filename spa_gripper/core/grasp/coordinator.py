@@ -263,9 +263,10 @@ class CoordinatorConfig:
         'Contact force per finger a grasp regulates to (from the deficit-based estimate); 0: '
         'the squeeze rule (hold contact pressure plus the pressure of squeeze).', 'N', 0.0,
         MAX_GRASP_FORCE))
-    hold_balance_squeeze: bool = field(default=False, metadata=param(
-        'Balance the squeeze rule (no force target) too: slides far less, but each '
-        "finger's force estimate then carries its whole gain error (off by default)."))
+    hold_balance_squeeze: bool = field(default=True, metadata=param(
+        'Balance the squeeze rule (no force target) too: the object slides far less (1.6 mm '
+        'at most against 5.0 on design gains, fast simulation), but each uncalibrated '
+        "finger's force estimate then shows its whole gain error (calibrate for force)."))
     hold_balance_gain: float = field(default=15.0, metadata=param(
         "Force moved between the fingers per rad of the object's sideways drift from where "
         'it was touched, while holding (0: each finger held alone).',
@@ -900,9 +901,8 @@ class Coordinator:
             else:
                 w.over_since = None
         for f, w in self.watch.items():
-            if w.releasing_contact and (
-                    self.state != S.OPENING or
-                    self.detectors[f].force(w.slow_speed) < cfg.min_hold_force):
+            if w.releasing_contact and (self.state != S.OPENING or
+                                        self.detectors[f].force() < cfg.min_hold_force):
                 w.releasing_contact = False
         left, right = self.watch['left'], self.watch['right']
         self.sync_error = abs(left.theta - right.theta)

@@ -222,16 +222,34 @@ class GraspSequence:
         """
         Estimated tip contact force of ``finger``, N (0 when no contact is detected).
 
-        The damping's share is taken at the finger's slow speed (``slow_speed``): through
-        the fast one alone sensor noise reads 0.09 N on Design 1.
-
         Through a release, a finger that was in contact reports its force until the
         estimate falls below ``min_hold_force``: opening does not free it at once.
+
+        In contact under the gripper's own force target (:attr:`yield_aware`) the damping's
+        share is left out, at the finger's slow speed (``slow_speed``: through the fast one
+        alone sensor noise reads 0.09 N on Design 1); otherwise the estimate is
+        quasi-static.
         """
         w = self.watch[finger]
         if not (w.contact or w.releasing_contact):
             return 0.0
-        return self.detectors[finger].force(w.slow_speed)
+        speed = w.slow_speed if w.contact and self.yield_aware else 0.0
+        return self.detectors[finger].force(speed)
+
+    @property
+    def yield_aware(self) -> bool:
+        """
+        Whether the hold leaves the finger's damping out of its force: a balanced target.
+
+        Not under an explicit force (max_effort, not balanced): there the damping term
+        pressed harder with the finger an object slides toward and let the other give
+        way (on design gains a force_limited grasp pushed 6 objects out of 100), and its
+        0.49 N on a yielding sponge read under ``min_hold_force``.  Not in the squeeze
+        rule (design gains): there the gain error dwarfs the damping's share, and 2
+        sponges in 50 read under ``min_hold_force`` (benchmarks/README.md, "Force while
+        an object yields").
+        """
+        return self.balance and self.force_target is not None
 
     def _held_references(self) -> Dict[str, FingerReference]:
         return {f: FingerReference(pressure=self.held[f]) for f in FINGERS}
@@ -387,8 +405,9 @@ class GraspSequence:
         cfg = self.config
         for f, target in self.balanced_targets().items():
             w, det = self.watch[f], self.detectors[f]
+            damping = det.damping_deficit(w.speed) if self.yield_aware else 0.0
             pressure = det.static_pressure(target / (cfg.tip_stiffness * cfg.length) +
-                                           w.theta + det.damping_deficit(w.speed))
+                                           w.theta + damping)
             self.held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
 
     def balance_force(self) -> float:
