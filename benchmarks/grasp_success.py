@@ -22,6 +22,7 @@ import math
 import sys
 import time
 
+from spa_gripper.core.grasp.coordinator import CoordinatorConfig
 from spa_gripper.core.model.presets import load_design, load_pump
 from spa_gripper.core.sim.grasp_trials import (
     percentile, run_grasp, safe_grasp_force, seeded_trials, STRATEGIES, summarize_grasps)
@@ -116,9 +117,13 @@ def main() -> int:
           'calibrated_approach_speed): detection = true contact to the coordinator declaring '
           'it, per finger; peak and settled = the true force against the crush force; slide = '
           "the object's largest movement from where it was at HOLDING through the hold and "
-          'lift.')
+          'lift; force error = |true settled - calibrated_grasp_force| / it (calibrated: the '
+          'target; design gains hold by the squeeze rule, no target); estimate error = '
+          '|reported - true| / true, settled.')
+    target = CoordinatorConfig(design, pump).calibrated_grasp_force
     head = (f'  {"object":<11} {"gains":<10} {"detection p50/p95 [ms]":>22} '
             f'{"peak/crush max [%]":>18} {"settled/crush max [%]":>21} '
+            f'{"force err p95 [%]":>17} {"estimate err p95 [%]":>20} '
             f'{"slide p95/max [mm]":>18} {"HOLDING p50 [s]":>15}  outcomes')
     print(head)
     for obj in objects:
@@ -131,9 +136,15 @@ def main() -> int:
                           default=math.nan) / crush
             slides = [1e3 * r.hold_slide for r in rs]
             holding = percentile([r.time_to_holding for r in rs], 50)
+            true = [f for r in rs for f in r.settled_forces]
+            force_error = f'{100 * percentile([abs(f / target - 1) for f in true], 95):17.1f}' \
+                if label == 'calibrated' else f'{"-":>17}'
+            estimate_error = percentile([abs(e / f - 1) for r in rs for e, f in
+                                         zip(r.settled_estimates, r.settled_forces)], 95)
             print(f'  {obj.name:<11} {label:<10} {1e3 * percentile(delays, 50):10.0f} / '
                   f'{1e3 * percentile(delays, 95):<9.0f} {100 * peak:18.0f} '
-                  f'{100 * settled:21.0f} {percentile(slides, 95):9.2f} / '
+                  f'{100 * settled:21.0f} {force_error} {100 * estimate_error:20.1f} '
+                  f'{percentile(slides, 95):9.2f} / '
                   f'{percentile(slides, 100):<6.2f} {holding:15.2f}  '
                   f'{dict(Counter(r.outcome for r in rs))}')
     c, b = figures['coordinated'], figures['independent']
