@@ -251,6 +251,7 @@ def main() -> int:
     args = parser.parse_args()
     if args.trials < 1:
         parser.error('--trials must be >= 1')
+    from spa_gripper.core.grasp.coordinator import CoordinatorConfig
     from spa_gripper.core.model.presets import load_design, load_pump
     from spa_gripper.core.sim.grasp_trials import run_grasp, safe_grasp_force
     from spa_gripper.core.sim.objects import OBJECTS
@@ -332,6 +333,7 @@ def main() -> int:
                   f'p95 {100 * np.percentile(errors, 95):.0f} % (fast simulation p95 '
                   f'{100 * np.percentile(fast_errors, 95):.0f} %); peak {peak:.2f} N '
                   f'(crush {OBJECTS[o].crush_force:g} N)')
+    target = CoordinatorConfig(design, pump).calibrated_grasp_force
     print('  per object (live | fast simulation on the same trials): detection = the true '
           'first touch to the coordinator declaring contact, per finger (p50 / p95), peak and '
           'settled = the true force against the crush force (max), slide = object movement '
@@ -358,10 +360,20 @@ def main() -> int:
                 return '- / -'
             return (f'{1e3 * np.percentile(values, 50):.0f} / '
                     f'{1e3 * np.percentile(values, 95):.0f}')
+        force_error = ''
+        if args.calibrate and args.strategy == 'coordinated':
+            # The calibrated default grasp's target: the true settled force against it.
+            def error_p95(forces) -> float:
+                errors = [abs(f / target - 1.0) for f in forces]
+                return 100 * np.percentile(errors, 95) if errors else math.nan
+            force_error = (
+                f'force error p95 '
+                f'{error_p95([f for r in rs for f in r.get("settled_forces", ())]):.1f} | '
+                f'{error_p95([x for f in fs for x in f.settled_forces]):.1f} %, ')
         print(f'    {o:<11} detection {p50_95(live_delays)} | {p50_95(fast_delays)} ms, '
               f'peak {100 * live_peak / crush:3.0f} | {100 * fast_peak / crush:3.0f} '
               f'%, settled {100 * live_settled / crush:3.0f} | '
-              f'{100 * fast_settled / crush:3.0f} %, slide {1e3 * live_slide:.2f} | '
+              f'{100 * fast_settled / crush:3.0f} %, {force_error}slide {1e3 * live_slide:.2f} | '
               f'{1e3 * fast_slide:.2f} mm, HOLDING {live_hold:.2f} | {fast_hold:.2f} s; '
               f'held {sum(r["success"] for r in rs)}/{len(rs)} | '
               f'{sum(f.success for f in fs)}/{len(fs)}')
