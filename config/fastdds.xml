@@ -11,6 +11,15 @@
   whenever a new participant (an arm program) joined, and both controllers went STALE.
   Over loopback UDP a new reader costs a sendto.
 
+  Under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, Jazzy's rmw_fastrtps adds its own
+  shared-memory and UDP transports to whatever this profile says.  The default unicast locator
+  below (UDPv4 on 127.0.0.1) keeps every participant on this profile from listening on shared
+  memory for data, so nothing is sent over it either (measured: /proc/<pid>/maps shows no
+  /dev/shm/fastrtps_port* segment; 10 per process without it).  Without it, a controller
+  SIGKILLed and started again could stay unheard for good: the others went on writing into the
+  dead process's shared-memory port, which the new process had recreated under the same name
+  (eProsima/Fast-DDS issues 5053 and 5469; 1 of 45 runs of the restart test here).
+
   Discovery: Fast DDS announces a new participant 5 times at 100 ms, then every 3 s: a
   process started a moment after another missed the burst and waited up to 3 s for the next
   announcement (measured: 2.7 s from a controller's gains to its first sample).  Here the
@@ -29,6 +38,9 @@
         <transport_id>spa_gripper_udp</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
+      <defaultUnicastLocatorList>
+        <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+      </defaultUnicastLocatorList>
       <builtin>
         <discovery_config>
           <initialAnnouncements>
