@@ -214,8 +214,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     # config/fastdds.xml: UDP only (a first send to a new reader over shared memory can sleep
-    # 333 ms in the sending thread; rmw_fastrtps adds shared memory anyway when the range is
-    # LOCALHOST), and new participants announced for 2 s, then every 1 s.
+    # 333 ms in the sending thread; under LOCALHOST rmw_fastrtps adds shared memory, and the
+    # profile's UDP default locator keeps it unused), and new participants announced for 2 s,
+    # then every 1 s.
     profile = config_dir() / 'fastdds.xml'
     if profile.is_file():
         env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))

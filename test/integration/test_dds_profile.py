@@ -1,6 +1,6 @@
 # Copyright 2026 spa_gripper contributors
 # SPDX-License-Identifier: Apache-2.0
-"""The shipped Fast DDS profile: it parses, and where it applies it leaves out shared memory."""
+"""The shipped Fast DDS profile: it parses, and it keeps a participant off shared memory."""
 
 import os
 from pathlib import Path
@@ -32,7 +32,7 @@ def _probe(env: dict, private_network: bool = False) -> subprocess.CompletedProc
                  'test "$(tail -n +3 /proc/net/dev | cut -d: -f1 | tr -d \' \')" = lo && '
                  'exec "$0" "$@"')
         command = ['unshare', '--net', 'sh', '-c', setup, *command]
-    env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(PROFILE), **env)
+    env = {**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(PROFILE), **env}
     return subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
 
 
@@ -43,10 +43,19 @@ def test_the_profile_parses_without_an_xml_error():
     assert 'XMLPARSER' not in done.stderr, done.stderr
 
 
-def test_localhost_range_brings_shared_memory_whatever_the_profile():
-    # What docs/arm_integration.md says of Jazzy's rmw_fastrtps; if this ever fails, the
-    # UDP-only profile applies under LOCALHOST too and that page should say so.
+def test_under_localhost_the_default_locator_keeps_a_participant_off_shared_memory(tmp_path):
+    # Jazzy's rmw_fastrtps adds shared memory under LOCALHOST whatever the profile's
+    # transports say; the profile's UDP default unicast locator is what keeps a participant
+    # from listening on it (docs/arm_integration.md, "LOCALHOST").
     done = _probe({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    assert 'shared_memory 0' in done.stdout, done.stdout + done.stderr
+    text = PROFILE.read_text()
+    start, end = text.index('<defaultUnicastLocatorList>'), \
+        text.index('</defaultUnicastLocatorList>') + len('</defaultUnicastLocatorList>')
+    without = tmp_path / 'fastdds_without_locator.xml'
+    without.write_text(text[:start] + text[end:])
+    done = _probe({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                   'FASTRTPS_DEFAULT_PROFILES_FILE': str(without)})
     assert 'shared_memory 1' in done.stdout, done.stdout + done.stderr
 
 
