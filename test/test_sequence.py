@@ -130,15 +130,22 @@ def test_the_balance_leads_the_drift_by_its_rate(parts):
 def test_a_yielding_finger_is_held_with_the_pressure_its_damping_takes(parts):
     config, watch, _, _, sequence = parts
     _touched(watch, sequence, 1.3)
-    sequence.config = dataclasses.replace(sequence.config, balance_gain=0.0)
     sequence.holding(0.0)
     still = dict(sequence.held)
-    watch['left'].speed = 0.2                  # bending on into a soft object
+    watch['left'].speed = watch['right'].speed = 0.2   # both bend on into a soft object
     sequence.holding(0.01)
     det = sequence.detectors['left']
-    assert sequence.held['left'] - still['left'] == pytest.approx(
-        det.damping_deficit(0.2) / det.static_gain)
-    assert sequence.held['right'] == still['right']
+    for f in ('left', 'right'):
+        assert sequence.held[f] - still[f] == pytest.approx(
+            det.damping_deficit(0.2) / det.static_gain)
+    # Not without the balance against the slide it would feed, nor for an explicit force.
+    for gain, balance in ((0.0, True), (15.0, False)):
+        sequence.config = dataclasses.replace(sequence.config, balance_gain=gain)
+        sequence.balance = balance
+        sequence.holding(0.02)
+        assert sequence.held == pytest.approx(still)
+    sequence.config = dataclasses.replace(sequence.config, balance_gain=15.0)
+    sequence.balance = True
     # The force reported takes the damping's share at the slow speed.
     det.measure(0.40, still['left'], 0.0)
     watch['left'].slow_speed = 0.0

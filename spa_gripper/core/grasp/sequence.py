@@ -241,15 +241,16 @@ class GraspSequence:
         """
         Whether the hold leaves the finger's damping out of its force: a balanced target.
 
-        Not under an explicit force (max_effort, not balanced): there the damping term
-        pressed harder with the finger an object slides toward and let the other give
-        way (on design gains a force_limited grasp pushed 6 objects out of 100), and its
-        0.49 N on a yielding sponge read under ``min_hold_force``.  Not in the squeeze
-        rule (design gains): there the gain error dwarfs the damping's share, and 2
-        sponges in 50 read under ``min_hold_force`` (benchmarks/README.md, "Force while
-        an object yields").
+        Not without the balance (``balance_gain`` 0), nor under an explicit force
+        (max_effort, not balanced): there the damping term pressed harder with the
+        finger an object slides toward and let the other give way (on design gains a
+        force_limited grasp pushed 6 objects out of 100), and its 0.49 N on a yielding
+        sponge read under ``min_hold_force``.  Not in the squeeze rule (design gains):
+        there the gain error dwarfs the damping's share, and 2 sponges in 50 read under
+        ``min_hold_force`` (benchmarks/README.md, "Force while an object yields").
         """
-        return self.balance and self.force_target is not None
+        return (self.balance and self.force_target is not None and
+                self.config.balance_gain > 0.0)
 
     def _held_references(self) -> Dict[str, FingerReference]:
         return {f: FingerReference(pressure=self.held[f]) for f in FINGERS}
