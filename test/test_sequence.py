@@ -139,13 +139,13 @@ def test_a_yielding_finger_is_held_with_the_pressure_its_damping_takes(parts):
         assert sequence.held[f] - still[f] == pytest.approx(
             det.damping_deficit(0.2) / det.static_gain)
     # Not without the balance against the slide it would feed, nor for an explicit force.
-    for gain, balance in ((0.0, True), (15.0, False)):
-        sequence.config = dataclasses.replace(sequence.config, balance_gain=gain)
+    balanced = sequence.config
+    for gain, balance in ((0.0, True), (balanced.balance_gain, False)):
+        sequence.config = dataclasses.replace(balanced, balance_gain=gain)
         sequence.balance = balance
         sequence.holding(0.02)
         assert sequence.held == pytest.approx(still)
-    sequence.config = dataclasses.replace(sequence.config, balance_gain=15.0)
-    sequence.balance = True
+    sequence.config, sequence.balance = balanced, True
     # The force reported takes the damping's share at the slow speed.
     det.measure(0.40, still['left'], 0.0)
     watch['left'].slow_speed = 0.0
