@@ -214,7 +214,8 @@ def test_a_calibrated_finger_sees_contact_with_a_tighter_threshold(designs, pump
         det.measure(0.5, 20e3, 0.01 * k)
     nominal = det.threshold
     det.calibrate(d.static_gain * 1.001)
-    free = det.free_bending
+    # The threshold covers the bending the rule looks at: led by its rate (about 0 here).
+    free = det.free_bending + det.lead_time * max(det.predicted_rate, 0.0)
     assert nominal == pytest.approx(config.contact_deficit +
                                     config.contact_deficit_fraction * free, rel=0.01)
     assert det.threshold == pytest.approx(

@@ -127,6 +127,45 @@ def test_a_blocked_actuated_finger_is_a_contact_with_its_force(designs):
     assert det.force() == pytest.approx(25.0 * d.length * (free - stop), rel=0.05)
 
 
+def _first(verdicts, verdict):
+    return next(k for k, v in enumerate(verdicts) if v == verdict)
+
+
+def test_the_deficit_led_by_its_rate_sees_a_blocked_finger_sooner(designs):
+    # A free finger under a pressure ramp, blocked at 20 deg: the deficit grows from 0
+    # through the finger's own slow response; its rate shows the block sooner.
+    d = designs['design1']
+    model = _detector(d).model
+    stop = math.radians(20.0)
+    free = _free_finger(model, lambda k: min(k * 250.0, 50e3), 300)
+    block = next(k for k, (theta, _) in enumerate(free) if theta >= stop)
+    samples = free[:block] + [(stop, p) for _, p in free[block:]]
+    declared = {}
+    for lead in (0.0, 0.5):
+        det = ContactDetector(dataclasses.replace(_detector(d).config, lead=lead), model)
+        verdicts = _run(det, samples)
+        declared[lead] = (_first(verdicts, Verdict.CONTACT) - block) * DT
+        assert det.contact_angle == pytest.approx(stop)
+    assert _detector(d).lead_time == pytest.approx(0.5 * 2 * 0.6 / model.omega_n)
+    assert declared[0.5] < declared[0.0] - 0.05, declared
+
+
+@pytest.mark.parametrize('gain_error', [-0.15, 0.15])
+def test_a_free_finger_off_its_gain_is_no_contact_with_the_lead_either(designs, gain_error):
+    # The gain error's share of the bending rate is in the led threshold, as its share of
+    # the bending is in the plain one: a free finger 15 % off the design's never suspects.
+    d = designs['design1']
+    det = _detector(d)
+    truth = BendingModel(det.model.omega_n, det.model.damping_ratio,
+                         det.model.static_gain * (1.0 + gain_error))
+    # 100 kPa/s up to 60 kPa (the free finger at up to 3 rad/s), held, and down: without
+    # the rate's share in the threshold the finger 15 % weak suspects a contact.
+    samples = _free_finger(truth, lambda k: min(k * 1000.0, 60e3) if k < 160 else
+                           max(60e3 - (k - 160) * 1000.0, 0.0), 320)
+    verdicts = _run(det, samples)
+    assert Verdict.SUSPECT not in verdicts and Verdict.CONTACT not in verdicts
+
+
 def test_the_force_leaves_out_what_the_fingers_own_damping_takes(designs):
     # A free finger under a slow pressure ramp lags k_s P by 2 zeta / wn times its speed:
     # deficit, but no force. Simulated on the detector's own model.
@@ -211,6 +250,8 @@ def test_contact_config_is_validated(designs):
         ContactConfig(length=0.094, ceiling_pressure=-1.0)
     with pytest.raises(ValueError):
         ContactConfig(length=0.094, ceiling_pressure=80e3, deficit_fraction=1.5)
+    with pytest.raises(ValueError):
+        ContactConfig(length=0.094, ceiling_pressure=80e3, lead=-0.1)
 
 
 def test_states_parse_and_outcomes_carry_evidence():

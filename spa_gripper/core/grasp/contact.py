@@ -14,11 +14,16 @@ pressure ceiling, also stops, with no deficit.
 :class:`ContactDetector` turns one finger's measurements into a
 :class:`Verdict` per control period:
 
-* ``CONTACT`` (after ``SUSPECT``): the deficit exceeds ``deficit`` plus
-  ``deficit_fraction`` of the predicted bending, sustained for ``confirm``.
-  Since the prediction is driven by the measured pressure, the finger is being
-  actuated (its pressure is well above what the free finger needs at its
-  angle) and it is blocked;
+* ``CONTACT`` (after ``SUSPECT``): the deficit, led by its rate over ``lead``
+  of the finger's damping time ``2 zeta / wn``, exceeds ``deficit`` plus
+  ``deficit_fraction`` of the predicted bending (led alike), sustained for
+  ``confirm``.  Since the prediction is driven by the measured pressure, the
+  finger is being actuated (its pressure is well above what the free finger
+  needs at its angle) and it is blocked.  The lead: the prediction follows the
+  pressure through the finger's own slow dynamics, so the deficit of a blocked
+  finger grows from zero while its force already rises; its rate says sooner
+  (calibrated strawberry detected 312 -> 179 ms p50 after the touch, peak 69 ->
+  62 % of its crush force: benchmarks/README.md, "Contact sooner");
 * ``AT_CEILING``: the finger is free (no deficit) but its pressure is at the
   controllers' ceiling and it has stopped: it cannot close further;
 * ``NOT_RESPONDING``: the finger lags its reference but neither its pressure
@@ -58,6 +63,9 @@ from typing import Optional, Tuple
 
 from spa_gripper.core.model.finger import BendingModel, RESPONSE_RESTART_GAP
 
+DEFICIT_RATE_FILTER = 0.05
+"""s: time constant of the low-pass on the deficit's rate (the coordinator's speed filter)."""
+
 PREDICTION_STEP = 0.01
 """s: the longest Euler step of the free-bending prediction (a longer sample interval is
 split; semi-implicit Euler on the finger's model stays accurate well below 1 / omega_n)."""
@@ -87,6 +95,9 @@ class ContactConfig:
     deficit, deficit_fraction, confirm : float
         Contact: deficit over ``deficit`` + ``deficit_fraction`` x the predicted
         bending, for ``confirm`` s.
+    lead : float
+        Share of the finger's damping time ``2 zeta / wn`` over which the rule
+        leads the deficit and the predicted bending by their rates (0: no lead).
     calibrated_deficit_fraction : float
         ``deficit_fraction`` of a calibrated finger (its prediction has no gain error
         to cover, so contact is seen sooner).
@@ -113,6 +124,7 @@ class ContactConfig:
     deficit_fraction: float = 0.2
     calibrated_deficit_fraction: float = 0.05
     confirm: float = 0.04
+    lead: float = 0.5
     tip_stiffness: float = 25.0
     ceiling_margin: float = 3000.0
     stall_speed: float = 0.3
@@ -132,6 +144,8 @@ class ContactConfig:
         for name in ('deficit_fraction', 'calibrated_deficit_fraction'):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise ValueError(f'{name} must lie in [0, 1)')
+        if not 0.0 <= self.lead <= 2.0:
+            raise ValueError(f'lead must lie in [0, 2], got {self.lead}')
 
 
 class ContactDetector:
@@ -154,6 +168,7 @@ class ContactDetector:
         """This finger's static gain, rad/Pa: the model's until :meth:`calibrate` sets it."""
         self.predicted = 0.0        # free bending driven by the measured pressure, rad
         self.predicted_rate = 0.0   # rad/s
+        self.deficit_rate = 0.0     # low-passed rate of the deficit, rad/s
         self.theta = 0.0
         self.pressure = 0.0
         self.stamp: Optional[float] = None
@@ -168,17 +183,22 @@ class ContactDetector:
         Euler over the sample interval, in steps of at most :data:`PREDICTION_STEP`; the
         first sample, and the first after a gap longer than ``RESPONSE_RESTART_GAP``
         (:mod:`~spa_gripper.core.model.finger`), starts it at rest at the measured
-        angle).  ``t`` is when the sample was taken.
+        angle).  ``t`` is when the sample was taken.  The deficit's rate is low-passed
+        over :data:`DEFICIT_RATE_FILTER`.
         """
         if self.stamp is not None and t > self.stamp + RESPONSE_RESTART_GAP:
             self.stamp = None   # nothing known of the gap: start again from the finger
         if self.stamp is not None and t > self.stamp:
+            before, dt = self.deficit, t - self.stamp
             self.predicted, self.predicted_rate = self.model.advance_response(
                 self.predicted, self.predicted_rate, self.static_gain * pressure,
-                t - self.stamp, PREDICTION_STEP)
+                dt, PREDICTION_STEP)
+            rate = (self.predicted - theta - before) / dt
+            self.deficit_rate += min(1.0, dt / DEFICIT_RATE_FILTER) * (rate - self.deficit_rate)
         elif self.stamp is None:
             self.predicted = theta
             self.predicted_rate = 0.0
+            self.deficit_rate = 0.0
         self.theta, self.pressure, self.stamp = theta, pressure, t
 
     def calibrate(self, static_gain: float) -> None:
@@ -211,11 +231,28 @@ class ContactDetector:
         return self.free_bending - self.theta
 
     @property
+    def lead_time(self) -> float:
+        """How far ahead the contact rule looks, s: ``lead`` x ``2 zeta / wn``."""
+        return self.config.lead * 2.0 * self.model.damping_ratio / self.model.omega_n
+
+    @property
+    def led_deficit(self) -> float:
+        """Deficit led by its rate over :attr:`lead_time`, rad (what the rule judges)."""
+        return self.deficit + self.lead_time * self.deficit_rate
+
+    @property
     def threshold(self) -> float:
-        """Deficit above which the finger is blocked, rad."""
+        """
+        Led deficit above which the finger is blocked, rad.
+
+        ``deficit`` plus the gain error's share (``deficit_fraction``, or the calibrated
+        one) of the predicted bending led alike: a free finger whose gain is off shows
+        that share of its bending as deficit, and of its bending rate as deficit rate.
+        """
         cfg = self.config
         fraction = cfg.calibrated_deficit_fraction if self.calibrated else cfg.deficit_fraction
-        return cfg.deficit + fraction * max(self.free_bending, 0.0)
+        led = self.free_bending + self.lead_time * max(self.predicted_rate, 0.0)
+        return cfg.deficit + fraction * max(led, 0.0)
 
     @property
     def static_deficit(self) -> float:
@@ -290,7 +327,7 @@ class ContactDetector:
         # Only a finger in front of rest can be held back by an object between the fingers:
         # one bent back (a syringe below ambient, which the gauge sensor reads as 0 Pa) has
         # a deficit but touches nothing.
-        blocked = self.theta > 0.0 and self.deficit > self.threshold
+        blocked = self.theta > 0.0 and self.led_deficit > self.threshold
         if blocked:
             if self.suspect_since is None:
                 self.suspect_since = t
@@ -326,5 +363,6 @@ class ContactDetector:
     def describe(self) -> str:
         """Angle, pressure and deficit in degrees and kPa, for messages."""
         return (f'{math.degrees(self.theta):.1f} deg at {self.pressure / 1e3:.1f} kPa, '
-                f'deficit {math.degrees(self.deficit):.1f} deg (threshold '
+                f'deficit {math.degrees(self.deficit):.1f} deg, led '
+                f'{math.degrees(self.led_deficit):.1f} deg (threshold '
                 f'{math.degrees(self.threshold):.1f} deg)')

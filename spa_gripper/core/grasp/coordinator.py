@@ -132,6 +132,9 @@ class CoordinatorConfig:
     calibrated_approach_speed, calibrated_grasp_force : float
         Once both fingers are calibrated: the approach speed (rad/s) and the default
         grasp's force per finger (N; 0: the squeeze rule).
+    contact_lead : float
+        Share of the finger's damping time ``2 zeta / wn`` over which the contact rule
+        leads the deficit by its rate (:attr:`ContactConfig.lead`).
     contact_confirm : float
         A deficit must last this long.
     stall_speed : float
@@ -239,6 +242,10 @@ class CoordinatorConfig:
     calibrated_grasp_force: float = field(default=1.3, metadata=param(
         'grasp_force once both fingers are calibrated, when grasp_force is 0 (the default '
         'grasp); 0: the squeeze rule then too.', 'N', 0.0, MAX_GRASP_FORCE))
+    contact_lead: float = field(default=ContactConfig.lead, metadata=param(
+        "Contact: the deficit is judged led by its rate over this share of the finger's "
+        'damping time 2 zeta / wn (0.32 s on Design 1): a blocked finger is seen sooner.',
+        '', 0.0, 2.0))
     contact_confirm: float = field(default=ContactConfig.confirm, metadata=param(
         'A deficit must last this long to be contact.', 's', 1.0e-3, 5.0))
     stall_speed: float = field(default=ContactConfig.stall_speed, metadata=param(
@@ -354,6 +361,7 @@ class CoordinatorConfig:
             length=self.design.length, ceiling_pressure=self.ceiling_pressure,
             deficit=self.contact_deficit, deficit_fraction=self.contact_deficit_fraction,
             calibrated_deficit_fraction=self.contact_calibrated_deficit_fraction,
+            lead=self.contact_lead,
             confirm=self.contact_confirm, tip_stiffness=self.tip_stiffness,
             stall_speed=self.stall_speed, ceiling_confirm=self.ceiling_confirm,
             response_lag=self.sync_lag_start, response_timeout=self.response_timeout)
