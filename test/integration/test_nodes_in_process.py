@@ -162,8 +162,11 @@ def test_the_coordinators_damping_retunes_a_live_controller_off_its_loop(gripper
     design_zeta = node.controller.bending.damping_ratio
     with coordinator.changed:
         coordinator.core.use_damping_ratios({'left': 0.55})
-    _wait(lambda: node.controller.bending.damping_ratio == 0.55, 5.0, 'the retune on 0.55')
-    assert node.get_parameter('model_damping_ratio').value == 0.55
+    # rclpy stores a parameter after its on-set callback has swapped the controller in: from
+    # another thread the two are seen one after the other, so wait for both (the arm sees
+    # the parameter).
+    _wait(lambda: node.controller.bending.damping_ratio == 0.55 and
+          node.get_parameter('model_damping_ratio').value == 0.55, 5.0, 'the retune on 0.55')
     assert gripper.nodes['controller_right'].controller.bending.damping_ratio == design_zeta
     # A ratio the controller cannot take is refused once, however often it comes; the
     # coordinator's repeats of 0.55 change nothing.
@@ -181,6 +184,6 @@ def test_the_coordinators_damping_retunes_a_live_controller_off_its_loop(gripper
     # The coordinator without one (0): the controller goes back to its own (the design's).
     with coordinator.changed:
         coordinator.core.use_damping_ratios({})
-    _wait(lambda: node.controller.bending.damping_ratio == design_zeta, 5.0, 'the way back')
-    assert node.get_parameter('model_damping_ratio').value == 0.0
+    _wait(lambda: node.controller.bending.damping_ratio == design_zeta and
+          node.get_parameter('model_damping_ratio').value == 0.0, 5.0, 'the way back')
     assert arm.state() == 'IDLE'
