@@ -418,10 +418,11 @@ def test_the_force_estimate_follows_the_simulated_contact_force(designs, pump):
     # Settled, the error is the static-gain error (+-15 %) times the free bending over the
     # deficit; at HOLDING a soft object still being compressed reads high. The squeeze rule
     # is balanced (hold_balance_squeeze): equal true forces, so each estimate shows its
-    # finger's whole gain error (a sponge +1.23 N at HOLDING; +0.93 N unbalanced, but then
+    # finger's whole gain error (a sponge +1.44 N at HOLDING with the squeeze rule's gain
+    # of 30 N/rad, slide max 0.88 mm; +1.23 N at 15 N/rad; +0.93 N unbalanced, but then
     # the objects slid up to 2.9 mm).
     assert max(abs(e) for e in settled) < 0.4
-    assert max(abs(e) for e in at_holding) < 1.3
+    assert max(abs(e) for e in at_holding) < 1.6
     assert max(slides) < 1.5e-3
 
 

@@ -199,6 +199,10 @@ def test_the_squeeze_rule_is_balanced_within_its_squeeze_unless_told_not_to(part
     assert sequence.held['right'] > base['right'] and sequence.held['left'] < base['left']
     assert base['right'] - sequence.held['right'] == pytest.approx(
         sequence.held['left'] - base['left'])
+    # With the squeeze rule's own gain (its drift led over SQUEEZE_BALANCE_LEAD, no speed here).
+    det, k_l = sequence.detectors['right'], config.tip_stiffness * config.design.length
+    assert sequence.held['right'] - base['right'] == pytest.approx(
+        det.static_pressure(config.hold_balance_squeeze_gain * 0.01 / k_l))
     watch['left'].theta = 0.40 + 0.5       # far off: at most 30 % of the squeeze pressure
     sequence.holding(0.2)
     assert sequence.held['left'] == pytest.approx(base['left'] - 0.3 * (base['left'] - 1.0e3))

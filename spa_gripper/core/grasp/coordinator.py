@@ -159,6 +159,8 @@ class CoordinatorConfig:
         :meth:`~spa_gripper.core.grasp.sequence.GraspSequence.balance_force`).
     hold_balance_squeeze : bool
         Whether the squeeze rule's pressures are balanced too.
+    hold_balance_squeeze_gain : float
+        The squeeze rule's balance gain, N/rad.
     sync_lag_start, sync_lag_stop : float
         The common reference slows from the first lag and stops at the second.
     goal_tolerance : float
@@ -274,6 +276,10 @@ class CoordinatorConfig:
         'Balance the squeeze rule (no force target) too: the object slides far less (1.6 mm '
         'at most against 5.0 on design gains, fast simulation), but each uncalibrated '
         "finger's force estimate then shows its whole gain error (calibrate for force)."))
+    hold_balance_squeeze_gain: float = field(default=30.0, metadata=param(
+        "hold_balance_gain of the squeeze rule (design gains): the object's drift led by its "
+        'rate over 0.1 s (1.35 mm at most on the sponge, <= 0.6 mm on the others, against '
+        '1.6 / 1.0 mm at 15 N/rad and 0.3 s; fast simulation).', 'N/rad', 0.0, 200.0))
     hold_balance_gain: float = field(default=15.0, metadata=param(
         "Force moved between the fingers per rad of the object's sideways drift from where "
         'it was touched, while holding (0: each finger held alone).',
@@ -353,7 +359,8 @@ class CoordinatorConfig:
             min_hold_force=self.min_hold_force, tip_stiffness=self.tip_stiffness,
             length=self.design.length, goal_tolerance=self.goal_tolerance,
             response_timeout=self.response_timeout, balance_gain=self.hold_balance_gain,
-            balance_squeeze=self.hold_balance_squeeze)
+            balance_squeeze=self.hold_balance_squeeze,
+            balance_squeeze_gain=self.hold_balance_squeeze_gain)
 
     def contact_config(self) -> ContactConfig:
         """Return the per-finger contact rules these settings give."""

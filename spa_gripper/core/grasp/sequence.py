@@ -46,6 +46,9 @@ BALANCE_LIMIT = 0.3
 """Largest share of the force target the balance moves from one finger to the other."""
 BALANCE_FLOOR = 1.5
 """The balance never takes a finger below this many times ``min_hold_force``."""
+SQUEEZE_BALANCE_LEAD = 0.1
+"""s: the squeeze rule's balance looks this far ahead (with its own gain: 0.3 s let the
+tomato slide 0.85 mm against 0.59 at 0.1 s on design gains, benchmarks/README.md)."""
 BALANCE_LEAD = 0.3
 """s: the balance acts on the drift this far ahead (its rate): a yielding sponge's slide
 during the lift 1.26 -> 0.96 mm at most (benchmarks/README.md, "Force while an object
@@ -104,6 +107,9 @@ class GraspSequenceConfig:
         touched, N/rad (0: each finger held alone).
     balance_squeeze : bool
         Whether the squeeze rule (no force target) is balanced too.
+    balance_squeeze_gain : float
+        The squeeze rule's balance gain, N/rad (its drift led over
+        :data:`SQUEEZE_BALANCE_LEAD`).
 
     """
 
@@ -118,6 +124,7 @@ class GraspSequenceConfig:
     response_timeout: float
     balance_gain: float = 0.0
     balance_squeeze: bool = False
+    balance_squeeze_gain: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -411,24 +418,24 @@ class GraspSequence:
                                            w.theta + damping)
             self.held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
 
-    def balance_force(self) -> float:
+    def balance_force(self, gain: Optional[float] = None, lead: float = BALANCE_LEAD) -> float:
         """
         Return the force to move from the left finger to the right one, N (< 0: the other way).
 
         An object that slides toward the right finger bends the left finger further and
         lets the right one open: the drift ``((theta_l - theta_l0) - (theta_r - theta_r0))
         / 2`` from the contact angles is its sideways movement over the finger length,
-        and a squeeze that presses both alike leaves it at 0.  The force is
-        ``balance_gain`` times the drift led by its rate over :data:`BALANCE_LEAD`
-        (0 before both fingers touch).
+        and a squeeze that presses both alike leaves it at 0.  The force is ``gain``
+        (N/rad, default ``balance_gain``) times the drift led by its rate over ``lead``
+        (s, default :data:`BALANCE_LEAD`); 0 before both fingers touch.
         """
+        gain = self.config.balance_gain if gain is None else gain
         left, right = self.watch['left'], self.watch['right']
-        if self.config.balance_gain == 0.0 or left.contact_angle is None or \
-                right.contact_angle is None:
+        if gain == 0.0 or left.contact_angle is None or right.contact_angle is None:
             return 0.0
         drift = 0.5 * ((left.theta - left.contact_angle) - (right.theta - right.contact_angle))
         rate = 0.5 * (left.speed - right.speed)
-        return self.config.balance_gain * (drift + BALANCE_LEAD * rate)
+        return gain * (drift + lead * rate)
 
     def balanced_targets(self) -> Dict[str, float]:
         """
@@ -454,13 +461,15 @@ class GraspSequence:
         """
         Move the squeeze rule's pressures by :meth:`balance_force`'s pressure.
 
-        At most :data:`BALANCE_LIMIT` of each finger's squeeze pressure (its hold over its
-        contact pressure) either way, so a finger keeps most of its squeeze force.
+        With ``balance_squeeze_gain`` and :data:`SQUEEZE_BALANCE_LEAD`; at most
+        :data:`BALANCE_LIMIT` of each finger's squeeze pressure (its hold over its contact
+        pressure) either way, so a finger keeps most of its squeeze force.
         """
         if not self.squeeze_held or not self.config.balance_squeeze:
             return
         cfg = self.config
-        moved = self.balance_force() / (cfg.tip_stiffness * cfg.length)   # rad of deficit
+        moved = self.balance_force(cfg.balance_squeeze_gain, SQUEEZE_BALANCE_LEAD) / \
+            (cfg.tip_stiffness * cfg.length)   # rad of deficit
         for f, sign in (('left', -1.0), ('right', 1.0)):
             base, w = self.squeeze_held[f], self.watch[f]
             room = BALANCE_LIMIT * max(0.0, base - w.contact_pressure)
