@@ -22,8 +22,8 @@ pressure ceiling, also stops, with no deficit.
   needs at its angle) and it is blocked.  The lead: the prediction follows the
   pressure through the finger's own slow dynamics, so the deficit of a blocked
   finger grows from zero while its force already rises; its rate says sooner
-  (calibrated strawberry detected 312 -> 179 ms p50 after the touch, peak 69 ->
-  62 % of its crush force: benchmarks/README.md, "Contact sooner");
+  (calibrated strawberry detected 303 -> 170 ms p50 after the touch, peak 69 ->
+  64 % of its crush force: benchmarks/README.md, "Contact sooner");
 * ``AT_CEILING``: the finger is free (no deficit) but its pressure is at the
   controllers' ceiling and it has stopped: it cannot close further;
 * ``NOT_RESPONDING``: the finger lags its reference but neither its pressure

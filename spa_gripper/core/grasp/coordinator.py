@@ -278,8 +278,8 @@ class CoordinatorConfig:
         "finger's force estimate then shows its whole gain error (calibrate for force)."))
     hold_balance_squeeze_gain: float = field(default=30.0, metadata=param(
         "hold_balance_gain of the squeeze rule (design gains): the object's drift led by its "
-        'rate over 0.1 s (1.35 mm at most on the sponge, <= 0.6 mm on the others, against '
-        '1.6 / 1.0 mm at 15 N/rad and 0.3 s; fast simulation).', 'N/rad', 0.0, 200.0))
+        'rate over 0.1 s (1.39 mm at most on the sponge, <= 0.63 mm on the others, against '
+        '1.62 / 1.07 mm at 15 N/rad and 0.3 s; fast simulation).', 'N/rad', 0.0, 200.0))
     hold_balance_gain: float = field(default=15.0, metadata=param(
         "Force moved between the fingers per rad of the object's sideways drift from where "
         'it was touched, while holding (0: each finger held alone).',
