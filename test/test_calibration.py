@@ -257,6 +257,22 @@ def test_a_calibrated_default_grasp_holds_the_strawberry_gently(designs, pump):
         assert min(nominal.settled_forces) > 1.1 * max(gentle.settled_forces)
 
 
+def test_a_calibrated_sponge_comes_up_to_its_force_by_the_end_of_the_lift(designs, pump):
+    # The sponge yields: the fingers still bend on into it at the end of the lift, where the
+    # held force's lead brings the true force to within 10 % of the request (12-13 % short
+    # without it, this seed: the worst of benchmarks/grasp_success.py's 50 sponges).
+    design, obj = designs['design1'], OBJECTS['sponge']
+    default = CoordinatorConfig(design, pump)
+    target = default.calibrated_grasp_force
+    for lead, within in ((default.hold_force_lead, True), (0.0, False)):
+        config = replace(default, hold_force_lead=lead)
+        result = run_grasp(design, pump, obj, 'coordinated', 10_183, 0.00052,
+                           coordinator_config=config, calibrate=True)
+        assert result.outcome == 'held', result.message
+        errors = [abs(f / target - 1.0) for f in result.settled_forces]
+        assert (max(errors) <= 0.1) == within, (lead, errors)
+
+
 # -- the damping fit -------------------------------------------------------------------------
 def _two_level_record(model, zeta, noise=0.0, seed=0):
     """A free finger of damping ``zeta`` driven through two pressure steps: (n, 3) samples."""

@@ -155,6 +155,27 @@ def test_a_yielding_finger_is_held_with_the_pressure_its_damping_takes(parts):
         config.tip_stiffness * config.design.length * det.damping_deficit(0.1))
 
 
+def test_a_held_force_leads_the_slow_speed_in_holding_but_not_in_the_squeeze(parts):
+    config, watch, _, _, sequence = parts
+    assert config.hold_force_lead > 0.0 and \
+        sequence.config.hold_force_lead == config.hold_force_lead
+    _touched(watch, sequence, 1.3)
+    sequence.holding(0.0)
+    still = dict(sequence.held)
+    watch['left'].slow_speed = watch['right'].slow_speed = 0.2   # a finger yielding on in
+    sequence._regulate_force()              # the squeeze: no lead
+    assert sequence.held == pytest.approx(still)
+    sequence.holding(0.01)
+    det = sequence.detectors['left']
+    for f in ('left', 'right'):
+        assert sequence.held[f] - still[f] == pytest.approx(
+            config.hold_force_lead * det.damping_deficit(0.2) / det.static_gain)
+    # An explicit force (max_effort) is held quasi-statically, without it.
+    sequence.balance = False
+    sequence.holding(0.02)
+    assert sequence.held == pytest.approx(still)
+
+
 def test_an_explicit_force_is_not_balanced(parts):
     # max_effort is the largest force per finger: a grasp asked for one keeps it on both.
     config, watch, _, _, sequence = parts

@@ -161,6 +161,9 @@ class CoordinatorConfig:
         Whether the squeeze rule's pressures are balanced too.
     hold_balance_squeeze_gain : float
         The squeeze rule's balance gain, N/rad.
+    hold_force_lead : float
+        Share of the finger's damping time by which a held force target leads the finger's
+        speed (calibrated default grasps).
     sync_lag_start, sync_lag_stop : float
         The common reference slows from the first lag and stops at the second.
     goal_tolerance : float
@@ -280,6 +283,11 @@ class CoordinatorConfig:
         "hold_balance_gain of the squeeze rule (design gains): the object's drift led by its "
         'rate over 0.1 s (1.39 mm at most on the sponge, <= 0.63 mm on the others, against '
         '1.62 / 1.07 mm at 15 N/rad and 0.3 s; fast simulation).', 'N/rad', 0.0, 200.0))
+    hold_force_lead: float = field(default=0.3, metadata=param(
+        "Share of the finger's damping time 2 zeta / wn by which a balanced force target's "
+        "pressure (calibrated default grasps) leads the finger's slow speed in HOLDING: a "
+        'yielding object reaches the force sooner (calibrated sponge force error p95 at the '
+        'end of the lift 11.4 -> 4.5 %, fast simulation; 0.4 overshoots 8 %).', '', 0.0, 2.0))
     hold_balance_gain: float = field(default=15.0, metadata=param(
         "Force moved between the fingers per rad of the object's sideways drift from where "
         'it was touched, while holding (0: each finger held alone).',
@@ -360,7 +368,8 @@ class CoordinatorConfig:
             length=self.design.length, goal_tolerance=self.goal_tolerance,
             response_timeout=self.response_timeout, balance_gain=self.hold_balance_gain,
             balance_squeeze=self.hold_balance_squeeze,
-            balance_squeeze_gain=self.hold_balance_squeeze_gain)
+            balance_squeeze_gain=self.hold_balance_squeeze_gain,
+            hold_force_lead=self.hold_force_lead)
 
     def contact_config(self) -> ContactConfig:
         """Return the per-finger contact rules these settings give."""

@@ -110,6 +110,10 @@ class GraspSequenceConfig:
     balance_squeeze_gain : float
         The squeeze rule's balance gain, N/rad (its drift led over
         :data:`SQUEEZE_BALANCE_LEAD`).
+    hold_force_lead : float
+        Share of the finger's damping time ``2 zeta / wn`` by which a held force target's
+        pressure leads the finger's slow speed in HOLDING (0: none; see
+        :meth:`GraspSequence._regulate_force`).
 
     """
 
@@ -125,6 +129,7 @@ class GraspSequenceConfig:
     balance_gain: float = 0.0
     balance_squeeze: bool = False
     balance_squeeze_gain: float = 0.0
+    hold_force_lead: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -374,7 +379,7 @@ class GraspSequence:
 
     def holding(self, t: float) -> Tuple[Dict[str, FingerReference], Optional[Ending]]:
         """One HOLDING period: follow the force target; end the hold once its force is lost."""
-        self._regulate_force()
+        self._regulate_force(self.config.hold_force_lead)
         weak = self._weak_fingers()
         if not weak:
             self.weak_since = None
@@ -390,7 +395,7 @@ class GraspSequence:
         return all(abs(self.watch[f].pressure - self.held[f]) <=
                    max(HOLD_SETTLED_FLOOR, HOLD_SETTLED_SHARE * self.held[f]) for f in FINGERS)
 
-    def _regulate_force(self) -> None:
+    def _regulate_force(self, lead: float = 0.0) -> None:
         """
         With a force target, hold the pressure whose estimated contact force is the target.
 
@@ -403,6 +408,10 @@ class GraspSequence:
         reported takes it at the slow one (:meth:`contact_force`: one sample, less noise).
         Capped at the ceiling (the force then falls short, and the reply says so) and
         never below the contact pressure.
+        In HOLDING ``lead`` (``hold_force_lead``) adds ``lead d`` at the slow speed: a
+        yielding object keeps the finger moving in, and the contact damps that motion
+        beyond the finger's own damping, so without it a sponge's force was still 12 %
+        short at the end of the lift (benchmarks/README.md, "The held force's lead").
         The targets are balanced (:meth:`balanced_targets`) to keep the object where it
         was touched; without a force target the squeeze rule's pressures are
         (:meth:`_balance_squeeze`).
@@ -413,7 +422,8 @@ class GraspSequence:
         cfg = self.config
         for f, target in self.balanced_targets().items():
             w, det = self.watch[f], self.detectors[f]
-            damping = det.damping_deficit(w.speed) if self.yield_aware else 0.0
+            damping = det.damping_deficit(w.speed) + lead * det.damping_deficit(w.slow_speed) \
+                if self.yield_aware else 0.0
             pressure = det.static_pressure(target / (cfg.tip_stiffness * cfg.length) +
                                            w.theta + damping)
             self.held[f] = min(max(pressure, w.contact_pressure), cfg.ceiling_pressure)
