@@ -4,14 +4,15 @@
 """
 Grasp success in simulation: open loop vs independent controllers vs the coordinator.
 
-Every grasp draws both fingers independently from the Design 1 family (true wn
-and spread, zeta 0.6 +- 0.1, static gain +- 15 %: mismatched fingers) and places
+Every grasp draws both fingers independently from the Design 1 family (``--design``:
+another preset; the grasp defaults were tuned on Design 1 alone) (true wn and spread, zeta 0.6 +- 0.1, static gain +- 15 %: mismatched fingers) and places
 one of the four objects up to ``--offset-mm`` off centre; the same seeds serve
 every strategy, and the default grasp once more after a calibration of the free
 fingers.  The hold rule (spa_gripper/core/sim/objects.py, fixed before any
 tuning) judges the true forces: pushed out, crushed, slipped, held.
 
 Usage: python benchmarks/grasp_success.py [--grasps 200] [--offset-mm 1.0] [--gain-error 0.15]
+       [--design design1]
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import sys
 import time
 
 from spa_gripper.core.grasp.coordinator import CoordinatorConfig
-from spa_gripper.core.model.presets import load_design, load_pump
+from spa_gripper.core.model.presets import DESIGN_NAMES, load_design, load_pump
 from spa_gripper.core.sim.grasp_trials import (
     percentile, run_grasp, safe_grasp_force, seeded_trials, STRATEGIES, summarize_grasps)
 from spa_gripper.core.sim.objects import HoldOutcome, OBJECTS
@@ -39,10 +40,13 @@ def main() -> int:
                         help='largest object offset from the centre, mm')
     parser.add_argument('--gain-error', type=float, default=0.15,
                         help="half-width of the fingers' relative static-gain error")
+    parser.add_argument('--design', default='design1', choices=DESIGN_NAMES,
+                        help='finger preset (config/<name>.yaml); the defaults are tuned on '
+                        'design1')
     args = parser.parse_args()
     if args.grasps < 4:
         parser.error('--grasps must be >= 4')
-    design, pump = load_design('design1'), load_pump()
+    design, pump = load_design(args.design), load_pump()
     objects = list(OBJECTS.values())
     trials = seeded_trials(objects, args.grasps, 10_000, args.offset_mm)
     results = {s: [] for s in STRATEGIES}
@@ -72,7 +76,7 @@ def main() -> int:
     total += len(trials)
 
     print(f'{args.grasps} seeded grasps per strategy over {len(objects)} objects '
-          f'({", ".join(o.name for o in objects)}), Design 1 fingers drawn independently, '
+          f'({", ".join(o.name for o in objects)}), {design.name} fingers drawn independently, '
           f'object offset uniform within +-{args.offset_mm:g} mm.')
     print('contact dt = |t_contact,left - t_contact,right| (true contact, plant); sync = peak '
           '|theta_left - theta_right| before the first contact; holding = time to HOLDING.\n')
