@@ -410,7 +410,7 @@ class GraspSequence:
         never below the contact pressure.
         In HOLDING ``lead`` (``hold_force_lead``) adds ``lead d`` at the slow speed: a
         yielding object keeps the finger moving in, and the contact damps that motion
-        beyond the finger's own damping, so without it a sponge's force was still 12 %
+        beyond the finger's own damping, so without it a sponge's force was still up to 13 %
         short at the end of the lift (benchmarks/README.md, "The held force's lead").
         The targets are balanced (:meth:`balanced_targets`) to keep the object where it
         was touched; without a force target the squeeze rule's pressures are
