@@ -4,8 +4,9 @@
 """
 Grasp success in simulation: open loop vs independent controllers vs the coordinator.
 
-Every grasp draws both fingers independently from the Design 1 family (``--design``:
-another preset; the grasp defaults were tuned on Design 1 alone) (true wn and spread, zeta 0.6 +- 0.1, static gain +- 15 %: mismatched fingers) and places
+Every grasp draws both fingers independently from the Design 1 family (true wn
+and spread, zeta 0.6 +- 0.1, static gain +- 15 %: mismatched fingers; ``--design``:
+another preset, though the grasp defaults were tuned on Design 1 alone) and places
 one of the four objects up to ``--offset-mm`` off centre; the same seeds serve
 every strategy, and the default grasp once more after a calibration of the free
 fingers.  The hold rule (spa_gripper/core/sim/objects.py, fixed before any
