@@ -118,12 +118,19 @@ def test_a_grasp_the_arm_sees_as_holding_is_a_pressure_hold_inside_both_controll
     # holds a pressure the coordinator chose (no position loop pushing on the object).
     with coordinator.changed:
         assert coordinator.core.state is GripperState.HOLDING
-        held = dict(coordinator.core.sequence.held)
+
+    def holds_the_coordinators(f, node):
+        # The balance moves the held pressures every period (a few kPa just after HOLDING)
+        # and the controller follows a message later: compare the two at one instant.
+        with coordinator.changed:
+            held = coordinator.core.sequence.held[f]
+        return node.controller.mode is ControlMode.PRESSURE_HOLD and \
+            0.0 < held <= coordinator.core.config.ceiling_pressure and \
+            abs(node.controller.hold_pressure - held) <= max(500.0, 0.05 * held)
+
     for f, node in zip(('left', 'right'), controllers):
-        _wait(lambda node=node: node.controller.mode is ControlMode.PRESSURE_HOLD, 2.0,
-              f'{f} controller in pressure hold')
-        assert node.controller.hold_pressure == pytest.approx(held[f], rel=0.05, abs=500.0)
-    assert all(0.0 < p <= coordinator.core.config.ceiling_pressure for p in held.values())
+        _wait(lambda f=f, node=node: holds_the_coordinators(f, node), 2.0,
+              f"{f} controller in pressure hold at the coordinator's pressure")
     reply = arm.call('release')
     assert reply.success, reply.message
     _wait(lambda: arm.state() == 'IDLE', 5.0, 'IDLE after the release')
